@@ -1,0 +1,135 @@
+cmake_minimum_required(VERSION 3.25)
+# C is needed: idlc emits C99 for the topic types.
+project(lvt VERSION 0.1.0 DESCRIPTION "Large Volume TRACK on DDS" LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(LVT_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+set(LVT_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined or thread")
+option(LVT_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+if(LVT_SANITIZE)
+  add_compile_options(-fsanitize=${LVT_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${LVT_SANITIZE})
+endif()
+
+# ---- Dependencies: all from Debian packages (deploy/debian-packages.txt) ----
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Ceres 2.1 REQUIRED)
+find_package(CycloneDDS 0.10 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(prometheus-cpp CONFIG REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+find_package(GTest REQUIRED)
+if(LVT_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  # OpenCV is optional and used only by benchmarks, to print our figures beside its own.
+  find_package(OpenCV QUIET COMPONENTS core calib3d)
+endif()
+
+# ---- Project-wide helpers ----
+
+# One place for the warning set. Every project target calls this.
+function(lvt_set_warnings target)
+  target_compile_options(${target} PRIVATE
+    $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow>
+    $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra>)
+  if(LVT_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+# lvt_add_library(NAME geometry SOURCES a.cpp b.cpp PUBLIC_LIBS lvt::x PRIVATE_LIBS y)
+# makes target lvt_<NAME> with alias lvt::<NAME>; its headers are included as
+# "<NAME>/header.h" (the include root is common/).
+function(lvt_add_library)
+  cmake_parse_arguments(ARG "" "NAME" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS" ${ARGN})
+  add_library(lvt_${ARG_NAME} STATIC ${ARG_SOURCES})
+  add_library(lvt::${ARG_NAME} ALIAS lvt_${ARG_NAME})
+  target_include_directories(lvt_${ARG_NAME} PUBLIC ${PROJECT_SOURCE_DIR}/common)
+  target_link_libraries(lvt_${ARG_NAME} PUBLIC ${ARG_PUBLIC_LIBS} PRIVATE ${ARG_PRIVATE_LIBS})
+  lvt_set_warnings(lvt_${ARG_NAME})
+endfunction()
+
+# lvt_add_test(NAME layer/name SOURCES t.cpp LIBS lvt::x [TIMEOUT s] [LABELS l] [NO_GTEST_MAIN])
+# adds one test executable and registers it in ctest as "layer/name", so
+# `ctest -R geometry/` runs one layer. Every test is bounded in time.
+function(lvt_add_test)
+  cmake_parse_arguments(ARG "NO_GTEST_MAIN" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS;ARGS" ${ARGN})
+  string(REPLACE "/" "_" exe "test_${ARG_NAME}")
+  add_executable(${exe} ${ARG_SOURCES})
+  if(ARG_NO_GTEST_MAIN)
+    target_link_libraries(${exe} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock)
+  else()
+    target_link_libraries(${exe} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  endif()
+  set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  lvt_set_warnings(${exe})
+  add_test(NAME ${ARG_NAME} COMMAND ${exe} ${ARG_ARGS})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  string(REGEX REPLACE "/.*" "" layer "${ARG_NAME}")
+  set_tests_properties(${ARG_NAME} PROPERTIES
+    TIMEOUT ${ARG_TIMEOUT}
+    LABELS "${layer};${ARG_LABELS}"
+    ENVIRONMENT "LVT_SOURCE_DIR=${PROJECT_SOURCE_DIR};LVT_BINARY_DIR=${CMAKE_BINARY_DIR};CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+endfunction()
+
+# lvt_add_benchmark(NAME name SOURCES b.cpp LIBS ...) -> build/bin/bench_<name>.
+function(lvt_add_benchmark)
+  if(NOT LVT_BUILD_BENCHMARKS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "NAME" "SOURCES;LIBS" ${ARGN})
+  add_executable(bench_${ARG_NAME} ${ARG_SOURCES})
+  target_link_libraries(bench_${ARG_NAME} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+  lvt_set_warnings(bench_${ARG_NAME})
+endfunction()
+
+enable_testing()
+
+# Layer order (docs/architecture.md): geometry -> photogrammetry -> calibration -> sim, io;
+# dds and runtime beside them; services on top. Each folder links only downwards.
+add_subdirectory(idl)
+add_subdirectory(common)
+add_subdirectory(services)
+add_subdirectory(tests)
+
+# clang-format over the project's own sources; CI-style check with `cmake --build build -t format-check`.
+find_program(CLANG_FORMAT_PROGRAM clang-format)
+if(CLANG_FORMAT_PROGRAM)
+  file(GLOB_RECURSE LVT_FORMAT_SOURCES CONFIGURE_DEPENDS
+    ${PROJECT_SOURCE_DIR}/common/*.h ${PROJECT_SOURCE_DIR}/common/*.cpp
+    ${PROJECT_SOURCE_DIR}/services/*.h ${PROJECT_SOURCE_DIR}/services/*.cpp
+    ${PROJECT_SOURCE_DIR}/tests/*.h ${PROJECT_SOURCE_DIR}/tests/*.cpp)
+  add_custom_target(format
+    COMMAND ${CLANG_FORMAT_PROGRAM} -i ${LVT_FORMAT_SOURCES}
+    COMMENT "clang-format -i over the sources")
+  add_custom_target(format-check
+    COMMAND ${CLANG_FORMAT_PROGRAM} --dry-run --Werror ${LVT_FORMAT_SOURCES}
+    COMMENT "clang-format check")
+endif()
