@@ -1,0 +1,7 @@
+lvt_add_library(NAME geometry
+  SOURCES
+    rotation.cpp
+    polar_decomposition.cpp
+    rigid_transform.cpp
+  PUBLIC_LIBS Eigen3::Eigen
+)

@@ -1,0 +1,119 @@
+// 3D points from two or more camera rays, thesis section 2.2.
+//
+// - TriangulateLinear: the n-camera least squares of eqs 2.20-2.24. Each camera gives the
+//   two plane equations 2.14/2.15, (m1 - u' m3).x_o = b_u and (m2 - v' m3).x_o = b_v. The
+//   two planes meet in the ray but their normals are neither unit nor orthogonal (their Gram
+//   matrix is [1+u'^2, u'v'; u'v', 1+v'^2]), so the plain normal equations weight the two
+//   directions across a ray differently by up to 1+u'^2+v'^2. With RowMetric::kOrthonormal
+//   (default) each camera's pair is whitened by that Gram matrix; the normal matrix is then
+//   sum_i w_i (I - d_i d_i^T), the sum of squared perpendicular distances to the rays, and
+//   for two rays the answer is exactly the midpoint of their common perpendicular - the
+//   algebraic identity with the two-camera form that section 2.2.2 states. RowMetric::kThesis
+//   keeps the rows exactly as printed in eq. 2.21.
+// - TriangulateTwoRay: the two-camera form 2.25-2.27: solve for the depths z_c1, z_c2, giving
+//   the two closest points x_o1, x_o2, their mean and the skew-ray error |x_o1 - x_o2|,
+//   normalised by the mean marker range as TRACK did (a dimensionless angle; times the
+//   principal distance d it is in SU, comparable near and far from the cameras).
+// - Triangulate: the tracker's entry point. Validates input, weights, triangulates, checks
+//   the skew and with three or more rays removes, by leave-one-out, a ray a reflection
+//   corrupted (section 3.2: a reflection shifts the detected centroid).
+#pragma once
+
+#include <Eigen/Dense>
+#include <limits>
+#include <string_view>
+#include <vector>
+
+#include "photogrammetry/camera_model.h"
+
+namespace lvt::photogrammetry {
+
+// One camera's view of one marker, already corrected and normalised (u' = ubar/d).
+struct RayObservation {
+  CameraPose pose;
+  Eigen::Vector2d normalized = Eigen::Vector2d::Zero();
+  double weight = 1.0;  // relative inverse variance, e.g. WeightFromIntensity
+  int camera_id = -1;   // caller's label, carried into the result
+};
+
+enum class RowMetric { kOrthonormal, kThesis };
+
+enum class PointStatus {
+  kOk,
+  kOkRayRejected,  // rays were dropped (invalid, or by leave-one-out); the rest agree
+  kSkewTooLarge,   // rays do not meet within the tolerance (two rays: cannot tell which is bad)
+  kTooFewRays,     // fewer than two usable rays
+  kInvalidInput,   // NaN/inf in a ray, non-positive weight, non-orthogonal M
+  kDegenerate,     // rays (nearly) parallel: depth along them not determined
+  kBehindCamera,   // the solution lies behind a camera that saw it
+};
+std::string_view ToString(PointStatus status);
+
+struct TriangulatedPoint {
+  Eigen::Vector3d x_o = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  double skew_m = std::numeric_limits<double>::quiet_NaN();  // see Triangulate
+  double skew_normalized = std::numeric_limits<double>::quiet_NaN();
+  double mean_range_m = std::numeric_limits<double>::quiet_NaN();
+  std::vector<int> rays_used;      // indices into the input
+  std::vector<int> rays_rejected;  // dropped by validation or leave-one-out
+  PointStatus status = PointStatus::kTooFewRays;
+  bool usable() const {
+    return status == PointStatus::kOk || status == PointStatus::kOkRayRejected;
+  }
+  int n_rays() const { return static_cast<int>(rays_used.size()); }
+};
+
+struct TwoRayResult {
+  Eigen::Vector3d x_o1 = Eigen::Vector3d::Zero();  // on ray 1, foot of the common perpendicular
+  Eigen::Vector3d x_o2 = Eigen::Vector3d::Zero();  // on ray 2
+  Eigen::Vector3d midpoint = Eigen::Vector3d::Zero();
+  double z_c1 = 0.0;  // camera depths of eq. 2.27
+  double z_c2 = 0.0;
+  double skew_m = 0.0;
+  double skew_normalized = 0.0;  // skew_m / mean of the two ranges |x_oi - x_oci|
+  bool determined = false;       // false when the rays are (nearly) parallel or input bad
+};
+
+// Eqs 2.25-2.27.
+TwoRayResult TriangulateTwoRay(const RayObservation& a, const RayObservation& b);
+
+struct LinearResult {
+  Eigen::Vector3d x_o = Eigen::Vector3d::Zero();
+  bool determined = false;  // normal matrix well conditioned
+  double condition = 0.0;   // smallest / largest eigenvalue of the normal matrix
+};
+
+// Eqs 2.20-2.24 over the given rays (all used, weighted).
+LinearResult TriangulateLinear(const std::vector<RayObservation>& rays,
+                               RowMetric metric = RowMetric::kOrthonormal);
+
+struct TriangulationOptions {
+  // Accept when every ray passes within half this normalised distance of the point (2 x
+  // perpendicular distance / range, ~radians: for two rays it is the normalised skew). 1.5e-3 is
+  // ~11 SU at SELSPOT's d ~ 7600 SU, several times the 0.7-2.5 SU residuals of section 4.2.1 after
+  // correction.
+  double max_skew_normalized = 1.5e-3;
+  // Rays whose directions are within this angle of parallel cannot fix depth.
+  double min_ray_angle_rad = 1e-3;
+  bool leave_one_out = true;
+  RowMetric metric = RowMetric::kOrthonormal;
+};
+
+// The tracker's point estimate. For two rays skew_m is the eq. 2.27 skew-ray error; for
+// more it is twice the largest perpendicular distance from the point to a used ray (the two-
+// ray value when n = 2), and skew_normalized divides it by the mean range.
+TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
+                              const TriangulationOptions& options = {});
+
+// Section 3.1, figure 3.2: image noise grows as the detected intensity falls, roughly as its
+// inverse. SELSPOT II reports intensity in 4 bits (0..15). sigma(I) = sigma_full_su *
+// (15 / I)^exponent; weight = (sigma_full / sigma)^2, so a full-intensity ray has weight 1.
+// Intensity 0 (no light) gives weight 0 and is rejected by Triangulate.
+struct IntensityNoiseModel {
+  double sigma_full_su = 0.5;
+  double exponent = 1.0;
+  int max_level = 15;
+};
+double WeightFromIntensity(int intensity_level, const IntensityNoiseModel& model = {});
+
+}  // namespace lvt::photogrammetry
