@@ -1,0 +1,15 @@
+# lvt::dds: typed RAII wrappers over the Cyclone DDS C API, the QoS profiles, status events,
+# raw CDR and the ServiceStatus helpers. The only library besides runtime that talks DDS.
+lvt_add_library(NAME dds
+  SOURCES
+    status.cpp
+    qos.cpp
+    events.cpp
+    entities.cpp
+    cdr.cpp
+    profile.cpp
+    service_status.cpp
+  PUBLIC_LIBS lvt::idl CycloneDDS::ddsc)
+# The default profile is found in the source tree (deploy/cyclonedds/loopback.xml).
+set_source_files_properties(profile.cpp PROPERTIES
+  COMPILE_DEFINITIONS "LVT_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")

@@ -1,0 +1,145 @@
+// `lvt status` against two fixture services publishing ServiceStatus (domain 15): both are
+// listed; one SIGKILLed is seen gone within its liveliness lease, and a fresh `lvt status`
+// no longer lists it as live.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "child_process.h"
+#include "dds/service_status.h"
+
+namespace lvt::dds {
+namespace {
+
+using namespace std::chrono_literals;
+using test::BinaryDir;
+using test::ChildProcess;
+using test::FixturePath;
+
+constexpr int kDomain = 15;
+constexpr double kLeaseS = 1.0;
+
+// The row of `service` `instance` in lvt status output, or "" if absent.
+std::string RowOf(const std::string& output, const std::string& service, int instance) {
+  std::istringstream in(output);
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream words(line);
+    std::string s;
+    int i = -1;
+    if (words >> s >> i && s == service && i == instance) return line;
+  }
+  return "";
+}
+
+std::string RunStatus(const std::vector<std::string>& extra, int* exit_code = nullptr) {
+  std::vector<std::string> argv{BinaryDir() + "/bin/lvt", "status"};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  ChildProcess status(argv);
+  EXPECT_TRUE(status.started());
+  const std::string out = status.ReadAll(30s);
+  auto code = status.Wait(10s);
+  EXPECT_TRUE(code.has_value());
+  if (exit_code && code) *exit_code = WIFEXITED(*code) ? WEXITSTATUS(*code) : -1;
+  return out;
+}
+
+TEST(LvtStatus, ShowsServicesAndLosesAKilledOneWithinItsLease) {
+  const std::string domain = "domain=" + std::to_string(kDomain);
+  ChildProcess gateway({FixturePath(),
+                        "status",
+                        domain,
+                        "service=camera-gateway",
+                        "instance=1",
+                        "lease_s=1.0",
+                        "rate_hz=5"});
+  ChildProcess tracker({FixturePath(),
+                        "status",
+                        domain,
+                        "service=tracker",
+                        "instance=0",
+                        "lease_s=1.0",
+                        "rate_hz=5"});
+  ASSERT_TRUE(gateway.WaitForLine("PUBLISHING", 20s)) << gateway.ReadAll(1s);
+  ASSERT_TRUE(tracker.WaitForLine("PUBLISHING", 20s)) << tracker.ReadAll(1s);
+
+  // A monitor in this process watches the kill as it happens.
+  Participant participant(kDomain);
+  ServiceStatusMonitor monitor(participant);
+  auto both_alive = [](const std::vector<ServiceStatusEntry>& entries) {
+    int n = 0;
+    for (const auto& e : entries) n += e.alive && e.state == lvt_SERVICE_RUNNING ? 1 : 0;
+    return n == 2;
+  };
+  ASSERT_TRUE(monitor.WaitUntil(both_alive, 20s));
+
+  std::string out = RunStatus({"--domain", std::to_string(kDomain), "--wait", "1.5"});
+  EXPECT_NE(RowOf(out, "camera-gateway", 1).find("RUNNING"), std::string::npos) << out;
+  EXPECT_NE(RowOf(out, "tracker", 0).find("RUNNING"), std::string::npos) << out;
+  EXPECT_NE(out.find("unit 1: camera-gateway"), std::string::npos) << out;
+
+  const auto killed = std::chrono::steady_clock::now();
+  gateway.Signal(SIGKILL);
+  ASSERT_TRUE(gateway.Wait(5s).has_value());
+  auto gateway_gone = [](const std::vector<ServiceStatusEntry>& entries) {
+    for (const auto& e : entries) {
+      if (e.service == "camera-gateway" && e.instance_id == 1) return !e.alive;
+    }
+    return false;
+  };
+  ASSERT_TRUE(monitor.WaitUntil(gateway_gone, 10s));
+  const double gone_after_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  std::cout << "[measured] killed service seen gone " << gone_after_s << " s after SIGKILL (lease "
+            << kLeaseS << " s)\n";
+  EXPECT_LE(gone_after_s, kLeaseS + 0.5) << "seen gone " << gone_after_s << " s after SIGKILL";
+  for (const auto& e : monitor.Entries()) {
+    if (e.service == "tracker") {
+      EXPECT_TRUE(e.alive);
+    }
+  }
+
+  // A fresh `lvt status` with a lab config listing units 1 and 2: tracker live, gateway not,
+  // both units without a live service -> exit code 2.
+  const std::string config_path = BinaryDir() + "/tests/dds_status_lab.toml";
+  {
+    std::ofstream config(config_path);
+    config << "[lab]\nname = \"status-test\"\ndds_domain = " << kDomain
+           << "\n\n[[unit]]\nid = 1\n\n[[unit]]\nid = 2\n";
+  }
+  int code = -1;
+  out = RunStatus({"--config", config_path, "--wait", "1.5"}, &code);
+  EXPECT_NE(RowOf(out, "tracker", 0).find("RUNNING"), std::string::npos) << out;
+  const std::string gw = RowOf(out, "camera-gateway", 1);
+  EXPECT_TRUE(gw.empty() || gw.find("GONE") != std::string::npos) << out;
+  EXPECT_NE(out.find("unit 1: no live service"), std::string::npos) << out;
+  EXPECT_NE(out.find("unit 2: no live service"), std::string::npos) << out;
+  EXPECT_NE(out.find("status-test"), std::string::npos) << out;
+  EXPECT_EQ(code, 2);
+
+  tracker.Signal(SIGTERM);
+  auto status = tracker.Wait(10s);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
+}
+
+TEST(LvtStatus, BadConfigNamesTheKey) {
+  const std::string config_path = BinaryDir() + "/tests/dds_status_bad.toml";
+  {
+    std::ofstream config(config_path);
+    config << "[lab]\ndds_domain = \"fifteen\"\n";
+  }
+  ChildProcess status({BinaryDir() + "/bin/lvt", "status", "--config", config_path, "--wait", "0"},
+                      /*merge_stderr=*/true);
+  const std::string out = status.ReadAll(10s);
+  auto rc = status.Wait(10s);
+  ASSERT_TRUE(rc.has_value());
+  EXPECT_TRUE(WIFEXITED(*rc) && WEXITSTATUS(*rc) != 0);
+  EXPECT_NE(out.find("[lab] dds_domain"), std::string::npos) << out;
+  EXPECT_NE(out.find(config_path), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace lvt::dds
