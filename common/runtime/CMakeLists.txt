@@ -1,0 +1,24 @@
+# lvt::runtime: what every service process needs around its own work (lab config, command
+# line, logging, metrics, systemd notify, shutdown) and the process supervisor of `lvt up`.
+lvt_add_library(NAME runtime
+  SOURCES
+    lab_config.cpp
+    logging.cpp
+    metrics.cpp
+    service.cpp
+    shutdown.cpp
+    supervisor.cpp
+    systemd_notify.cpp
+  PUBLIC_LIBS
+    lvt::dds
+    Eigen3::Eigen
+    spdlog::spdlog
+    prometheus-cpp::pull
+    tomlplusplus::tomlplusplus
+    CLI11::CLI11
+    Threads::Threads
+  PRIVATE_LIBS
+    PkgConfig::SYSTEMD)
+# ServiceStatus.version and lvt_service_info{version} default to the project version.
+set_source_files_properties(service.cpp PROPERTIES
+  COMPILE_DEFINITIONS "LVT_PROJECT_VERSION=\"${PROJECT_VERSION}\"")

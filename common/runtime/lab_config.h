@@ -1,0 +1,156 @@
+// The lab config file (TOML): one file describes the lab, its camera/mirror units, the rigid
+// bodies and one section per service; every service reads it with its own instance id
+// (docs/configuration.md lists every key). It is validated once at start: every problem is
+// reported with the file, the key path and (where known) the line, so a service refuses a bad
+// config with a message an operator can act on, instead of running on a default it guessed.
+//
+// The [sim] section is the virtual lab's physical truth. No measuring code may read it, so it
+// is kept as an opaque table (runtime/toml_access.h) and is never validated here.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace lvt::runtime {
+
+// Holds a toml::table; defined in runtime/toml_access.h so that only code which really needs
+// raw TOML (the virtual lab's [sim], service-specific keys) pays for the toml++ headers.
+struct OpaqueTomlTable;
+
+struct ConfigError {
+  std::string file;      // as given (e.g. "lab.toml" or "/etc/lvt/lab.toml")
+  std::string key_path;  // e.g. "unit[0].frame_rate_hz"; empty for file-level problems
+  std::string message;   // e.g. "expected a positive number, got \"fast\""
+  int line = 0;          // 1-based line in the file, 0 when unknown
+
+  // "lab.toml: unit[0].frame_rate_hz: expected a positive number, got "fast" (line 12)"
+  std::string ToString() const;
+};
+
+// Mirror servo limits of one unit (thesis 6.1.4: the tracking law is velocity and
+// acceleration limited; soft limits keep the mirror off its mechanical stops).
+struct MirrorDriveConfig {
+  double max_speed_rad_s = 0.0;
+  double max_accel_rad_s2 = 0.0;
+  double soft_limit_min_rad = 0.0;
+  double soft_limit_max_rad = 0.0;
+  std::int64_t encoder_counts_per_rev = 0;
+};
+
+struct UnitConfig {
+  int id = 0;  // >= 1, unique in the lab; the instance id of the per-unit services
+  std::string camera;
+  double frame_rate_hz = 0.0;
+  double encoder_rate_hz = 0.0;
+  // Resolved against the config file's folder; empty when the key is absent (not calibrated).
+  std::filesystem::path internal_calibration;
+  std::filesystem::path lvt_calibration;
+  MirrorDriveConfig mirror_drive;
+};
+
+struct BodyConfig {
+  std::string name;
+  std::vector<int> marker_ids;             // SELSPOT LED channels, one per marker
+  std::vector<Eigen::Vector3d> markers_m;  // marker positions in the body frame, metres
+};
+
+enum class RestartPolicy { kNo, kOnFailure, kAlways };
+
+// [services.<name>]: the keys the runtime and the launcher understand, plus the whole table for
+// the service's own keys (read them with the typed getters below so errors name the key).
+struct ServiceSection {
+  std::string name;
+  std::optional<std::string> log_level;
+  std::string metrics_address = "127.0.0.1";
+  // Base port: instance i listens on metrics_port + (i - 1); 0 means "pick a free port".
+  int metrics_port = 0;
+  // Launcher (`lvt up`) keys.
+  bool enabled = true;
+  bool per_unit = false;  // one instance per [[unit]], instance id = unit id
+  int instances = 1;      // when not per_unit: instances 1..N
+  std::string command;    // executable; empty = found by service name next to `lvt`
+  std::vector<std::string> args;
+  RestartPolicy restart = RestartPolicy::kOnFailure;
+  int line = 0;
+  std::shared_ptr<const OpaqueTomlTable> table;
+};
+
+struct LabConfig {
+  std::filesystem::path path;    // the file as given
+  std::filesystem::path folder;  // relative paths in the file are relative to this
+  std::string hash;              // ConfigHash of the file bytes
+  std::string name;
+  int dds_domain = 0;
+  std::filesystem::path cyclonedds_profile;  // resolved; empty when the key is absent
+  std::vector<UnitConfig> units;
+  std::vector<BodyConfig> bodies;
+  std::map<std::string, ServiceSection> services;
+  std::shared_ptr<const OpaqueTomlTable> sim;  // [sim], opaque; empty table when absent
+
+  const UnitConfig* FindUnit(int id) const;
+  const ServiceSection* FindService(std::string_view service) const;
+  std::filesystem::path Resolve(const std::filesystem::path& relative_or_absolute) const;
+};
+
+// Result of loading: either a usable config or every error found (not just the first, so an
+// operator fixes a file in one pass).
+struct ConfigResult {
+  std::optional<LabConfig> config;
+  std::vector<ConfigError> errors;
+
+  bool usable() const { return config.has_value() && errors.empty(); }
+  std::string ErrorText() const;  // one error per line
+};
+
+// Reads and validates the file. Never throws for bad input.
+ConfigResult LoadLabConfig(const std::filesystem::path& file);
+
+// Validates TOML text; `file_name` is used in messages, `folder` to resolve relative paths.
+ConfigResult ParseLabConfig(std::string_view toml_text,
+                            std::string_view file_name,
+                            const std::filesystem::path& folder);
+
+// 64-bit FNV-1a of the bytes as 16 lowercase hex digits. It identifies which version of a
+// config file a service runs with (ServiceStatus, metrics); it is not a security hash.
+std::string ConfigHash(std::string_view bytes);
+
+// Checks that `instance` is valid for `service` in `lab`: a per-unit service needs a [[unit]]
+// with that id (the error names the instance and lists the units). Returns the error, if any.
+std::optional<ConfigError> CheckInstance(const LabConfig& lab,
+                                         std::string_view service,
+                                         int instance,
+                                         bool per_unit);
+
+// Typed access to a service's own keys in [services.<name>]. Missing keys give `fallback`;
+// a key of the wrong type or out of range is recorded in `errors` (naming file and key) and
+// `fallback` is returned, so a service collects every problem before refusing to start.
+class ServiceKeys {
+ public:
+  ServiceKeys(const LabConfig& lab, std::string_view service);
+
+  std::int64_t Int(std::string_view key,
+                   std::int64_t fallback,
+                   std::int64_t min_value,
+                   std::int64_t max_value);
+  double Number(std::string_view key, double fallback, double min_value, double max_value);
+  bool Bool(std::string_view key, bool fallback);
+  std::string String(std::string_view key, const std::string& fallback);
+  bool Has(std::string_view key) const;
+
+  const std::vector<ConfigError>& errors() const { return errors_; }
+
+ private:
+  const LabConfig& lab_;
+  std::string service_;
+  const ServiceSection* section_;
+  std::vector<ConfigError> errors_;
+};
+
+}  // namespace lvt::runtime

@@ -1,0 +1,530 @@
+#include "runtime/service.h"
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <array>
+#include <cstdlib>
+#include <ctime>
+#include <exception>
+#include <map>
+
+#include "dds/entities.h"
+#include "dds/profile.h"
+#include "dds/service_status.h"
+#include "runtime/logging.h"
+#include "runtime/metrics.h"
+#include "runtime/systemd_notify.h"
+
+#ifndef LVT_PROJECT_VERSION
+#error "LVT_PROJECT_VERSION must be defined by common/runtime/CMakeLists.txt"
+#endif
+
+namespace lvt::runtime {
+
+const char* ToString(ServiceState state) {
+  switch (state) {
+    case ServiceState::kStarting:
+      return "STARTING";
+    case ServiceState::kRunning:
+      return "RUNNING";
+    case ServiceState::kDegraded:
+      return "DEGRADED";
+    case ServiceState::kStopping:
+      return "STOPPING";
+    case ServiceState::kFailed:
+      return "FAILED";
+  }
+  return "UNKNOWN";
+}
+
+std::int64_t LabClockNs() {
+  timespec now{};
+  clock_gettime(CLOCK_REALTIME, &now);
+  return static_cast<std::int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
+}
+
+// ServiceState is lvt_ServiceState without the DDS types: same values, same order.
+static_assert(static_cast<int>(ServiceState::kStarting) == lvt_SERVICE_STARTING);
+static_assert(static_cast<int>(ServiceState::kRunning) == lvt_SERVICE_RUNNING);
+static_assert(static_cast<int>(ServiceState::kDegraded) == lvt_SERVICE_DEGRADED);
+static_assert(static_cast<int>(ServiceState::kStopping) == lvt_SERVICE_STOPPING);
+static_assert(static_cast<int>(ServiceState::kFailed) == lvt_SERVICE_FAILED);
+
+namespace {
+
+std::int64_t MonotonicNs() {
+  timespec now{};
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  return static_cast<std::int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
+}
+
+// Log lines counted by level; the logger exists before the metrics do (config errors are
+// logged before there is an exposer), so the counters are attached once they exist.
+struct LogCounters {
+  std::array<std::atomic<prometheus::Counter*>, spdlog::level::n_levels> by_level{};
+};
+
+std::string HostName() {
+  char name[256] = {};
+  if (gethostname(name, sizeof(name) - 1) != 0) return "unknown";
+  return name;
+}
+
+}  // namespace
+
+struct ServiceContext::Metrics {
+  prometheus::Family<prometheus::Counter>* dds_events = nullptr;
+  prometheus::Gauge* state = nullptr;
+  prometheus::Counter* status_reports = nullptr;
+  prometheus::Counter* watchdog_pings = nullptr;
+  std::mutex dds_mutex;
+  std::map<std::pair<std::string, std::string>, prometheus::Counter*> dds_counters;
+  // Rate limit of DDS event log lines: last time logged and events since, per topic and kind.
+  struct LogState {
+    std::int64_t last_logged_ns = 0;
+    std::uint64_t since = 0;
+  };
+  std::map<std::pair<std::string, std::string>, LogState> dds_log;
+};
+
+ServiceContext::ServiceContext(ShutdownToken& shutdown, LabConfig lab)
+    : shutdown_(shutdown), lab_(std::move(lab)) {}
+
+ServiceContext::~ServiceContext() { StopBackground(); }
+
+prometheus::Registry& ServiceContext::metrics() { return metrics_server_->registry(); }
+
+int ServiceContext::metrics_port() const { return metrics_server_->port(); }
+
+bool ServiceContext::WaitFor(std::chrono::nanoseconds timeout) {
+  Heartbeat();
+  const bool stop = shutdown_.WaitFor(timeout);
+  Heartbeat();
+  return stop;
+}
+
+void ServiceContext::Heartbeat() {
+  last_heartbeat_ns_.store(MonotonicNs(), std::memory_order_relaxed);
+}
+
+ServiceState ServiceContext::state() const {
+  std::lock_guard lock(mutex_);
+  return status_.state;
+}
+
+ServiceStatusReport ServiceContext::CurrentStatus() const {
+  std::lock_guard lock(mutex_);
+  return status_;
+}
+
+void ServiceContext::AddStatusListener(StatusListener listener) {
+  std::lock_guard lock(mutex_);
+  listener(status_);
+  listeners_.push_back(std::move(listener));
+}
+
+void ServiceContext::SetState(ServiceState state, const std::string& message) {
+  bool send_ready = false;
+  bool send_stopping = false;
+  {
+    std::lock_guard lock(mutex_);
+    const bool changed = state != status_.state || message != status_.message;
+    status_.state = state;
+    status_.message = message;
+    if (!ready_sent_ && (state == ServiceState::kRunning || state == ServiceState::kDegraded)) {
+      ready_sent_ = send_ready = true;
+    }
+    if (!stopping_sent_ && (state == ServiceState::kStopping || state == ServiceState::kFailed)) {
+      stopping_sent_ = send_stopping = true;
+    }
+    if (!changed && !send_ready && !send_stopping) return;
+  }
+  const std::string text = std::string(ToString(state)) + ": " + message;
+  if (send_ready) {
+    notifier_->Ready(text);
+  } else if (send_stopping) {
+    notifier_->Stopping(text);
+  } else {
+    notifier_->Status(text);
+  }
+  if (metrics_ && metrics_->state) metrics_->state->Set(static_cast<double>(state));
+  if (state == ServiceState::kFailed) {
+    logger_->error("state {}", text);
+  } else if (state == ServiceState::kDegraded) {
+    logger_->warn("state {}", text);
+  } else {
+    logger_->info("state {}", text);
+  }
+  Report();
+}
+
+void ServiceContext::Report() {
+  std::vector<StatusListener> listeners;
+  ServiceStatusReport report;
+  {
+    std::lock_guard lock(mutex_);
+    status_.t_ns = LabClockNs();
+    ++status_.heartbeat;
+    report = status_;
+    listeners = listeners_;
+  }
+  if (metrics_ && metrics_->status_reports) metrics_->status_reports->Increment();
+  for (const StatusListener& listener : listeners) {
+    try {
+      listener(report);
+    } catch (const std::exception& e) {
+      logger_->error("status listener failed: {}", e.what());
+    }
+  }
+}
+
+void ServiceContext::CountDdsEvent(const std::string& topic, const std::string& event) {
+  if (!metrics_ || metrics_->dds_events == nullptr) return;
+  prometheus::Counter* counter = nullptr;
+  {
+    std::lock_guard lock(metrics_->dds_mutex);
+    auto& slot = metrics_->dds_counters[{topic, event}];
+    if (slot == nullptr) slot = &metrics_->dds_events->Add({{"topic", topic}, {"event", event}});
+    counter = slot;
+  }
+  counter->Increment();
+}
+
+dds::EventOptions ServiceContext::DdsEvents(const std::string& topic, dds::EventHook extra) {
+  dds::EventOptions options;
+  options.on_event = [this, topic, extra = std::move(extra)](const dds::Event& event) {
+    const std::string_view kind = dds::EventKindName(event.kind);
+    CountDdsEvent(topic, std::string(kind));
+    LogDdsEvent(topic, event);
+    if (extra) extra(event);
+  };
+  return options;
+}
+
+void ServiceContext::LogDdsEvent(const std::string& topic, const dds::Event& event) {
+  const std::string kind(dds::EventKindName(event.kind));
+  std::uint64_t since = 0;
+  {
+    std::lock_guard lock(metrics_->dds_mutex);
+    auto& state = metrics_->dds_log[{topic, kind}];
+    ++state.since;
+    const std::int64_t now = MonotonicNs();
+    // Bad data and missed deadlines come in bursts: one line per 5 s per topic and kind.
+    if (state.last_logged_ns != 0 && now - state.last_logged_ns < 5'000'000'000) return;
+    state.last_logged_ns = now;
+    since = state.since;
+    state.since = 0;
+  }
+  const bool bad =
+      event.kind == dds::EventKind::kDeadlineMissed || event.kind == dds::EventKind::kSampleLost ||
+      event.kind == dds::EventKind::kSampleRejected ||
+      event.kind == dds::EventKind::kIncompatibleQos ||
+      event.kind == dds::EventKind::kLivelinessLost ||
+      (event.kind == dds::EventKind::kLivelinessChanged && event.not_alive_count_change > 0);
+  logger_->log(bad ? spdlog::level::warn : spdlog::level::info,
+               "DDS {} on {} ({} side): total {}, current {} ({} event(s) since the last line)",
+               kind,
+               topic,
+               event.on_reader ? "reader" : "writer",
+               event.total_count,
+               event.current_count,
+               since);
+}
+
+void ServiceContext::StartBackground(std::chrono::milliseconds status_period) {
+  status_period_ = status_period;
+  Heartbeat();
+  background_ = std::thread([this] { StatusLoop(); });
+}
+
+void ServiceContext::StopBackground() {
+  background_stop_.RequestStop("service exiting");
+  if (background_.joinable()) background_.join();
+}
+
+void ServiceContext::StatusLoop() {
+  using std::chrono::microseconds;
+  using std::chrono::milliseconds;
+  const std::optional<microseconds> watchdog = notifier_->watchdog_interval();
+  // sd_watchdog_enabled(3): ping at half the interval so one late wake-up is not fatal.
+  milliseconds tick = status_period_;
+  if (watchdog) {
+    tick = std::min(tick, std::chrono::duration_cast<milliseconds>(*watchdog / 2));
+    tick = std::max(tick, milliseconds(1));
+  }
+  auto next_report = std::chrono::steady_clock::now() + status_period_;
+  while (!background_stop_.WaitFor(tick)) {
+    if (watchdog) {
+      // Feed the watchdog only while the main loop shows life (WaitFor/Heartbeat) within one
+      // interval; before READY the service is still starting and is fed unconditionally.
+      const std::int64_t age_ns =
+          MonotonicNs() - last_heartbeat_ns_.load(std::memory_order_relaxed);
+      bool ready = false;
+      {
+        std::lock_guard lock(mutex_);
+        ready = ready_sent_;
+      }
+      if (!ready ||
+          age_ns < std::chrono::duration_cast<std::chrono::nanoseconds>(*watchdog).count()) {
+        notifier_->Watchdog();
+        if (metrics_->watchdog_pings) metrics_->watchdog_pings->Increment();
+      }
+    }
+    if (std::chrono::steady_clock::now() >= next_report) {
+      next_report += status_period_;
+      Report();
+    }
+  }
+}
+
+int RunService(int argc,
+               char** argv,
+               const ServiceInfo& info,
+               const std::function<void(CLI::App&)>& add_options,
+               const std::function<int(ServiceContext&)>& run) {
+  // First, before any thread exists: SIGTERM must never hit the default action (instant
+  // death without STOPPING or a clean DDS shutdown).
+  ShutdownToken shutdown;
+  SignalShutdown signals(shutdown);
+  const std::string version =
+      info.version.empty() ? std::string(LVT_PROJECT_VERSION) : info.version;
+
+  CLI::App app{info.description.empty() ? info.name : info.description, info.name};
+  std::string config_path;
+  int instance = -1;
+  std::string name = info.name;
+  std::string log_level_option;
+  int domain = -1;
+  app.add_option("-c,--config", config_path, "lab config file (TOML)")->required();
+  app.add_option("-i,--instance",
+                 instance,
+                 info.per_unit ? "unit id this instance serves (a [[unit]] id)"
+                               : "instance number (default 0)");
+  app.add_option("--name",
+                 name,
+                 "service name: selects [services.NAME] and the ServiceStatus name (default " +
+                     info.name + ")");
+  app.add_option("--log-level",
+                 log_level_option,
+                 "trace|debug|info|warn|error|critical|off (overrides LVT_LOG_LEVEL and the "
+                 "config's log_level)");
+  app.add_option("--domain", domain, "DDS domain id (overrides lab.dds_domain)")
+      ->check(CLI::Range(0, 232));
+  app.set_version_flag("--version", version);
+  if (add_options) add_options(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? kExitOk : kExitUsage;
+  }
+
+  auto log_counters = std::make_shared<LogCounters>();
+  auto logger = SetupServiceLogging(name, spdlog::level::info, [log_counters](auto level) {
+    if (prometheus::Counter* counter = log_counters->by_level[level].load()) counter->Increment();
+  });
+
+  // ServiceStatus.service is a string<32> (idl/lvt/service.idl).
+  if (name.empty() || name.size() > 32) {
+    logger->critical("--name: expected 1 to 32 characters, got \"{}\"", name);
+    return kExitUsage;
+  }
+  if (instance < 0) {
+    if (info.per_unit) {
+      logger->critical(
+          "{}: --instance UNIT_ID is required ({} runs once per [[unit]])", name, name);
+      return kExitUsage;
+    }
+    instance = 0;
+  }
+
+  ConfigResult loaded = LoadLabConfig(config_path);
+  if (!loaded.usable()) {
+    for (const ConfigError& error : loaded.errors)
+      logger->critical("config error: {}", error.ToString());
+    logger->critical("refusing to start: {} error(s) in {}", loaded.errors.size(), config_path);
+    return kExitConfig;
+  }
+  if (auto error = CheckInstance(*loaded.config, name, instance, info.per_unit)) {
+    logger->critical("config error: {}", error->ToString());
+    return kExitConfig;
+  }
+  const ServiceSection* section = loaded.config->FindService(name);
+  std::string bad_level;
+  const auto level = ChooseLogLevel(
+      log_level_option, section ? section->log_level : std::optional<std::string>{}, &bad_level);
+  if (!level) {
+    logger->critical(
+        "config error: invalid log level {} (expected trace, debug, info, warn, "
+        "error, critical or off)",
+        bad_level);
+    return kExitConfig;
+  }
+  logger->set_level(*level);
+
+  std::unique_ptr<ServiceContext> ctx(new ServiceContext(shutdown, std::move(*loaded.config)));
+  ctx->name_ = name;
+  ctx->instance_ = instance;
+  ctx->unit_ = info.per_unit ? ctx->lab_.FindUnit(instance) : nullptr;
+  ctx->dds_domain_ = domain >= 0 ? domain : ctx->lab_.dds_domain;
+  ctx->logger_ = logger;
+  ctx->notifier_ = std::make_unique<SystemdNotifier>();
+  ctx->status_.service = name;
+  ctx->status_.instance_id = instance;
+  ctx->status_.state = ServiceState::kStarting;
+  ctx->status_.message = "starting";
+  ctx->status_.version = version;
+  ctx->status_.config_hash = ctx->lab_.hash;
+  ctx->status_.host = HostName();
+  ctx->status_.pid = static_cast<int>(getpid());
+  ctx->status_.t_started_ns = LabClockNs();
+  const LabConfig& lab = ctx->lab_;
+
+  // DDS profile: an operator's CYCLONEDDS_URI wins, else the lab's profile, else the
+  // project's loopback profile (dds::ChooseProfile). The lab's profile is also exported, so
+  // anything else in this process that creates a participant uses the same one.
+  if (!lab.cyclonedds_profile.empty()) {
+    const std::string uri = "file://" + lab.cyclonedds_profile.string();
+    setenv("CYCLONEDDS_URI", uri.c_str(), /*overwrite=*/0);
+  }
+
+  // Metrics: instance i of a service listens on metrics_port + i, so per-unit instances on
+  // one host do not collide (docs/configuration.md).
+  const std::string metrics_address = section ? section->metrics_address : "127.0.0.1";
+  const int base_port = section ? section->metrics_port : 0;
+  const int port = base_port == 0 ? 0 : base_port + instance;
+  const std::string port_key = "services." + name + ".metrics_port";
+  if (port > 65535) {
+    logger->critical("config error: {}: {}: {} + instance {} is above 65535",
+                     config_path,
+                     port_key,
+                     base_port,
+                     instance);
+    return kExitConfig;
+  }
+  std::string metrics_error;
+  ctx->metrics_server_ = MetricsServer::Start(metrics_address, port, &metrics_error);
+  if (!ctx->metrics_server_) {
+    // Not EX_CONFIG: a port still held by a previous instance frees up, so a restart helps.
+    logger->critical(
+        "{}: {} / services.{}.metrics_address: {}", config_path, port_key, name, metrics_error);
+    return kExitFailure;
+  }
+  prometheus::Registry& registry = ctx->metrics_server_->registry();
+  const std::string instance_text = std::to_string(instance);
+  prometheus::BuildGauge()
+      .Name("lvt_service_info")
+      .Help("Constant 1; labels say which service, instance, version and config this is")
+      .Register(registry)
+      .Add({{"service", name},
+            {"lvt_instance", instance_text},
+            {"version", version},
+            {"config_hash", lab.hash}})
+      .Set(1.0);
+  prometheus::BuildGauge()
+      .Name("lvt_service_start_time_seconds")
+      .Help("Lab clock time the process started, seconds since the epoch")
+      .Register(registry)
+      .Add({})
+      .Set(static_cast<double>(ctx->status_.t_started_ns) * 1e-9);
+  ctx->metrics_ = std::make_unique<ServiceContext::Metrics>();
+  ctx->metrics_->state =
+      &prometheus::BuildGauge()
+           .Name("lvt_service_state")
+           .Help("ServiceState: 0 starting, 1 running, 2 degraded, 3 stopping, 4 failed")
+           .Register(registry)
+           .Add({});
+  ctx->metrics_->status_reports = &prometheus::BuildCounter()
+                                       .Name("lvt_service_status_reports_total")
+                                       .Help("Status reports made (state changes and heartbeats)")
+                                       .Register(registry)
+                                       .Add({});
+  ctx->metrics_->watchdog_pings = &prometheus::BuildCounter()
+                                       .Name("lvt_systemd_watchdog_pings_total")
+                                       .Help("WATCHDOG=1 notifications sent to systemd")
+                                       .Register(registry)
+                                       .Add({});
+  ctx->metrics_->dds_events = &prometheus::BuildCounter()
+                                   .Name("lvt_dds_status_events_total")
+                                   .Help("DDS status events seen, by topic and event")
+                                   .Register(registry);
+  auto& log_family = prometheus::BuildCounter()
+                         .Name("lvt_log_messages_total")
+                         .Help("Log messages written, by level")
+                         .Register(registry);
+  for (int l = spdlog::level::trace; l < spdlog::level::off; ++l) {
+    const auto lvl = static_cast<spdlog::level::level_enum>(l);
+    const auto level_name = spdlog::level::to_string_view(lvl);
+    log_counters->by_level[l].store(
+        &log_family.Add({{"level", std::string(level_name.data(), level_name.size())}}));
+  }
+
+  const std::string profile = dds::ChooseProfile();
+  const char* env_uri = std::getenv("CYCLONEDDS_URI");
+  try {
+    ctx->participant_ = std::make_unique<dds::Participant>(ctx->dds_domain_, profile);
+    dds::ServiceIdentity identity;
+    identity.service = name;
+    identity.instance_id = instance;
+    identity.version = version;
+    identity.config_hash = lab.hash;
+    const double rate_hz =
+        1000.0 / static_cast<double>(std::max<std::int64_t>(1, info.status_period.count()));
+    ctx->status_publisher_ =
+        std::make_unique<dds::ServiceStatusPublisher>(*ctx->participant_,
+                                                      identity,
+                                                      info.status_lease_s,
+                                                      rate_hz,
+                                                      ctx->DdsEvents("ServiceStatus"));
+  } catch (const std::exception& e) {
+    logger->critical("cannot set up DDS (domain {}, profile {}): {}",
+                     ctx->dds_domain_,
+                     profile.empty() ? std::string(env_uri ? env_uri : "") : profile,
+                     e.what());
+    return kExitFailure;
+  }
+  dds::ServiceStatusPublisher* publisher = ctx->status_publisher_.get();
+  ctx->AddStatusListener([publisher, raw_logger = logger.get()](const ServiceStatusReport& report) {
+    const dds::Status status =
+        publisher->Publish(static_cast<lvt_ServiceState>(report.state), report.message);
+    if (!status.ok()) raw_logger->warn("ServiceStatus not published: {}", status.message());
+  });
+
+  logger->info("{}@{} {} starting: config {} (hash {}), DDS domain {} ({}), metrics {}",
+               name,
+               instance,
+               version,
+               config_path,
+               lab.hash,
+               ctx->dds_domain_,
+               profile.empty() ? std::string(env_uri ? env_uri : "") : profile,
+               ctx->metrics_server_->url());
+  ctx->StartBackground(info.status_period);
+  ServiceContext* raw = ctx.get();
+  shutdown.OnStop([raw, &shutdown] { raw->SetState(ServiceState::kStopping, shutdown.reason()); });
+
+  int rc = kExitFailure;
+  try {
+    rc = run(*ctx);
+  } catch (const std::exception& e) {
+    ctx->SetState(ServiceState::kFailed, std::string("unhandled error: ") + e.what());
+    rc = kExitFailure;
+  } catch (...) {
+    ctx->SetState(ServiceState::kFailed, "unhandled non-standard exception");
+    rc = kExitFailure;
+  }
+  // The OnStop callback may still be about to run on the signal thread; make it a no-op.
+  shutdown.RequestStop("service finished");
+  if (rc != kExitOk && ctx->state() != ServiceState::kFailed) {
+    ctx->SetState(ServiceState::kFailed, "exiting with code " + std::to_string(rc));
+  } else if (ctx->state() != ServiceState::kStopping && ctx->state() != ServiceState::kFailed) {
+    ctx->SetState(ServiceState::kStopping, "finished");
+  }
+  ctx->StopBackground();
+  logger->info("stopped (exit code {})", rc);
+  ctx.reset();
+  return rc;
+}
+
+}  // namespace lvt::runtime

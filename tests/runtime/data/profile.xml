@@ -1,0 +1,2 @@
+<!-- Placeholder file: tests/runtime only check that lab.cyclonedds_profile must exist. -->
+<CycloneDDS/>

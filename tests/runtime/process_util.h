@@ -1,0 +1,320 @@
+// Helpers for tests that run real processes: spawn with captured output, wait with a bound,
+// scrape HTTP on loopback, receive sd_notify datagrams, make a scratch folder.
+#pragma once
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <optional>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace lvt::test {
+
+using Clock = std::chrono::steady_clock;
+
+inline std::filesystem::path BinaryDir() {
+  const char* dir = std::getenv("LVT_BINARY_DIR");
+  return dir ? std::filesystem::path(dir) : std::filesystem::current_path().parent_path();
+}
+
+inline std::filesystem::path SourceDir() {
+  const char* dir = std::getenv("LVT_SOURCE_DIR");
+  return dir ? std::filesystem::path(dir) : std::filesystem::path(".");
+}
+
+// A fresh folder under the build tree, removed with the object.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& name) {
+    std::filesystem::path base = BinaryDir() / "tests" / "scratch";
+    std::filesystem::create_directories(base);
+    std::string pattern = (base / (name + "-XXXXXX")).string();
+    path_ = mkdtemp(pattern.data());
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path Write(const std::string& file, const std::string& text) const {
+    std::ofstream(path_ / file) << text;
+    return path_ / file;
+  }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// An environment value replaced, in the child, by the device:inode of its stderr.
+inline const std::string kStderrJournalStream = "<stderr device:inode>";
+
+// A child process with stdout+stderr captured through a pipe.
+class Child {
+ public:
+  Child(const std::vector<std::string>& argv,
+        const std::map<std::string, std::string>& env = {},
+        const std::vector<std::string>& unset_env = {}) {
+    int fds[2];
+    if (pipe2(fds, O_CLOEXEC) != 0) return;
+    std::vector<char*> args;
+    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(fds[1], STDOUT_FILENO);
+      dup2(fds[1], STDERR_FILENO);
+      for (const auto& [k, v] : env) {
+        if (v == kStderrJournalStream) {
+          // What systemd sets when stderr is connected to the journal: "device:inode".
+          struct stat info {};
+          fstat(STDERR_FILENO, &info);
+          const std::string value = std::to_string(info.st_dev) + ":" + std::to_string(info.st_ino);
+          setenv(k.c_str(), value.c_str(), 1);
+        } else {
+          setenv(k.c_str(), v.c_str(), 1);
+        }
+      }
+      for (const auto& k : unset_env) unsetenv(k.c_str());
+      execv(args[0], args.data());
+      _exit(127);
+    }
+    close(fds[1]);
+    fd_ = fds[0];
+    fcntl(fd_, F_SETFL, O_NONBLOCK);
+  }
+  ~Child() {
+    if (pid_ > 0 && !exited_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (fd_ >= 0) close(fd_);
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+
+  pid_t pid() const { return pid_; }
+  const std::string& output() const { return output_; }
+
+  // Reads what is available within `timeout`; returns false at EOF.
+  bool Pump(std::chrono::milliseconds timeout) {
+    if (fd_ < 0) return false;
+    pollfd p{fd_, POLLIN, 0};
+    if (poll(&p, 1, static_cast<int>(timeout.count())) <= 0) return true;
+    char buffer[4096];
+    for (;;) {
+      const ssize_t n = read(fd_, buffer, sizeof(buffer));
+      if (n > 0) {
+        output_.append(buffer, static_cast<std::size_t>(n));
+        continue;
+      }
+      if (n == 0) {
+        close(fd_);
+        fd_ = -1;
+        return false;
+      }
+      return true;
+    }
+  }
+
+  // Waits until the output matches `pattern` (searched from `from`); returns the match.
+  std::optional<std::smatch> WaitForOutput(const std::regex& pattern,
+                                           std::chrono::milliseconds timeout,
+                                           std::size_t from = 0) {
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      std::smatch match;
+      if (from <= output_.size() &&
+          std::regex_search(output_.cbegin() + static_cast<std::ptrdiff_t>(from),
+                            output_.cend(),
+                            match,
+                            pattern)) {
+        return match;
+      }
+      if (Clock::now() >= deadline) return std::nullopt;
+      if (!Pump(std::chrono::milliseconds(20)) && fd_ < 0) {
+        // EOF: one last search happened above on the full output.
+        std::smatch last;
+        if (from <= output_.size() &&
+            std::regex_search(output_.cbegin() + static_cast<std::ptrdiff_t>(from),
+                              output_.cend(),
+                              last,
+                              pattern)) {
+          return last;
+        }
+        if (exited_ || Clock::now() >= deadline) return std::nullopt;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
+  }
+
+  // The wait status, or nullopt if the child is still running after `timeout`.
+  std::optional<int> Wait(std::chrono::milliseconds timeout) {
+    if (exited_) return status_;
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      int status = 0;
+      const pid_t r = waitpid(pid_, &status, WNOHANG);
+      if (r == pid_) {
+        exited_ = true;
+        status_ = status;
+        while (Pump(std::chrono::milliseconds(50))) {
+        }
+        return status_;
+      }
+      if (Clock::now() >= deadline) return std::nullopt;
+      Pump(std::chrono::milliseconds(10));
+    }
+  }
+
+  void Signal(int signal_number) const { kill(pid_, signal_number); }
+
+ private:
+  pid_t pid_ = -1;
+  int fd_ = -1;
+  std::string output_;
+  bool exited_ = false;
+  int status_ = 0;
+};
+
+inline int ExitCode(int wait_status) {
+  return WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : 128 + WTERMSIG(wait_status);
+}
+
+// HTTP/1.0 GET over a loopback socket; returns the whole response (headers and body).
+inline std::optional<std::string> HttpGet(int port, const std::string& path) {
+  const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return std::nullopt;
+  timeval tv{2, 0};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+  setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof(tv));
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address)) != 0) {
+    close(fd);
+    return std::nullopt;
+  }
+  const std::string request = "GET " + path + " HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n";
+  if (send(fd, request.data(), request.size(), MSG_NOSIGNAL) !=
+      static_cast<ssize_t>(request.size())) {
+    close(fd);
+    return std::nullopt;
+  }
+  std::string response;
+  char buffer[4096];
+  for (;;) {
+    const ssize_t n = recv(fd, buffer, sizeof(buffer), 0);
+    if (n <= 0) break;
+    response.append(buffer, static_cast<std::size_t>(n));
+  }
+  close(fd);
+  return response;
+}
+
+// Value of an unlabelled sample `name` (or `name{labels}` given exactly) in a scrape.
+inline std::optional<double> MetricValue(const std::string& scrape, const std::string& series) {
+  std::size_t pos = 0;
+  while ((pos = scrape.find(series, pos)) != std::string::npos) {
+    const bool line_start = pos == 0 || scrape[pos - 1] == '\n';
+    const std::size_t after = pos + series.size();
+    if (line_start && after < scrape.size() && scrape[after] == ' ') {
+      return std::strtod(scrape.c_str() + after + 1, nullptr);
+    }
+    pos = after;
+  }
+  return std::nullopt;
+}
+
+// A datagram socket standing in for systemd's NOTIFY_SOCKET.
+class NotifySocket {
+ public:
+  explicit NotifySocket(const std::filesystem::path& path) : path_(path) {
+    fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    sockaddr_un address{};
+    address.sun_family = AF_UNIX;
+    std::snprintf(address.sun_path, sizeof(address.sun_path), "%s", path.c_str());
+    bound_ = bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof(address)) == 0;
+  }
+  ~NotifySocket() {
+    close(fd_);
+    unlink(path_.c_str());
+  }
+  bool bound() const { return bound_; }
+  const std::filesystem::path& path() const { return path_; }
+
+  // Collects datagrams until one contains `needle` or `timeout` passes.
+  bool WaitFor(const std::string& needle, std::chrono::milliseconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      for (const std::string& m : messages_) {
+        if (m.find(needle) != std::string::npos) return true;
+      }
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      if (left.count() <= 0) return false;
+      pollfd p{fd_, POLLIN, 0};
+      if (poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
+      char buffer[4096];
+      const ssize_t n = recv(fd_, buffer, sizeof(buffer), 0);
+      if (n > 0) {
+        messages_.emplace_back(buffer, static_cast<std::size_t>(n));
+        arrivals_.push_back(Clock::now());
+      }
+    }
+  }
+  const std::vector<std::string>& messages() const { return messages_; }
+  const std::vector<Clock::time_point>& arrivals() const { return arrivals_; }
+
+ private:
+  std::vector<Clock::time_point> arrivals_;
+  std::filesystem::path path_;
+  int fd_ = -1;
+  bool bound_ = false;
+  std::vector<std::string> messages_;
+};
+
+// True when /proc/<pid> exists and is not a zombie.
+inline bool ProcessAlive(pid_t pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  if (!stat) return false;
+  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  const std::size_t close_paren = text.rfind(')');
+  return close_paren != std::string::npos && close_paren + 2 < text.size() &&
+         text[close_paren + 2] != 'Z' && text[close_paren + 2] != 'X';
+}
+
+// Pids of every process whose command line contains `needle` (e.g. a scratch config path).
+inline std::vector<pid_t> ProcessesMentioning(const std::string& needle) {
+  std::vector<pid_t> pids;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream cmdline(entry.path() / "cmdline");
+    std::string text((std::istreambuf_iterator<char>(cmdline)), std::istreambuf_iterator<char>());
+    if (text.find(needle) != std::string::npos) {
+      const pid_t pid = static_cast<pid_t>(std::stoi(name));
+      if (pid != getpid() && ProcessAlive(pid)) pids.push_back(pid);
+    }
+  }
+  return pids;
+}
+
+}  // namespace lvt::test
