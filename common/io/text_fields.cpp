@@ -1,0 +1,84 @@
+#include "io/text_fields.h"
+
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+namespace lvt::io {
+
+bool ParseInt(std::string_view text, std::int64_t& value) {
+  if (text.empty()) return false;
+  const char* first = text.data();
+  // from_chars does not accept a leading '+'; the writer never emits one, but people do.
+  if (*first == '+') ++first;
+  const auto [ptr, ec] = std::from_chars(first, text.data() + text.size(), value);
+  return ec == std::errc() && ptr == text.data() + text.size();
+}
+
+bool ParseDouble(std::string_view text, double& value) {
+  if (text.empty()) return false;
+  const char* first = text.data();
+  if (*first == '+') ++first;
+  const auto [ptr, ec] =
+      std::from_chars(first, text.data() + text.size(), value, std::chars_format::general);
+  return ec == std::errc() && ptr == text.data() + text.size() && std::isfinite(value);
+}
+
+void AppendDouble(std::string& out, double value) {
+  std::array<char, 32> buffer{};
+  const auto [ptr, ec] = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
+  // 32 characters hold any double in shortest form; failure would be a library bug.
+  if (ec != std::errc()) {
+    out += "nan";
+    return;
+  }
+  out.append(buffer.data(), ptr);
+}
+
+FieldReader::FieldReader(std::string_view line, int expected_count) : expected_(expected_count) {
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    const std::size_t end = comma == std::string_view::npos ? line.size() : comma;
+    fields_.push_back(line.substr(start, end - start));
+    columns_.push_back(static_cast<int>(start) + 1);
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+}
+
+std::string FieldReader::CountMessage() const {
+  return "expected " + std::to_string(expected_) + " comma-separated fields, found " +
+         std::to_string(fields_.size());
+}
+
+IoStatus ReadWholeFile(const std::filesystem::path& path, std::string& text) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return IoStatus::Error(path.string(), 0, 0, "cannot open for reading");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) return IoStatus::Error(path.string(), 0, 0, "read error");
+  text = buffer.str();
+  return IoStatus::Ok();
+}
+
+IoStatus WriteWholeFile(const std::filesystem::path& path, const std::string& text) {
+  std::filesystem::path temporary = path;
+  temporary += ".tmp";
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (!out) return IoStatus::Error(temporary.string(), 0, 0, "cannot open for writing");
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.flush();
+    if (!out) return IoStatus::Error(temporary.string(), 0, 0, "write error");
+  }
+  std::error_code ec;
+  std::filesystem::rename(temporary, path, ec);
+  if (ec) return IoStatus::Error(path.string(), 0, 0, "cannot rename into place: " + ec.message());
+  return IoStatus::Ok();
+}
+
+}  // namespace lvt::io

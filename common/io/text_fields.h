@@ -1,0 +1,45 @@
+// Small text helpers shared by the io readers and writers (not part of the public API).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "io/calibration_data.h"
+
+namespace lvt::io {
+
+// Whole-string integer and finite-double parsing: trailing characters, empty text, inf and
+// nan are refused, so a truncated or merged field is an error rather than a wrong number.
+bool ParseInt(std::string_view text, std::int64_t& value);
+bool ParseDouble(std::string_view text, double& value);
+
+// Shortest text that reads back as exactly the same double (std::to_chars), so output is
+// byte-for-byte repeatable and lossless.
+void AppendDouble(std::string& out, double value);
+
+// One CSV row split on ','; fields are not quoted (the format has no text with commas).
+class FieldReader {
+ public:
+  FieldReader(std::string_view line, int expected_count);
+  bool count_ok() const { return static_cast<int>(fields_.size()) == expected_; }
+  std::string CountMessage() const;
+  std::string_view Text(int index) const { return fields_[static_cast<std::size_t>(index)]; }
+  // 1-based column of the first character of field `index`.
+  int Column(int index) const { return columns_[static_cast<std::size_t>(index)]; }
+  bool Int(int index, std::int64_t& value) const { return ParseInt(Text(index), value); }
+  bool Double(int index, double& value) const { return ParseDouble(Text(index), value); }
+
+ private:
+  std::vector<std::string_view> fields_;
+  std::vector<int> columns_;
+  int expected_;
+};
+
+IoStatus ReadWholeFile(const std::filesystem::path& path, std::string& text);
+// Writes to a temporary beside the target and renames, so a reader never sees half a file.
+IoStatus WriteWholeFile(const std::filesystem::path& path, const std::string& text);
+
+}  // namespace lvt::io

@@ -1,0 +1,210 @@
+// The virtual lab's physical truth: what the [sim] table of a lab config says was built
+// (docs/virtual-lab.md lists every parameter, its default and the thesis source).
+//
+// Nothing here is read by the software under test; only the virtual lab and tests that
+// compare a result with the truth use it.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace lvt::sim {
+
+// SELSPOT-II class camera, thesis 3.2, 3.3.1, 4.2.1 and 6.1.1.
+struct CameraSpec {
+  // 30 degree field of view over 4096 SU (6.1.1): d = 2048 / tan(15 deg).
+  double principal_distance_su = 7643.2;
+  Eigen::Vector2d principal_point_su = {2048.0, 2048.0};
+  // Smooth anisotropic distortion (figures 4.2-4.7): coefficients of our own field, in SU at
+  // the field edge (see SelspotSensor::Distortion). Defaults give ~1-2 SU near the centre and
+  // ~10 SU at the edges.
+  double distortion_radial_su = 6.0;      // k r^3 barrel/pincushion of the lens
+  double distortion_anisotropy_su = 3.0;  // lateral-effect photodiode "pillow": u t^2, v s^2
+  double distortion_tangential_su = 1.5;  // decentring
+  double distortion_ripple_su = 1.2;      // low-order waves of the detector's linearity
+  double distortion_phase_rad = 0.7;      // makes each camera's field its own
+  // Intensity-dependent bias (3.3.1): shift of the mean at the lowest intensity, near the
+  // centre and at the edge; zero at full scale, growing linearly as intensity falls.
+  double intensity_bias_centre_su = 1.5;
+  double intensity_bias_edge_su = 10.0;
+  // Saturation: above full scale the centroid is pulled towards the centre by this many SU
+  // per full scale of excess (capped at 3 full scales).
+  double saturation_bias_su = 2.0;
+  // Intensity: 15 (4-bit full scale) for a straight-on marker of power 1 at this range;
+  // inverse square in range, cos^n in emission angle (3.2, figure 3.3).
+  double full_scale_range_m = 3.5;
+  double emission_exponent = 2.0;
+  double detection_threshold = 1.0;  // continuous intensity below which nothing is detected
+  // Noise (figure 3.2): std = noise_at_full_scale_su * (15 / intensity)^noise_exponent, so
+  // ~0.8 SU at 15 and ~5 SU at 1; per-axis factors (camera 2's v was worse).
+  double noise_at_full_scale_su = 0.8;
+  double noise_exponent = 0.68;
+  Eigen::Vector2d noise_axis_factor = {1.0, 1.0};
+  double mirror_reflectance = 0.95;  // gold-coated mirror, 6.1.2
+};
+
+// Dynaserv DM1015B direct drive with its velocity loop (6.1.1, figure 6.2).
+struct ServoSpec {
+  double inertia_kg_m2 = 0.0179;       // 12e-3 rotor + 5.9e-3 mirror and mount
+  double max_torque_nm = 15.0;         // rated continuous torque
+  double max_speed_rad_s = 12.566;     // 2 rev/s
+  double velocity_gain_per_s = 150.0;  // velocity-loop bandwidth G (rad/s per rad/s error)
+  double static_friction_nm = 0.05;    // breakaway torque: why the MCC has a dead band
+  double coulomb_friction_nm = 0.03;   // running friction
+  double initial_angle_rad = 0.0;
+};
+
+// Integral encoder: 655,360 counts/rev, +-30 arcsec accuracy, +-2 arcsec repeatability.
+struct EncoderSpec {
+  std::int64_t counts_per_rev = 655360;
+  double periodic_amplitude_rad = 30.0 / 206264.806;
+  int periodic_cycles_per_rev = 2;
+  double periodic_phase_rad = 0.0;
+  double noise_std_rad = 1.0 / 206264.806;  // +-2 arcsec read as 2 sigma
+};
+
+// One camera/mirror unit as built. The camera looks up (+z) along the mirror axis into a
+// mirror at ~45 deg that turns about a near-vertical axis (5.2.3, figure 5.10).
+struct UnitSpec {
+  int id = 1;
+  std::string camera = "selspot";
+  double frame_rate_hz = 200.0;
+  // Centre of projection of the real camera (global, m).
+  Eigen::Vector3d camera_centre_m = {0.0, 0.0, 0.8};
+  // Azimuth (from global +x, counter-clockwise seen from above) that the virtual camera
+  // looks along at physical mirror angle zero.
+  double look_azimuth_rad = 1.5707963267948966;
+  // As-built rotation of the real camera away from exactly vertical (rotation vector, rad).
+  Eigen::Vector3d camera_misalignment_rad = Eigen::Vector3d::Zero();
+  // Mirror: reflecting surface centre this far above the centre of projection along the
+  // axis; the axis passes axis_offset_m (horizontal, global x,y) from the camera centre and
+  // is tilted by axis_tilt_rad (rotation about global x then y); the mirror normal makes
+  // gamma with the plane perpendicular to the axis (45 deg by design); the reflecting
+  // surface sits mirror_offset_m from the axis along its normal (mirror centre offset).
+  double mirror_height_m = 0.085;
+  Eigen::Vector2d axis_offset_m = Eigen::Vector2d::Zero();
+  Eigen::Vector2d axis_tilt_rad = Eigen::Vector2d::Zero();
+  double gamma_rad = 0.7853981633974483;
+  double mirror_offset_m = 0.0;
+  double mirror_radius_m = 0.0762;  // 15.24 cm circular optical flat, 6.1.2
+  CameraSpec camera_model;
+  ServoSpec servo;
+  EncoderSpec encoder;
+};
+
+// A flat specular surface that makes marker reflections (3.2, figure 3.5).
+struct ReflectorSpec {
+  std::string name = "panel";
+  Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitX();
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();  // in-plane direction of half_height
+  double half_width_m = 0.5;
+  double half_height_m = 0.5;
+  double reflectance = 0.5;
+};
+
+// Floor: z = height(x, y), a few mm of smooth unevenness (figure 6.5), optionally specular.
+struct FloorSpec {
+  double height_amplitude_m = 0.003;
+  double height_wavelength_m = 3.0;
+  double reflectance = 0.04;  // specular linoleum at grazing incidence
+  Eigen::Vector2d min_m = {-3.0, -4.0};
+  Eigen::Vector2d max_m = {10.3, 7.0};
+};
+
+// Calibration structure (tables 4.1, 4.2) on its rotary table (36000 steps/rev).
+struct StructureSpec {
+  // "table-4.2": as built = the directly measured positions of table 4.2;
+  // "nominal": as built = nominal; "random": nominal + N(0, random_error_std_m) per axis.
+  std::string as_built = "table-4.2";
+  double random_error_std_m = 0.0025;
+  double led_standoff_m = 0.001;    // emission centre above the LED surface, 3.3.2
+  double post_top_height_m = 1.0;   // above the floor at the placement
+  double level_error_rad = 0.0015;  // table axis tilt after levelling with a bubble
+  std::int64_t table_steps_per_rev = 36000;
+  double led_power = 1.0;
+};
+
+// X-Y plotter for the internal calibration (4.2.1).
+struct PlotterSpec {
+  std::vector<double> distances_m = {1.5, 2.5};
+  int grid_nodes = 51;
+  double coverage = 0.96;  // fraction of the field of view the grid spans
+  // The plotter LED is driven so a straight-on view at the nominal distance reads this
+  // continuous intensity (the SELSPOT-II LED intensity servo of 1.3 did the same job).
+  double led_level = 12.0;
+  double misalignment_rad = 0.004;  // bed not exactly perpendicular to z_c
+  Eigen::Vector2d centre_offset_m = {0.003, -0.002};
+  double position_error_std_m = 0.00005;  // re-conditioned Gerber plotter, 4.2.1
+};
+
+struct PlacementSpec {
+  Eigen::Vector2d position_m = Eigen::Vector2d::Zero();  // floor x, y of the table axis
+  double yaw_rad = 0.0;  // structure marker normal azimuth at table step 0
+};
+
+// The calibration protocol `lvt sim calibration-data` follows (6.2.2).
+struct CalibrationRunSpec {
+  int frames_per_observation = 100;
+  std::vector<PlacementSpec> placements;
+  std::vector<std::int64_t> table_steps = {-3000, 0, 3000};
+  std::vector<double> mirror_offsets_rad = {-0.0873, 0.0, 0.0873};
+  // A light-absorbing mat over the floor during the run (3.2: "applying a light absorptive
+  // material to the surface"), so floor reflections do not bias the averaged points.
+  bool floor_covered = true;
+};
+
+// A moving or static subject (chapter 6 uses cases).
+struct SubjectSpec {
+  // "walker", "runner", "sprinter", "blind-walk", "static-structure" or "none".
+  std::string scenario = "walker";
+  double speed_m_s = 0.0;  // 0: the scenario's default (1.4, 4, 10, 0.8)
+  Eigen::Vector2d start_m = {-0.5, 1.5};
+  double heading_rad = 0.0;
+  double path_length_m = 8.3;               // 7.3 m area plus run-in and run-out
+  Eigen::Vector2d area_min_m = {0.0, 0.0};  // blind-mobility random walk area
+  Eigen::Vector2d area_max_m = {7.3, 3.0};
+  double static_dwell_s = 2.0;  // static-structure: time at each of the 42 positions
+};
+
+// A rigid body of the lab config's [[body]] list, as the virtual lab attaches markers.
+struct BodyMarkers {
+  std::string name;
+  std::vector<int> marker_ids;
+  std::vector<Eigen::Vector3d> markers_m;  // body frame
+};
+
+struct LabSpec {
+  std::string lab_name = "virtual-lab";
+  std::uint64_t seed = 1;
+  double pulse_period_s = 100e-6;  // SELSPOT LED pulse spacing, ~100 us
+  double physics_step_s = 100e-6;  // servo integration step
+  std::vector<UnitSpec> units;
+  std::vector<ReflectorSpec> reflectors;
+  // Low light baffles between units and subject (figure 3.5): rectangles that block light
+  // (same geometry fields as a reflector; reflectance unused).
+  std::vector<ReflectorSpec> baffles;
+  FloorSpec floor;
+  StructureSpec structure;
+  PlotterSpec plotter;
+  CalibrationRunSpec calibration;
+  SubjectSpec subject;
+  std::vector<BodyMarkers> bodies;
+  // The 42 static positions of figure 6.4 (floor x, y).
+  std::vector<Eigen::Vector2d> static_positions_m;
+};
+
+struct LabSpecResult {
+  LabSpec spec;
+  bool ok = false;
+  std::string error;  // names the key, e.g. "sim.unit[2].gamma_deg: expected a number"
+  bool usable() const { return ok; }
+};
+
+// The 42 floor positions of figure 6.4: a 7 x 6 grid over the 7.3 m x 3 m area.
+std::vector<Eigen::Vector2d> DefaultStaticPositions(const Eigen::Vector2d& area_min_m,
+                                                    const Eigen::Vector2d& area_max_m);
+
+}  // namespace lvt::sim

@@ -1,0 +1,212 @@
+// `lvt sim calibration-data --lab LAB.toml --out FILE`: runs the calibration protocol in the
+// virtual lab (plotter grid of 4.2.1; structure placements x table angles x mirror angles of
+// 6.2.2, averaged frames) and writes the observations in the calibration-data format
+// (docs/calibration-data.md), with the truth beside them in FILE.truth.json.
+#include <toml++/toml.h>
+
+#include <cmath>
+#include <functional>
+#include <iostream>
+#include <memory>
+#include <numbers>
+#include <optional>
+#include <string>
+
+#include "command_registry.h"
+#include "io/calibration_data.h"
+#include "io/calibration_truth.h"
+#include "sim/calibration_run.h"
+#include "sim/lab.h"
+#include "sim/scene.h"
+#include "sim/spec_toml.h"
+
+#ifndef LVT_VERSION
+#define LVT_VERSION "0.1.0"
+#endif
+
+namespace {
+
+using lvt::sim::Lab;
+
+lvt::io::CalibrationData ToObservations(const lvt::sim::LabSpec& spec,
+                                        const lvt::sim::CalibrationRun& run) {
+  lvt::io::CalibrationData data;
+  data.metadata.lab_name = spec.lab_name;
+  data.metadata.generator = std::string("lvt sim calibration-data ") + LVT_VERSION;
+  data.metadata.seed = spec.seed;
+  data.metadata.table_steps_per_rev = spec.structure.table_steps_per_rev;
+  data.metadata.frames_per_observation = run.frames_per_observation;
+  data.metadata.structure_reference = "thesis table 4.2 nominal";
+  data.metadata.extra["plotter_grid_nodes"] = std::to_string(spec.plotter.grid_nodes);
+  for (const lvt::sim::UnitSpec& u : spec.units) {
+    data.units.push_back({u.id, u.camera, u.encoder.counts_per_rev, u.frame_rate_hz});
+  }
+  const auto nominal = lvt::sim::NominalStructureMarkers();
+  for (std::size_t i = 0; i < nominal.size(); ++i) {
+    data.structure.push_back({static_cast<int>(i) + 1, nominal[i]});
+  }
+  for (const lvt::sim::PlotterRecord& r : run.plotter) {
+    lvt::io::PlotterObservation row;
+    row.unit_id = r.unit_id;
+    row.distance_index = r.distance_index;
+    row.nominal_distance_m = r.nominal_distance_m;
+    row.node_i = r.node_i;
+    row.node_j = r.node_j;
+    row.target_m = r.target_m;
+    row.image_su = r.image.mean_su;
+    row.image_std_su = r.image.std_su;
+    row.intensity = r.image.intensity;
+    row.sample_count = r.image.samples;
+    data.plotter.push_back(row);
+  }
+  for (const lvt::sim::LvtRecord& r : run.lvt) {
+    lvt::io::LvtObservation row;
+    row.unit_id = r.unit_id;
+    row.placement = r.placement;
+    row.table_step = r.table_step;
+    row.table_angle_rad = 2.0 * std::numbers::pi * static_cast<double>(r.table_step) /
+                          static_cast<double>(spec.structure.table_steps_per_rev);
+    row.encoder_count = r.encoder_count;
+    std::int64_t counts = 655360;
+    for (const lvt::sim::UnitSpec& u : spec.units) {
+      if (u.id == r.unit_id) counts = u.encoder.counts_per_rev;
+    }
+    row.mirror_angle_rad =
+        2.0 * std::numbers::pi * static_cast<double>(r.encoder_count) / static_cast<double>(counts);
+    row.marker_id = r.marker_index;
+    row.image_su = r.image.mean_su;
+    row.image_std_su = r.image.std_su;
+    row.intensity = r.image.intensity;
+    row.sample_count = r.image.samples;
+    data.lvt.push_back(row);
+  }
+  return data;
+}
+
+lvt::io::CalibrationTruth ToTruth(const Lab& lab, const lvt::sim::CalibrationRun& run) {
+  const lvt::sim::LabSpec& spec = lab.spec();
+  lvt::io::CalibrationTruth truth;
+  truth.lab_name = spec.lab_name;
+  truth.seed = spec.seed;
+  for (int id : lab.unit_ids()) {
+    const lvt::sim::MirrorUnit& unit = lab.unit(id);
+    lvt::io::UnitTruth u;
+    u.unit_id = id;
+    u.camera_from_global = unit.camera_from_global();
+    u.camera_centre_m = unit.camera_centre_m();
+    u.principal_distance_su = unit.sensor().spec().principal_distance_su;
+    u.principal_point_su = unit.sensor().spec().principal_point_su;
+    u.axis_point_m = unit.axis_point_m();
+    u.axis_direction = unit.axis_direction();
+    const lvt::sim::Plane plane = unit.MirrorPlaneAt(0.0);
+    u.mirror_point_m = plane.point_m;
+    u.mirror_normal = plane.normal;
+    const lvt::sim::ThesisUnitParameters p = lab.TrueThesisParameters(id);
+    u.M_cm = p.M_cm;
+    u.x_cm = p.x_cm;
+    u.M_om = p.M_om;
+    u.x_om = p.x_om;
+    u.gamma_rad = p.gamma_rad;
+    const lvt::sim::EncoderSpec& e = unit.spec().encoder;
+    u.encoder_periodic_amplitude_rad = e.periodic_amplitude_rad;
+    u.encoder_periodic_cycles_per_rev = e.periodic_cycles_per_rev;
+    u.encoder_periodic_phase_rad = e.periodic_phase_rad;
+    u.encoder_noise_std_rad = e.noise_std_rad;
+    for (std::size_t d = 0; d < spec.plotter.distances_m.size(); ++d) {
+      u.camera_from_plotter_rotation.push_back(lab.PlotterRotation(id, static_cast<int>(d)));
+      u.camera_from_plotter_translation_m.push_back(
+          lab.PlotterTranslation(id, static_cast<int>(d)));
+    }
+    const int n = 51;
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector2d ideal(4095.0 * i / (n - 1), 4095.0 * j / (n - 1));
+        u.distortion.push_back({ideal, unit.sensor().Distortion(ideal)});
+      }
+    }
+    truth.units.push_back(u);
+  }
+  const auto& centres = lab.structure().emission_centres();
+  for (std::size_t i = 0; i < centres.size(); ++i) {
+    truth.structure_true.push_back({static_cast<int>(i) + 1, centres[i]});
+  }
+  for (const lvt::sim::PlacementRecord& p : run.placements) {
+    truth.placements.push_back({p.placement,
+                                p.global_from_structure_rotation,
+                                p.global_from_structure_translation_m,
+                                p.table_axis_direction});
+  }
+  return truth;
+}
+
+std::function<int()> SetupSim(CLI::App& app) {
+  app.description("the virtual lab, offline (no DDS)");
+  app.require_subcommand(1);
+  CLI::App* data = app.add_subcommand(
+      "calibration-data",
+      "write the observations a calibration run would collect, and the truth beside them");
+  struct Options {
+    std::string lab;
+    std::string out;
+    std::string truth;
+    std::optional<std::uint64_t> seed;
+    std::optional<int> frames;
+    bool no_plotter = false;
+    bool no_lvt = false;
+  };
+  auto options = std::make_shared<Options>();
+  data->add_option("--lab", options->lab, "lab config (TOML), e.g. deploy/labs/virtual-lab-2.toml")
+      ->required()
+      ->check(CLI::ExistingFile);
+  data->add_option("--out", options->out, "calibration-data file to write")->required();
+  data->add_option("--truth", options->truth, "truth file (default: OUT.truth.json)");
+  data->add_option("--seed", options->seed, "override [sim].seed");
+  data->add_option("--frames", options->frames, "override frames averaged per observation")
+      ->check(CLI::Range(1, 100000));
+  data->add_flag("--no-plotter", options->no_plotter, "skip the internal (plotter) run");
+  data->add_flag("--no-lvt", options->no_lvt, "skip the LVT (structure) run");
+  return [options, data]() -> int {
+    if (!data->parsed()) return 1;
+    toml::table root;
+    try {
+      root = toml::parse_file(options->lab);
+    } catch (const toml::parse_error& e) {
+      std::cerr << "lvt sim: " << options->lab << ":" << e.source().begin.line << ":"
+                << e.source().begin.column << ": " << e.description() << "\n";
+      return 2;
+    }
+    lvt::sim::LabSpecResult spec = lvt::sim::LabSpecFromToml(root);
+    if (!spec.usable()) {
+      std::cerr << "lvt sim: " << options->lab << ": " << spec.error << "\n";
+      return 2;
+    }
+    if (options->seed) spec.spec.seed = *options->seed;
+    if (options->frames) spec.spec.calibration.frames_per_observation = *options->frames;
+    Lab lab(spec.spec);
+    lvt::sim::CalibrationRunOptions run_options;
+    run_options.plotter = !options->no_plotter;
+    run_options.lvt = !options->no_lvt;
+    const lvt::sim::CalibrationRun run = lvt::sim::RunCalibration(lab, run_options);
+    const lvt::io::IoStatus written =
+        lvt::io::WriteCalibrationData(ToObservations(lab.spec(), run), options->out);
+    if (!written.usable()) {
+      std::cerr << "lvt sim: " << written.ToString() << "\n";
+      return 1;
+    }
+    const std::string truth_path =
+        options->truth.empty() ? options->out + ".truth.json" : options->truth;
+    const lvt::io::IoStatus truth_written =
+        lvt::io::WriteCalibrationTruth(ToTruth(lab, run), truth_path);
+    if (!truth_written.usable()) {
+      std::cerr << "lvt sim: " << truth_written.ToString() << "\n";
+      return 1;
+    }
+    std::cout << "wrote " << options->out << " (" << run.plotter.size() << " plotter rows, "
+              << run.lvt.size() << " lvt rows) and " << truth_path << "\n";
+    return 0;
+  };
+}
+
+}  // namespace
+
+LVT_REGISTER_COMMAND(sim, SetupSim);

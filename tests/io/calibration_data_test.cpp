@@ -1,0 +1,253 @@
+#include "io/calibration_data.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <random>
+#include <string>
+
+#include "io/calibration_truth.h"
+
+namespace lvt::io {
+namespace {
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+// A random but valid data set: values drawn over wide ranges, including awkward doubles.
+CalibrationData RandomData(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> any(-1e4, 1e4);
+  std::uniform_real_distribution<double> su(0.0, 4095.0);
+  std::uniform_real_distribution<double> positive(0.0, 30.0);
+  std::uniform_real_distribution<double> intensity(0.0, 15.0);
+  std::uniform_int_distribution<int> count(1, 300);
+  CalibrationData data;
+  data.metadata.lab_name = "lab-" + std::to_string(rng() % 1000);
+  data.metadata.generator = "test generator, with a comma";
+  data.metadata.seed = rng();
+  data.metadata.table_steps_per_rev = 36000;
+  data.metadata.frames_per_observation = count(rng);
+  data.metadata.structure_reference = "thesis table 4.2 nominal";
+  data.metadata.extra["plotter_grid_nodes"] = "51";
+  const int units = 1 + static_cast<int>(rng() % 4);
+  for (int u = 1; u <= units; ++u) {
+    data.units.push_back({u, "selspot-" + std::to_string(u), 655360, 200.0});
+  }
+  for (int m = 1; m <= 16; ++m) {
+    data.structure.push_back({m, Eigen::Vector3d(any(rng), any(rng), any(rng)) * 1e-4});
+  }
+  for (int k = 0; k < 50; ++k) {
+    PlotterObservation row;
+    row.unit_id = 1 + static_cast<int>(rng() % static_cast<unsigned>(units));
+    row.distance_index = static_cast<int>(rng() % 2);
+    row.nominal_distance_m = 1.0 + positive(rng);
+    row.node_i = static_cast<int>(rng() % 51);
+    row.node_j = static_cast<int>(rng() % 51);
+    row.target_m = {any(rng) * 1e-4, any(rng) * 1e-4};
+    row.image_su = {su(rng), su(rng)};
+    row.image_std_su = {positive(rng), positive(rng)};
+    row.intensity = intensity(rng);
+    row.sample_count = count(rng);
+    data.plotter.push_back(row);
+  }
+  for (int k = 0; k < 50; ++k) {
+    LvtObservation row;
+    row.unit_id = 1 + static_cast<int>(rng() % static_cast<unsigned>(units));
+    row.placement = static_cast<int>(rng() % 5);
+    row.table_step = static_cast<std::int64_t>(rng() % 36000) - 18000;
+    row.table_angle_rad = kTwoPi * static_cast<double>(row.table_step) / 36000.0;
+    row.encoder_count = static_cast<std::int64_t>(rng() % 655360) - 327680;
+    row.mirror_angle_rad = kTwoPi * static_cast<double>(row.encoder_count) / 655360.0;
+    row.marker_id = 1 + static_cast<int>(rng() % 16);
+    row.image_su = {su(rng), su(rng)};
+    row.image_std_su = {positive(rng), positive(rng)};
+    row.intensity = intensity(rng);
+    row.sample_count = count(rng);
+    data.lvt.push_back(row);
+  }
+  return data;
+}
+
+void ExpectEqual(const CalibrationData& a, const CalibrationData& b) {
+  EXPECT_EQ(a.metadata.lab_name, b.metadata.lab_name);
+  EXPECT_EQ(a.metadata.generator, b.metadata.generator);
+  EXPECT_EQ(a.metadata.seed, b.metadata.seed);
+  EXPECT_EQ(a.metadata.frames_per_observation, b.metadata.frames_per_observation);
+  EXPECT_EQ(a.metadata.extra, b.metadata.extra);
+  ASSERT_EQ(a.units.size(), b.units.size());
+  ASSERT_EQ(a.structure.size(), b.structure.size());
+  for (std::size_t i = 0; i < a.structure.size(); ++i) {
+    EXPECT_EQ(a.structure[i].position_m, b.structure[i].position_m);  // exact: lossless
+  }
+  ASSERT_EQ(a.plotter.size(), b.plotter.size());
+  for (std::size_t i = 0; i < a.plotter.size(); ++i) {
+    EXPECT_EQ(a.plotter[i].image_su, b.plotter[i].image_su);
+    EXPECT_EQ(a.plotter[i].image_std_su, b.plotter[i].image_std_su);
+    EXPECT_EQ(a.plotter[i].target_m, b.plotter[i].target_m);
+    EXPECT_EQ(a.plotter[i].intensity, b.plotter[i].intensity);
+    EXPECT_EQ(a.plotter[i].node_i, b.plotter[i].node_i);
+    EXPECT_EQ(a.plotter[i].sample_count, b.plotter[i].sample_count);
+  }
+  ASSERT_EQ(a.lvt.size(), b.lvt.size());
+  for (std::size_t i = 0; i < a.lvt.size(); ++i) {
+    EXPECT_EQ(a.lvt[i].encoder_count, b.lvt[i].encoder_count);
+    EXPECT_EQ(a.lvt[i].mirror_angle_rad, b.lvt[i].mirror_angle_rad);
+    EXPECT_EQ(a.lvt[i].table_angle_rad, b.lvt[i].table_angle_rad);
+    EXPECT_EQ(a.lvt[i].image_su, b.lvt[i].image_su);
+    EXPECT_EQ(a.lvt[i].marker_id, b.lvt[i].marker_id);
+  }
+}
+
+TEST(CalibrationData, RoundTripIsExactAndByteStable) {
+  std::mt19937_64 rng(20261213);
+  for (int trial = 0; trial < 200; ++trial) {
+    const CalibrationData data = RandomData(rng);
+    const std::string text = FormatCalibrationData(data);
+    const CalibrationDataResult read = ParseCalibrationData(text, "mem.csv");
+    ASSERT_TRUE(read.usable()) << read.status.ToString();
+    ExpectEqual(data, read.data);
+    EXPECT_EQ(FormatCalibrationData(read.data), text);
+  }
+}
+
+TEST(CalibrationData, FileRoundTrip) {
+  std::mt19937_64 rng(7);
+  const CalibrationData data = RandomData(rng);
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("lvt_io_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto path = dir / "calib.csv";
+  ASSERT_TRUE(WriteCalibrationData(data, path).usable());
+  const CalibrationDataResult read = ReadCalibrationData(path);
+  ASSERT_TRUE(read.usable()) << read.status.ToString();
+  ExpectEqual(data, read.data);
+  const CalibrationDataResult missing = ReadCalibrationData(dir / "absent.csv");
+  EXPECT_FALSE(missing.usable());
+  EXPECT_NE(missing.status.ToString().find("absent.csv"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+// Locates `needle` in `text` as 1-based line and column.
+std::pair<int, int> LineColumnOf(const std::string& text, std::size_t offset) {
+  int line = 1;
+  int column = 1;
+  for (std::size_t i = 0; i < offset; ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return {line, column};
+}
+
+TEST(CalibrationData, ErrorsNameFileLineAndColumn) {
+  std::mt19937_64 rng(11);
+  const CalibrationData data = RandomData(rng);
+  const std::string good = FormatCalibrationData(data);
+  // Corrupt one numeric field of the first [lvt] row; the error must point at it.
+  const std::size_t lvt_header = good.find("unit_id,placement");
+  const std::size_t row = good.find('\n', lvt_header) + 1;
+  std::size_t field = row;
+  for (int k = 0; k < 7; ++k) field = good.find(',', field) + 1;  // u_su field
+  std::string bad = good;
+  bad.insert(field, "x");
+  const CalibrationDataResult read = ParseCalibrationData(bad, "bad.csv");
+  ASSERT_FALSE(read.usable());
+  const auto [line, column] = LineColumnOf(bad, field);
+  EXPECT_EQ(read.status.file, "bad.csv");
+  EXPECT_EQ(read.status.line, line);
+  EXPECT_EQ(read.status.column, column);
+  EXPECT_NE(read.status.ToString().find("bad.csv:" + std::to_string(line) + ":"),
+            std::string::npos);
+  EXPECT_TRUE(read.data.lvt.empty());  // nothing half-read is handed out
+}
+
+TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
+  std::mt19937_64 rng(13);
+  const std::string good = FormatCalibrationData(RandomData(rng));
+  // Structural errors.
+  EXPECT_FALSE(ParseCalibrationData("", "e").usable());
+  EXPECT_FALSE(ParseCalibrationData("[units]\n", "e").usable());
+  std::string wrong_header = good;
+  wrong_header.replace(wrong_header.find("u_std_su"), 8, "u_sd_su");
+  EXPECT_FALSE(ParseCalibrationData(wrong_header, "e").usable());
+  std::string bad_version = good;
+  bad_version.replace(bad_version.find("format_version,1"), 16, "format_version,2");
+  const CalibrationDataResult v = ParseCalibrationData(bad_version, "e");
+  ASSERT_FALSE(v.usable());
+  EXPECT_NE(v.status.message.find("format_version"), std::string::npos);
+  std::string undeclared_unit = good;
+  undeclared_unit += "9,0,0,0,0,0,1,1,1,1,1,1,1\n";
+  EXPECT_FALSE(ParseCalibrationData(undeclared_unit, "e").usable());
+  std::string bad_angle = good;
+  bad_angle += "1,0,100,0.5,0,0,1,1,1,1,1,1,1\n";  // table angle disagrees with its step
+  EXPECT_FALSE(ParseCalibrationData(bad_angle, "e").usable());
+  std::string nan_field = good;
+  nan_field += "1,0,0,0,0,0,1,nan,1,1,1,1,1\n";
+  EXPECT_FALSE(ParseCalibrationData(nan_field, "e").usable());
+  // Random byte damage: never a crash, and either a clean error or a valid read.
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::string damaged = good;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t at = rng() % damaged.size();
+      switch (rng() % 3) {
+        case 0:
+          damaged[at] = static_cast<char>(rng() % 128);
+          break;
+        case 1:
+          damaged.erase(at, 1 + rng() % 8);
+          break;
+        default:
+          damaged.insert(at, 1, ",\n[#-.e9"[rng() % 7]);
+          break;
+      }
+    }
+    const CalibrationDataResult read = ParseCalibrationData(damaged, "fuzz");
+    if (!read.usable()) {
+      EXPECT_FALSE(read.status.message.empty());
+    }
+  }
+}
+
+TEST(CalibrationTruth, RoundTrip) {
+  CalibrationTruth truth;
+  truth.lab_name = "virtual-lab-2";
+  truth.seed = 42;
+  UnitTruth unit;
+  unit.unit_id = 1;
+  unit.camera_from_global << 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9;
+  unit.camera_centre_m = {1.0 / 3.0, 2.0, 3.0};
+  unit.principal_distance_su = 7643.1;
+  unit.gamma_rad = std::numbers::pi / 4.0;
+  unit.encoder_periodic_cycles_per_rev = 2;
+  unit.camera_from_plotter_rotation.push_back(Eigen::Matrix3d::Identity());
+  unit.camera_from_plotter_translation_m.push_back({0.0, 0.0, 1.5});
+  unit.distortion.push_back({{100.0, 200.0}, {1.5, -2.5}});
+  truth.units.push_back(unit);
+  truth.structure_true.push_back({1, {0.1, 0.2, -0.1025}});
+  truth.placements.push_back({0, Eigen::Matrix3d::Identity(), {3.0, 1.0, 0.9}, {0, 0, 1}});
+  const std::string text = FormatCalibrationTruth(truth);
+  const CalibrationTruthResult read = ParseCalibrationTruth(text, "t.json");
+  ASSERT_TRUE(read.usable()) << read.status.ToString();
+  EXPECT_EQ(read.truth.units.at(0).camera_from_global, unit.camera_from_global);
+  EXPECT_EQ(read.truth.units.at(0).camera_centre_m, unit.camera_centre_m);
+  EXPECT_EQ(read.truth.units.at(0).distortion.at(0).distortion_su.y(), -2.5);
+  EXPECT_EQ(read.truth.placements.at(0).global_from_structure_translation_m.z(), 0.9);
+  EXPECT_EQ(FormatCalibrationTruth(read.truth), text);
+  const CalibrationTruthResult bad = ParseCalibrationTruth("{\n \"format\": }", "t.json");
+  ASSERT_FALSE(bad.usable());
+  EXPECT_EQ(bad.status.line, 2);
+  std::string missing = text;
+  missing.replace(missing.find("\"gamma_rad\""), 11, "\"gamma_deg\"");
+  const CalibrationTruthResult m = ParseCalibrationTruth(missing, "t.json");
+  ASSERT_FALSE(m.usable());
+  EXPECT_NE(m.status.message.find("gamma_rad"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace lvt::io

@@ -1,0 +1,215 @@
+// lvt-labsim's core on DDS (domain 50, loopback profile): hardware topics at their rates, the
+// servo obeying ServoCommand, the rig obeying RigCommand, and GroundTruth consistent with
+// CameraRaw (true markers projected through the true virtual cameras land on the raw points
+// within distortion + bias + noise).
+#include "labsim.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <numbers>
+
+#include "dds/entities.h"
+#include "dds/sample_util.h"
+#include "dds/topics.h"
+#include "sim/calibration_run.h"
+#include "test_lab_spec.h"
+
+namespace lvt::labsim {
+namespace {
+
+constexpr int kDomain = 50;
+using namespace std::chrono_literals;
+
+TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
+  dds::Participant participant(kDomain);
+  sim::LabSpec spec = sim::testing::DefaultLab2();
+  LabSim labsim(participant, spec, {});
+  dds::Topic<lvt_CameraRaw> camera_topic(participant);
+  dds::Topic<lvt_EncoderSample> encoder_topic(participant);
+  dds::Topic<lvt_GroundTruth> truth_topic(participant);
+  dds::Topic<lvt_ServoCommand> servo_topic(participant);
+  dds::Topic<lvt_RigCommand> rig_topic(participant);
+  dds::Topic<lvt_RigState> rig_state_topic(participant);
+  dds::QosOptions deep;
+  deep.history_depth = 4000;
+  dds::Reader<lvt_CameraRaw> camera_reader(participant, camera_topic, deep);
+  dds::Reader<lvt_EncoderSample> encoder_reader(participant, encoder_topic, deep);
+  dds::Reader<lvt_GroundTruth> truth_reader(participant, truth_topic, deep);
+  dds::Reader<lvt_RigState> rig_state_reader(participant, rig_state_topic);
+  dds::Writer<lvt_ServoCommand> servo_writer(participant, servo_topic);
+  dds::Writer<lvt_RigCommand> rig_writer(participant, rig_topic);
+  ASSERT_TRUE(camera_reader.WaitForWriters(1, 5s).ok());
+  ASSERT_TRUE(truth_reader.WaitForWriters(1, 5s).ok());
+  ASSERT_TRUE(servo_writer.WaitForReaders(1, 5s).ok());
+
+  // Turn unit 1's mirror at 0.2 rad/s within 25 rad/s^2.
+  lvt_ServoCommand command{};
+  command.unit_id = 1;
+  command.mode = lvt_SERVO_VELOCITY;
+  command.velocity_rad_s = 0.2;
+  command.max_accel_rad_s2 = 25.0;
+  ASSERT_TRUE(servo_writer.Write(command).ok());
+  ASSERT_TRUE(servo_writer.WaitForAcks(5s).ok());
+
+  std::map<int, int> frames, encoder;
+  std::map<std::pair<int, std::int64_t>, std::map<int, lvt_RawMarker>> raw_points;
+  std::map<std::int64_t, lvt_TruthMirror> unit1_truth;
+  int truths = 0;
+  int compared = 0;
+  double worst = 0.0;
+  for (int step = 0; step < 100; ++step) {  // 0.5 s of sim time in 5 ms steps
+    labsim.AdvanceTo((step + 1) * 5000000LL);
+    for (const auto& s : encoder_reader.Take(4000)) {
+      if (s.valid()) ++encoder[s.data.unit_id];
+    }
+    std::map<std::int64_t, std::map<int, Eigen::Vector3d>> truth_at;
+    for (const auto& s : truth_reader.Take(4000)) {
+      if (!s.valid()) continue;
+      ++truths;
+      for (const auto& m : dds::ViewSequence(s.data.markers)) {
+        truth_at[s.data.t_ns][m.marker_id] = {m.position_m[0], m.position_m[1], m.position_m[2]};
+      }
+      for (const auto& m : dds::ViewSequence(s.data.mirrors)) {
+        if (m.unit_id == 1) unit1_truth[s.data.t_ns] = m;
+      }
+    }
+    for (const auto& s : camera_reader.Take(4000)) {
+      if (!s.valid()) continue;
+      ++frames[s.data.unit_id];
+      for (const auto& m : dds::ViewSequence(s.data.markers)) {
+        if (m.detected) raw_points[{m.marker_id, m.t_sample_ns}][s.data.unit_id] = m;
+      }
+      const sim::SelspotSensor& sensor = labsim.lab().unit(s.data.unit_id).sensor();
+      for (const auto& m : dds::ViewSequence(s.data.markers)) {
+        if (!m.detected) continue;
+        // Truth at the marker's own pulse time, through the true virtual camera then.
+        const sim::GroundTruth truth = labsim.lab().Truth(m.t_sample_ns);
+        const double angle = labsim.lab().TrueMirrorAngle(s.data.unit_id, m.t_sample_ns);
+        const sim::VirtualCameraTruth v = labsim.lab().TrueVirtualCamera(s.data.unit_id, angle);
+        for (const sim::MarkerTruth& t : truth.markers) {
+          if (t.marker_id != m.marker_id) continue;
+          const Eigen::Vector2d ideal = sensor.IdealImage(v.M * (t.position_m - v.x_oc));
+          const double error = (Eigen::Vector2d(m.u_su, m.v_su) - ideal).norm();
+          worst = std::max(worst, error);
+          ++compared;
+        }
+      }
+    }
+  }
+  EXPECT_NEAR(frames[1], 100, 2);
+  EXPECT_NEAR(frames[2], 100, 2);
+  EXPECT_GE(encoder[1], 495);  // >= 1 kHz
+  EXPECT_GE(encoder[2], 495);
+  EXPECT_NEAR(truths, 100, 2);
+  ASSERT_FALSE(unit1_truth.empty());
+  // The mirror obeyed: ~0.2 rad/s for ~0.5 s.
+  EXPECT_NEAR(unit1_truth.rbegin()->second.angle_rad, 0.2 * 0.495, 0.01);
+  EXPECT_NEAR(
+      unit1_truth.rbegin()->second.encoder_angle_rad, unit1_truth.rbegin()->second.angle_rad, 2e-4);
+  // Raw points sit on the truth within distortion + bias (<= ~12 + 10 SU) + noise; a floor
+  // reflection could move a point more, so allow the occasional outlier by bounding the
+  // worst generously and counting enough comparisons.
+  EXPECT_GT(compared, 200);
+  EXPECT_LT(worst, 60.0);
+
+  // Phase 2: both drives in position mode aimed at the middle of the walker's pass; collect
+  // the raw points while the walker crosses (sim time 2-3.5 s).
+  raw_points.clear();
+  for (int unit_id : {1, 2}) {
+    lvt_ServoCommand aim{};
+    aim.unit_id = unit_id;
+    aim.mode = lvt_SERVO_POSITION;
+    aim.angle_rad = sim::AimAngle(labsim.lab().unit(unit_id), Eigen::Vector3d(3.0, 1.5, 0.5));
+    aim.max_accel_rad_s2 = 25.0;
+    ASSERT_TRUE(servo_writer.Write(aim).ok());
+  }
+  ASSERT_TRUE(servo_writer.WaitForAcks(5s).ok());
+  while (labsim.now_ns() < 3500000000LL) {
+    labsim.AdvanceTo(labsim.now_ns() + 5000000);
+    const bool collect = labsim.now_ns() > 2000000000LL;
+    for (const auto& s : camera_reader.Take(4000)) {
+      if (!s.valid() || !collect) continue;
+      for (const auto& m : dds::ViewSequence(s.data.markers)) {
+        if (m.detected) raw_points[{m.marker_id, m.t_sample_ns}][s.data.unit_id] = m;
+      }
+    }
+    (void)encoder_reader.Take(4000);
+    (void)truth_reader.Take(4000);
+  }
+  for (int unit_id : {1, 2}) {
+    const double aim = sim::AimAngle(labsim.lab().unit(unit_id), Eigen::Vector3d(3.0, 1.5, 0.5));
+    EXPECT_NEAR(labsim.lab().TrueMirrorAngle(unit_id, labsim.now_ns()), aim, 2e-3);
+  }
+
+  // Triangulate the published raw points of markers both units saw in the same pulse: undo
+  // the true distortion and bias (fixed-point), cast rays from the true virtual cameras at
+  // the true mirror angles, and compare the midpoint with GroundTruth then.
+  std::vector<double> errors_mm;
+  for (const auto& [key, per_unit] : raw_points) {
+    if (per_unit.size() < 2) continue;
+    Eigen::Vector3d origin[2], direction[2];
+    int k = 0;
+    for (const auto& [unit_id, m] : per_unit) {
+      if (k == 2) break;
+      const sim::SelspotSensor& sensor = labsim.lab().unit(unit_id).sensor();
+      const Eigen::Vector2d raw(m.u_su, m.v_su);
+      Eigen::Vector2d ideal = raw;
+      for (int it = 0; it < 8; ++it) {
+        ideal = raw - sensor.Distortion(ideal) - sensor.IntensityBias(ideal, m.intensity + 0.5);
+      }
+      const sim::VirtualCameraTruth v = labsim.lab().TrueVirtualCamera(
+          unit_id, labsim.lab().TrueMirrorAngle(unit_id, key.second));
+      origin[k] = v.x_oc;
+      direction[k] = (v.M.inverse() * sensor.DirectionThrough(ideal)).normalized();
+      ++k;
+    }
+    const Eigen::Vector3d w = origin[0] - origin[1];
+    const double b = direction[0].dot(direction[1]);
+    const double d = direction[0].dot(w);
+    const double e = direction[1].dot(w);
+    const double s0 = (b * e - d) / (1.0 - b * b);
+    const double s1 = (e - b * d) / (1.0 - b * b);
+    const Eigen::Vector3d point =
+        0.5 * (origin[0] + s0 * direction[0] + origin[1] + s1 * direction[1]);
+    for (const sim::MarkerTruth& t : labsim.lab().Truth(key.second).markers) {
+      if (t.marker_id == key.first) errors_mm.push_back(1e3 * (t.position_m - point).norm());
+    }
+  }
+  ASSERT_GT(errors_mm.size(), 50u);
+  std::sort(errors_mm.begin(), errors_mm.end());
+  const double median_mm = errors_mm[errors_mm.size() / 2];
+  std::printf("triangulated %zu raw pairs: median %.2f mm, 90%% %.2f mm\n",
+              errors_mm.size(),
+              median_mm,
+              errors_mm[errors_mm.size() * 9 / 10]);
+  EXPECT_LT(median_mm, 5.0);
+  EXPECT_LT(errors_mm[errors_mm.size() * 9 / 10], 30.0);
+
+  // The rig obeys: place the structure at calibration placement 0, turn the table.
+  lvt_RigCommand place{};
+  place.device = lvt_RIG_STRUCTURE;
+  place.seq = 7;
+  place.placement_index = 0;
+  ASSERT_TRUE(rig_writer.WaitForReaders(1, 5s).ok());
+  ASSERT_TRUE(rig_writer.Write(place).ok());
+  ASSERT_TRUE(rig_writer.WaitForAcks(5s).ok());
+  labsim.AdvanceTo(labsim.now_ns() + 5000000);
+  ASSERT_TRUE(rig_state_reader.WaitForData(5s));
+  bool acknowledged = false;
+  for (const auto& s : rig_state_reader.Take()) {
+    if (s.valid() && s.data.device == lvt_RIG_STRUCTURE && s.data.command_seq == 7)
+      acknowledged = true;
+  }
+  EXPECT_TRUE(acknowledged);
+  EXPECT_TRUE(labsim.lab().structure().placement().placed);
+  EXPECT_EQ(labsim.counters().rejected_commands, 0u);
+}
+
+}  // namespace
+}  // namespace lvt::labsim

@@ -1,0 +1,114 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "sim/scene.h"
+#include "test_lab_spec.h"
+
+namespace lvt::sim {
+namespace {
+
+using testing::DefaultLab2;
+using testing::DefaultLab4;
+using testing::ReadSourceFile;
+
+TEST(LabSpec, DefaultLabsParse) {
+  const LabSpec two = DefaultLab2();
+  ASSERT_EQ(two.units.size(), 2u);
+  EXPECT_EQ(two.lab_name, "virtual-lab-2");
+  EXPECT_EQ(two.units[0].encoder.counts_per_rev, 655360);
+  EXPECT_NEAR(two.units[0].gamma_rad, 45.18 * std::numbers::pi / 180.0, 1e-12);
+  EXPECT_EQ(two.static_positions_m.size(), 42u);
+  EXPECT_EQ(two.calibration.placements.size(), 5u);
+  const LabSpec four = DefaultLab4();
+  ASSERT_EQ(four.units.size(), 4u);
+  EXPECT_EQ(four.units[3].id, 4);
+}
+
+// The tracker's [[body]] layouts must be the ones the lab puts on the walker.
+TEST(LabSpec, ConfigBodiesMatchTheWalkerClusters) {
+  const LabSpec spec = DefaultLab2();
+  for (const BodyMarkers& expected : DefaultWalkerBodies()) {
+    bool found = false;
+    for (const BodyMarkers& body : spec.bodies) {
+      if (body.name != expected.name) continue;
+      found = true;
+      ASSERT_EQ(body.marker_ids, expected.marker_ids);
+      for (std::size_t i = 0; i < body.markers_m.size(); ++i) {
+        EXPECT_LT((body.markers_m[i] - expected.markers_m[i]).norm(), 1e-9) << body.name;
+      }
+    }
+    EXPECT_TRUE(found) << expected.name;
+  }
+  bool structure = false;
+  const std::vector<Eigen::Vector3d> nominal = NominalStructureMarkers();
+  for (const BodyMarkers& body : spec.bodies) {
+    if (body.name != "structure") continue;
+    structure = true;
+    ASSERT_EQ(body.markers_m.size(), 16u);
+    for (std::size_t i = 0; i < 16; ++i) EXPECT_LT((body.markers_m[i] - nominal[i]).norm(), 1e-9);
+  }
+  EXPECT_TRUE(structure);
+}
+
+std::string Replace(std::string text, const std::string& from, const std::string& to) {
+  const std::size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+TEST(LabSpec, ErrorsNameTheKey) {
+  const std::string good = ReadSourceFile("deploy/labs/virtual-lab-2.toml");
+  struct Case {
+    std::string from, to, key;
+  };
+  const Case cases[] = {
+      {"gamma_deg = 45.18", "gamma_deg = \"45\"", "sim.unit[0].gamma_deg"},
+      {"gamma_deg = 45.18", "gamma_deg = 70.0", "sim.unit[0].gamma_deg"},
+      {"noise_exponent = 0.68", "noise_exponent = -1.0", "sim.camera.noise_exponent"},
+      {"scenario = \"walker\"          #", "scenario = \"swimmer\"  #", "sim.subject.scenario"},
+      {"as_built = \"table-4.2\"", "as_built = \"perfect\"", "sim.structure.as_built"},
+      {"camera_centre_m = [1.5, -3.0, 0.8]",
+       "camera_centre_m = [1.5, -3.0]",
+       "sim.unit[0].camera_centre_m"},
+      {"[[sim.unit]]\nid = 2", "[[sim.unit]]\nid = 7", "sim.unit[1].id"},
+      {"distances_m = [1.5, 2.5]", "distances_m = [1.5, 0.01]", "sim.plotter.distances_m"},
+  };
+  for (const Case& c : cases) {
+    const LabSpecResult result = LabSpecFromTomlText(Replace(good, c.from, c.to), "lab.toml");
+    EXPECT_FALSE(result.usable()) << c.to;
+    EXPECT_NE(result.error.find(c.key), std::string::npos) << result.error;
+  }
+  // A unit without its truth is refused.
+  const std::size_t second = good.find("[[sim.unit]]\nid = 2");
+  const std::size_t end = good.find("[sim.floor]");
+  std::string missing = good;
+  missing.erase(second, end - second);
+  const LabSpecResult result = LabSpecFromTomlText(missing, "lab.toml");
+  EXPECT_FALSE(result.usable());
+  EXPECT_NE(result.error.find("unit 2"), std::string::npos) << result.error;
+  // Syntax errors carry the position.
+  const LabSpecResult syntax = LabSpecFromTomlText("[sim\nseed = 1\n", "bad.toml");
+  EXPECT_FALSE(syntax.usable());
+  EXPECT_NE(syntax.error.find("bad.toml:1:"), std::string::npos) << syntax.error;
+}
+
+TEST(LabSpec, MissingKeysTakeTheDocumentedDefaults) {
+  const LabSpecResult result =
+      LabSpecFromTomlText("[[unit]]\nid = 3\n[[sim.unit]]\nid = 3\n", "minimal.toml");
+  ASSERT_TRUE(result.usable()) << result.error;
+  const UnitSpec& unit = result.spec.units.at(0);
+  EXPECT_NEAR(unit.camera_model.principal_distance_su,
+              2048.0 / std::tan(15.0 * std::numbers::pi / 180.0),
+              0.1);
+  EXPECT_EQ(unit.encoder.counts_per_rev, 655360);
+  EXPECT_NEAR(unit.encoder.periodic_amplitude_rad * 206264.806, 30.0, 1e-9);
+  EXPECT_NEAR(unit.servo.max_speed_rad_s, 4.0 * std::numbers::pi, 1e-3);
+  EXPECT_EQ(result.spec.plotter.grid_nodes, 51);
+  EXPECT_EQ(result.spec.structure.table_steps_per_rev, 36000);
+}
+
+}  // namespace
+}  // namespace lvt::sim
