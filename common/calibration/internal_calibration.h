@@ -1,0 +1,72 @@
+// Internal camera calibration (thesis 4.2.1) from X-Y plotter observations at two (or more)
+// plotter distances: the camera looks straight at the plotter bed; the LED is stepped over a
+// grid and its raw image recorded.
+//
+//  1. Centre of projection by ray convergence: for an image point seen at both distances, the
+//     two plotter positions that produce it lie on one ray; all such rays meet at the centre.
+//     Plotter positions at arbitrary image points are interpolated from the observed grid (a
+//     local quadratic fit of plotter x, y over image u, v). The thesis used ~1000 rays from a
+//     "toroidal" selection; we use every observed point of the first distance.
+//  2. With the centre known and M = I (the plotter frame is the calibrated camera frame: any
+//     small misalignment of the bed is absorbed into the corrections, 4.2.1 footnote), the
+//     principal distance d is the least-squares value that minimises the corrections
+//     (ubar = d u' with du = 0), principal point fixed at (2048, 2048).
+//  3. The 51 x 51 correction table: at each node's image position, du = d u'_ideal - ubar,
+//     averaged over the distances; nodes outside the observed field stay invalid.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "photogrammetry/lut_correction.h"
+
+namespace lvt::calibration {
+
+struct PlotterSample {
+  int distance_index = 0;
+  double distance_m = 0.0;  // nominal camera-to-bed distance of that plotter displacement
+  Eigen::Vector2d target_m = Eigen::Vector2d::Zero();  // plotter x, y (bed frame)
+  Eigen::Vector2d raw_su = Eigen::Vector2d::Zero();    // mean raw image
+};
+
+struct InternalCalibrationOptions {
+  Eigen::Vector2d principal_point_su = Eigen::Vector2d(2048.0, 2048.0);
+  int neighbours = 12;  // samples in each local interpolation fit
+  // A node is set only if its image lies within this distance (SU) of an observed sample.
+  double max_extrapolation_su = 60.0;
+};
+
+struct InternalCalibrationResult {
+  photogrammetry::InternalCorrectionTable table;
+  double principal_distance_su = 0.0;
+  Eigen::Vector2d principal_point_su = Eigen::Vector2d(2048.0, 2048.0);
+  Eigen::Vector3d centre_in_plotter_m = Eigen::Vector3d::Zero();  // bed frame, z from d
+  double ray_convergence_rms_m = 0.0;  // RMS distance of the rays from the centre
+  int rays = 0;
+  int valid_nodes = 0;
+  // Residuals of the observed samples after correction, against the plotter geometry (SU).
+  double residual_rms_su = 0.0;
+  double residual_max_su = 0.0;
+  bool ok = false;
+  std::string reason;
+  bool usable() const { return ok; }
+};
+
+InternalCalibrationResult CalibrateInternal(const std::vector<PlotterSample>& samples,
+                                            const InternalCalibrationOptions& options = {});
+
+// The thesis' validation: for plotter points (bed frame, z = distance) and their raw images,
+// the difference (SU) between the corrected image and the image predicted from the calibrated
+// centre and principal distance. Points the table rejects are skipped (count in `used`).
+struct InternalValidation {
+  int used = 0;
+  double rms_su = 0.0;
+  double max_su = 0.0;
+  double std_su = 0.0;
+};
+InternalValidation ValidateInternal(const InternalCalibrationResult& calibration,
+                                    const std::vector<Eigen::Vector3d>& plotter_points_m,
+                                    const std::vector<Eigen::Vector2d>& raw_su);
+
+}  // namespace lvt::calibration

@@ -1,0 +1,463 @@
+#include "calibration/lvt_calibration.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <sstream>
+#include <tuple>
+
+#include "calibration/resection.h"
+#include "geometry/polar_decomposition.h"
+#include "geometry/rotation.h"
+
+namespace lvt::calibration {
+namespace {
+
+// The nearest proper rotation to a (cross-covariance) matrix, and its conditioning.
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& h, double* conditioning) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0) d(2, 2) = -1.0;
+  const Eigen::Vector3d s = svd.singularValues();
+  // Two independent axis pairs determine the rotation: the middle singular value must be
+  // non-zero (the smallest may vanish with exactly two pairs).
+  if (conditioning) *conditioning = s(0) > 0.0 ? s(1) / s(0) : 0.0;
+  return svd.matrixU() * d * svd.matrixV().transpose();
+}
+
+// M_Theta^-1 R M_Theta: reflection across the mirror plane at theta, reference mirror frame.
+Eigen::Matrix3d MirrorReflection(double gamma_rad, double theta_rad) {
+  const Eigen::Matrix3d m = MirrorRotationMatrix(gamma_rad, theta_rad);
+  return m.transpose() * ReflectionMatrix() * m;
+}
+
+struct Group {
+  int placement = 0;
+  double encoder = 0.0;
+  std::vector<int> obs;
+  photogrammetry::CameraPose pose;  // virtual camera in the placement's structure frame
+  bool resected = false;
+};
+
+}  // namespace
+
+const char* ToString(LvtVerdict verdict) {
+  switch (verdict) {
+    case LvtVerdict::kGood:
+      return "good";
+    case LvtVerdict::kMarginal:
+      return "marginal";
+    case LvtVerdict::kRejected:
+      return "rejected";
+  }
+  return "?";
+}
+
+const char* UnitParameterName(int index) {
+  static const char* kNames[kUnitParameterCount] = {"M_cm.wx",
+                                                    "M_cm.wy",
+                                                    "M_cm.wz",
+                                                    "x_cm.x",
+                                                    "x_cm.y",
+                                                    "x_cm.z",
+                                                    "M_om.wx",
+                                                    "M_om.wy",
+                                                    "M_om.wz",
+                                                    "x_om.x",
+                                                    "x_om.y",
+                                                    "x_om.z",
+                                                    "gamma",
+                                                    "encoder_harmonic_cos",
+                                                    "encoder_harmonic_sin"};
+  return index >= 0 && index < kUnitParameterCount ? kNames[index] : "?";
+}
+
+Eigen::Vector3d StructurePointAtTableAngle(const Eigen::Vector3d& marker, double table_angle_rad) {
+  return geometry::RotationY(table_angle_rad) * marker;
+}
+
+std::string ValidateLvtProblem(const LvtProblem& problem) {
+  if (problem.units.empty()) return "no units";
+  if (problem.structure_markers.size() < 3) return "the structure needs at least 3 markers";
+  if (problem.num_placements < 1) return "no structure placements";
+  if (problem.reference_placement < 0 || problem.reference_placement >= problem.num_placements) {
+    return "reference placement out of range";
+  }
+  if (!geometry::IsRotation(problem.global_from_reference_structure.rotation, 1e-6)) {
+    return "the reference placement's rotation is not a proper rotation";
+  }
+  for (const auto& m : problem.structure_markers) {
+    if (!m.allFinite()) return "non-finite structure marker";
+  }
+  for (const auto& u : problem.units) {
+    if (!(u.principal_distance_su > 0.0) || !std::isfinite(u.principal_distance_su)) {
+      return "unit " + std::to_string(u.unit_id) + ": principal distance must be positive";
+    }
+  }
+  for (size_t i = 0; i < problem.observations.size(); ++i) {
+    const LvtObservation& o = problem.observations[i];
+    const std::string where = "observation " + std::to_string(i) + ": ";
+    if (o.unit < 0 || o.unit >= static_cast<int>(problem.units.size()))
+      return where + "unit index out of range";
+    if (o.placement < 0 || o.placement >= problem.num_placements)
+      return where + "placement out of range";
+    if (o.marker < 0 || o.marker >= static_cast<int>(problem.structure_markers.size())) {
+      return where + "marker index out of range";
+    }
+    if (!std::isfinite(o.table_angle_rad) || !std::isfinite(o.encoder_angle_rad) ||
+        !o.normalized.allFinite()) {
+      return where + "non-finite value";
+    }
+  }
+  return {};
+}
+
+LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& options) {
+  LvtClosedFormResult out;
+  if (const std::string why = ValidateLvtProblem(problem); !why.empty()) {
+    out.reason = why;
+    return out;
+  }
+  const int num_units = static_cast<int>(problem.units.size());
+  const double g = options.nominal_gamma_rad;
+  Eigen::Matrix3d m_nominal = options.nominal_M_cm;
+  if (m_nominal.isZero()) {
+    m_nominal << -1, 0, 0, 0, std::sin(g), std::cos(g), 0, std::cos(g), -std::sin(g);
+  }
+  out.units.resize(num_units);
+  out.ms_angle_rad.assign(num_units, 0.0);
+  out.axis_conditioning.assign(num_units, 0.0);
+
+  // Per unit: mirror frame in each placement's structure frame (M_om^(p), x_om^(p)).
+  std::vector<std::map<int, std::pair<Eigen::Matrix3d, Eigen::Vector3d>>> local(num_units);
+  std::ostringstream problems;
+  for (int u = 0; u < num_units; ++u) {
+    std::map<std::pair<int, double>, Group> groups;
+    for (size_t i = 0; i < problem.observations.size(); ++i) {
+      const LvtObservation& o = problem.observations[i];
+      if (o.unit != u) continue;
+      Group& grp = groups[{o.placement, o.encoder_angle_rad}];
+      grp.placement = o.placement;
+      grp.encoder = o.encoder_angle_rad;
+      grp.obs.push_back(static_cast<int>(i));
+    }
+    // Step 1: one resection per placement and mirror angle (virtual cameras are improper).
+    std::map<int, std::vector<Group*>> by_placement;
+    for (auto& [key, grp] : groups) {
+      std::vector<Eigen::Vector3d> pts;
+      std::vector<Eigen::Vector2d> uv;
+      for (int i : grp.obs) {
+        const LvtObservation& o = problem.observations[i];
+        pts.push_back(
+            StructurePointAtTableAngle(problem.structure_markers[o.marker], o.table_angle_rad));
+        uv.push_back(o.normalized);
+      }
+      ResectionOptions ropt;
+      ropt.handedness = Handedness::kImproper;
+      const ResectionResult r = Resect(pts, uv, ropt);
+      if (!r.usable()) continue;
+      grp.pose = r.pose;
+      grp.resected = true;
+      by_placement[grp.placement].push_back(&grp);
+    }
+    // Step 2: M_s from the rotation axes of all relative matrices (5.26-5.32, 6.2.1).
+    Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+    int pairs = 0;
+    for (const auto& [p, list] : by_placement) {
+      for (size_t a = 0; a < list.size(); ++a) {
+        for (size_t b = a + 1; b < list.size(); ++b) {
+          const Eigen::Matrix3d m_ab = list[a]->pose.M * list[b]->pose.M.transpose();
+          const Eigen::Matrix3d k_ab = m_nominal.transpose() *
+                                       MirrorReflection(g, list[a]->encoder) *
+                                       MirrorReflection(g, list[b]->encoder) * m_nominal;
+          const Eigen::AngleAxisd v(m_ab);
+          const Eigen::AngleAxisd k(k_ab);
+          if (k.angle() < 1e-6) continue;
+          // M_s maps the axis of M_AB onto that of M_nom^T M_Theta_AB M_nom; weight by the
+          // rotation angle, to which the axis accuracy is proportional.
+          h += k.angle() * k.axis() * v.axis().transpose();
+          ++pairs;
+        }
+      }
+    }
+    if (pairs == 0) {
+      problems << "unit " << problem.units[u].unit_id
+               << ": no placement was resected at two or more mirror angles; ";
+      continue;
+    }
+    double conditioning = 0.0;
+    const Eigen::Matrix3d m_s = NearestRotation(h, &conditioning);
+    out.axis_conditioning[u] = conditioning;
+    if (conditioning < 1e-6) {
+      problems << "unit " << problem.units[u].unit_id
+               << ": the relative rotation axes are all parallel; ";
+      continue;
+    }
+    out.ms_angle_rad[u] = Eigen::AngleAxisd(m_s).angle();
+    const Eigen::Matrix3d m_cm = m_nominal * m_s;
+    // Step 3: M_om^(p) = M_Theta^-1 R M_Theta M_cm M (5.39), averaged over mirror angles.
+    std::map<int, Eigen::Matrix3d> m_om_local;
+    for (const auto& [p, list] : by_placement) {
+      Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+      for (const Group* grp : list) sum += MirrorReflection(g, grp->encoder) * m_cm * grp->pose.M;
+      m_om_local[p] = NearestRotation(sum, nullptr);
+    }
+    // Step 4: x_cm and x_om^(p) from the resected centres, x_oc = x_om - G x_cm (5.22).
+    std::vector<int> placements;
+    for (const auto& [p, list] : by_placement) placements.push_back(p);
+    const int n_unknowns = 3 + 3 * static_cast<int>(placements.size());
+    int n_rows = 0;
+    for (const auto& [p, list] : by_placement) n_rows += 3 * static_cast<int>(list.size());
+    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n_rows, n_unknowns);
+    Eigen::VectorXd rhs(n_rows);
+    int row = 0;
+    for (size_t pi = 0; pi < placements.size(); ++pi) {
+      const int p = placements[pi];
+      for (const Group* grp : by_placement[p]) {
+        const Eigen::Matrix3d gm =
+            m_om_local[p].transpose() * MirrorReflection(g, grp->encoder) * m_cm;
+        a.block<3, 3>(row, 0) = -gm;
+        a.block<3, 3>(row, 3 + 3 * static_cast<int>(pi)) = Eigen::Matrix3d::Identity();
+        rhs.segment<3>(row) = grp->pose.x_oc;
+        row += 3;
+      }
+    }
+    const Eigen::VectorXd sol = a.colPivHouseholderQr().solve(rhs);
+    out.units[u].M_cm = m_cm;
+    out.units[u].x_cm = sol.head<3>();
+    out.units[u].gamma_rad = g;
+    for (size_t pi = 0; pi < placements.size(); ++pi) {
+      local[u][placements[pi]] = {m_om_local[placements[pi]], sol.segment<3>(3 + 3 * pi)};
+    }
+  }
+
+  // Global assembly: the reference placement fixes the frame; every unit that saw a placement
+  // of known pose gets M_om, x_om, and then gives the poses of the other placements it saw.
+  std::vector<bool> placement_known(problem.num_placements, false);
+  std::vector<bool> unit_known(num_units, false);
+  out.global_from_placement.assign(problem.num_placements, geometry::RigidTransform::Identity());
+  out.global_from_placement[problem.reference_placement] = problem.global_from_reference_structure;
+  placement_known[problem.reference_placement] = true;
+  for (bool progress = true; progress;) {
+    progress = false;
+    for (int u = 0; u < num_units; ++u) {
+      if (unit_known[u]) continue;
+      for (const auto& [p, frame] : local[u]) {
+        if (!placement_known[p]) continue;
+        // x_m = M_om^(p) (x_s - x_om^(p)) and x_s = R_p^T (x_g - t_p).
+        const geometry::RigidTransform& gp = out.global_from_placement[p];
+        out.units[u].M_om = frame.first * gp.rotation.transpose();
+        out.units[u].x_om = gp.Apply(frame.second);
+        unit_known[u] = true;
+        progress = true;
+        break;
+      }
+      if (!unit_known[u]) continue;
+      for (const auto& [p, frame] : local[u]) {
+        if (placement_known[p]) continue;
+        geometry::RigidTransform gp;
+        gp.rotation = out.units[u].M_om.transpose() * frame.first;
+        gp.translation = out.units[u].x_om - gp.rotation * frame.second;
+        out.global_from_placement[p] = gp;
+        placement_known[p] = true;
+      }
+    }
+  }
+  for (int u = 0; u < num_units; ++u) {
+    if (!unit_known[u] && !local[u].empty()) {
+      problems << "unit " << problem.units[u].unit_id
+               << " is not connected to the reference placement through shared placements; ";
+    }
+  }
+  for (int p = 0; p < problem.num_placements; ++p) {
+    if (!placement_known[p]) problems << "placement " << p << " is not determined; ";
+  }
+  out.reason = problems.str();
+  out.ok = out.reason.empty();
+  return out;
+}
+
+namespace {
+
+// Shortest distance between two lines.
+double RayDistance(const photogrammetry::Ray& a, const photogrammetry::Ray& b) {
+  const Eigen::Vector3d n = a.direction.cross(b.direction);
+  const Eigen::Vector3d d = b.origin - a.origin;
+  if (n.norm() < 1e-12) return (d - d.dot(a.direction) * a.direction).norm();
+  return std::abs(d.dot(n)) / n.norm();
+}
+
+}  // namespace
+
+LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& options) {
+  LvtCalibrationResult result;
+  if (const std::string why = ValidateLvtProblem(problem); !why.empty()) {
+    result.reason = "invalid problem: " + why;
+    return result;
+  }
+  const int num_units = static_cast<int>(problem.units.size());
+  result.num_observations = static_cast<int>(problem.observations.size());
+  result.units.resize(num_units);
+
+  // Which optional parameters the data can carry.
+  for (int u = 0; u < num_units; ++u) {
+    LvtUnitResult& ur = result.units[u];
+    ur.unit_id = problem.units[u].unit_id;
+    std::set<double> angles;
+    for (const auto& o : problem.observations) {
+      if (o.unit == u) {
+        angles.insert(o.encoder_angle_rad);
+        ++ur.num_observations;
+      }
+    }
+    ur.num_mirror_angles = static_cast<int>(angles.size());
+    ur.encoder_span_rad = angles.empty() ? 0.0 : *angles.rbegin() - *angles.begin();
+    ur.gamma_estimated = options.estimate_gamma;
+    ur.harmonic_estimated = options.harmonic == HarmonicMode::kOn ||
+                            (options.harmonic == HarmonicMode::kAuto &&
+                             ur.encoder_span_rad >= options.min_harmonic_span_rad);
+    if (options.harmonic == HarmonicMode::kAuto && !ur.harmonic_estimated) {
+      std::ostringstream w;
+      w << "unit " << ur.unit_id << ": encoder harmonic not estimated (mirror angles span "
+        << ur.encoder_span_rad * 180.0 / 3.14159265358979323846 << " deg, less than "
+        << options.min_harmonic_span_rad * 180.0 / 3.14159265358979323846 << ")";
+      result.warnings.push_back(w.str());
+    }
+    if (ur.num_mirror_angles < 2) {
+      result.reason += "unit " + std::to_string(ur.unit_id) + " was seen at " +
+                       std::to_string(ur.num_mirror_angles) +
+                       " mirror angle(s): M_cm and M_om cannot be separated (need >= 2, "
+                       "better 3 per placement); ";
+    }
+  }
+  if (!result.reason.empty()) {
+    result.verdict = LvtVerdict::kRejected;
+    return result;
+  }
+
+  const LvtClosedFormResult start = LvtClosedForm(problem, options);
+  result.closed_form_ok = start.ok;
+  result.closed_form_reason = start.reason;
+  if (!start.ok) {
+    result.verdict = LvtVerdict::kRejected;
+    result.reason = "closed-form start failed: " + start.reason;
+    return result;
+  }
+  for (int u = 0; u < num_units; ++u) {
+    result.units[u].closed_form_ms_angle_rad = start.ms_angle_rad[u];
+    result.units[u].closed_form_axis_conditioning = start.axis_conditioning[u];
+  }
+
+  const internal::BundleOutcome bundle = internal::RunLvtBundle(problem, options, start, &result);
+  result.iterations = bundle.iterations;
+  if (!bundle.solved) {
+    result.verdict = LvtVerdict::kRejected;
+    result.reason = "bundle adjustment did not converge";
+    return result;
+  }
+  if (!bundle.full_rank) {
+    result.verdict = LvtVerdict::kRejected;
+    result.reason = "the data do not determine the calibration: " + bundle.rank_report;
+    return result;
+  }
+
+  // Admissibility (6.2.2, 6.3): reject and explain a geometrically impossible solution.
+  std::ostringstream bad;
+  for (int u = 0; u < num_units; ++u) {
+    const UnitModel& m = result.units[u].model;
+    const photogrammetry::CameraPose real = RealCamera(m);
+    // The mirror origin is in front of the real camera (positive range along its axis).
+    if (!(m.x_cm.z() > 0.0)) {
+      bad << "unit " << result.units[u].unit_id
+          << ": mirror is behind the camera (x_cm.z = " << m.x_cm.z() << " m); ";
+    }
+    // The camera is below its mirror along the (upward, 5.2.3) rotation axis.
+    if (!((m.x_om - real.x_oc).dot(MirrorAxisInGlobal(m)) > 0.0)) {
+      bad << "unit " << result.units[u].unit_id << ": camera is not below its mirror; ";
+    }
+    if (std::abs(m.gamma_rad - options.nominal_gamma_rad) > options.gamma_tolerance_rad) {
+      bad << "unit " << result.units[u].unit_id << ": mirror tilt " << m.gamma_rad
+          << " rad is implausible; ";
+    }
+  }
+  int behind = 0;
+  int wrong_side = 0;
+  for (const auto& o : problem.observations) {
+    const UnitModel& m = result.units[o.unit].model;
+    const double theta = MirrorAngleFromEncoder(m, o.encoder_angle_rad);
+    const Eigen::Vector3d x = result.global_from_placement[o.placement].Apply(
+        StructurePointAtTableAngle(problem.structure_markers[o.marker], o.table_angle_rad));
+    const photogrammetry::CameraPose virt = VirtualCameraAtAngle(m, theta);
+    if (!((virt.M * (x - virt.x_oc)).z() > 0.0)) ++behind;
+    const Eigen::Vector3d n = MirrorNormalInGlobal(m, theta);
+    if (!((x - m.x_om).dot(n) > 0.0) || !((RealCamera(m).x_oc - m.x_om).dot(n) > 0.0)) ++wrong_side;
+  }
+  if (behind > 0) bad << behind << " observed markers are behind their virtual camera; ";
+  if (wrong_side > 0) {
+    bad << wrong_side << " observations put the marker or the camera behind the mirror; ";
+  }
+
+  // Skew between rays of the same marker instant from different units (2.2.2).
+  {
+    std::map<std::tuple<int, double, int>, std::vector<std::pair<int, photogrammetry::Ray>>> rays;
+    for (const auto& o : problem.observations) {
+      const UnitModel& m = result.units[o.unit].model;
+      const photogrammetry::CameraPose virt = VirtualCamera(m, o.encoder_angle_rad);
+      rays[{o.placement, o.table_angle_rad, o.marker}].push_back(
+          {o.unit, photogrammetry::RayThroughNormalized(virt, o.normalized)});
+    }
+    double sum = 0.0;
+    double sum_sq = 0.0;
+    for (const auto& [key, list] : rays) {
+      for (size_t a = 0; a < list.size(); ++a) {
+        for (size_t b = a + 1; b < list.size(); ++b) {
+          if (list[a].first == list[b].first) continue;
+          const double d = RayDistance(list[a].second, list[b].second);
+          ++result.skew.pairs;
+          sum += d;
+          sum_sq += d * d;
+          result.skew.max_m = std::max(result.skew.max_m, d);
+        }
+      }
+    }
+    if (result.skew.pairs > 0) {
+      result.skew.mean_m = sum / result.skew.pairs;
+      result.skew.rms_m = std::sqrt(sum_sq / result.skew.pairs);
+    }
+  }
+
+  const std::string inadmissible = bad.str();
+  if (!inadmissible.empty()) {
+    result.verdict = LvtVerdict::kRejected;
+    result.reason = "inadmissible solution: " + inadmissible;
+    return result;
+  }
+  if (result.rms_su > options.max_rms_su) {
+    std::ostringstream w;
+    w << "RMS image residual " << result.rms_su << " SU exceeds " << options.max_rms_su << " SU";
+    result.verdict = LvtVerdict::kRejected;
+    result.reason = w.str();
+    return result;
+  }
+  const double outlier_fraction =
+      result.num_observations > 0
+          ? static_cast<double>(result.num_outliers) / result.num_observations
+          : 0.0;
+  std::ostringstream marginal;
+  if (result.rms_su > options.marginal_rms_su) {
+    marginal << "RMS image residual " << result.rms_su << " SU above " << options.marginal_rms_su
+             << " SU; ";
+  }
+  if (outlier_fraction > options.max_outlier_fraction) {
+    marginal << result.num_outliers << " of " << result.num_observations
+             << " observations down-weighted as outliers (reflections?); ";
+  }
+  result.reason = marginal.str();
+  result.verdict = result.reason.empty() ? LvtVerdict::kGood : LvtVerdict::kMarginal;
+  return result;
+}
+
+}  // namespace lvt::calibration

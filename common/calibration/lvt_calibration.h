@@ -1,0 +1,186 @@
+// LVT calibration (thesis 5.3, 6.2): the constant camera-to-mirror (M_cm, x_cm) and
+// global-to-mirror (M_om, x_om) transforms of every camera/mirror unit, its mirror tilt gamma
+// and (when the data span enough mirror angles) one harmonic of its encoder error, from images
+// of the calibration structure (4.2.2) at several floor placements, table angles and mirror
+// angles.
+//
+// Two stages:
+//  1. Closed form (5.3.1) as the start: per unit, placement and mirror angle a 6-DOF resection
+//     (improper M) in the structure's frame; relative matrices M_AB = M_A M_B^-1 =
+//     M_cm^-1 M_Theta_AB M_cm (5.26-5.29), whose rotation axes M_cm maps onto those of
+//     M_Theta_AB (5.31, 5.32). As 6.2.1 proposes, the nominal camera-to-mirror rotation is
+//     factored out, M_cm = M_cm_nominal M_s, and M_s is solved from all pairs of all placements
+//     at once by the polar-decomposition form ([50], end of 5.3.1): M_s = polar(V_Theta V^T).
+//     That form has no "admissible half-ellipse" branch to fall off, which is where the thesis'
+//     implementation broke near the pi rotation of M_cm_nominal. Pairs from different
+//     placements view the structure from different azimuths, so their axes are far from
+//     parallel (the sensitivity 6.2.1 warns of). M_om follows from 5.39, and x_cm, x_om from a
+//     linear least-squares fit of the resected virtual centres to 5.22.
+//  2. Joint bundle adjustment (Ceres) over every unit, mirror angle and placement, on image
+//     residuals in SU, with a robust loss against reflections. Structure geometry is known, so
+//     the scale is fixed (the thesis' shortened-baseline minimum, 6.2.2, cannot occur); the
+//     reference placement fixes the global frame; the encoder zero is held at 0 (it is the
+//     same parameter as the mirror azimuth at the reference, docs/mirror-model.md).
+// The result carries the covariance of every unit's parameters, the RMS residual in SU, skew
+// statistics and a verdict; a solution that is inadmissible (camera behind its mirror,
+// negative ranges, implausible tilt) or not determined by the data (rank-deficient Jacobian,
+// e.g. one mirror angle only) is rejected with the reason.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "calibration/mirror_model.h"
+#include "geometry/rigid_transform.h"
+
+namespace lvt::calibration {
+
+// One averaged image of one structure marker by one unit.
+struct LvtObservation {
+  int unit = 0;                  // index into LvtProblem::units
+  int placement = 0;             // 0 .. num_placements-1
+  double table_angle_rad = 0.0;  // rotary table angle: marker at RotationY(angle) * marker
+  double encoder_angle_rad = 0.0;
+  int marker = 0;                                        // index into LvtProblem::structure_markers
+  Eigen::Vector2d normalized = Eigen::Vector2d::Zero();  // u' = ubar / d, corrected
+};
+
+struct LvtUnitSetup {
+  int unit_id = 0;
+  // Only to express residuals in SU (u' * d).
+  double principal_distance_su = 1.0;
+};
+
+struct LvtProblem {
+  std::vector<Eigen::Vector3d> structure_markers;  // structure frame, m (known geometry)
+  std::vector<LvtUnitSetup> units;
+  int num_placements = 0;
+  std::vector<LvtObservation> observations;
+  // The global frame is defined by one placement of the structure (the thesis used its
+  // location 11, 6.2.2) whose pose is given here.
+  int reference_placement = 0;
+  geometry::RigidTransform global_from_reference_structure;
+};
+
+enum class HarmonicMode {
+  kOff,   // held at zero
+  kAuto,  // estimated when the unit's encoder angles span at least min_harmonic_span_rad
+  kOn,    // estimated (the rank check still refuses it if the data cannot carry it)
+};
+
+struct LvtOptions {
+  double nominal_gamma_rad = 0.78539816339744831;
+  // Nominal camera-to-mirror rotation for the 6.2.1 factorisation; zero means "the thesis'
+  // matrix at nominal gamma" (6.2.1: [[-1,0,0],[0,sin g,cos g],[0,cos g,-sin g]]).
+  Eigen::Matrix3d nominal_M_cm = Eigen::Matrix3d::Zero();
+  bool estimate_gamma = true;
+  HarmonicMode harmonic = HarmonicMode::kAuto;
+  int harmonic_cycles_per_rev = 1;
+  double min_harmonic_span_rad = 3.14159265358979323846;
+  // Cauchy loss scale in SU (reflections are gross outliers: 5.2, 6.2.1).
+  double robust_scale_su = 2.0;
+  // Image noise for the covariance; <= 0 estimates it from the residuals.
+  double image_sigma_su = 0.0;
+  double max_rms_su = 3.0;             // above: rejected
+  double marginal_rms_su = 1.5;        // above: marginal
+  double max_outlier_fraction = 0.05;  // above: marginal
+  double gamma_tolerance_rad = 0.26;   // |gamma - nominal| above: inadmissible (15 deg)
+  // Smallest eigenvalue ratio of the column-scaled normal matrix accepted as full rank.
+  double rank_tolerance = 1e-12;
+  int max_iterations = 200;
+  int num_threads = 1;
+};
+
+enum class LvtVerdict { kGood, kMarginal, kRejected };
+const char* ToString(LvtVerdict verdict);
+
+// Names of the unit parameters, in the order of LvtUnitResult::covariance:
+//   w_cm (3): M_cm = Rot(w_cm) M_cm_est      x_cm (3)
+//   w_om (3): M_om = Rot(w_om) M_om_est      x_om (3)
+//   gamma (1), encoder harmonic cos, sin (2)
+// The rotations are left perturbations of the estimate (errors: w = log(M_true M_est^T)).
+inline constexpr int kUnitParameterCount = 15;
+const char* UnitParameterName(int index);
+
+struct LvtUnitResult {
+  int unit_id = 0;
+  UnitModel model;
+  Eigen::Matrix<double, kUnitParameterCount, kUnitParameterCount> covariance =
+      Eigen::Matrix<double, kUnitParameterCount, kUnitParameterCount>::Zero();
+  bool gamma_estimated = false;
+  bool harmonic_estimated = false;
+  double encoder_span_rad = 0.0;
+  double rms_su = 0.0;
+  int num_observations = 0;
+  int num_outliers = 0;
+  int num_mirror_angles = 0;
+  // Closed-form diagnostics: rotation of M_s (angle from the nominal M_cm, rad) and the
+  // smallest / largest singular value of the axis cross-covariance (near 0: axes parallel).
+  double closed_form_ms_angle_rad = 0.0;
+  double closed_form_axis_conditioning = 0.0;
+};
+
+struct SkewStatistics {
+  int pairs = 0;  // ray pairs of the same marker instant seen by two different units
+  double mean_m = 0.0;
+  double rms_m = 0.0;
+  double max_m = 0.0;
+};
+
+struct LvtCalibrationResult {
+  std::vector<LvtUnitResult> units;
+  std::vector<geometry::RigidTransform> global_from_placement;  // per placement
+  double closed_form_rms_su = 0.0;
+  double rms_su = 0.0;
+  int num_observations = 0;
+  int num_outliers = 0;
+  int iterations = 0;
+  double sigma_su = 0.0;  // image noise used for the covariance
+  SkewStatistics skew;
+  bool closed_form_ok = false;
+  std::string closed_form_reason;
+  LvtVerdict verdict = LvtVerdict::kRejected;
+  std::string reason;                 // why rejected or marginal; empty when good
+  std::vector<std::string> warnings;  // e.g. harmonic not estimated and why
+  bool usable() const { return verdict != LvtVerdict::kRejected; }
+};
+
+// Checks the problem's indices and values; empty when valid, else the first problem.
+std::string ValidateLvtProblem(const LvtProblem& problem);
+
+// Stage 1 alone (exposed for tests and diagnostics).
+struct LvtClosedFormResult {
+  std::vector<UnitModel> units;
+  std::vector<geometry::RigidTransform> global_from_placement;
+  std::vector<double> ms_angle_rad;
+  std::vector<double> axis_conditioning;
+  bool ok = false;
+  std::string reason;
+  bool usable() const { return ok; }
+};
+LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& options = {});
+
+// Both stages, checks and verdict.
+LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& options = {});
+
+// Structure marker in the structure frame at a table angle (rotation about the table axis,
+// structure y, right-handed).
+Eigen::Vector3d StructurePointAtTableAngle(const Eigen::Vector3d& marker, double table_angle_rad);
+
+namespace internal {
+// Stage 2 (lvt_bundle.cpp, the Ceres translation unit). Fills the models, placements,
+// residual statistics, covariance and rank diagnosis of `result` from the start.
+struct BundleOutcome {
+  bool solved = false;
+  bool full_rank = true;
+  std::string rank_report;  // which parameters span the null space, when not full rank
+  int iterations = 0;
+};
+BundleOutcome RunLvtBundle(const LvtProblem& problem,
+                           const LvtOptions& options,
+                           const LvtClosedFormResult& start,
+                           LvtCalibrationResult* result);
+}  // namespace internal
+
+}  // namespace lvt::calibration

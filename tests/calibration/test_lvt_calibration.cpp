@@ -1,0 +1,180 @@
+// LVT calibration (thesis 5.3, 6.2) on simulated labs made by physical reflection.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "calibration/lvt_calibration.h"
+#include "lvt_scenario.h"
+
+namespace lvt::calibration {
+namespace {
+
+using testing::Deg;
+
+TEST(LvtCalibration, ClosedFormExactWithoutNoiseAtNominalTilt) {
+  for (unsigned seed = 1; seed <= 10; ++seed) {
+    testing::ScenarioOptions so;
+    so.noise_su = 0.0;
+    so.layout.gamma_dev_max = 0.0;  // the closed form assumes the nominal tilt
+    const testing::LvtScenario sc = testing::MakeLvtScenario(seed, so);
+    const LvtClosedFormResult cf = LvtClosedForm(sc.problem);
+    ASSERT_TRUE(cf.usable()) << cf.reason;
+    for (size_t u = 0; u < sc.truth.size(); ++u) {
+      const auto e = testing::UnitError(sc.truth[u], cf.units[u]);
+      EXPECT_LT(e.segment<3>(0).norm(), 1e-7) << "seed " << seed;
+      EXPECT_LT(e.segment<3>(3).norm(), 1e-7) << "seed " << seed;
+      EXPECT_LT(e.segment<3>(6).norm(), 1e-7) << "seed " << seed;
+      EXPECT_LT(e.segment<3>(9).norm(), 1e-7) << "seed " << seed;
+    }
+  }
+}
+
+// The acceptance test of issue 5: 50 random mount misalignments (axis tilt up to 1 deg,
+// mirror tilt 45 +- 1 deg, offsets of centimetres, camera tilt up to 1 deg), thesis-sized
+// data (2 units, 5 placements x 3 table angles x 3 mirror angles x 16 markers), 0.3 SU noise.
+TEST(LvtCalibration, ConvergesForFiftyRandomMisalignmentsWithConsistentCovariance) {
+  const int trials = 50;
+  int usable = 0;
+  int components = 0;
+  int beyond_3_sigma = 0;
+  double sum_sq_normalised = 0.0;
+  double worst_rot_rad = 0.0;
+  double worst_pos_m = 0.0;
+  for (int trial = 0; trial < trials; ++trial) {
+    testing::ScenarioOptions so;
+    const testing::LvtScenario sc = testing::MakeLvtScenario(1000 + trial, so);
+    LvtOptions options;
+    options.image_sigma_su = so.noise_su;
+    const LvtCalibrationResult r = CalibrateLvt(sc.problem, options);
+    ASSERT_TRUE(r.usable()) << "trial " << trial << ": " << r.reason;
+    ++usable;
+    EXPECT_EQ(r.verdict, LvtVerdict::kGood) << r.reason;
+    EXPECT_LT(r.rms_su, 0.5);
+    for (size_t u = 0; u < sc.truth.size(); ++u) {
+      const LvtUnitResult& ur = r.units[u];
+      const auto e = testing::UnitError(sc.truth[u], ur.model);
+      worst_rot_rad = std::max({worst_rot_rad, e.segment<3>(0).norm(), e.segment<3>(6).norm()});
+      worst_pos_m = std::max({worst_pos_m, e.segment<3>(3).norm(), e.segment<3>(9).norm()});
+      for (int i = 0; i < 13; ++i) {
+        const double sigma = std::sqrt(ur.covariance(i, i));
+        ASSERT_GT(sigma, 0.0) << UnitParameterName(i);
+        const double z = e(i) / sigma;
+        sum_sq_normalised += z * z;
+        ++components;
+        if (std::abs(z) > 3.0) ++beyond_3_sigma;
+      }
+    }
+  }
+  std::printf(
+      "LVT 50 trials: usable %d/%d, worst rotation error %.3g mrad, worst position "
+      "error %.3g mm, normalised errors: mean square %.3f, beyond 3 sigma %d of %d\n",
+      usable,
+      trials,
+      worst_rot_rad * 1e3,
+      worst_pos_m * 1e3,
+      sum_sq_normalised / components,
+      beyond_3_sigma,
+      components);
+  EXPECT_EQ(usable, trials);
+  // Gaussian: 0.27% beyond 3 sigma; allow up to 1%.
+  EXPECT_LE(beyond_3_sigma, components / 100);
+  EXPECT_GT(sum_sq_normalised / components, 0.7);
+  EXPECT_LT(sum_sq_normalised / components, 1.3);
+  EXPECT_LT(worst_rot_rad, 2e-3);
+  EXPECT_LT(worst_pos_m, 5e-3);
+}
+
+TEST(LvtCalibration, FailsLoudlyWithOneMirrorAngle) {
+  testing::ScenarioOptions so;
+  so.mirror_offsets_rad = {0.0};
+  // Every placement at the same encoder reading: one mirror angle per unit.
+  const testing::LvtScenario base = testing::MakeLvtScenario(7, so);
+  testing::LvtScenario sc = base;
+  for (auto& o : sc.problem.observations) o.encoder_angle_rad = 0.1;
+  const LvtCalibrationResult r = CalibrateLvt(sc.problem);
+  EXPECT_FALSE(r.usable());
+  EXPECT_EQ(r.verdict, LvtVerdict::kRejected);
+  EXPECT_NE(r.reason.find("mirror angle"), std::string::npos) << r.reason;
+  // One mirror angle per placement (but different between placements): the closed form
+  // has no pair to work with and says so.
+  const LvtCalibrationResult r2 = CalibrateLvt(base.problem);
+  EXPECT_FALSE(r2.usable());
+  EXPECT_FALSE(r2.reason.empty());
+  std::printf("one angle: %s\none angle per placement: %s\n", r.reason.c_str(), r2.reason.c_str());
+}
+
+TEST(LvtCalibration, RobustToReflections) {
+  testing::ScenarioOptions so;
+  so.outlier_fraction = 0.03;
+  const testing::LvtScenario sc = testing::MakeLvtScenario(21, so);
+  const LvtCalibrationResult r = CalibrateLvt(sc.problem);
+  ASSERT_TRUE(r.usable()) << r.reason;
+  EXPECT_GT(r.num_outliers, 0);
+  EXPECT_LT(r.rms_su, 0.5);
+  for (size_t u = 0; u < sc.truth.size(); ++u) {
+    const auto e = testing::UnitError(sc.truth[u], r.units[u].model);
+    EXPECT_LT(e.segment<3>(0).norm(), 2e-3);
+    EXPECT_LT(e.segment<3>(9).norm(), 5e-3);
+  }
+}
+
+// Placements on a ring around the units: the mirror angles span 360 deg and one harmonic of
+// the encoder error (30 arcsec, once per revolution) becomes observable and is recovered.
+TEST(LvtCalibration, EstimatesEncoderHarmonicWhenAnglesSpanTheCircle) {
+  testing::ScenarioOptions so;
+  so.ring = true;
+  so.num_placements = 8;
+  so.harmonic_amplitude_rad = Deg(30.0 / 3600.0);
+  so.noise_su = 0.2;
+  const testing::LvtScenario sc = testing::MakeLvtScenario(17, so);
+  LvtOptions options;
+  options.image_sigma_su = so.noise_su;
+  const LvtCalibrationResult r = CalibrateLvt(sc.problem, options);
+  ASSERT_TRUE(r.usable()) << r.reason;
+  for (size_t u = 0; u < sc.truth.size(); ++u) {
+    const LvtUnitResult& ur = r.units[u];
+    ASSERT_TRUE(ur.harmonic_estimated);
+    const auto e = testing::UnitError(sc.truth[u], ur.model);
+    for (int i = 13; i < 15; ++i) {
+      EXPECT_LT(std::abs(e(i)), 4.0 * std::sqrt(ur.covariance(i, i))) << UnitParameterName(i);
+    }
+    // Determined well below the amplitude itself.
+    EXPECT_LT(std::sqrt(ur.covariance(13, 13)), 0.3 * so.harmonic_amplitude_rad);
+  }
+  // The same data with the harmonic held at zero fit worse.
+  LvtOptions off = options;
+  off.harmonic = HarmonicMode::kOff;
+  const LvtCalibrationResult r_off = CalibrateLvt(sc.problem, off);
+  ASSERT_TRUE(r_off.usable()) << r_off.reason;
+  EXPECT_GT(r_off.rms_su, r.rms_su * 1.02);
+  std::printf("harmonic: rms %.3f SU estimated, %.3f SU held at zero\n", r.rms_su, r_off.rms_su);
+}
+
+TEST(LvtCalibration, RejectsInvalidProblems) {
+  testing::ScenarioOptions so;
+  testing::LvtScenario sc = testing::MakeLvtScenario(3, so);
+  sc.problem.observations[5].marker = 99;
+  const LvtCalibrationResult r = CalibrateLvt(sc.problem);
+  EXPECT_FALSE(r.usable());
+  EXPECT_NE(r.reason.find("marker"), std::string::npos);
+  sc = testing::MakeLvtScenario(3, so);
+  sc.problem.observations[0].normalized.x() = std::nan("");
+  EXPECT_FALSE(CalibrateLvt(sc.problem).usable());
+}
+
+TEST(LvtCalibration, ReportsSkewAndResidualsInSu) {
+  testing::ScenarioOptions so;
+  so.noise_su = 0.5;
+  const testing::LvtScenario sc = testing::MakeLvtScenario(5, so);
+  const LvtCalibrationResult r = CalibrateLvt(sc.problem);
+  ASSERT_TRUE(r.usable()) << r.reason;
+  EXPECT_NEAR(r.rms_su, 0.5, 0.05);
+  EXPECT_NEAR(r.sigma_su, 0.5, 0.05);
+  EXPECT_GT(r.skew.pairs, 100);
+  // 0.5 SU at d = 7600 SU and ~4 m range: rays miss each other by a fraction of a millimetre.
+  EXPECT_LT(r.skew.mean_m, 1e-3);
+  EXPECT_GT(r.skew.mean_m, 0.0);
+}
+
+}  // namespace
+}  // namespace lvt::calibration
