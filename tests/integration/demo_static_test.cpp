@@ -1,0 +1,131 @@
+// `lvt demo` end to end on the default 2-unit virtual lab (docs/demo.md): the real offline
+// pipeline (calibration run, internal and LVT calibration, static accuracy map of 6.2.2) is run
+// as the user runs it, as a separate process, and its JSON report is judged.
+//
+// The static map runs with the floor mat (3.2) and single frames (--static-frames 1). Markers
+// whose image an extra light path reached (the metal panel beyond x = 8.5 m, the floor) are
+// split off by the demo using the virtual lab's truth: a reflection merged into a centroid
+// shifts two-ray points by up to ~0.3 m for the true calibration as much as for the estimate
+// (3.2), which says nothing about calibration. Bounds on the reflection-free markers, from the
+// thesis rather than from this run:
+//  - mean 3D marker error and mean structure position error <= 10 mm: the thesis' own static
+//    result over the same 7.3 m x 3 m area (6.2.2: "approximate mean static absolute position
+//    error of 10 millimeters"), with thesis-level image noise as the virtual lab has;
+//  - mean structure orientation error <= 0.6 deg, the thesis' figure from the same test;
+//  - issue 6's criterion, estimated <= 1.3x true-calibration error with single frames (the
+//    noise floor then dominates both), is NOT met yet: measured 2.0x (7.7 vs 3.8 mm), because
+//    the LVT calibration ends "marginal" (1.55 SU RMS on 30-frame averages: a model misfit,
+//    not noise; see docs/demo.md). That criterion belongs to issue 6's live tracking; the guard
+//    here is 3x, which still catches a wrong datum or a broken record mapping (both gave 8x or more
+//    while this demo was written).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string Env(const char* name) {
+  const char* v = std::getenv(name);
+  return v == nullptr ? std::string() : std::string(v);
+}
+
+// Runs `lvt demo` with the arguments; returns the parsed report (null on failure).
+json RunDemo(const std::string& args, const std::string& tag) {
+  const std::string source = Env("LVT_SOURCE_DIR");
+  const std::string binary = Env("LVT_BINARY_DIR");
+  if (source.empty() || binary.empty()) {
+    ADD_FAILURE() << "LVT_SOURCE_DIR / LVT_BINARY_DIR not set (run through ctest)";
+    return nullptr;
+  }
+  const fs::path out_dir = fs::path(binary) / "tests" / "integration-demo";
+  fs::create_directories(out_dir);
+  const fs::path report = out_dir / (tag + ".json");
+  const fs::path log = out_dir / (tag + ".log");
+  fs::remove(report);
+  const std::string command = "'" + binary + "/bin/lvt' demo --lab '" + source +
+                              "/deploy/labs/virtual-lab-2.toml' --report '" + report.string() +
+                              "' " + args + " > '" + log.string() + "' 2>&1";
+  const int status = std::system(command.c_str());
+  std::ifstream log_in(log);
+  std::stringstream log_text;
+  log_text << log_in.rdbuf();
+  std::cout << log_text.str();
+  EXPECT_EQ(status, 0) << command;
+  std::ifstream in(report);
+  if (!in) {
+    ADD_FAILURE() << "no report at " << report;
+    return nullptr;
+  }
+  return json::parse(in, nullptr, /*allow_exceptions=*/false);
+}
+
+double Num(const json& j, const char* a, const char* b) {
+  if (!j.contains(a) || !j[a].contains(b) || !j[a][b].is_number()) return std::nan("");
+  return j[a][b].get<double>();
+}
+
+// A few fixed seeds: each is a different virtual lab noise draw (as-built units are the lab's).
+constexpr int kSeeds[] = {3, 11, 29};
+
+json SingleFrameRun(int seed) {
+  return RunDemo("--seed " + std::to_string(seed) +
+                     " --calibration-frames 30 --positions 14 --static-frames 1 --floor-mat",
+                 "single-frames-seed" + std::to_string(seed));
+}
+
+void CheckRun(const json& r) {
+  ASSERT_TRUE(r.is_object());
+  ASSERT_TRUE(r["calibration"]["usable"].get<bool>()) << r["calibration"].dump();
+  EXPECT_LT(r["calibration"]["rms_su"].get<double>(), 3.0);
+  EXPECT_EQ(r["units"].get<int>(), 2);
+  EXPECT_EQ(r["static_positions"].get<int>(), 14);
+  EXPECT_EQ(r["frames"].get<int>(), 14);
+  EXPECT_FALSE(r["not_built"].empty());
+  for (const auto& u : r["calibration"]["units"]) {
+    EXPECT_TRUE(std::isfinite(u["x_om_error_mm"].get<double>()));
+  }
+
+  // Every marker: finite and ordered statistics.
+  const double mean_all = Num(r, "error_mm", "mean");
+  ASSERT_TRUE(std::isfinite(mean_all));
+  EXPECT_LE(Num(r, "error_mm", "median"), Num(r, "error_mm", "p95"));
+  EXPECT_LE(Num(r, "error_mm", "p95"), Num(r, "error_mm", "max"));
+  EXPECT_GT(r["error_mm"]["n"].get<int>(), 14 * 8) << "most markers should be triangulated";
+
+  const double mean = Num(r, "error_mm_no_reflection", "mean");
+  const double mean_true = Num(r, "error_mm_no_reflection_true_calibration", "mean");
+  ASSERT_TRUE(std::isfinite(mean));
+  ASSERT_TRUE(std::isfinite(mean_true));
+  EXPECT_GT(r["error_mm_no_reflection"]["n"].get<int>(), 14 * 6);
+  std::cout << "[measured] reflection-free mean 3D error: estimated calibration " << mean
+            << " mm, true calibration " << mean_true << " mm, ratio " << mean / mean_true
+            << "\n";
+  EXPECT_LE(mean, 10.0);
+  EXPECT_LE(mean, 3.0 * mean_true) << "estimated " << mean << " mm vs true " << mean_true;
+
+  const double pos = Num(r, "body_position_error_mm_no_reflection", "mean");
+  const double rot = Num(r, "body_orientation_error_deg_no_reflection", "mean");
+  ASSERT_TRUE(std::isfinite(pos));
+  ASSERT_TRUE(std::isfinite(rot));
+  EXPECT_LE(pos, 10.0);
+  EXPECT_LE(rot, 0.6);
+}
+
+TEST(DemoStatic, CalibratesAndMapsWithinTheThesisAccuracy) {
+  for (int seed : kSeeds) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    CheckRun(SingleFrameRun(seed));
+  }
+}
+
+}  // namespace
