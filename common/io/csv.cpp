@@ -1,0 +1,110 @@
+#include "io/csv.h"
+
+#include <cstddef>
+
+#include "io/text_fields.h"
+
+namespace lvt::io {
+namespace {
+
+std::string_view Trim(std::string_view s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string_view::npos) return {};
+  const auto e = s.find_last_not_of(" \t\r");
+  return s.substr(b, e - b + 1);
+}
+
+}  // namespace
+
+CsvColumnsResult ParseCsvColumns(std::string_view text,
+                                 std::string_view source_name,
+                                 const std::vector<std::string>& wanted) {
+  CsvColumnsResult out;
+  const std::string file(source_name);
+  std::vector<int> index;  // field index of each wanted column
+  bool have_header = false;
+  int line_no = 0;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t nl = text.find('\n', pos);
+    const std::size_t end = nl == std::string_view::npos ? text.size() : nl;
+    const std::string_view line = Trim(text.substr(pos, end - pos));
+    pos = end + 1;
+    ++line_no;
+    if (line.empty() || line.front() == '#') {
+      if (nl == std::string_view::npos) break;
+      continue;
+    }
+    // Header names and numbers may carry spaces around the commas.
+    std::vector<std::string_view> f;
+    {
+      std::size_t start = 0;
+      while (true) {
+        const std::size_t comma = line.find(',', start);
+        const std::size_t stop = comma == std::string_view::npos ? line.size() : comma;
+        f.push_back(Trim(line.substr(start, stop - start)));
+        if (comma == std::string_view::npos) break;
+        start = comma + 1;
+      }
+    }
+    if (!have_header) {
+      have_header = true;
+      for (const std::string& w : wanted) {
+        int found = -1;
+        for (std::size_t i = 0; i < f.size(); ++i) {
+          if (f[i] != w) continue;
+          if (found >= 0) {
+            out.status = IoStatus::Error(
+                file, line_no, static_cast<int>(i) + 1, "header names column '" + w + "' twice");
+            return out;
+          }
+          found = static_cast<int>(i);
+        }
+        if (found < 0) {
+          out.status = IoStatus::Error(file, line_no, 0, "header lacks column '" + w + "'");
+          return out;
+        }
+        index.push_back(found);
+      }
+    } else {
+      std::vector<double> row;
+      row.reserve(wanted.size());
+      for (std::size_t k = 0; k < index.size(); ++k) {
+        const auto col = static_cast<std::size_t>(index[k]);
+        if (col >= f.size()) {
+          out.status = IoStatus::Error(file,
+                                       line_no,
+                                       0,
+                                       "row has " + std::to_string(f.size()) +
+                                           " fields: missing column '" + wanted[k] + "'");
+          return out;
+        }
+        double value = 0.0;
+        if (!ParseDouble(f[col], value)) {
+          out.status = IoStatus::Error(
+              file,
+              line_no,
+              static_cast<int>(col) + 1,
+              "'" + std::string(f[col]) + "' is not a finite number (" + wanted[k] + ")");
+          return out;
+        }
+        row.push_back(value);
+      }
+      out.rows.push_back(std::move(row));
+    }
+    if (nl == std::string_view::npos) break;
+  }
+  if (!have_header) out.status = IoStatus::Error(file, 0, 0, "no header line");
+  return out;
+}
+
+CsvColumnsResult ReadCsvColumns(const std::filesystem::path& path,
+                                const std::vector<std::string>& wanted) {
+  CsvColumnsResult out;
+  std::string text;
+  out.status = ReadWholeFile(path, text);
+  if (!out.status.ok) return out;
+  return ParseCsvColumns(text, path.string(), wanted);
+}
+
+}  // namespace lvt::io

@@ -1,0 +1,341 @@
+#include "io/unit_calibration.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "io/text_fields.h"
+
+namespace lvt::io {
+namespace {
+
+using nlohmann::json;
+using Table = photogrammetry::InternalCorrectionTable;
+
+// Thrown only inside this file and turned into an IoStatus at the API boundary, so the
+// reader stays a flat walk over the keys; `key` is the JSON path of the offending value.
+struct KeyError : std::runtime_error {
+  KeyError(const std::string& key, const std::string& what)
+      : std::runtime_error("key '" + key + "': " + what) {}
+};
+
+const json& Key(const json& j, const std::string& parent, const char* key) {
+  const std::string path = parent.empty() ? key : parent + "." + key;
+  if (!j.is_object()) throw KeyError(parent.empty() ? "(top level)" : parent, "not an object");
+  const auto it = j.find(key);
+  if (it == j.end()) throw KeyError(path, "missing");
+  return *it;
+}
+
+double Number(const json& j, const std::string& path) {
+  if (!j.is_number()) throw KeyError(path, "not a number");
+  const double v = j.get<double>();
+  if (!std::isfinite(v)) throw KeyError(path, "not finite");
+  return v;
+}
+
+int Integer(const json& j, const std::string& path) {
+  if (!j.is_number_integer()) throw KeyError(path, "not an integer");
+  return j.get<int>();
+}
+
+std::string Text(const json& j, const std::string& path) {
+  if (!j.is_string()) throw KeyError(path, "not a string");
+  return j.get<std::string>();
+}
+
+bool Bool(const json& j, const std::string& path) {
+  if (!j.is_boolean()) throw KeyError(path, "not true/false");
+  return j.get<bool>();
+}
+
+Eigen::MatrixXd Matrix(const json& j, const std::string& path, int rows, int cols) {
+  if (!j.is_array() || static_cast<int>(j.size()) != rows)
+    throw KeyError(path, "expected an array of " + std::to_string(rows) + " rows");
+  Eigen::MatrixXd m(rows, cols);
+  for (int r = 0; r < rows; ++r) {
+    const json& row = j[static_cast<std::size_t>(r)];
+    const std::string rp = path + "[" + std::to_string(r) + "]";
+    if (!row.is_array() || static_cast<int>(row.size()) != cols)
+      throw KeyError(rp, "expected an array of " + std::to_string(cols) + " numbers");
+    for (int c = 0; c < cols; ++c)
+      m(r, c) = Number(row[static_cast<std::size_t>(c)], rp + "[" + std::to_string(c) + "]");
+  }
+  return m;
+}
+
+Eigen::VectorXd Vector(const json& j, const std::string& path, int n) {
+  if (!j.is_array() || static_cast<int>(j.size()) != n)
+    throw KeyError(path, "expected an array of " + std::to_string(n) + " numbers");
+  Eigen::VectorXd v(n);
+  for (int i = 0; i < n; ++i)
+    v(i) = Number(j[static_cast<std::size_t>(i)], path + "[" + std::to_string(i) + "]");
+  return v;
+}
+
+json ToJson(const Eigen::MatrixXd& m) {
+  json rows = json::array();
+  for (int r = 0; r < m.rows(); ++r) {
+    json row = json::array();
+    for (int c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(row);
+  }
+  return rows;
+}
+json ToJson(const Eigen::VectorXd& v) {
+  json out = json::array();
+  for (int i = 0; i < v.size(); ++i) out.push_back(v(i));
+  return out;
+}
+
+json ToJson(const ResidualStatistics& s) {
+  return {{"used", s.used}, {"rms_su", s.rms_su}, {"max_su", s.max_su}, {"std_su", s.std_su}};
+}
+ResidualStatistics Statistics(const json& j, const std::string& path) {
+  ResidualStatistics s;
+  s.used = Integer(Key(j, path, "used"), path + ".used");
+  s.rms_su = Number(Key(j, path, "rms_su"), path + ".rms_su");
+  s.max_su = Number(Key(j, path, "max_su"), path + ".max_su");
+  s.std_su = Number(Key(j, path, "std_su"), path + ".std_su");
+  if (s.used < 0 || s.rms_su < 0.0 || s.max_su < 0.0 || s.std_su < 0.0)
+    throw KeyError(path, "negative count or statistic");
+  return s;
+}
+
+void CheckHeader(const json& root, const char* format) {
+  if (Text(Key(root, "", "format"), "format") != format)
+    throw KeyError("format", std::string("expected \"") + format + "\"");
+  if (Integer(Key(root, "", "format_version"), "format_version") != kUnitCalibrationFormatVersion)
+    throw KeyError(
+        "format_version",
+        "unsupported (this build reads " + std::to_string(kUnitCalibrationFormatVersion) + ")");
+}
+
+// A rotation read from a file is used as an orthogonal matrix everywhere downstream (its
+// inverse is taken as the transpose), so a matrix that is not one is refused here.
+Eigen::Matrix3d Orthonormal(const json& j, const std::string& path) {
+  const Eigen::Matrix3d m = Matrix(j, path, 3, 3);
+  if (!(m * m.transpose()).isApprox(Eigen::Matrix3d::Identity(), 1e-6))
+    throw KeyError(path, "not an orthonormal matrix (M M^T != I to 1e-6)");
+  return m;
+}
+
+bool OuterRing(int iu, int iv) {
+  constexpr int k = Table::kInvalidOuterRings;
+  constexpr int n = Table::kNodesPerAxis;
+  return iu < k || iv < k || iu >= n - k || iv >= n - k;
+}
+
+template <typename Result, typename Parse>
+Result ParseWith(std::string_view text, std::string_view source_name, Parse parse) {
+  Result out;
+  const std::string file(source_name);
+  json root;
+  try {
+    root = json::parse(text.begin(), text.end());
+  } catch (const json::exception& e) {
+    // parse_error, and out_of_range for a number too large for a double.
+    out.status = IoStatus::Error(file, 0, 0, std::string("not valid JSON: ") + e.what());
+    return out;
+  }
+  try {
+    parse(root, out.data);
+  } catch (const KeyError& e) {
+    out.status = IoStatus::Error(file, 0, 0, e.what());
+  } catch (const json::exception& e) {
+    // Type errors the walk above did not anticipate (e.g. an integer out of int range).
+    out.status = IoStatus::Error(file, 0, 0, e.what());
+  }
+  return out;
+}
+
+void ParseInternal(const json& root, InternalCalibrationFile& f) {
+  CheckHeader(root, kInternalCalibrationFormat);
+  f.unit_id = Integer(Key(root, "", "unit_id"), "unit_id");
+  if (f.unit_id < 1) throw KeyError("unit_id", "must be >= 1");
+  f.camera = Text(Key(root, "", "camera"), "camera");
+  f.source = Text(Key(root, "", "source"), "source");
+  f.principal_distance_su = Number(Key(root, "", "principal_distance_su"), "principal_distance_su");
+  if (!(f.principal_distance_su > 0.0)) throw KeyError("principal_distance_su", "must be > 0");
+  f.principal_point_su = Vector(Key(root, "", "principal_point_su"), "principal_point_su", 2);
+  f.centre_in_plotter_m =
+      Vector(Key(root, "", "centre_of_projection_plotter_m"), "centre_of_projection_plotter_m", 3);
+  f.ray_convergence_rms_m = Number(Key(root, "", "ray_convergence_rms_m"), "ray_convergence_rms_m");
+  f.rays = Integer(Key(root, "", "rays"), "rays");
+
+  const std::string t = "correction_table";
+  const json& table = Key(root, "", "correction_table");
+  if (Integer(Key(table, t, "nodes_per_axis"), t + ".nodes_per_axis") != Table::kNodesPerAxis ||
+      Number(Key(table, t, "first_node_su"), t + ".first_node_su") != Table::kBorderSu ||
+      Number(Key(table, t, "node_spacing_su"), t + ".node_spacing_su") != Table::kSquareSu) {
+    throw KeyError(t, "grid must be 51 nodes per axis, first node at 23 SU, spacing 81 SU (4.2.1)");
+  }
+  constexpr int n = Table::kNodesPerAxis;
+  const Eigen::MatrixXd du = Matrix(Key(table, t, "du_su"), t + ".du_su", n, n);
+  const Eigen::MatrixXd dv = Matrix(Key(table, t, "dv_su"), t + ".dv_su", n, n);
+  const Eigen::MatrixXd valid = Matrix(Key(table, t, "valid"), t + ".valid", n, n);
+  for (int iv = 0; iv < n; ++iv) {
+    for (int iu = 0; iu < n; ++iu) {
+      const double flag = valid(iv, iu);
+      const std::string at = t + ".valid[" + std::to_string(iv) + "][" + std::to_string(iu) + "]";
+      if (flag != 0.0 && flag != 1.0) throw KeyError(at, "must be 0 or 1");
+      if (flag == 1.0 && OuterRing(iu, iv))
+        throw KeyError(at, "the outer two rings of the table are never valid (4.2.1)");
+      f.table.SetNode(iu, iv, Eigen::Vector2d(du(iv, iu), dv(iv, iu)), flag == 1.0);
+    }
+  }
+  const json& res = Key(root, "", "residuals");
+  f.fit = Statistics(Key(res, "residuals", "fit"), "residuals.fit");
+  f.validation = Statistics(Key(res, "residuals", "validation"), "residuals.validation");
+}
+
+void ParseLvt(const json& root, LvtUnitCalibrationFile& f) {
+  CheckHeader(root, kLvtUnitCalibrationFormat);
+  f.unit_id = Integer(Key(root, "", "unit_id"), "unit_id");
+  if (f.unit_id < 1) throw KeyError("unit_id", "must be >= 1");
+  f.M_cm = Orthonormal(Key(root, "", "M_cm"), "M_cm");
+  f.x_cm = Vector(Key(root, "", "x_cm"), "x_cm", 3);
+  f.M_om = Orthonormal(Key(root, "", "M_om"), "M_om");
+  f.x_om = Vector(Key(root, "", "x_om"), "x_om", 3);
+  f.gamma_rad = Number(Key(root, "", "gamma_rad"), "gamma_rad");
+  f.encoder_zero_rad = Number(Key(root, "", "encoder_zero_rad"), "encoder_zero_rad");
+  const std::string h = "encoder_harmonic";
+  const json& harmonic = Key(root, "", "encoder_harmonic");
+  f.harmonic_cycles_per_rev = Integer(Key(harmonic, h, "cycles_per_rev"), h + ".cycles_per_rev");
+  if (f.harmonic_cycles_per_rev < 1) throw KeyError(h + ".cycles_per_rev", "must be >= 1");
+  f.harmonic_cos_rad = Number(Key(harmonic, h, "cos_rad"), h + ".cos_rad");
+  f.harmonic_sin_rad = Number(Key(harmonic, h, "sin_rad"), h + ".sin_rad");
+  f.harmonic_estimated = Bool(Key(harmonic, h, "estimated"), h + ".estimated");
+  const json& names = Key(root, "", "covariance_parameters");
+  if (!names.is_array()) throw KeyError("covariance_parameters", "not an array");
+  f.covariance_parameters.clear();
+  for (std::size_t i = 0; i < names.size(); ++i)
+    f.covariance_parameters.push_back(
+        Text(names[i], "covariance_parameters[" + std::to_string(i) + "]"));
+  const int p = static_cast<int>(f.covariance_parameters.size());
+  f.covariance = Matrix(Key(root, "", "covariance"), "covariance", p, p);
+  if (!f.covariance.isApprox(f.covariance.transpose(), 1e-9) && p > 0)
+    throw KeyError("covariance", "not symmetric");
+  f.rms_su = Number(Key(root, "", "rms_su"), "rms_su");
+  f.num_observations = Integer(Key(root, "", "num_observations"), "num_observations");
+  f.num_outliers = Integer(Key(root, "", "num_outliers"), "num_outliers");
+  f.verdict = Text(Key(root, "", "verdict"), "verdict");
+  if (f.verdict != "good" && f.verdict != "marginal")
+    throw KeyError("verdict", "must be \"good\" or \"marginal\" (got \"" + f.verdict + "\")");
+  // Files of the first CLI (before the internal correction was applied) lack the intrinsics;
+  // they cannot be used without knowing d, so they are refused rather than guessed.
+  f.principal_distance_su = Number(Key(root, "", "principal_distance_su"), "principal_distance_su");
+  if (!(f.principal_distance_su > 0.0)) throw KeyError("principal_distance_su", "must be > 0");
+  f.principal_point_su = Vector(Key(root, "", "principal_point_su"), "principal_point_su", 2);
+  f.internal_calibration = Text(Key(root, "", "internal_calibration"), "internal_calibration");
+  f.num_rejected_by_table =
+      Integer(Key(root, "", "num_rejected_by_table"), "num_rejected_by_table");
+}
+
+}  // namespace
+
+InternalCalibrationFileResult ParseInternalCalibration(std::string_view text,
+                                                       std::string_view source_name) {
+  return ParseWith<InternalCalibrationFileResult>(text, source_name, ParseInternal);
+}
+
+InternalCalibrationFileResult ReadInternalCalibration(const std::filesystem::path& path) {
+  InternalCalibrationFileResult out;
+  std::string text;
+  out.status = ReadWholeFile(path, text);
+  if (!out.status.ok) return out;
+  return ParseInternalCalibration(text, path.string());
+}
+
+std::string FormatInternalCalibration(const InternalCalibrationFile& f) {
+  constexpr int n = Table::kNodesPerAxis;
+  Eigen::MatrixXd du(n, n), dv(n, n), valid(n, n);
+  for (int iv = 0; iv < n; ++iv) {
+    for (int iu = 0; iu < n; ++iu) {
+      const Eigen::Vector2d c = f.table.NodeCorrection(iu, iv);
+      du(iv, iu) = c.x();
+      dv(iv, iu) = c.y();
+      valid(iv, iu) = f.table.NodeValid(iu, iv) ? 1.0 : 0.0;
+    }
+  }
+  json valid_rows = json::array();
+  for (int iv = 0; iv < n; ++iv) {
+    json row = json::array();
+    for (int iu = 0; iu < n; ++iu) row.push_back(valid(iv, iu) == 1.0 ? 1 : 0);
+    valid_rows.push_back(row);
+  }
+  json j;
+  j["format"] = kInternalCalibrationFormat;
+  j["format_version"] = kUnitCalibrationFormatVersion;
+  j["unit_id"] = f.unit_id;
+  j["camera"] = f.camera;
+  j["source"] = f.source;
+  j["principal_distance_su"] = f.principal_distance_su;
+  j["principal_point_su"] = ToJson(Eigen::VectorXd(f.principal_point_su));
+  j["centre_of_projection_plotter_m"] = ToJson(Eigen::VectorXd(f.centre_in_plotter_m));
+  j["ray_convergence_rms_m"] = f.ray_convergence_rms_m;
+  j["rays"] = f.rays;
+  j["correction_table"] = {{"nodes_per_axis", n},
+                           {"first_node_su", Table::kBorderSu},
+                           {"node_spacing_su", Table::kSquareSu},
+                           {"layout", "rows v (iv = 0..50), columns u (iu = 0..50)"},
+                           {"du_su", ToJson(du)},
+                           {"dv_su", ToJson(dv)},
+                           {"valid", valid_rows}};
+  j["residuals"] = {{"fit", ToJson(f.fit)}, {"validation", ToJson(f.validation)}};
+  return j.dump(1) + "\n";
+}
+
+IoStatus WriteInternalCalibration(const InternalCalibrationFile& file,
+                                  const std::filesystem::path& path) {
+  return WriteWholeFile(path, FormatInternalCalibration(file));
+}
+
+LvtUnitCalibrationFileResult ParseLvtUnitCalibration(std::string_view text,
+                                                     std::string_view source_name) {
+  return ParseWith<LvtUnitCalibrationFileResult>(text, source_name, ParseLvt);
+}
+
+LvtUnitCalibrationFileResult ReadLvtUnitCalibration(const std::filesystem::path& path) {
+  LvtUnitCalibrationFileResult out;
+  std::string text;
+  out.status = ReadWholeFile(path, text);
+  if (!out.status.ok) return out;
+  return ParseLvtUnitCalibration(text, path.string());
+}
+
+std::string FormatLvtUnitCalibration(const LvtUnitCalibrationFile& f) {
+  json j;
+  j["format"] = kLvtUnitCalibrationFormat;
+  j["format_version"] = kUnitCalibrationFormatVersion;
+  j["unit_id"] = f.unit_id;
+  j["M_cm"] = ToJson(Eigen::MatrixXd(f.M_cm));
+  j["x_cm"] = ToJson(Eigen::VectorXd(f.x_cm));
+  j["M_om"] = ToJson(Eigen::MatrixXd(f.M_om));
+  j["x_om"] = ToJson(Eigen::VectorXd(f.x_om));
+  j["gamma_rad"] = f.gamma_rad;
+  j["encoder_zero_rad"] = f.encoder_zero_rad;
+  j["encoder_harmonic"] = {{"cycles_per_rev", f.harmonic_cycles_per_rev},
+                           {"cos_rad", f.harmonic_cos_rad},
+                           {"sin_rad", f.harmonic_sin_rad},
+                           {"estimated", f.harmonic_estimated}};
+  j["covariance_parameters"] = f.covariance_parameters;
+  j["covariance"] = ToJson(f.covariance);
+  j["rms_su"] = f.rms_su;
+  j["num_observations"] = f.num_observations;
+  j["num_outliers"] = f.num_outliers;
+  j["verdict"] = f.verdict;
+  j["principal_distance_su"] = f.principal_distance_su;
+  j["principal_point_su"] = ToJson(Eigen::VectorXd(f.principal_point_su));
+  j["internal_calibration"] = f.internal_calibration;
+  j["num_rejected_by_table"] = f.num_rejected_by_table;
+  return j.dump(2) + "\n";
+}
+
+IoStatus WriteLvtUnitCalibration(const LvtUnitCalibrationFile& file,
+                                 const std::filesystem::path& path) {
+  return WriteWholeFile(path, FormatLvtUnitCalibration(file));
+}
+
+}  // namespace lvt::io

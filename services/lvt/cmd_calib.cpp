@@ -1,0 +1,557 @@
+// `lvt calib resect|dlt|internal|lvt`: offline calibration from files (docs/calibration.md).
+// The mathematics is lvt::calibration; this file only reads CSV / calibration-data / unit
+// calibration files (lvt::io) and writes JSON, so the library stays free of I/O.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "calibration/dlt.h"
+#include "calibration/internal_calibration.h"
+#include "calibration/lvt_calibration.h"
+#include "calibration/resection.h"
+#include "command_registry.h"
+#include "io/calibration_data.h"
+#include "io/csv.h"
+#include "io/unit_calibration.h"
+#include "photogrammetry/lut_correction.h"
+
+namespace {
+
+using nlohmann::json;
+
+json MatrixJson(const Eigen::MatrixXd& m) {
+  json rows = json::array();
+  for (int r = 0; r < m.rows(); ++r) {
+    json row = json::array();
+    for (int c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(row);
+  }
+  return rows;
+}
+json VectorJson(const Eigen::VectorXd& v) {
+  json out = json::array();
+  for (int i = 0; i < v.size(); ++i) out.push_back(v(i));
+  return out;
+}
+
+void WriteJson(const std::string& path, const json& j) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot write");
+  out << j.dump(2) << "\n";
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+int RunResect(const std::string& input, const std::string& output, const std::string& handedness) {
+  const lvt::io::CsvColumnsResult csv = lvt::io::ReadCsvColumns(input, {"x", "y", "z", "u", "v"});
+  if (!csv.usable()) {
+    std::cerr << "lvt calib resect: " << csv.status.ToString() << "\n";
+    return 2;
+  }
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector2d> uv;
+  for (const auto& r : csv.rows) {
+    pts.emplace_back(r[0], r[1], r[2]);
+    uv.emplace_back(r[3], r[4]);
+  }
+  lvt::calibration::ResectionOptions options;
+  if (handedness == "proper") options.handedness = lvt::calibration::Handedness::kProper;
+  if (handedness == "improper") options.handedness = lvt::calibration::Handedness::kImproper;
+  const lvt::calibration::ResectionResult r = lvt::calibration::Resect(pts, uv, options);
+  if (!r.usable()) {
+    std::cerr << "lvt calib resect: " << input << ": no usable solution: " << r.reason << "\n";
+    return 2;
+  }
+  json j;
+  j["M"] = MatrixJson(r.pose.M);
+  j["x_oc"] = VectorJson(r.pose.x_oc);
+  j["rms_residual"] = r.rms_residual;
+  j["num_points"] = r.num_points;
+  j["planar"] = r.planar;
+  j["det_M"] = r.pose.M.determinant();
+  j["covariance_rotation_vector_then_x_oc"] = MatrixJson(r.covariance);
+  WriteJson(output, j);
+  std::cout << "resected " << r.num_points << " points: rms " << r.rms_residual
+            << " (normalised units), det M " << r.pose.M.determinant() << " -> " << output << "\n";
+  return 0;
+}
+
+int RunDlt(const std::string& input, const std::string& output) {
+  const lvt::io::CsvColumnsResult csv = lvt::io::ReadCsvColumns(input, {"x", "y", "z", "u", "v"});
+  if (!csv.usable()) {
+    std::cerr << "lvt calib dlt: " << csv.status.ToString() << "\n";
+    return 2;
+  }
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector2d> uv;
+  for (const auto& r : csv.rows) {
+    pts.emplace_back(r[0], r[1], r[2]);
+    uv.emplace_back(r[3], r[4]);
+  }
+  const lvt::calibration::DltResult r = lvt::calibration::CalibrateDlt(pts, uv);
+  if (!r.usable()) {
+    std::cerr << "lvt calib dlt: " << input << ": no usable solution: " << r.reason << "\n";
+    return 2;
+  }
+  json j;
+  j["L"] = VectorJson(r.L);
+  j["rms_residual"] = r.rms_residual;
+  j["num_points"] = r.num_points;
+  WriteJson(output, j);
+  std::cout << "DLT from " << r.num_points << " points: rms " << r.rms_residual << " -> " << output
+            << "\n";
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+// lvt calib internal
+
+struct InternalArgs {
+  std::string input;
+  int unit = 0;  // 0: every unit with plotter rows
+  std::string output;
+  std::string output_dir;
+  std::vector<double> principal_point_su = {2048.0, 2048.0};
+};
+
+std::vector<lvt::calibration::PlotterSample> PlotterSamples(const lvt::io::CalibrationData& data,
+                                                            int unit_id) {
+  std::vector<lvt::calibration::PlotterSample> samples;
+  for (const auto& o : data.plotter) {
+    if (o.unit_id != unit_id) continue;
+    samples.push_back({o.distance_index, o.nominal_distance_m, o.target_m, o.image_su});
+  }
+  return samples;
+}
+
+lvt::io::ResidualStatistics Statistics(const lvt::calibration::InternalValidation& v) {
+  return {v.used, v.rms_su, v.max_su, v.std_su};
+}
+
+// The thesis validated its table on plotter positions it had not been built from (4.2.1:
+// random positions, averaged samples). The data file has only the grid, so the same idea is
+// applied as a hold-out: a table built from the nodes with (i + j) even is validated on the
+// nodes with (i + j) odd, which lie between the fitted ones in the image.
+lvt::io::ResidualStatistics HoldOutValidation(
+    const std::vector<lvt::io::PlotterObservation>& rows,
+    int unit_id,
+    const lvt::calibration::InternalCalibrationOptions& options) {
+  std::vector<lvt::calibration::PlotterSample> fit;
+  std::vector<Eigen::Vector3d> check_points_m;
+  std::vector<Eigen::Vector2d> check_raw_su;
+  for (const auto& o : rows) {
+    if (o.unit_id != unit_id) continue;
+    if ((o.node_i + o.node_j) % 2 == 0) {
+      fit.push_back({o.distance_index, o.nominal_distance_m, o.target_m, o.image_su});
+    } else {
+      check_points_m.emplace_back(o.target_m.x(), o.target_m.y(), o.nominal_distance_m);
+      check_raw_su.push_back(o.image_su);
+    }
+  }
+  const lvt::calibration::InternalCalibrationResult half =
+      lvt::calibration::CalibrateInternal(fit, options);
+  if (!half.usable()) return {};
+  return Statistics(lvt::calibration::ValidateInternal(half, check_points_m, check_raw_su));
+}
+
+void PrintStatistics(const char* what, const lvt::io::ResidualStatistics& s) {
+  std::cout << "    " << what << ": rms " << s.rms_su << " SU, max " << s.max_su << " SU, std "
+            << s.std_su << " SU over " << s.used << " points\n";
+}
+
+int RunInternal(const InternalArgs& args) {
+  const lvt::io::CalibrationDataResult read = lvt::io::ReadCalibrationData(args.input);
+  if (!read.usable()) {
+    std::cerr << "lvt calib internal: " << read.status.ToString() << "\n";
+    return 2;
+  }
+  const lvt::io::CalibrationData& data = read.data;
+  if (data.plotter.empty()) {
+    std::cerr << "lvt calib internal: " << args.input << ": no [plotter] observations\n";
+    return 2;
+  }
+  if (args.output.empty() == args.output_dir.empty()) {
+    std::cerr << "lvt calib internal: give exactly one of --output FILE (one unit) or "
+                 "--output-dir DIR (unit<ID>-internal.json per unit)\n";
+    return 2;
+  }
+  std::vector<const lvt::io::UnitInfo*> units;
+  for (const auto& u : data.units) {
+    if (args.unit != 0 && u.unit_id != args.unit) continue;
+    const bool has_rows = std::any_of(data.plotter.begin(), data.plotter.end(), [&](const auto& o) {
+      return o.unit_id == u.unit_id;
+    });
+    if (has_rows) units.push_back(&u);
+  }
+  if (units.empty()) {
+    std::cerr << "lvt calib internal: " << args.input << ": no [plotter] rows for "
+              << (args.unit != 0 ? "unit " + std::to_string(args.unit) : std::string("any unit"))
+              << "\n";
+    return 2;
+  }
+  if (!args.output.empty() && units.size() != 1) {
+    std::cerr << "lvt calib internal: " << args.input << " has plotter rows of " << units.size()
+              << " units: choose one with --unit N or use --output-dir\n";
+    return 2;
+  }
+  lvt::calibration::InternalCalibrationOptions options;
+  options.principal_point_su =
+      Eigen::Vector2d(args.principal_point_su[0], args.principal_point_su[1]);
+  if (!args.output_dir.empty()) std::filesystem::create_directories(args.output_dir);
+  int failures = 0;
+  for (const lvt::io::UnitInfo* u : units) {
+    const auto samples = PlotterSamples(data, u->unit_id);
+    const lvt::calibration::InternalCalibrationResult r =
+        lvt::calibration::CalibrateInternal(samples, options);
+    if (!r.usable()) {
+      std::cerr << "lvt calib internal: " << args.input << ": unit " << u->unit_id
+                << ": no usable calibration: " << r.reason << "\n";
+      ++failures;
+      continue;
+    }
+    lvt::io::InternalCalibrationFile file;
+    file.unit_id = u->unit_id;
+    file.camera = u->camera;
+    file.source = args.input;
+    file.principal_distance_su = r.principal_distance_su;
+    file.principal_point_su = r.principal_point_su;
+    file.centre_in_plotter_m = r.centre_in_plotter_m;
+    file.ray_convergence_rms_m = r.ray_convergence_rms_m;
+    file.rays = r.rays;
+    file.table = r.table;
+    std::vector<Eigen::Vector3d> points_m;
+    std::vector<Eigen::Vector2d> raw_su;
+    for (const auto& s : samples) {
+      points_m.emplace_back(s.target_m.x(), s.target_m.y(), s.distance_m);
+      raw_su.push_back(s.raw_su);
+    }
+    file.fit = Statistics(lvt::calibration::ValidateInternal(r, points_m, raw_su));
+    file.validation = HoldOutValidation(data.plotter, u->unit_id, options);
+    const std::filesystem::path path =
+        args.output.empty() ? std::filesystem::path(args.output_dir) /
+                                  ("unit" + std::to_string(u->unit_id) + "-internal.json")
+                            : std::filesystem::path(args.output);
+    const lvt::io::IoStatus written = lvt::io::WriteInternalCalibration(file, path);
+    if (!written.ok) {
+      std::cerr << "lvt calib internal: " << written.ToString() << "\n";
+      return 2;
+    }
+    std::cout << "unit " << u->unit_id << ": d " << r.principal_distance_su << " SU, centre ("
+              << r.centre_in_plotter_m.transpose() << ") m in the plotter frame, " << r.rays
+              << " rays meeting to " << r.ray_convergence_rms_m * 1e3 << " mm rms, "
+              << r.valid_nodes << " valid nodes -> " << path.string() << "\n";
+    PrintStatistics("fit (all plotter samples)", file.fit);
+    PrintStatistics("validation (hold-out: odd nodes vs table from even)", file.validation);
+  }
+  return failures == 0 ? 0 : 2;
+}
+
+// ---------------------------------------------------------------------------------------------
+// lvt calib lvt
+
+struct LvtArgs {
+  std::string input;
+  std::string output_dir = ".";
+  std::vector<std::string> internal;
+  double principal_distance_su = 0.0;
+  std::vector<double> principal_point_su = {2048.0, 2048.0};
+  int reference_placement = 0;
+  double image_sigma_su = 0.0;
+  std::string harmonic = "auto";
+};
+
+// How one unit's raw SU become normalised image coordinates before the solve.
+struct UnitImageModel {
+  lvt::photogrammetry::CameraIntrinsics intrinsics;
+  const lvt::photogrammetry::InternalCorrectionTable* table = nullptr;  // null: uncorrected
+  std::string internal_file;
+  std::map<lvt::photogrammetry::CorrectionStatus, int> rejected;
+  int rejected_total = 0;
+};
+
+int RunLvt(const LvtArgs& args) {
+  const bool corrected = !args.internal.empty();
+  if (corrected == (args.principal_distance_su != 0.0)) {
+    std::cerr << "lvt calib lvt: give either --internal FILE... (each unit's internal "
+                 "calibration) or --principal-distance-su D (no correction), not both or none\n";
+    return 2;
+  }
+  if (!corrected && !(args.principal_distance_su > 0.0)) {
+    std::cerr << "lvt calib lvt: --principal-distance-su must be positive\n";
+    return 2;
+  }
+  std::map<int, lvt::io::InternalCalibrationFile> internal_by_unit;
+  std::map<int, std::string> internal_path;
+  for (const std::string& path : args.internal) {
+    lvt::io::InternalCalibrationFileResult r = lvt::io::ReadInternalCalibration(path);
+    if (!r.usable()) {
+      std::cerr << "lvt calib lvt: " << r.status.ToString() << "\n";
+      return 2;
+    }
+    const int id = r.data.unit_id;
+    if (internal_by_unit.count(id) != 0) {
+      std::cerr << "lvt calib lvt: " << path << ": unit " << id << " already given by "
+                << internal_path[id] << "\n";
+      return 2;
+    }
+    internal_path[id] = path;
+    internal_by_unit.emplace(id, std::move(r.data));
+  }
+
+  const lvt::io::CalibrationDataResult read = lvt::io::ReadCalibrationData(args.input);
+  if (!read.usable()) {
+    std::cerr << "lvt calib lvt: " << read.status.ToString() << "\n";
+    return 2;
+  }
+  const lvt::io::CalibrationData& data = read.data;
+  if (data.lvt.empty()) {
+    std::cerr << "lvt calib lvt: " << args.input << ": no [lvt] observations\n";
+    return 2;
+  }
+  lvt::calibration::LvtProblem problem;
+  std::map<int, int> marker_index;
+  for (const auto& m : data.structure) {
+    marker_index[m.marker_id] = static_cast<int>(problem.structure_markers.size());
+    problem.structure_markers.push_back(m.position_m);
+  }
+  std::map<int, int> unit_index;
+  std::vector<UnitImageModel> models;
+  for (const auto& u : data.units) {
+    const bool observed = std::any_of(
+        data.lvt.begin(), data.lvt.end(), [&](const auto& o) { return o.unit_id == u.unit_id; });
+    if (!observed) continue;
+    UnitImageModel model;
+    if (corrected) {
+      const auto it = internal_by_unit.find(u.unit_id);
+      if (it == internal_by_unit.end()) {
+        std::cerr << "lvt calib lvt: " << args.input << ": unit " << u.unit_id
+                  << " has [lvt] rows but no --internal file for it\n";
+        return 2;
+      }
+      model.intrinsics = it->second.Intrinsics();
+      model.table = &it->second.table;
+      model.internal_file = internal_path[u.unit_id];
+    } else {
+      model.intrinsics = {args.principal_distance_su,
+                          Eigen::Vector2d(args.principal_point_su[0], args.principal_point_su[1])};
+    }
+    unit_index[u.unit_id] = static_cast<int>(problem.units.size());
+    problem.units.push_back({u.unit_id, model.intrinsics.principal_distance_su});
+    models.push_back(std::move(model));
+  }
+  for (const auto& [id, path] : internal_path) {
+    if (unit_index.count(id) == 0) {
+      std::cerr << "lvt calib lvt: warning: " << path << ": unit " << id << " has no [lvt] rows in "
+                << args.input << "; ignored\n";
+    }
+  }
+  int max_placement = -1;
+  for (const auto& o : data.lvt) {
+    UnitImageModel& model = models[static_cast<size_t>(unit_index.at(o.unit_id))];
+    lvt::calibration::LvtObservation ob;
+    ob.unit = unit_index.at(o.unit_id);
+    ob.placement = o.placement;
+    ob.table_angle_rad = o.table_angle_rad;
+    ob.encoder_angle_rad = o.mirror_angle_rad;
+    ob.marker = marker_index.at(o.marker_id);
+    if (model.table != nullptr) {
+      // u' = (u + du(u) - u_p) / d (2.1.3, 4.2.1). A point in the invalid border has no
+      // trustworthy correction: it is dropped and counted, never used raw.
+      const lvt::photogrammetry::NormalizedResult n =
+          lvt::photogrammetry::NormalizedFromRaw(model.intrinsics, *model.table, o.image_su);
+      if (!n.usable()) {
+        ++model.rejected[n.status];
+        ++model.rejected_total;
+        continue;
+      }
+      ob.normalized = n.normalized;
+    } else {
+      ob.normalized = (o.image_su - model.intrinsics.principal_point_su) /
+                      model.intrinsics.principal_distance_su;
+    }
+    problem.observations.push_back(ob);
+    max_placement = std::max(max_placement, o.placement);
+  }
+  problem.num_placements = max_placement + 1;
+  problem.reference_placement = args.reference_placement;
+  // The global frame is the reference placement's structure frame at table step 0.
+  problem.global_from_reference_structure = lvt::geometry::RigidTransform::Identity();
+
+  for (size_t i = 0; i < models.size(); ++i) {
+    const UnitImageModel& m = models[i];
+    std::cout << "unit " << problem.units[i].unit_id << ": d " << m.intrinsics.principal_distance_su
+              << " SU, u_p (" << m.intrinsics.principal_point_su.transpose() << ") SU, "
+              << (m.table != nullptr ? "correction table " + m.internal_file
+                                     : std::string("no internal correction"));
+    if (m.table != nullptr) {
+      std::cout << ", " << m.rejected_total << " observations rejected by the table";
+      for (const auto& [status, count] : m.rejected)
+        std::cout << " (" << lvt::photogrammetry::ToString(status) << ": " << count << ")";
+    }
+    std::cout << "\n";
+  }
+
+  lvt::calibration::LvtOptions options;
+  options.image_sigma_su = args.image_sigma_su;
+  if (args.harmonic == "off") options.harmonic = lvt::calibration::HarmonicMode::kOff;
+  if (args.harmonic == "on") options.harmonic = lvt::calibration::HarmonicMode::kOn;
+  const lvt::calibration::LvtCalibrationResult r = lvt::calibration::CalibrateLvt(problem, options);
+
+  std::filesystem::create_directories(args.output_dir);
+  json report;
+  report["input"] = args.input;
+  report["internal_correction"] = corrected;
+  report["verdict"] = lvt::calibration::ToString(r.verdict);
+  report["reason"] = r.reason;
+  report["warnings"] = r.warnings;
+  report["closed_form_ok"] = r.closed_form_ok;
+  report["closed_form_reason"] = r.closed_form_reason;
+  report["closed_form_rms_su"] = r.closed_form_rms_su;
+  report["rms_su"] = r.rms_su;
+  report["sigma_su"] = r.sigma_su;
+  report["num_observations"] = r.num_observations;
+  report["num_outliers"] = r.num_outliers;
+  report["iterations"] = r.iterations;
+  report["skew_m"] = {{"pairs", r.skew.pairs},
+                      {"mean", r.skew.mean_m},
+                      {"rms", r.skew.rms_m},
+                      {"max", r.skew.max_m}};
+  json rejected = json::object();
+  for (size_t i = 0; i < models.size(); ++i)
+    rejected[std::to_string(problem.units[i].unit_id)] = models[i].rejected_total;
+  report["num_rejected_by_table"] = rejected;
+  json placements = json::array();
+  for (const auto& p : r.global_from_placement) {
+    placements.push_back(
+        {{"rotation", MatrixJson(p.rotation)}, {"translation", VectorJson(p.translation)}});
+  }
+  report["global_from_placement"] = placements;
+  WriteJson((std::filesystem::path(args.output_dir) / "lvt-calibration-report.json").string(),
+            report);
+  std::cout << "LVT calibration: " << lvt::calibration::ToString(r.verdict) << ", rms " << r.rms_su
+            << " SU over " << r.num_observations << " observations (" << r.num_outliers
+            << " outliers)" << (r.reason.empty() ? "" : ": " + r.reason) << "\n";
+  for (const auto& w : r.warnings) std::cout << "  warning: " << w << "\n";
+  if (!r.usable()) {
+    std::cerr << "lvt calib lvt: calibration rejected: " << r.reason << "\n";
+    return 2;
+  }
+  for (const auto& u : r.units) {
+    const UnitImageModel& m = models[static_cast<size_t>(unit_index.at(u.unit_id))];
+    lvt::io::LvtUnitCalibrationFile f;
+    f.unit_id = u.unit_id;
+    f.M_cm = u.model.M_cm;
+    f.x_cm = u.model.x_cm;
+    f.M_om = u.model.M_om;
+    f.x_om = u.model.x_om;
+    f.gamma_rad = u.model.gamma_rad;
+    f.encoder_zero_rad = u.model.encoder_zero_rad;
+    f.harmonic_cycles_per_rev = u.model.encoder_harmonic_cycles;
+    f.harmonic_cos_rad = u.model.encoder_harmonic_cos_rad;
+    f.harmonic_sin_rad = u.model.encoder_harmonic_sin_rad;
+    f.harmonic_estimated = u.harmonic_estimated;
+    for (int i = 0; i < lvt::calibration::kUnitParameterCount; ++i)
+      f.covariance_parameters.emplace_back(lvt::calibration::UnitParameterName(i));
+    f.covariance = u.covariance;
+    f.rms_su = u.rms_su;
+    f.num_observations = u.num_observations;
+    f.num_outliers = u.num_outliers;
+    f.verdict = lvt::calibration::ToString(r.verdict);
+    f.principal_distance_su = m.intrinsics.principal_distance_su;
+    f.principal_point_su = m.intrinsics.principal_point_su;
+    f.internal_calibration = m.internal_file;
+    f.num_rejected_by_table = m.rejected_total;
+    const auto path =
+        std::filesystem::path(args.output_dir) / ("unit" + std::to_string(u.unit_id) + "-lvt.json");
+    const lvt::io::IoStatus written = lvt::io::WriteLvtUnitCalibration(f, path);
+    if (!written.ok) {
+      std::cerr << "lvt calib lvt: " << written.ToString() << "\n";
+      return 2;
+    }
+    std::cout << "  unit " << u.unit_id << ": rms " << u.rms_su << " SU, gamma "
+              << u.model.gamma_rad << " rad -> " << path.string() << "\n";
+  }
+  return 0;
+}
+
+std::function<int()> SetupCalib(CLI::App& app) {
+  app.description("offline calibration: 6-DOF resection, DLT, internal, LVT (docs/calibration.md)");
+  app.require_subcommand(1);
+  struct Args {
+    std::string input;
+    std::string output;
+    std::string handedness = "auto";
+    InternalArgs internal;
+    LvtArgs lvt;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* resect = app.add_subcommand("resect", "6-DOF camera pose from control points (4.2.2)");
+  resect
+      ->add_option("--input", args->input, "CSV with header x,y,z,u,v (m; normalised u' = ubar/d)")
+      ->required();
+  resect->add_option("--output", args->output, "JSON out: M, x_oc, rms_residual")->required();
+  resect
+      ->add_option("--handedness", args->handedness, "auto | proper | improper (through a mirror)")
+      ->check(CLI::IsMember({"auto", "proper", "improper"}));
+  CLI::App* dlt = app.add_subcommand("dlt", "11-parameter DLT (4.1)");
+  dlt->add_option("--input", args->input, "CSV with header x,y,z,u,v (image units)")->required();
+  dlt->add_option("--output", args->output, "JSON out: L (L1..L11, L12 = 1), rms_residual")
+      ->required();
+  CLI::App* internal = app.add_subcommand(
+      "internal", "principal distance and 51 x 51 correction table from the X-Y plotter (4.2.1)");
+  internal
+      ->add_option(
+          "--input", args->internal.input, "calibration-data file with a [plotter] section")
+      ->required();
+  internal->add_option("--unit", args->internal.unit, "unit id (default: every unit)");
+  internal->add_option("--output", args->internal.output, "unit<ID>-internal.json (one unit)");
+  internal->add_option(
+      "--output-dir", args->internal.output_dir, "folder for unit<ID>-internal.json per unit");
+  internal->add_option("--principal-point-su", args->internal.principal_point_su, "u_p v_p in SU")
+      ->expected(2);
+  CLI::App* lvt_cmd =
+      app.add_subcommand("lvt", "camera-to-mirror and global-to-mirror transforms (5.3)");
+  lvt_cmd
+      ->add_option("--input", args->lvt.input, "calibration-data file (docs/calibration-data.md)")
+      ->required();
+  lvt_cmd->add_option(
+      "--output-dir", args->lvt.output_dir, "where unit<ID>-lvt.json and the report go");
+  lvt_cmd->add_option("--internal",
+                      args->lvt.internal,
+                      "unit<ID>-internal.json of every unit (correction table, d, u_p)");
+  lvt_cmd->add_option("--principal-distance-su",
+                      args->lvt.principal_distance_su,
+                      "instead of --internal: one d in SU for all units, no correction");
+  lvt_cmd
+      ->add_option("--principal-point-su",
+                   args->lvt.principal_point_su,
+                   "with --principal-distance-su: u_p v_p in SU")
+      ->expected(2);
+  lvt_cmd->add_option("--reference-placement",
+                      args->lvt.reference_placement,
+                      "placement whose structure frame is the global frame");
+  lvt_cmd->add_option("--image-sigma-su",
+                      args->lvt.image_sigma_su,
+                      "image noise for the covariance (default: from the residuals)");
+  lvt_cmd->add_option("--harmonic", args->lvt.harmonic, "encoder harmonic: auto | on | off")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
+  return [args, resect, dlt, internal, lvt_cmd] {
+    if (resect->parsed()) return RunResect(args->input, args->output, args->handedness);
+    if (dlt->parsed()) return RunDlt(args->input, args->output);
+    if (internal->parsed()) return RunInternal(args->internal);
+    if (lvt_cmd->parsed()) return RunLvt(args->lvt);
+    return 1;
+  };
+}
+
+}  // namespace
+
+LVT_REGISTER_COMMAND(calib, SetupCalib);

@@ -1,0 +1,3 @@
+lvt_add_test(NAME io/calibration_data SOURCES calibration_data_test.cpp LIBS lvt::io TIMEOUT 60)
+lvt_add_test(NAME io/unit_calibration SOURCES unit_calibration_test.cpp
+  LIBS lvt::io nlohmann_json::nlohmann_json TIMEOUT 60)

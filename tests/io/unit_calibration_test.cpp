@@ -1,0 +1,275 @@
+// Unit calibration files (io/unit_calibration.h) and the shared CSV reader (io/csv.h):
+// lossless round trips of random files, and every kind of damage refused with the file and
+// the key named, never a crash and never a half-read value.
+#include "io/unit_calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cstdlib>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+
+#include "io/csv.h"
+
+namespace {
+
+using lvt::io::InternalCalibrationFile;
+using lvt::io::LvtUnitCalibrationFile;
+using Table = lvt::photogrammetry::InternalCorrectionTable;
+
+InternalCalibrationFile RandomInternal(std::mt19937& rng) {
+  std::uniform_real_distribution<double> sym(-1.0, 1.0);
+  std::uniform_int_distribution<int> unit(1, 8);
+  InternalCalibrationFile f;
+  f.unit_id = unit(rng);
+  f.camera = "selspot-" + std::to_string(f.unit_id);
+  f.source = "data/run " + std::to_string(f.unit_id) + ".txt";
+  f.principal_distance_su = 7600.0 + 100.0 * sym(rng);
+  f.principal_point_su = Eigen::Vector2d(2048.0 + 10 * sym(rng), 2048.0 + 10 * sym(rng));
+  f.centre_in_plotter_m = Eigen::Vector3d(0.01 * sym(rng), 0.01 * sym(rng), 0.05 * sym(rng));
+  f.ray_convergence_rms_m = 1e-4 * (1.0 + sym(rng));
+  f.rays = 2000 + f.unit_id;
+  for (int iv = Table::kInvalidOuterRings; iv < Table::kNodesPerAxis - Table::kInvalidOuterRings;
+       ++iv) {
+    for (int iu = Table::kInvalidOuterRings; iu < Table::kNodesPerAxis - Table::kInvalidOuterRings;
+         ++iu) {
+      // Some inner nodes invalid too, as a calibration with gaps in the field would leave.
+      f.table.SetNode(iu, iv, Eigen::Vector2d(5 * sym(rng), 5 * sym(rng)), sym(rng) > -0.8);
+    }
+  }
+  f.fit = {2500, 0.15 + 0.01 * sym(rng), 0.5, 0.08};
+  f.validation = {1250, 0.2, 0.7 + 0.1 * sym(rng), 0.1};
+  return f;
+}
+
+LvtUnitCalibrationFile RandomLvt(std::mt19937& rng) {
+  std::uniform_real_distribution<double> sym(-1.0, 1.0);
+  LvtUnitCalibrationFile f;
+  f.unit_id = 3;
+  f.M_cm = Eigen::AngleAxisd(3.0 * sym(rng), Eigen::Vector3d(sym(rng), sym(rng), 1).normalized())
+               .toRotationMatrix();
+  f.M_om = Eigen::AngleAxisd(sym(rng), Eigen::Vector3d(1, sym(rng), sym(rng)).normalized())
+               .toRotationMatrix();
+  f.x_cm = Eigen::Vector3d(0.01 * sym(rng), 0.01 * sym(rng), 0.1);
+  f.x_om = Eigen::Vector3d(sym(rng), 2.0, sym(rng));
+  f.gamma_rad = 0.785 + 0.01 * sym(rng);
+  f.harmonic_cycles_per_rev = 1;
+  f.harmonic_cos_rad = 1e-4 * sym(rng);
+  f.harmonic_sin_rad = 1e-4 * sym(rng);
+  f.harmonic_estimated = sym(rng) > 0;
+  const Eigen::MatrixXd a = Eigen::MatrixXd::Random(4, 4);
+  f.covariance = a * a.transpose();
+  f.covariance_parameters = {"a", "b", "c", "d"};
+  f.rms_su = 0.3;
+  f.num_observations = 1000;
+  f.num_outliers = 2;
+  f.verdict = sym(rng) > 0 ? "good" : "marginal";
+  f.principal_distance_su = 7643.2 + sym(rng);
+  f.principal_point_su = Eigen::Vector2d(2048 + sym(rng), 2047 + sym(rng));
+  f.internal_calibration = "calib/unit3-internal.json";
+  f.num_rejected_by_table = 17;
+  return f;
+}
+
+TEST(UnitCalibration, InternalRoundTripIsExact) {
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 20; ++trial) {
+    const InternalCalibrationFile f = RandomInternal(rng);
+    const std::string text = lvt::io::FormatInternalCalibration(f);
+    const auto r = lvt::io::ParseInternalCalibration(text, "x.json");
+    ASSERT_TRUE(r.usable()) << r.status.ToString();
+    const InternalCalibrationFile& g = r.data;
+    EXPECT_EQ(g.unit_id, f.unit_id);
+    EXPECT_EQ(g.camera, f.camera);
+    EXPECT_EQ(g.source, f.source);
+    EXPECT_EQ(g.principal_distance_su, f.principal_distance_su);
+    EXPECT_EQ(g.principal_point_su, f.principal_point_su);
+    EXPECT_EQ(g.centre_in_plotter_m, f.centre_in_plotter_m);
+    EXPECT_EQ(g.ray_convergence_rms_m, f.ray_convergence_rms_m);
+    EXPECT_EQ(g.rays, f.rays);
+    EXPECT_EQ(g.fit.rms_su, f.fit.rms_su);
+    EXPECT_EQ(g.validation.max_su, f.validation.max_su);
+    EXPECT_EQ(g.validation.used, f.validation.used);
+    for (int iv = 0; iv < Table::kNodesPerAxis; ++iv) {
+      for (int iu = 0; iu < Table::kNodesPerAxis; ++iu) {
+        ASSERT_EQ(g.table.NodeValid(iu, iv), f.table.NodeValid(iu, iv)) << iu << "," << iv;
+        ASSERT_EQ(g.table.NodeCorrection(iu, iv), f.table.NodeCorrection(iu, iv));
+      }
+    }
+    // The read table corrects exactly as the written one, including rejections.
+    std::uniform_real_distribution<double> su(-10.0, 4105.0);
+    for (int k = 0; k < 200; ++k) {
+      const Eigen::Vector2d raw(su(rng), su(rng));
+      const auto a = f.table.Correct(raw);
+      const auto b = g.table.Correct(raw);
+      ASSERT_EQ(a.status, b.status);
+      ASSERT_EQ(a.correction_su, b.correction_su);
+    }
+    // Same data, same bytes.
+    EXPECT_EQ(lvt::io::FormatInternalCalibration(g), text);
+  }
+}
+
+TEST(UnitCalibration, LvtRoundTripIsExact) {
+  std::mt19937 rng(6);
+  for (int trial = 0; trial < 50; ++trial) {
+    const LvtUnitCalibrationFile f = RandomLvt(rng);
+    const std::string text = lvt::io::FormatLvtUnitCalibration(f);
+    const auto r = lvt::io::ParseLvtUnitCalibration(text, "y.json");
+    ASSERT_TRUE(r.usable()) << r.status.ToString();
+    const LvtUnitCalibrationFile& g = r.data;
+    EXPECT_EQ(g.M_cm, f.M_cm);
+    EXPECT_EQ(g.M_om, f.M_om);
+    EXPECT_EQ(g.x_cm, f.x_cm);
+    EXPECT_EQ(g.x_om, f.x_om);
+    EXPECT_EQ(g.gamma_rad, f.gamma_rad);
+    EXPECT_EQ(g.harmonic_cos_rad, f.harmonic_cos_rad);
+    EXPECT_EQ(g.harmonic_estimated, f.harmonic_estimated);
+    EXPECT_EQ(g.covariance, f.covariance);
+    EXPECT_EQ(g.covariance_parameters, f.covariance_parameters);
+    EXPECT_EQ(g.verdict, f.verdict);
+    EXPECT_EQ(g.principal_distance_su, f.principal_distance_su);
+    EXPECT_EQ(g.principal_point_su, f.principal_point_su);
+    EXPECT_EQ(g.internal_calibration, f.internal_calibration);
+    EXPECT_EQ(g.num_rejected_by_table, f.num_rejected_by_table);
+    EXPECT_EQ(lvt::io::FormatLvtUnitCalibration(g), text);
+  }
+}
+
+// Every top-level key is required: removing any one is refused with that key named.
+TEST(UnitCalibration, MissingKeysAreNamed) {
+  std::mt19937 rng(7);
+  const auto internal =
+      nlohmann::json::parse(lvt::io::FormatInternalCalibration(RandomInternal(rng)));
+  for (const auto& [key, value] : internal.items()) {
+    nlohmann::json damaged = internal;
+    damaged.erase(key);
+    const auto r = lvt::io::ParseInternalCalibration(damaged.dump(), "unit9-internal.json");
+    ASSERT_FALSE(r.usable()) << key;
+    EXPECT_NE(r.status.ToString().find("unit9-internal.json"), std::string::npos);
+    EXPECT_NE(r.status.message.find("'" + key + "'"), std::string::npos) << r.status.ToString();
+  }
+  const auto lvt = nlohmann::json::parse(lvt::io::FormatLvtUnitCalibration(RandomLvt(rng)));
+  for (const auto& [key, value] : lvt.items()) {
+    nlohmann::json damaged = lvt;
+    damaged.erase(key);
+    const auto r = lvt::io::ParseLvtUnitCalibration(damaged.dump(), "unit9-lvt.json");
+    ASSERT_FALSE(r.usable()) << key;
+    EXPECT_NE(r.status.message.find("'" + key + "'"), std::string::npos) << r.status.ToString();
+  }
+}
+
+TEST(UnitCalibration, DamagedValuesAreRefused) {
+  std::mt19937 rng(8);
+  const auto good = nlohmann::json::parse(lvt::io::FormatInternalCalibration(RandomInternal(rng)));
+  const auto refused = [](const nlohmann::json& j, const std::string& expect_key) {
+    const auto r = lvt::io::ParseInternalCalibration(j.dump(), "f.json");
+    EXPECT_FALSE(r.usable()) << expect_key;
+    EXPECT_NE(r.status.message.find(expect_key), std::string::npos) << r.status.ToString();
+  };
+  nlohmann::json j = good;
+  j["correction_table"]["du_su"][7].erase(3);
+  refused(j, "correction_table.du_su[7]");
+  j = good;
+  j["correction_table"]["dv_su"][4][9] = "x";
+  refused(j, "correction_table.dv_su[4][9]");
+  j = good;
+  j["correction_table"]["valid"][0][0] = 1;
+  refused(j, "correction_table.valid[0][0]");
+  j = good;
+  j["correction_table"]["valid"][20][20] = 2;
+  refused(j, "correction_table.valid[20][20]");
+  j = good;
+  j["correction_table"]["node_spacing_su"] = 80.0;
+  refused(j, "correction_table");
+  j = good;
+  j["principal_distance_su"] = -1.0;
+  refused(j, "principal_distance_su");
+  j = good;
+  j["format_version"] = 2;
+  refused(j, "format_version");
+  j = good;
+  j["format"] = "lvt-unit-calibration";
+  refused(j, "format");
+  j = good;
+  j["residuals"]["fit"].erase("rms_su");
+  refused(j, "residuals.fit.rms_su");
+
+  auto lvt_json = nlohmann::json::parse(lvt::io::FormatLvtUnitCalibration(RandomLvt(rng)));
+  lvt_json["M_cm"][1][1] = 3.0;
+  auto r = lvt::io::ParseLvtUnitCalibration(lvt_json.dump(), "u.json");
+  EXPECT_FALSE(r.usable());
+  EXPECT_NE(r.status.message.find("'M_cm'"), std::string::npos) << r.status.ToString();
+  lvt_json = nlohmann::json::parse(lvt::io::FormatLvtUnitCalibration(RandomLvt(rng)));
+  lvt_json["verdict"] = "rejected";
+  r = lvt::io::ParseLvtUnitCalibration(lvt_json.dump(), "u.json");
+  EXPECT_FALSE(r.usable());
+  lvt_json = nlohmann::json::parse(lvt::io::FormatLvtUnitCalibration(RandomLvt(rng)));
+  lvt_json["covariance"].erase(0);
+  r = lvt::io::ParseLvtUnitCalibration(lvt_json.dump(), "u.json");
+  EXPECT_FALSE(r.usable());
+  EXPECT_NE(r.status.message.find("'covariance'"), std::string::npos) << r.status.ToString();
+}
+
+// Truncations and byte damage at random places: never a crash; any read that succeeds must
+// be a complete file (every truncation of a JSON object is invalid JSON).
+TEST(UnitCalibration, TruncatedAndGarbledTextNeverCrashes) {
+  std::mt19937 rng(9);
+  const std::string text = lvt::io::FormatLvtUnitCalibration(RandomLvt(rng));
+  std::uniform_int_distribution<std::size_t> at(0, text.size() - 1);
+  for (int k = 0; k < 300; ++k) {
+    const auto r = lvt::io::ParseLvtUnitCalibration(text.substr(0, at(rng)), "t.json");
+    EXPECT_FALSE(r.usable());
+    EXPECT_NE(r.status.ToString().find("t.json"), std::string::npos);
+  }
+  std::uniform_int_distribution<int> byte(0, 255);
+  for (int k = 0; k < 300; ++k) {
+    std::string damaged = text;
+    damaged[at(rng)] = static_cast<char>(byte(rng));
+    (void)lvt::io::ParseLvtUnitCalibration(damaged, "g.json");
+  }
+  EXPECT_FALSE(lvt::io::ReadInternalCalibration("/nonexistent/unit1-internal.json").usable());
+}
+
+TEST(UnitCalibration, WriteThenRead) {
+  const char* dir = std::getenv("LVT_BINARY_DIR");
+  ASSERT_NE(dir, nullptr);
+  std::mt19937 rng(10);
+  const InternalCalibrationFile f = RandomInternal(rng);
+  const std::string path = std::string(dir) + "/tests/io_unit_calibration_internal.json";
+  ASSERT_TRUE(lvt::io::WriteInternalCalibration(f, path).ok);
+  const auto r = lvt::io::ReadInternalCalibration(path);
+  ASSERT_TRUE(r.usable()) << r.status.ToString();
+  EXPECT_EQ(r.data.principal_distance_su, f.principal_distance_su);
+}
+
+TEST(Csv, PicksNamedColumnsInAnyOrder) {
+  const auto r = lvt::io::ParseCsvColumns(
+      "# comment\n\n v , extra, u\n1.5, a, -2\n\n+3,b,4e-3\r\n", "c.csv", {"u", "v"});
+  ASSERT_TRUE(r.usable()) << r.status.ToString();
+  ASSERT_EQ(r.rows.size(), 2u);
+  EXPECT_EQ(r.rows[0], (std::vector<double>{-2.0, 1.5}));
+  EXPECT_EQ(r.rows[1], (std::vector<double>{4e-3, 3.0}));
+}
+
+TEST(Csv, ErrorsNameFileLineColumnAndName) {
+  auto r = lvt::io::ParseCsvColumns("x,y\n1,2\n1,nan\n", "c.csv", {"x", "y"});
+  ASSERT_FALSE(r.usable());
+  EXPECT_EQ(r.status.ToString().rfind("c.csv:3:2:", 0), 0u) << r.status.ToString();
+  EXPECT_NE(r.status.message.find("(y)"), std::string::npos);
+  r = lvt::io::ParseCsvColumns("x,y\n1\n", "c.csv", {"x", "y"});
+  ASSERT_FALSE(r.usable());
+  EXPECT_NE(r.status.message.find("'y'"), std::string::npos);
+  r = lvt::io::ParseCsvColumns("x\n1\n", "c.csv", {"x", "y"});
+  ASSERT_FALSE(r.usable());
+  EXPECT_NE(r.status.message.find("header lacks column 'y'"), std::string::npos);
+  r = lvt::io::ParseCsvColumns("x,x\n1,2\n", "c.csv", {"x"});
+  EXPECT_FALSE(r.usable());
+  r = lvt::io::ParseCsvColumns("# only a comment\n", "c.csv", {"x"});
+  EXPECT_FALSE(r.usable());
+  EXPECT_FALSE(lvt::io::ReadCsvColumns("/nonexistent/c.csv", {"x"}).usable());
+}
+
+}  // namespace
