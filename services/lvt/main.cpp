@@ -17,8 +17,9 @@ int main(int argc, char** argv) {
   CLI::App app{"lvt: Large Volume TRACK tools (see docs/ and README.md)"};
   app.require_subcommand(1);
   auto& registry = lvt::cli::CommandRegistry();
-  std::sort(registry.begin(), registry.end(),
-            [](const auto& a, const auto& b) { return a.name < b.name; });
+  std::sort(registry.begin(), registry.end(), [](const auto& a, const auto& b) {
+    return a.name < b.name;
+  });
   std::vector<std::pair<CLI::App*, std::function<int()>>> runners;
   for (auto& entry : registry) {
     CLI::App* sub = app.add_subcommand(entry.name);

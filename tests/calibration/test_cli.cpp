@@ -136,7 +136,7 @@ UnitErrors Errors(const nlohmann::json& truth_unit, const nlohmann::json& est) {
 TEST(CalibCli, InternalThenLvtOnVirtualLabData) {
   const std::string lab =
       std::string(std::getenv("LVT_SOURCE_DIR")) + "/deploy/labs/virtual-lab-2.toml";
-  if (!std::ifstream(lab).good()) GTEST_SKIP() << "no " << lab;
+  ASSERT_TRUE(std::ifstream(lab).good()) << "missing " << lab;
   const std::string data = Tmp("vlab2.txt");
   ASSERT_EQ(RunLvt("sim calibration-data --lab " + lab + " --out " + data, Tmp("sim.log")), 0)
       << Slurp(Tmp("sim.log"));

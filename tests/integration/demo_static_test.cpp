@@ -108,8 +108,7 @@ void CheckRun(const json& r) {
   ASSERT_TRUE(std::isfinite(mean_true));
   EXPECT_GT(r["error_mm_no_reflection"]["n"].get<int>(), 14 * 6);
   std::cout << "[measured] reflection-free mean 3D error: estimated calibration " << mean
-            << " mm, true calibration " << mean_true << " mm, ratio " << mean / mean_true
-            << "\n";
+            << " mm, true calibration " << mean_true << " mm, ratio " << mean / mean_true << "\n";
   EXPECT_LE(mean, 10.0);
   EXPECT_LE(mean, 3.0 * mean_true) << "estimated " << mean << " mm vs true " << mean_true;
 
