@@ -211,5 +211,84 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
   EXPECT_EQ(labsim.counters().rejected_commands, 0u);
 }
 
+// The 4-unit lab (deploy/labs/virtual-lab-4.toml) on its own domain: every unit publishes
+// CameraRaw at its frame rate and EncoderSample at >= 1 kHz, and each unit's raw points sit
+// on GroundTruth's markers projected through that unit's true virtual camera.
+TEST(LabSim, FourUnitLabPublishesEveryUnit) {
+  dds::Participant participant(kDomain + 1);
+  sim::LabSpec spec = sim::testing::DefaultLab4();
+  LabSim labsim(participant, spec, {});
+  ASSERT_EQ(labsim.lab().unit_ids().size(), 4u);
+  dds::Topic<lvt_CameraRaw> camera_topic(participant);
+  dds::Topic<lvt_EncoderSample> encoder_topic(participant);
+  dds::Topic<lvt_GroundTruth> truth_topic(participant);
+  dds::QosOptions deep;
+  deep.history_depth = 4000;
+  dds::Reader<lvt_CameraRaw> camera_reader(participant, camera_topic, deep);
+  dds::Reader<lvt_EncoderSample> encoder_reader(participant, encoder_topic, deep);
+  dds::Reader<lvt_GroundTruth> truth_reader(participant, truth_topic, deep);
+  ASSERT_TRUE(camera_reader.WaitForWriters(1, 5s).ok());
+  ASSERT_TRUE(truth_reader.WaitForWriters(1, 5s).ok());
+
+  // Mirrors set by the rig at the middle of the walker's pass, which it crosses at 2-3.5 s.
+  for (int unit_id : labsim.lab().unit_ids()) {
+    labsim.lab().SetMirrorAngle(
+        unit_id, sim::AimAngle(labsim.lab().unit(unit_id), Eigen::Vector3d(3.0, 1.5, 0.5)));
+  }
+  constexpr std::int64_t kStartNs = 2000000000LL;
+  for (std::int64_t t_ns = 5000000; t_ns <= kStartNs; t_ns += 5000000) {
+    labsim.AdvanceTo(t_ns);
+    (void)camera_reader.Take(4000);
+    (void)encoder_reader.Take(4000);
+    (void)truth_reader.Take(4000);
+  }
+
+  std::map<int, int> frames, encoder, compared;
+  std::map<std::int64_t, std::map<int, Eigen::Vector3d>> truth_at;
+  double worst_su = 0.0;
+  for (int step = 0; step < 100; ++step) {  // 0.5 s of sim time in 5 ms steps
+    labsim.AdvanceTo(kStartNs + (step + 1) * 5000000LL);
+    for (const auto& s : encoder_reader.Take(4000)) {
+      if (s.valid()) ++encoder[s.data.unit_id];
+    }
+    for (const auto& s : truth_reader.Take(4000)) {
+      if (!s.valid()) continue;
+      for (const auto& m : dds::ViewSequence(s.data.markers)) {
+        truth_at[s.data.t_ns][m.marker_id] = {m.position_m[0], m.position_m[1], m.position_m[2]};
+      }
+    }
+    for (const auto& s : camera_reader.Take(4000)) {
+      if (!s.valid()) continue;
+      ++frames[s.data.unit_id];
+      const sim::SelspotSensor& sensor = labsim.lab().unit(s.data.unit_id).sensor();
+      for (const auto& m : dds::ViewSequence(s.data.markers)) {
+        if (!m.detected) continue;
+        const double angle = labsim.lab().TrueMirrorAngle(s.data.unit_id, m.t_sample_ns);
+        const sim::VirtualCameraTruth v = labsim.lab().TrueVirtualCamera(s.data.unit_id, angle);
+        for (const sim::MarkerTruth& t : labsim.lab().Truth(m.t_sample_ns).markers) {
+          if (t.marker_id != m.marker_id) continue;
+          const Eigen::Vector2d ideal = sensor.IdealImage(v.M * (t.position_m - v.x_oc));
+          worst_su = std::max(worst_su, (Eigen::Vector2d(m.u_su, m.v_su) - ideal).norm());
+          ++compared[s.data.unit_id];
+        }
+      }
+    }
+  }
+  EXPECT_GE(truth_at.size(), 98u);
+  for (int unit_id : labsim.lab().unit_ids()) {
+    SCOPED_TRACE("unit " + std::to_string(unit_id));
+    EXPECT_NEAR(frames[unit_id], 100, 2);  // 200 Hz for 0.5 s
+    EXPECT_GE(encoder[unit_id], 495);      // >= 1 kHz
+  }
+  int total_compared = 0;
+  for (const auto& [unit_id, n] : compared) total_compared += n;
+  // Same bound as the 2-unit test: distortion + bias + noise, an occasional reflection.
+  EXPECT_GT(total_compared, 200);
+  EXPECT_LT(worst_su, 60.0);
+  std::printf("4-unit lab: %d raw points compared with truth, worst %.1f SU\n",
+              total_compared,
+              worst_su);
+}
+
 }  // namespace
 }  // namespace lvt::labsim
