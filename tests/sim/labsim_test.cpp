@@ -285,9 +285,8 @@ TEST(LabSim, FourUnitLabPublishesEveryUnit) {
   // Same bound as the 2-unit test: distortion + bias + noise, an occasional reflection.
   EXPECT_GT(total_compared, 200);
   EXPECT_LT(worst_su, 60.0);
-  std::printf("4-unit lab: %d raw points compared with truth, worst %.1f SU\n",
-              total_compared,
-              worst_su);
+  std::printf(
+      "4-unit lab: %d raw points compared with truth, worst %.1f SU\n", total_compared, worst_su);
 }
 
 }  // namespace
