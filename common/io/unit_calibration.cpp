@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "io/eigen_json.h"
 #include "io/text_fields.h"
 
 namespace lvt::io {
@@ -72,21 +73,6 @@ Eigen::VectorXd Vector(const json& j, const std::string& path, int n) {
   for (int i = 0; i < n; ++i)
     v(i) = Number(j[static_cast<std::size_t>(i)], path + "[" + std::to_string(i) + "]");
   return v;
-}
-
-json ToJson(const Eigen::MatrixXd& m) {
-  json rows = json::array();
-  for (int r = 0; r < m.rows(); ++r) {
-    json row = json::array();
-    for (int c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
-json ToJson(const Eigen::VectorXd& v) {
-  json out = json::array();
-  for (int i = 0; i < v.size(); ++i) out.push_back(v(i));
-  return out;
 }
 
 json ToJson(const ResidualStatistics& s) {
@@ -272,16 +258,16 @@ std::string FormatInternalCalibration(const InternalCalibrationFile& f) {
   j["camera"] = f.camera;
   j["source"] = f.source;
   j["principal_distance_su"] = f.principal_distance_su;
-  j["principal_point_su"] = ToJson(Eigen::VectorXd(f.principal_point_su));
-  j["centre_of_projection_plotter_m"] = ToJson(Eigen::VectorXd(f.centre_in_plotter_m));
+  j["principal_point_su"] = VectorJson(Eigen::VectorXd(f.principal_point_su));
+  j["centre_of_projection_plotter_m"] = VectorJson(Eigen::VectorXd(f.centre_in_plotter_m));
   j["ray_convergence_rms_m"] = f.ray_convergence_rms_m;
   j["rays"] = f.rays;
   j["correction_table"] = {{"nodes_per_axis", n},
                            {"first_node_su", Table::kBorderSu},
                            {"node_spacing_su", Table::kSquareSu},
                            {"layout", "rows v (iv = 0..50), columns u (iu = 0..50)"},
-                           {"du_su", ToJson(du)},
-                           {"dv_su", ToJson(dv)},
+                           {"du_su", MatrixJson(du)},
+                           {"dv_su", MatrixJson(dv)},
                            {"valid", valid_rows}};
   j["residuals"] = {{"fit", ToJson(f.fit)}, {"validation", ToJson(f.validation)}};
   return j.dump(1) + "\n";
@@ -310,10 +296,10 @@ std::string FormatLvtUnitCalibration(const LvtUnitCalibrationFile& f) {
   j["format"] = kLvtUnitCalibrationFormat;
   j["format_version"] = kUnitCalibrationFormatVersion;
   j["unit_id"] = f.unit_id;
-  j["M_cm"] = ToJson(Eigen::MatrixXd(f.M_cm));
-  j["x_cm"] = ToJson(Eigen::VectorXd(f.x_cm));
-  j["M_om"] = ToJson(Eigen::MatrixXd(f.M_om));
-  j["x_om"] = ToJson(Eigen::VectorXd(f.x_om));
+  j["M_cm"] = MatrixJson(Eigen::MatrixXd(f.M_cm));
+  j["x_cm"] = VectorJson(Eigen::VectorXd(f.x_cm));
+  j["M_om"] = MatrixJson(Eigen::MatrixXd(f.M_om));
+  j["x_om"] = VectorJson(Eigen::VectorXd(f.x_om));
   j["gamma_rad"] = f.gamma_rad;
   j["encoder_zero_rad"] = f.encoder_zero_rad;
   j["encoder_harmonic"] = {{"cycles_per_rev", f.harmonic_cycles_per_rev},
@@ -321,13 +307,13 @@ std::string FormatLvtUnitCalibration(const LvtUnitCalibrationFile& f) {
                            {"sin_rad", f.harmonic_sin_rad},
                            {"estimated", f.harmonic_estimated}};
   j["covariance_parameters"] = f.covariance_parameters;
-  j["covariance"] = ToJson(f.covariance);
+  j["covariance"] = MatrixJson(f.covariance);
   j["rms_su"] = f.rms_su;
   j["num_observations"] = f.num_observations;
   j["num_outliers"] = f.num_outliers;
   j["verdict"] = f.verdict;
   j["principal_distance_su"] = f.principal_distance_su;
-  j["principal_point_su"] = ToJson(Eigen::VectorXd(f.principal_point_su));
+  j["principal_point_su"] = VectorJson(Eigen::VectorXd(f.principal_point_su));
   j["internal_calibration"] = f.internal_calibration;
   j["num_rejected_by_table"] = f.num_rejected_by_table;
   return j.dump(2) + "\n";

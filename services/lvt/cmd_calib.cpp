@@ -21,6 +21,7 @@
 #include "command_registry.h"
 #include "io/calibration_data.h"
 #include "io/csv.h"
+#include "io/eigen_json.h"
 #include "io/unit_calibration.h"
 #include "photogrammetry/lut_correction.h"
 
@@ -28,20 +29,8 @@ namespace {
 
 using nlohmann::json;
 
-json MatrixJson(const Eigen::MatrixXd& m) {
-  json rows = json::array();
-  for (int r = 0; r < m.rows(); ++r) {
-    json row = json::array();
-    for (int c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
-json VectorJson(const Eigen::VectorXd& v) {
-  json out = json::array();
-  for (int i = 0; i < v.size(); ++i) out.push_back(v(i));
-  return out;
-}
+using lvt::io::MatrixJson;
+using lvt::io::VectorJson;
 
 void WriteJson(const std::string& path, const json& j) {
   std::ofstream out(path);

@@ -1,2 +1,2 @@
-<!-- Placeholder file: tests/runtime only check that lab.cyclonedds_profile must exist. -->
+<!-- Fixture: the runtime tests only check that lab.cyclonedds_profile names a file that exists. -->
 <CycloneDDS/>
