@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <map>
 #include <numbers>
+#include <set>
 
 #include "dds/entities.h"
 #include "dds/sample_util.h"
@@ -121,6 +122,7 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
   // Phase 2: both drives in position mode aimed at the middle of the walker's pass; collect
   // the raw points while the walker crosses (sim time 2-3.5 s).
   raw_points.clear();
+  std::set<std::pair<int, std::int64_t>> reflected;  // (marker, pulse time)
   for (int unit_id : {1, 2}) {
     lvt_ServoCommand aim{};
     aim.unit_id = unit_id;
@@ -138,6 +140,13 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
       for (const auto& m : dds::ViewSequence(s.data.markers)) {
         if (m.detected) raw_points[{m.marker_id, m.t_sample_ns}][s.data.unit_id] = m;
       }
+      // Which pulses an extra light path (floor, panel) reached: the lab's own per-sample
+      // truth for the same frame (captures are pure functions of time and seed).
+      std::vector<sim::SampleTruth> samples;
+      (void)labsim.lab().CaptureFrame(s.data.unit_id, s.data.t_exposure_start_ns, &samples);
+      for (const sim::SampleTruth& sample : samples) {
+        if (sample.reflections > 0) reflected.insert({sample.marker_id, sample.sample_time_ns});
+      }
     }
     (void)encoder_reader.Take(4000);
     (void)truth_reader.Take(4000);
@@ -150,7 +159,7 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
   // Triangulate the published raw points of markers both units saw in the same pulse: undo
   // the true distortion and bias (fixed-point), cast rays from the true virtual cameras at
   // the true mirror angles, and compare the midpoint with GroundTruth then.
-  std::vector<double> errors_mm;
+  std::vector<double> errors_mm, reflection_free_mm;
   for (const auto& [key, per_unit] : raw_points) {
     if (per_unit.size() < 2) continue;
     Eigen::Vector3d origin[2], direction[2];
@@ -178,7 +187,9 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
     const Eigen::Vector3d point =
         0.5 * (origin[0] + s0 * direction[0] + origin[1] + s1 * direction[1]);
     for (const sim::MarkerTruth& t : labsim.lab().Truth(key.second).markers) {
-      if (t.marker_id == key.first) errors_mm.push_back(1e3 * (t.position_m - point).norm());
+      if (t.marker_id != key.first) continue;
+      errors_mm.push_back(1e3 * (t.position_m - point).norm());
+      if (!reflected.count(key)) reflection_free_mm.push_back(errors_mm.back());
     }
   }
   ASSERT_GT(errors_mm.size(), 50u);
@@ -190,6 +201,18 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
               errors_mm[errors_mm.size() * 9 / 10]);
   EXPECT_LT(median_mm, 5.0);
   EXPECT_LT(errors_mm[errors_mm.size() * 9 / 10], 30.0);
+  // The tail above is light merged in from reflections (the centroid shift of 3.2). Without
+  // it, what is left is image noise: ~1-5 SU at 3-8 m and a 4.3 m baseline is a few mm.
+  ASSERT_GT(reflection_free_mm.size(), errors_mm.size() / 2);
+  std::sort(reflection_free_mm.begin(), reflection_free_mm.end());
+  const double clean_p90_mm = reflection_free_mm[reflection_free_mm.size() * 9 / 10];
+  std::printf("reflection-free %zu pairs: median %.2f mm, 90%% %.2f mm, max %.2f mm\n",
+              reflection_free_mm.size(),
+              reflection_free_mm[reflection_free_mm.size() / 2],
+              clean_p90_mm,
+              reflection_free_mm.back());
+  EXPECT_LT(clean_p90_mm, 8.0);
+  EXPECT_LT(reflection_free_mm.back(), 25.0);
 
   // The rig obeys: place the structure at calibration placement 0, turn the table.
   lvt_RigCommand place{};
