@@ -39,18 +39,28 @@ void WriteJson(const std::string& path, const json& j) {
   if (!out) throw std::runtime_error(path + ": write failed");
 }
 
-int RunResect(const std::string& input, const std::string& output, const std::string& handedness) {
+// Control points of `lvt calib resect|dlt`: columns x,y,z (m, global) and u,v of a CSV file.
+// On a bad file prints the error (naming file, line and column) and returns false.
+bool ReadControlPoints(const std::string& command,
+                       const std::string& input,
+                       std::vector<Eigen::Vector3d>* pts,
+                       std::vector<Eigen::Vector2d>* uv) {
   const lvt::io::CsvColumnsResult csv = lvt::io::ReadCsvColumns(input, {"x", "y", "z", "u", "v"});
   if (!csv.usable()) {
-    std::cerr << "lvt calib resect: " << csv.status.ToString() << "\n";
-    return 2;
+    std::cerr << "lvt calib " << command << ": " << csv.status.ToString() << "\n";
+    return false;
   }
+  for (const auto& r : csv.rows) {
+    pts->emplace_back(r[0], r[1], r[2]);
+    uv->emplace_back(r[3], r[4]);
+  }
+  return true;
+}
+
+int RunResect(const std::string& input, const std::string& output, const std::string& handedness) {
   std::vector<Eigen::Vector3d> pts;
   std::vector<Eigen::Vector2d> uv;
-  for (const auto& r : csv.rows) {
-    pts.emplace_back(r[0], r[1], r[2]);
-    uv.emplace_back(r[3], r[4]);
-  }
+  if (!ReadControlPoints("resect", input, &pts, &uv)) return 2;
   lvt::calibration::ResectionOptions options;
   if (handedness == "proper") options.handedness = lvt::calibration::Handedness::kProper;
   if (handedness == "improper") options.handedness = lvt::calibration::Handedness::kImproper;
@@ -74,17 +84,9 @@ int RunResect(const std::string& input, const std::string& output, const std::st
 }
 
 int RunDlt(const std::string& input, const std::string& output) {
-  const lvt::io::CsvColumnsResult csv = lvt::io::ReadCsvColumns(input, {"x", "y", "z", "u", "v"});
-  if (!csv.usable()) {
-    std::cerr << "lvt calib dlt: " << csv.status.ToString() << "\n";
-    return 2;
-  }
   std::vector<Eigen::Vector3d> pts;
   std::vector<Eigen::Vector2d> uv;
-  for (const auto& r : csv.rows) {
-    pts.emplace_back(r[0], r[1], r[2]);
-    uv.emplace_back(r[3], r[4]);
-  }
+  if (!ReadControlPoints("dlt", input, &pts, &uv)) return 2;
   const lvt::calibration::DltResult r = lvt::calibration::CalibrateDlt(pts, uv);
   if (!r.usable()) {
     std::cerr << "lvt calib dlt: " << input << ": no usable solution: " << r.reason << "\n";
