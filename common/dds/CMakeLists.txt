@@ -9,7 +9,8 @@ lvt_add_library(NAME dds
     cdr.cpp
     profile.cpp
     service_status.cpp
-  PUBLIC_LIBS lvt::idl CycloneDDS::ddsc)
+    unit_calibration_sample.cpp
+  PUBLIC_LIBS lvt::idl lvt::io lvt::calibration CycloneDDS::ddsc)
 # The default profile is found in the source tree (deploy/cyclonedds/loopback.xml).
 set_source_files_properties(profile.cpp PROPERTIES
   COMPILE_DEFINITIONS "LVT_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\"")
