@@ -145,6 +145,7 @@ void LabSim::ControlTick(double dt_s) {
 
 void LabSim::AdvanceTo(std::int64_t t_ns) {
   TakeCommands();
+  std::map<std::int64_t, std::vector<FrameView>> views;  // frame start -> what each unit saw
   while (lab_.now_ns() < t_ns) {
     // Advance to the next event: a control tick, a frame end or an encoder latch.
     std::int64_t next = std::min(t_ns, next_control_ns_);
@@ -162,17 +163,30 @@ void LabSim::AdvanceTo(std::int64_t t_ns) {
         u.next_encoder_ns += u.encoder_period_ns;
       }
       while (u.next_frame_ns + u.frame_period_ns <= lab_.now_ns()) {
-        if (u.id == units_.front().id) PublishTruth(u.next_frame_ns);
-        PublishFrame(u, u.next_frame_ns);
+        views[u.next_frame_ns].push_back(PublishFrame(u, u.next_frame_ns));
         u.next_frame_ns += u.frame_period_ns;
       }
     }
+    // Truth once per frame of the first unit, after every unit's frame of that instant, so it
+    // can say what each camera saw (units at other rates are in the truth of their own
+    // instants only when these coincide).
+    for (const auto& [frame_start_ns, frame_views] : views) {
+      if (std::any_of(frame_views.begin(), frame_views.end(), [&](const FrameView& v) {
+            return v.unit_id == units_.front().id;
+          })) {
+        PublishTruth(frame_start_ns, frame_views);
+      }
+    }
+    views.clear();
   }
 }
 
-void LabSim::PublishFrame(UnitState& unit, std::int64_t frame_start_ns) {
-  std::vector<sim::SampleTruth> samples;
-  const sim::CameraFrame frame = lab_.CaptureFrame(unit.id, frame_start_ns, &samples);
+LabSim::FrameView LabSim::PublishFrame(UnitState& unit, std::int64_t frame_start_ns) {
+  FrameView view;
+  view.unit_id = unit.id;
+  view.frame_seq = unit.frame_seq;
+  const sim::CameraFrame frame = lab_.CaptureFrame(unit.id, frame_start_ns, &view.samples);
+  const std::vector<sim::SampleTruth>& samples = view.samples;
   std::vector<lvt_RawMarker> markers;
   std::size_t next_point = 0;
   for (const sim::SampleTruth& s : samples) {
@@ -200,6 +214,7 @@ void LabSim::PublishFrame(UnitState& unit, std::int64_t frame_start_ns) {
   dds::BorrowSequence(raw.markers, std::span<lvt_RawMarker>(markers));
   if (!camera_writer_.Write(raw).ok()) ++counters_.write_errors;
   ++counters_.frames;
+  return view;
 }
 
 void LabSim::PublishEncoder(UnitState& unit, std::int64_t t_ns) {
@@ -213,16 +228,43 @@ void LabSim::PublishEncoder(UnitState& unit, std::int64_t t_ns) {
   ++counters_.encoder_samples;
 }
 
-void LabSim::PublishTruth(std::int64_t t_ns) {
+void LabSim::PublishTruth(std::int64_t t_ns, const std::vector<FrameView>& views) {
   const sim::GroundTruth truth = lab_.Truth(t_ns);
+  // Each marker where it was at its own pulse (a foot at 5 m/s moves 14 mm in one frame of
+  // 28 pulses), from the pulse schedule of the first unit's frame.
   std::vector<lvt_TruthMarker> markers;
-  for (const sim::MarkerTruth& m : truth.markers) {
+  // The caller publishes truth only for instants that have a frame of the first unit.
+  const FrameView& first = *std::find_if(views.begin(), views.end(), [&](const FrameView& v) {
+    return v.unit_id == units_.front().id;
+  });
+  for (const sim::SampleTruth& sample : first.samples) {
     if (markers.size() >= lvt_MAX_MARKERS) break;
-    lvt_TruthMarker t{};
-    t.marker_id = static_cast<std::uint16_t>(m.marker_id);
-    t.lit = true;
-    for (int k = 0; k < 3; ++k) t.position_m[k] = m.position_m[k];
-    markers.push_back(t);
+    for (const sim::MarkerTruth& m : lab_.Truth(sample.sample_time_ns).markers) {
+      if (m.marker_id != sample.marker_id) continue;
+      lvt_TruthMarker t{};
+      t.marker_id = static_cast<std::uint16_t>(m.marker_id);
+      t.lit = true;
+      t.t_sample_ns = sample.sample_time_ns + options_.clock_offset_ns;
+      for (int k = 0; k < 3; ++k) t.position_m[k] = m.position_m[k];
+      markers.push_back(t);
+    }
+  }
+  // What each camera saw, by light path (the accuracy report splits on it).
+  std::vector<std::vector<std::uint16_t>> direct(views.size()), reflected(views.size());
+  std::vector<lvt_TruthView> truth_views;
+  for (std::size_t i = 0; i < views.size() && i < lvt_MAX_UNITS; ++i) {
+    for (const sim::SampleTruth& sample : views[i].samples) {
+      if (!sample.detected) continue;
+      const auto id = static_cast<std::uint16_t>(sample.marker_id);
+      if (sample.direct_path_visible) direct[i].push_back(id);
+      if (sample.reflections > 0) reflected[i].push_back(id);
+    }
+    lvt_TruthView v{};
+    v.unit_id = views[i].unit_id;
+    v.frame_seq = views[i].frame_seq;
+    dds::BorrowSequence(v.direct_marker_ids, std::span<std::uint16_t>(direct[i]));
+    dds::BorrowSequence(v.reflected_marker_ids, std::span<std::uint16_t>(reflected[i]));
+    truth_views.push_back(v);
   }
   std::vector<lvt_TruthBody> bodies;
   for (const sim::BodyPose& b : truth.bodies) {
@@ -253,6 +295,7 @@ void LabSim::PublishTruth(std::int64_t t_ns) {
   dds::BorrowSequence(sample.markers, std::span<lvt_TruthMarker>(markers));
   dds::BorrowSequence(sample.bodies, std::span<lvt_TruthBody>(bodies));
   dds::BorrowSequence(sample.mirrors, std::span<lvt_TruthMirror>(mirrors));
+  dds::BorrowSequence(sample.views, std::span<lvt_TruthView>(truth_views));
   if (!truth_writer_.Write(sample).ok()) ++counters_.write_errors;
   ++counters_.truths;
 }

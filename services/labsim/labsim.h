@@ -71,9 +71,15 @@ class LabSim {
 
   void TakeCommands();
   void ControlTick(double dt_s);
-  void PublishFrame(UnitState& unit, std::int64_t frame_start_ns);
+  // One unit's frame as captured: its per-pulse truth feeds GroundTruth.
+  struct FrameView {
+    int unit_id = 0;
+    std::uint64_t frame_seq = 0;
+    std::vector<sim::SampleTruth> samples;
+  };
+  FrameView PublishFrame(UnitState& unit, std::int64_t frame_start_ns);
   void PublishEncoder(UnitState& unit, std::int64_t t_ns);
-  void PublishTruth(std::int64_t t_ns);
+  void PublishTruth(std::int64_t t_ns, const std::vector<FrameView>& views);
   void PublishRigState(int device, int unit_id, std::uint64_t seq);
 
   sim::Lab lab_;

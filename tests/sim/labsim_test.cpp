@@ -268,6 +268,8 @@ TEST(LabSim, FourUnitLabPublishesEveryUnit) {
 
   std::map<int, int> frames, encoder, compared;
   std::map<std::int64_t, std::map<int, Eigen::Vector3d>> truth_at;
+  std::map<int, int> views_seen;
+  int direct_total = 0;
   double worst_su = 0.0;
   for (int step = 0; step < 100; ++step) {  // 0.5 s of sim time in 5 ms steps
     labsim.AdvanceTo(kStartNs + (step + 1) * 5000000LL);
@@ -278,6 +280,15 @@ TEST(LabSim, FourUnitLabPublishesEveryUnit) {
       if (!s.valid()) continue;
       for (const auto& m : dds::ViewSequence(s.data.markers)) {
         truth_at[s.data.t_ns][m.marker_id] = {m.position_m[0], m.position_m[1], m.position_m[2]};
+        // Each marker's truth is at its own pulse inside the frame that starts at t_ns.
+        EXPECT_GE(m.t_sample_ns, s.data.t_ns);
+        EXPECT_LT(m.t_sample_ns, s.data.t_ns + 5000000);
+      }
+      // Every unit's view of the instant, and the walker seen directly by some unit.
+      ASSERT_EQ(s.data.views._length, 4u);
+      for (const auto& v : dds::ViewSequence(s.data.views)) {
+        ++views_seen[v.unit_id];
+        direct_total += static_cast<int>(v.direct_marker_ids._length);
       }
     }
     for (const auto& s : camera_reader.Take(4000)) {
@@ -298,8 +309,10 @@ TEST(LabSim, FourUnitLabPublishesEveryUnit) {
     }
   }
   EXPECT_GE(truth_at.size(), 98u);
+  EXPECT_GT(direct_total, 1000);  // 4 units x ~100 frames x some of 28 markers
   for (int unit_id : labsim.lab().unit_ids()) {
     SCOPED_TRACE("unit " + std::to_string(unit_id));
+    EXPECT_EQ(views_seen[unit_id], static_cast<int>(truth_at.size()));
     EXPECT_NEAR(frames[unit_id], 100, 2);  // 200 Hz for 0.5 s
     EXPECT_GE(encoder[unit_id], 495);      // >= 1 kHz
   }
