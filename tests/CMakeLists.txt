@@ -1,5 +1,7 @@
 # One folder of tests per layer; ctest names them layer/name.
-foreach(layer geometry photogrammetry calibration sim io dds runtime services integration bench)
+# Services' own tests are in folders named after the service.
+foreach(layer geometry photogrammetry calibration sim io dds runtime
+              camera_gateway mirror_controller tracker services integration bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/CMakeLists.txt)
     add_subdirectory(${layer})
   endif()

@@ -42,18 +42,23 @@ void ApplyTurn(const T& c, const T& s, bool transposed, const T* v, T* out) {
 }
 
 // Image residual (SU) of one marker observation, eq. 5.20 with the unit's parameters:
-//   x_c = M_cm^-1 M_Theta^-1 R M_Theta M_om (x_o - x_om) + x_cm,  x_o = R_p x_s + t_p.
+//   x_c = M_cm^-1 M_Theta^-1 R M_Theta M_om (x_o - x_om) + x_cm,  x_o = R_p x_s + t_p,
+//   x_s = c + Rot(a, table angle) (m - c)  (marker m about the table axis a through c).
 // Rotations are left perturbations of the start so that they stay well away from the
-// rotation-vector singularity at pi (M_cm is a rotation by ~pi, 6.2.1).
+// rotation-vector singularity at pi (M_cm is a rotation by ~pi, 6.2.1). The table axis block
+// is (tilt about x_s, tilt about z_s, c_x, c_z): a tilted y axis through a point of the
+// y = 0 plane, which is every axis the table can have that is not horizontal.
 struct LvtResidual {
-  LvtResidual(const Eigen::Vector3d& rp0_xs_in,
+  LvtResidual(const Eigen::Matrix3d& r_p0_in,
+              double table_angle_in,
               const Eigen::Matrix3d& m_cm0_in,
               const Eigen::Matrix3d& m_om0_in,
               double encoder_in,
               int cycles_in,
               const Eigen::Vector2d& uv_in,
               double d_su_in)
-      : rp0_xs(rp0_xs_in),
+      : r_p0(r_p0_in),
+        table_angle(table_angle_in),
         m_cm0(m_cm0_in),
         m_om0(m_om0_in),
         encoder(encoder_in),
@@ -70,10 +75,24 @@ struct LvtResidual {
                   const T* harmonic,
                   const T* w_p,
                   const T* t_p,
+                  const T* marker,
+                  const T* axis,
                   T* residual) const {
-    T xs[3] = {T(rp0_xs.x()), T(rp0_xs.y()), T(rp0_xs.z())};
+    // Marker about the table axis, in the structure frame at table step 0.
+    const T tilt[3] = {axis[0], T(0.0), axis[1]};
+    const T y[3] = {T(0.0), T(1.0), T(0.0)};
+    T a[3];
+    ceres::AngleAxisRotatePoint(tilt, y, a);
+    const T c[3] = {axis[2], T(0.0), axis[3]};
+    const T turn[3] = {T(table_angle) * a[0], T(table_angle) * a[1], T(table_angle) * a[2]};
+    const T rel[3] = {marker[0] - c[0], marker[1] - c[1], marker[2] - c[2]};
+    T xs[3];
+    ceres::AngleAxisRotatePoint(turn, rel, xs);
+    for (int i = 0; i < 3; ++i) xs[i] += c[i];
+    T rxs[3];
+    MulConst(r_p0, xs, rxs);
     T xg[3];
-    ceres::AngleAxisRotatePoint(w_p, xs, xg);
+    ceres::AngleAxisRotatePoint(w_p, rxs, xg);
     T d[3];
     for (int i = 0; i < 3; ++i) d[i] = xg[i] + t_p[i] - x_om[i];
     T m0d[3];
@@ -87,18 +106,18 @@ struct LvtResidual {
     const T ct = cos(theta);
     const T st = sin(theta);
     // M_Theta = M_gamma M_theta M_gamma^T, then R, then M_Theta^T = M_gamma M_theta^T M_gamma^T.
-    T a[3], b[3], c[3];
-    ApplyTilt(cg, sg, true, xm, a);
-    ApplyTurn(ct, st, false, a, b);
-    ApplyTilt(cg, sg, false, b, c);
-    c[2] = -c[2];
-    ApplyTilt(cg, sg, true, c, a);
-    ApplyTurn(ct, st, true, a, b);
-    ApplyTilt(cg, sg, false, b, c);
+    T p[3], q[3], r[3];
+    ApplyTilt(cg, sg, true, xm, p);
+    ApplyTurn(ct, st, false, p, q);
+    ApplyTilt(cg, sg, false, q, r);
+    r[2] = -r[2];
+    ApplyTilt(cg, sg, true, r, p);
+    ApplyTurn(ct, st, true, p, q);
+    ApplyTilt(cg, sg, false, q, r);
     // M_cm^-1 = M_cm0^T Rot(-w_cm).
     const T minus_w[3] = {-w_cm[0], -w_cm[1], -w_cm[2]};
     T rc[3];
-    ceres::AngleAxisRotatePoint(minus_w, c, rc);
+    ceres::AngleAxisRotatePoint(minus_w, r, rc);
     T xc[3];
     MulConstTransposed(m_cm0, rc, xc);
     for (int i = 0; i < 3; ++i) xc[i] += x_cm[i];
@@ -107,7 +126,8 @@ struct LvtResidual {
     return true;
   }
 
-  Eigen::Vector3d rp0_xs;
+  Eigen::Matrix3d r_p0;
+  double table_angle;
   Eigen::Matrix3d m_cm0;
   Eigen::Matrix3d m_om0;
   double encoder;
@@ -115,6 +135,67 @@ struct LvtResidual {
   Eigen::Vector2d uv;
   double d_su;
 };
+
+// The gauge of the refined structure (lvt_calibration.h): w C^T (m - m_nominal) = 0 with C
+// the 7 similarity motions of the nominal markers. The camera data are exactly invariant
+// under those motions (a similarity of the whole world leaves every image unchanged), so the
+// minimum satisfies the constraint exactly whatever the weight; the weight only has to be
+// large enough that the constraint's share of the covariance, ~1/w^2 along the gauge, is
+// negligible, and small enough that the data's information on the markers stays visible to
+// the rank check (w = 1e5 per metre: 1 SU per 10 micrometres).
+class StructureGaugeCost : public ceres::CostFunction {
+ public:
+  StructureGaugeCost(const Eigen::MatrixXd& c,
+                     const Eigen::VectorXd& target,
+                     const std::vector<Eigen::Vector3d>& nominal,
+                     double w)
+      : c_(c), target_(target), nominal_(nominal), w_(w) {
+    set_num_residuals(static_cast<int>(c.cols()));
+    for (size_t i = 0; i < nominal.size(); ++i) mutable_parameter_block_sizes()->push_back(3);
+  }
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override {
+    const int k = static_cast<int>(c_.cols());
+    Eigen::Map<Eigen::VectorXd> r(residuals, k);
+    r = -w_ * target_;
+    for (size_t i = 0; i < nominal_.size(); ++i) {
+      const Eigen::Vector3d dm = Eigen::Map<const Eigen::Vector3d>(parameters[i]) - nominal_[i];
+      r += w_ * c_.middleRows<3>(3 * static_cast<int>(i)).transpose() * dm;
+      if (jacobians != nullptr && jacobians[i] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> j(jacobians[i], k, 3);
+        j = w_ * c_.middleRows<3>(3 * static_cast<int>(i)).transpose();
+      }
+    }
+    return true;
+  }
+
+ private:
+  Eigen::MatrixXd c_;
+  Eigen::VectorXd target_;
+  std::vector<Eigen::Vector3d> nominal_;
+  double w_;
+};
+
+// Similarity motions (translation, rotation and, with `scale`, scaling) of a marker set,
+// 3n x 7 (or 6), orthonormal columns.
+Eigen::MatrixXd SimilarityMotions(const std::vector<Eigen::Vector3d>& markers, bool scale) {
+  const int n = static_cast<int>(markers.size());
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : markers) centroid += p;
+  centroid /= std::max(1, n);
+  Eigen::MatrixXd c = Eigen::MatrixXd::Zero(3 * n, 7);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d r = markers[i] - centroid;
+    c.block<3, 3>(3 * i, 0) = Eigen::Matrix3d::Identity();
+    for (int k = 0; k < 3; ++k) c.block<3, 1>(3 * i, 3 + k) = Eigen::Vector3d::Unit(k).cross(r);
+    c.block<3, 1>(3 * i, 6) = r;
+  }
+  // Orthonormal columns: the constraint rows then weigh the seven motions alike.
+  const int cols = scale ? 7 : 6;
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(c.leftCols(cols));
+  return qr.householderQ() * Eigen::MatrixXd::Identity(3 * n, cols);
+}
 
 Eigen::Matrix3d RotationOf(const double* w) {
   const Eigen::Map<const Eigen::Vector3d> v(w);
@@ -134,6 +215,9 @@ struct UnitBlocks {
 struct PlacementBlocks {
   double w[3] = {0, 0, 0};
   double t[3] = {0, 0, 0};
+};
+struct MarkerBlock {
+  double m[3] = {0, 0, 0};
 };
 
 }  // namespace
@@ -156,6 +240,30 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   for (int p = 0; p < num_placements; ++p) {
     Eigen::Map<Eigen::Vector3d>(pb[p].t) = start.global_from_placement[p].translation;
   }
+  const int num_markers = static_cast<int>(problem.structure_markers.size());
+  std::vector<MarkerBlock> mb(num_markers);
+  for (int k = 0; k < num_markers; ++k) {
+    Eigen::Map<Eigen::Vector3d>(mb[k].m) = problem.structure_markers[k];
+  }
+  double axis[4] = {0, 0, 0, 0};
+  std::vector<int> marker_seen(num_markers, 0);
+  std::vector<double> table_angles;
+  for (const LvtObservation& o : problem.observations) {
+    ++marker_seen[o.marker];
+    if (std::find(table_angles.begin(), table_angles.end(), o.table_angle_rad) ==
+        table_angles.end()) {
+      table_angles.push_back(o.table_angle_rad);
+    }
+  }
+  std::vector<int> refined_markers;
+  for (int k = 0; k < num_markers; ++k) {
+    if (marker_seen[k] > 0) refined_markers.push_back(k);
+  }
+  // The seven gauge constraints need three markers off one line; with fewer the geometry is
+  // held at its given values.
+  const bool refine = options.refine_structure && refined_markers.size() >= 3;
+  // The axis only acts through different table angles.
+  const bool refine_axis = refine && table_angles.size() >= 2;
 
   // One loss object serves every residual: the problem must not delete it once per block.
   ceres::Problem::Options po;
@@ -165,10 +273,9 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   ceres::LossFunction* loss = loss_holder.get();
   const int cycles = options.harmonic_cycles_per_rev;
   for (const LvtObservation& o : problem.observations) {
-    const Eigen::Vector3d xs =
-        StructurePointAtTableAngle(problem.structure_markers[o.marker], o.table_angle_rad);
-    auto* cost = new ceres::AutoDiffCostFunction<LvtResidual, 2, 3, 3, 3, 3, 1, 2, 3, 3>(
-        new LvtResidual(start.global_from_placement[o.placement].rotation * xs,
+    auto* cost = new ceres::AutoDiffCostFunction<LvtResidual, 2, 3, 3, 3, 3, 1, 2, 3, 3, 3, 4>(
+        new LvtResidual(start.global_from_placement[o.placement].rotation,
+                        o.table_angle_rad,
                         start.units[o.unit].M_cm,
                         start.units[o.unit].M_om,
                         o.encoder_angle_rad,
@@ -177,8 +284,69 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
                         problem.units[o.unit].principal_distance_su));
     UnitBlocks& b = ub[o.unit];
     PlacementBlocks& q = pb[o.placement];
-    cp.AddResidualBlock(cost, loss, b.w_cm, b.x_cm, b.w_om, b.x_om, b.gamma, b.harmonic, q.w, q.t);
+    cp.AddResidualBlock(cost,
+                        loss,
+                        b.w_cm,
+                        b.x_cm,
+                        b.w_om,
+                        b.x_om,
+                        b.gamma,
+                        b.harmonic,
+                        q.w,
+                        q.t,
+                        mb[o.marker].m,
+                        axis);
   }
+  if (refine) {
+    std::vector<Eigen::Vector3d> nominal;
+    std::vector<double*> blocks;
+    for (int k : refined_markers) {
+      nominal.push_back(problem.structure_markers[k]);
+      blocks.push_back(mb[k].m);
+    }
+    // Measured distances, when given, replace the nominal size as the scale: the sum of the
+    // distances (linearised at the given geometry; the second-order term is (mm / m)^2) must
+    // equal the sum measured. Distances are invariant under rigid motions, so that row is
+    // orthogonal to the six rigid ones.
+    std::vector<int> position(num_markers, -1);
+    for (size_t i = 0; i < refined_markers.size(); ++i)
+      position[refined_markers[i]] = static_cast<int>(i);
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(3 * static_cast<int>(nominal.size()));
+    double mismatch = 0.0;
+    bool use_distances = !problem.structure_distances.empty();
+    for (const StructureDistance& d : problem.structure_distances) {
+      const int a = position[d.marker_a];
+      const int b = position[d.marker_b];
+      if (a < 0 || b < 0) {
+        // A marker never seen is not refined and cannot carry the scale: say so, and keep the
+        // nominal size.
+        use_distances = false;
+        result->warnings.push_back(
+            "a measured structure distance names a marker no unit saw: the scale is the "
+            "nominal size");
+        break;
+      }
+      const Eigen::Vector3d ab = nominal[b] - nominal[a];
+      const Eigen::Vector3d u = ab.normalized();
+      g.segment<3>(3 * b) += u;
+      g.segment<3>(3 * a) -= u;
+      mismatch += d.distance_m - ab.norm();
+    }
+    Eigen::MatrixXd c = SimilarityMotions(nominal, !use_distances);
+    Eigen::VectorXd target = Eigen::VectorXd::Zero(c.cols());
+    if (use_distances) {
+      const double norm = g.norm();
+      c.conservativeResize(Eigen::NoChange, c.cols() + 1);
+      c.col(c.cols() - 1) = g / norm;
+      target.conservativeResize(c.cols());
+      target(c.cols() - 1) = mismatch / norm;
+      result->structure.scale_from_distances = true;
+    }
+    cp.AddResidualBlock(new StructureGaugeCost(c, target, nominal, 1e5), nullptr, blocks);
+  } else {
+    for (int k : refined_markers) cp.SetParameterBlockConstant(mb[k].m);
+  }
+  if (!refine_axis) cp.SetParameterBlockConstant(axis);
   // Gauge: the reference placement defines the global frame.
   std::vector<double*> variable_blocks;
   std::vector<int> block_sizes;
@@ -218,6 +386,21 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
     block_param.push_back(p);
   }
 
+  if (refine) {
+    for (int k : refined_markers) {
+      variable_blocks.push_back(mb[k].m);
+      block_sizes.push_back(3);
+      block_unit.push_back(-2);
+      block_param.push_back(k);
+    }
+  }
+  if (refine_axis) {
+    variable_blocks.push_back(axis);
+    block_sizes.push_back(4);
+    block_unit.push_back(-3);
+    block_param.push_back(0);
+  }
+
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   so.max_num_iterations = options.max_iterations;
@@ -252,6 +435,24 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
     gp.translation = Eigen::Map<const Eigen::Vector3d>(pb[p].t);
     result->global_from_placement[p] = gp;
   }
+  StructureRefinement& st = result->structure;
+  st.refined = refine;
+  st.markers_m.resize(num_markers);
+  st.marker_sigma_m.assign(num_markers, 0.0);
+  st.max_change_m = 0.0;
+  double change_sq = 0.0;
+  for (int k = 0; k < num_markers; ++k) {
+    st.markers_m[k] = Eigen::Map<const Eigen::Vector3d>(mb[k].m);
+    const double change = (st.markers_m[k] - problem.structure_markers[k]).norm();
+    st.max_change_m = std::max(st.max_change_m, change);
+    change_sq += change * change;
+  }
+  st.rms_change_m = num_markers > 0 ? std::sqrt(change_sq / num_markers) : 0.0;
+  {
+    const double tilt[3] = {axis[0], 0.0, axis[1]};
+    st.table_axis.direction = RotationOf(tilt) * Eigen::Vector3d::UnitY();
+    st.table_axis.point_m = Eigen::Vector3d(axis[2], 0.0, axis[3]);
+  }
 
   // Residuals with the library's own model (a check of the functor as well), in SU.
   const double outlier_su = 5.0 * options.robust_scale_su;
@@ -263,16 +464,20 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   result->num_outliers = 0;
   for (auto& ur : result->units) ur.num_outliers = 0;
   for (const LvtObservation& o : problem.observations) {
-    const Eigen::Vector3d xs =
+    const Eigen::Vector3d xs0 =
         StructurePointAtTableAngle(problem.structure_markers[o.marker], o.table_angle_rad);
+    const Eigen::Vector3d xs =
+        StructurePointAtTableAngle(st.markers_m[o.marker], o.table_angle_rad, st.table_axis);
     const double d = problem.units[o.unit].principal_distance_su;
-    const auto residual_su = [&](const UnitModel& m, const geometry::RigidTransform& gp) {
-      const photogrammetry::CameraPose virt = VirtualCamera(m, o.encoder_angle_rad);
-      return d * (photogrammetry::ProjectNormalized(virt, gp.Apply(xs)) - o.normalized).norm();
-    };
+    const auto residual_su =
+        [&](const UnitModel& m, const geometry::RigidTransform& gp, const Eigen::Vector3d& x) {
+          const photogrammetry::CameraPose virt = VirtualCamera(m, o.encoder_angle_rad);
+          return d * (photogrammetry::ProjectNormalized(virt, gp.Apply(x)) - o.normalized).norm();
+        };
     const double r =
-        residual_su(result->units[o.unit].model, result->global_from_placement[o.placement]);
-    const double r0 = residual_su(start.units[o.unit], start.global_from_placement[o.placement]);
+        residual_su(result->units[o.unit].model, result->global_from_placement[o.placement], xs);
+    const double r0 =
+        residual_su(start.units[o.unit], start.global_from_placement[o.placement], xs0);
     start_sq += std::isfinite(r0) ? r0 * r0 : 0.0;
     if (r > outlier_su || !std::isfinite(r)) {
       ++result->num_outliers;
@@ -330,6 +535,12 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
       if (block_unit[b] >= 0) {
         name << "unit " << problem.units[block_unit[b]].unit_id << " "
              << UnitParameterName(block_param[b] + k);
+      } else if (block_unit[b] == -2) {
+        name << "structure marker " << block_param[b] << " "
+             << "xyz"[k];
+      } else if (block_unit[b] == -3) {
+        static const char* kAxis[4] = {"tilt_x", "tilt_z", "point_x", "point_z"};
+        name << "table axis " << kAxis[k];
       } else {
         name << "placement " << block_param[b] << " "
              << (variable_blocks[b] == pb[block_param[b]].w ? "w" : "t") << "xyz"[k];
@@ -370,6 +581,11 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
       eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
   const Eigen::MatrixXd cov =
       sigma2 * scale.cwiseInverse().asDiagonal() * scaled_inv * scale.cwiseInverse().asDiagonal();
+  for (size_t b = 0, c = 0; b < variable_blocks.size(); c += block_sizes[b], ++b) {
+    if (block_unit[b] != -2) continue;
+    const int i = static_cast<int>(c);
+    st.marker_sigma_m[block_param[b]] = std::sqrt(std::max(0.0, cov.block<3, 3>(i, i).trace()));
+  }
   // Scatter the unit blocks into each unit's 15 x 15 covariance.
   std::vector<int> col_start(variable_blocks.size());
   for (size_t b = 0, c = 0; b < variable_blocks.size(); c += block_sizes[b], ++b) {

@@ -79,6 +79,14 @@ Eigen::Vector3d StructurePointAtTableAngle(const Eigen::Vector3d& marker, double
   return geometry::RotationY(table_angle_rad) * marker;
 }
 
+Eigen::Vector3d StructurePointAtTableAngle(const Eigen::Vector3d& marker,
+                                           double table_angle_rad,
+                                           const TableAxis& axis) {
+  const Eigen::Matrix3d r =
+      Eigen::AngleAxisd(table_angle_rad, axis.direction.normalized()).toRotationMatrix();
+  return axis.point_m + r * (marker - axis.point_m);
+}
+
 std::string ValidateLvtProblem(const LvtProblem& problem) {
   if (problem.units.empty()) return "no units";
   if (problem.structure_markers.size() < 3) return "the structure needs at least 3 markers";
@@ -91,6 +99,16 @@ std::string ValidateLvtProblem(const LvtProblem& problem) {
   }
   for (const auto& m : problem.structure_markers) {
     if (!m.allFinite()) return "non-finite structure marker";
+  }
+  const int num_markers = static_cast<int>(problem.structure_markers.size());
+  for (const StructureDistance& d : problem.structure_distances) {
+    if (d.marker_a < 0 || d.marker_a >= num_markers || d.marker_b < 0 ||
+        d.marker_b >= num_markers || d.marker_a == d.marker_b) {
+      return "structure distance: marker index out of range or repeated";
+    }
+    if (!(d.distance_m > 0.0) || !std::isfinite(d.distance_m)) {
+      return "structure distance: must be a positive length";
+    }
   }
   for (const auto& u : problem.units) {
     if (!(u.principal_distance_su > 0.0) || !std::isfinite(u.principal_distance_su)) {
@@ -388,8 +406,9 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
   for (const auto& o : problem.observations) {
     const UnitModel& m = result.units[o.unit].model;
     const double theta = MirrorAngleFromEncoder(m, o.encoder_angle_rad);
-    const Eigen::Vector3d x = result.global_from_placement[o.placement].Apply(
-        StructurePointAtTableAngle(problem.structure_markers[o.marker], o.table_angle_rad));
+    const Eigen::Vector3d x =
+        result.global_from_placement[o.placement].Apply(StructurePointAtTableAngle(
+            result.structure.markers_m[o.marker], o.table_angle_rad, result.structure.table_axis));
     const photogrammetry::CameraPose virt = VirtualCameraAtAngle(m, theta);
     if (!((virt.M * (x - virt.x_oc)).z() > 0.0)) ++behind;
     const Eigen::Vector3d n = MirrorNormalInGlobal(m, theta);

@@ -17,10 +17,16 @@
 //     parallel (the sensitivity 6.2.1 warns of). M_om follows from 5.39, and x_cm, x_om from a
 //     linear least-squares fit of the resected virtual centres to 5.22.
 //  2. Joint bundle adjustment (Ceres) over every unit, mirror angle and placement, on image
-//     residuals in SU, with a robust loss against reflections. Structure geometry is known, so
-//     the scale is fixed (the thesis' shortened-baseline minimum, 6.2.2, cannot occur); the
-//     reference placement fixes the global frame; the encoder zero is held at 0 (it is the
-//     same parameter as the mirror azimuth at the reference, docs/mirror-model.md).
+//     residuals in SU, with a robust loss against reflections. The reference placement fixes
+//     the global frame; the encoder zero is held at 0 (it is the same parameter as the mirror
+//     azimuth at the reference, docs/mirror-model.md). By default the structure's own geometry
+//     is refined from the camera data as well (4.2.2: "the structure's own geometry may be
+//     refined"): the marker positions and the rotary table's axis in the structure frame.
+//     The gauge of the refined geometry is held by seven inner constraints against the
+//     nominal geometry (no translation, rotation or scale of the markers' best fit to the
+//     nominal markers, docs/calibration.md), so the structure frame stays the frame in which
+//     the nominal markers fit the real ones best, and the nominal size fixes the scale (the
+//     thesis' shortened-baseline minimum, 6.2.2, cannot occur).
 // The result carries the covariance of every unit's parameters, the RMS residual in SU, skew
 // statistics and a verdict; a solution that is inadmissible (camera behind its mirror,
 // negative ranges, implausible tilt) or not determined by the data (rank-deficient Jacobian,
@@ -52,8 +58,27 @@ struct LvtUnitSetup {
   double principal_distance_su = 1.0;
 };
 
+// The rotary table's axis in the structure frame: a marker m at table angle t is at
+// point + Rot(direction, t) (m - point). Nominally the structure's y axis through its origin.
+struct TableAxis {
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitY();
+  Eigen::Vector3d point_m = Eigen::Vector3d::Zero();
+};
+
+// A distance between two markers measured on the real structure (tape, caliper, CMM).
+struct StructureDistance {
+  int marker_a = 0;  // indices into LvtProblem::structure_markers
+  int marker_b = 0;
+  double distance_m = 0.0;
+};
+
 struct LvtProblem {
   std::vector<Eigen::Vector3d> structure_markers;  // structure frame, m (known geometry)
+  // Optional: measured distances that fix the scale of the refined structure instead of the
+  // nominal size (the scale is the one thing the camera data cannot give, docs/calibration.md;
+  // e.g. the two circles' diameters across opposite markers). Used when the structure is
+  // refined.
+  std::vector<StructureDistance> structure_distances;
   std::vector<LvtUnitSetup> units;
   int num_placements = 0;
   std::vector<LvtObservation> observations;
@@ -75,6 +100,10 @@ struct LvtOptions {
   // matrix at nominal gamma" (6.2.1: [[-1,0,0],[0,sin g,cos g],[0,cos g,-sin g]]).
   Eigen::Matrix3d nominal_M_cm = Eigen::Matrix3d::Zero();
   bool estimate_gamma = true;
+  // Refine the structure's marker positions and its table axis from the camera data (4.2.2),
+  // gauge fixed by the nominal geometry (header comment). Needs the markers to be seen at
+  // several table angles; the rank check refuses it when the data cannot carry it.
+  bool refine_structure = true;
   HarmonicMode harmonic = HarmonicMode::kAuto;
   int harmonic_cycles_per_rev = 1;
   double min_harmonic_span_rad = 3.14159265358979323846;
@@ -128,9 +157,22 @@ struct SkewStatistics {
   double max_m = 0.0;
 };
 
+struct StructureRefinement {
+  bool refined = false;
+  bool scale_from_distances = false;  // scale from LvtProblem::structure_distances
+  // Marker positions in the structure frame (refined, or the given ones), m, and the
+  // standard deviation of each (sqrt of the trace of its 3 x 3 covariance).
+  std::vector<Eigen::Vector3d> markers_m;
+  std::vector<double> marker_sigma_m;
+  TableAxis table_axis;
+  double max_change_m = 0.0;  // largest |refined - given| over the markers
+  double rms_change_m = 0.0;
+};
+
 struct LvtCalibrationResult {
   std::vector<LvtUnitResult> units;
   std::vector<geometry::RigidTransform> global_from_placement;  // per placement
+  StructureRefinement structure;
   double closed_form_rms_su = 0.0;
   double rms_su = 0.0;
   int num_observations = 0;
@@ -167,6 +209,10 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
 // Structure marker in the structure frame at a table angle (rotation about the table axis,
 // structure y, right-handed).
 Eigen::Vector3d StructurePointAtTableAngle(const Eigen::Vector3d& marker, double table_angle_rad);
+// The same about a general table axis.
+Eigen::Vector3d StructurePointAtTableAngle(const Eigen::Vector3d& marker,
+                                           double table_angle_rad,
+                                           const TableAxis& axis);
 
 namespace internal {
 // Stage 2 (lvt_bundle.cpp, the Ceres translation unit). Fills the models, placements,

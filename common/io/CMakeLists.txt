@@ -1,6 +1,6 @@
 # lvt::io — file formats shared between tools: the calibration-data observations and the
 # simulated truth beside them (docs/calibration-data.md).
 lvt_add_library(NAME io
-  SOURCES calibration_data.cpp calibration_truth.cpp text_fields.cpp csv.cpp unit_calibration.cpp
+  SOURCES calibration_data.cpp calibration_truth.cpp text_fields.cpp csv.cpp unit_calibration.cpp raw_frame_log.cpp
   PUBLIC_LIBS Eigen3::Eigen lvt::photogrammetry
   PRIVATE_LIBS nlohmann_json::nlohmann_json)

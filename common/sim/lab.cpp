@@ -223,8 +223,9 @@ void Lab::CollectSpots(const UnitRuntime& runtime,
     truth.ideal_su = direct.ideal_su;
     const double intensity = SpotIntensity(
         unit, source, direct.first_bounce_m, direct.unfolded_length_m, mirror_reflectance);
-    if (intensity > 0.0 && SelspotSensor::InField(direct.ideal_su) &&
-        !Blocked(scene, source.position_m, direct.first_bounce_m, source.body)) {
+    truth.in_reach =
+        intensity > 0.0 && !Blocked(scene, source.position_m, direct.first_bounce_m, source.body);
+    if (truth.in_reach && SelspotSensor::InField(direct.ideal_su)) {
       spots.push_back({direct.ideal_su, intensity});
       truth.direct_path_visible = true;
     }

@@ -250,10 +250,13 @@ void LabSim::PublishTruth(std::int64_t t_ns, const std::vector<FrameView>& views
     }
   }
   // What each camera saw, by light path (the accuracy report splits on it).
-  std::vector<std::vector<std::uint16_t>> direct(views.size()), reflected(views.size());
+  std::vector<std::vector<std::uint16_t>> direct(views.size()), reflected(views.size()),
+      out_of_field(views.size());
   std::vector<lvt_TruthView> truth_views;
   for (std::size_t i = 0; i < views.size() && i < lvt_MAX_UNITS; ++i) {
     for (const sim::SampleTruth& sample : views[i].samples) {
+      if (sample.in_reach && !sample.direct_path_visible)
+        out_of_field[i].push_back(static_cast<std::uint16_t>(sample.marker_id));
       if (!sample.detected) continue;
       const auto id = static_cast<std::uint16_t>(sample.marker_id);
       if (sample.direct_path_visible) direct[i].push_back(id);
@@ -264,6 +267,7 @@ void LabSim::PublishTruth(std::int64_t t_ns, const std::vector<FrameView>& views
     v.frame_seq = views[i].frame_seq;
     dds::BorrowSequence(v.direct_marker_ids, std::span<std::uint16_t>(direct[i]));
     dds::BorrowSequence(v.reflected_marker_ids, std::span<std::uint16_t>(reflected[i]));
+    dds::BorrowSequence(v.out_of_field_marker_ids, std::span<std::uint16_t>(out_of_field[i]));
     truth_views.push_back(v);
   }
   std::vector<lvt_TruthBody> bodies;

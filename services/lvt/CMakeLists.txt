@@ -9,6 +9,8 @@ add_executable(lvt
   cmd_up.cpp
   cmd_triangulate.cpp
   cmd_demo.cpp
+  demo_live.cpp
+  child_process.cpp
 )
 target_link_libraries(lvt PRIVATE CLI11::CLI11 Threads::Threads)
 target_link_libraries(lvt PRIVATE lvt::runtime)  # cmd_up
@@ -17,5 +19,6 @@ target_link_libraries(lvt PRIVATE lvt::photogrammetry nlohmann_json::nlohmann_js
 target_link_libraries(lvt PRIVATE lvt::calibration lvt::io nlohmann_json::nlohmann_json)  # cmd_calib
 target_link_libraries(lvt PRIVATE lvt::sim lvt::io)  # cmd_sim
 target_link_libraries(lvt PRIVATE lvt::sim lvt::calibration lvt::photogrammetry lvt::runtime tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)  # cmd_demo
+target_link_libraries(lvt PRIVATE tracker_core lvt::dds)  # demo_live: the true-calibration tracker
 target_compile_definitions(lvt PRIVATE LVT_VERSION="${PROJECT_VERSION}")
 lvt_set_warnings(lvt)

@@ -3,9 +3,11 @@
 // calibration files (lvt::io) and writes JSON, so the library stays free of I/O.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iomanip>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -17,6 +19,7 @@
 #include "calibration/dlt.h"
 #include "calibration/internal_calibration.h"
 #include "calibration/lvt_calibration.h"
+#include "calibration/lvt_problem_builder.h"
 #include "calibration/resection.h"
 #include "command_registry.h"
 #include "io/calibration_data.h"
@@ -257,6 +260,9 @@ struct LvtArgs {
   int reference_placement = 0;
   double image_sigma_su = 0.0;
   std::string harmonic = "auto";
+  bool no_refine_structure = false;
+  int harmonic_cycles = 1;
+  std::vector<std::string> structure_distances;  // "A,B,D": marker ids A, B, distance D in m
 };
 
 // How one unit's raw SU become normalised image coordinates before the solve.
@@ -307,14 +313,13 @@ int RunLvt(const LvtArgs& args) {
     std::cerr << "lvt calib lvt: " << args.input << ": no [lvt] observations\n";
     return 2;
   }
-  lvt::calibration::LvtProblem problem;
-  std::map<int, int> marker_index;
-  for (const auto& m : data.structure) {
-    marker_index[m.marker_id] = static_cast<int>(problem.structure_markers.size());
-    problem.structure_markers.push_back(m.position_m);
-  }
-  std::map<int, int> unit_index;
-  std::vector<UnitImageModel> models;
+  // Imaging model per unit with [lvt] rows; the rows themselves go through the one mapping
+  // to the solver's problem (calibration/lvt_problem_builder.h).
+  lvt::calibration::LvtProblemInput input;
+  for (const auto& m : data.structure) input.structure_m[m.marker_id] = m.position_m;
+  input.table_steps_per_rev = data.metadata.table_steps_per_rev;
+  input.reference_placement = args.reference_placement;
+  std::map<int, UnitImageModel> model_by_unit;
   for (const auto& u : data.units) {
     const bool observed = std::any_of(
         data.lvt.begin(), data.lvt.end(), [&](const auto& o) { return o.unit_id == u.unit_id; });
@@ -334,47 +339,60 @@ int RunLvt(const LvtArgs& args) {
       model.intrinsics = {args.principal_distance_su,
                           Eigen::Vector2d(args.principal_point_su[0], args.principal_point_su[1])};
     }
-    unit_index[u.unit_id] = static_cast<int>(problem.units.size());
-    problem.units.push_back({u.unit_id, model.intrinsics.principal_distance_su});
-    models.push_back(std::move(model));
+    input.units.push_back({u.unit_id, u.encoder_counts_per_rev, model.intrinsics, model.table});
+    model_by_unit.emplace(u.unit_id, std::move(model));
   }
   for (const auto& [id, path] : internal_path) {
-    if (unit_index.count(id) == 0) {
+    if (model_by_unit.count(id) == 0) {
       std::cerr << "lvt calib lvt: warning: " << path << ": unit " << id << " has no [lvt] rows in "
                 << args.input << "; ignored\n";
     }
   }
-  int max_placement = -1;
+  std::vector<lvt::calibration::LvtImageRow> rows;
+  rows.reserve(data.lvt.size());
   for (const auto& o : data.lvt) {
-    UnitImageModel& model = models[static_cast<size_t>(unit_index.at(o.unit_id))];
-    lvt::calibration::LvtObservation ob;
-    ob.unit = unit_index.at(o.unit_id);
-    ob.placement = o.placement;
-    ob.table_angle_rad = o.table_angle_rad;
-    ob.encoder_angle_rad = o.mirror_angle_rad;
-    ob.marker = marker_index.at(o.marker_id);
-    if (model.table != nullptr) {
-      // u' = (u + du(u) - u_p) / d (2.1.3, 4.2.1). A point in the invalid border has no
-      // trustworthy correction: it is dropped and counted, never used raw.
-      const lvt::photogrammetry::NormalizedResult n =
-          lvt::photogrammetry::NormalizedFromRaw(model.intrinsics, *model.table, o.image_su);
-      if (!n.usable()) {
-        ++model.rejected[n.status];
-        ++model.rejected_total;
-        continue;
-      }
-      ob.normalized = n.normalized;
-    } else {
-      ob.normalized = (o.image_su - model.intrinsics.principal_point_su) /
-                      model.intrinsics.principal_distance_su;
-    }
-    problem.observations.push_back(ob);
-    max_placement = std::max(max_placement, o.placement);
+    rows.push_back(
+        {o.unit_id, o.placement, o.table_step, o.encoder_count, o.marker_id, o.image_su});
   }
-  problem.num_placements = max_placement + 1;
-  problem.reference_placement = args.reference_placement;
-  // The global frame is the reference placement's structure frame at table step 0.
-  problem.global_from_reference_structure = lvt::geometry::RigidTransform::Identity();
+  lvt::calibration::LvtProblemBuild build = lvt::calibration::BuildLvtProblem(input, rows);
+  if (!build.usable()) {
+    std::cerr << "lvt calib lvt: " << args.input << ": " << build.error << "\n";
+    return 2;
+  }
+  for (const std::string& text : args.structure_distances) {
+    // "A,B,D": the distance D (m) between the markers with ids A and B, measured on the
+    // real structure; the measured distances then fix the scale (docs/calibration.md).
+    int a = 0;
+    int b = 0;
+    double d = 0.0;
+    char extra = 0;
+    if (std::sscanf(text.c_str(), "%d,%d,%lf%c", &a, &b, &d, &extra) != 3) {
+      std::cerr << "lvt calib lvt: --structure-distance '" << text
+                << "': expected A,B,D (marker ids and metres)\n";
+      return 2;
+    }
+    const auto ia = std::find(build.marker_ids.begin(), build.marker_ids.end(), a);
+    const auto ib = std::find(build.marker_ids.begin(), build.marker_ids.end(), b);
+    if (ia == build.marker_ids.end() || ib == build.marker_ids.end()) {
+      std::cerr << "lvt calib lvt: --structure-distance '" << text << "': marker id not in "
+                << args.input << " [structure]\n";
+      return 2;
+    }
+    build.problem.structure_distances.push_back({static_cast<int>(ia - build.marker_ids.begin()),
+                                                 static_cast<int>(ib - build.marker_ids.begin()),
+                                                 d});
+  }
+  const lvt::calibration::LvtProblem& problem = build.problem;
+  std::vector<UnitImageModel> models;
+  for (int id : build.unit_ids) {
+    UnitImageModel m = std::move(model_by_unit.at(id));
+    m.rejected = build.rejected[id];
+    m.rejected_total = build.rejected_total[id];
+    models.push_back(std::move(m));
+  }
+  std::map<int, int> unit_index;
+  for (size_t i = 0; i < build.unit_ids.size(); ++i)
+    unit_index[build.unit_ids[i]] = static_cast<int>(i);
 
   for (size_t i = 0; i < models.size(); ++i) {
     const UnitImageModel& m = models[i];
@@ -394,6 +412,8 @@ int RunLvt(const LvtArgs& args) {
   options.image_sigma_su = args.image_sigma_su;
   if (args.harmonic == "off") options.harmonic = lvt::calibration::HarmonicMode::kOff;
   if (args.harmonic == "on") options.harmonic = lvt::calibration::HarmonicMode::kOn;
+  options.refine_structure = !args.no_refine_structure;
+  options.harmonic_cycles_per_rev = args.harmonic_cycles;
   const lvt::calibration::LvtCalibrationResult r = lvt::calibration::CalibrateLvt(problem, options);
 
   std::filesystem::create_directories(args.output_dir);
@@ -425,12 +445,34 @@ int RunLvt(const LvtArgs& args) {
         {{"rotation", MatrixJson(p.rotation)}, {"translation", VectorJson(p.translation)}});
   }
   report["global_from_placement"] = placements;
+  // The structure as the solve used it: refined from the camera data (4.2.2) unless switched
+  // off, in the frame where the given markers fit it best (docs/calibration.md).
+  json structure = json::array();
+  for (size_t k = 0; k < r.structure.markers_m.size(); ++k) {
+    structure.push_back({{"marker_id", build.marker_ids[k]},
+                         {"given_m", VectorJson(problem.structure_markers[k])},
+                         {"position_m", VectorJson(r.structure.markers_m[k])},
+                         {"sigma_m", r.structure.marker_sigma_m[k]}});
+  }
+  report["structure"] = {{"refined", r.structure.refined},
+                         {"scale_from_measured_distances", r.structure.scale_from_distances},
+                         {"markers", structure},
+                         {"max_change_m", r.structure.max_change_m},
+                         {"rms_change_m", r.structure.rms_change_m},
+                         {"table_axis_direction", VectorJson(r.structure.table_axis.direction)},
+                         {"table_axis_point_m", VectorJson(r.structure.table_axis.point_m)}};
   WriteJson((std::filesystem::path(args.output_dir) / "lvt-calibration-report.json").string(),
             report);
   std::cout << "LVT calibration: " << lvt::calibration::ToString(r.verdict) << ", rms " << r.rms_su
             << " SU over " << r.num_observations << " observations (" << r.num_outliers
             << " outliers)" << (r.reason.empty() ? "" : ": " + r.reason) << "\n";
   for (const auto& w : r.warnings) std::cout << "  warning: " << w << "\n";
+  if (r.structure.refined) {
+    std::cout << "  structure refined from the camera data: markers moved by " << std::fixed
+              << std::setprecision(2) << r.structure.rms_change_m * 1e3 << " mm rms, "
+              << r.structure.max_change_m * 1e3 << " mm max from the given geometry\n"
+              << std::defaultfloat << std::setprecision(6);
+  }
   if (!r.usable()) {
     std::cerr << "lvt calib lvt: calibration rejected: " << r.reason << "\n";
     return 2;
@@ -534,6 +576,18 @@ std::function<int()> SetupCalib(CLI::App& app) {
                       "image noise for the covariance (default: from the residuals)");
   lvt_cmd->add_option("--harmonic", args->lvt.harmonic, "encoder harmonic: auto | on | off")
       ->check(CLI::IsMember({"auto", "on", "off"}));
+  lvt_cmd
+      ->add_option("--harmonic-cycles",
+                   args->lvt.harmonic_cycles,
+                   "cycles per revolution of the encoder error harmonic (default 1)")
+      ->check(CLI::Range(1, 64));
+  lvt_cmd->add_flag("--no-refine-structure",
+                    args->lvt.no_refine_structure,
+                    "hold the structure at the file's [structure] geometry (default: refine it)");
+  lvt_cmd->add_option("--structure-distance",
+                      args->lvt.structure_distances,
+                      "A,B,D: measured distance D (m) between markers A and B; repeat; fixes "
+                      "the scale of the refined structure instead of the nominal size");
   return [args, resect, dlt, internal, lvt_cmd] {
     if (resect->parsed()) return RunResect(args->input, args->output, args->handedness);
     if (dlt->parsed()) return RunDlt(args->input, args->output);

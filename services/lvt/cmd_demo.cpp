@@ -1,9 +1,9 @@
-// `lvt demo`: the virtual lab's real offline pipeline end to end, in process and in lockstep
-// sim time (docs/demo.md). What runs: calibration data collection in the virtual lab, the
-// internal (4.2.1) and LVT (5.3, 6.2) calibrations, and the static accuracy map of 6.2.2 /
+// `lvt demo` (docs/demo.md). `--scenario static` is the virtual lab's offline pipeline end to
+// end, in process and in lockstep sim time: calibration data collection in the virtual lab,
+// the internal (4.2.1) and LVT (5.3, 6.2) calibrations, and the static accuracy map of 6.2.2 /
 // figure 6.4 (the structure at the 42 floor positions, triangulated with the estimated and
-// with the true calibration). What does not exist yet (the live DDS services of issue 6) is
-// listed plainly at the end and in the report.
+// with the true calibration). The live scenarios (walk, run, sprint, blind-walk) run every
+// service over DDS: demo_live.h.
 //
 // The [sim] truth builds the virtual lab and scores the results; the measuring side sees only
 // what a real lab has: raw SELSPOT points, encoder counts, the lab config (runtime) and the
@@ -33,6 +33,8 @@
 #include "calibration/lvt_calibration.h"
 #include "calibration/mirror_model.h"
 #include "command_registry.h"
+#include "demo_live.h"
+#include "demo_stats.h"
 #include "geometry/rigid_transform.h"
 #include "geometry/rotation.h"
 #include "photogrammetry/camera_model.h"
@@ -46,6 +48,9 @@
 
 namespace {
 
+using lvt::cli::Stats;
+using lvt::cli::StatsJson;
+using lvt::cli::Summarise;
 using nlohmann::json;
 constexpr double kPi = std::numbers::pi;
 constexpr double kDegPerRad = 180.0 / kPi;
@@ -60,41 +65,8 @@ struct DemoOptions {
   int positions = 0;                      // 0: all of the lab's static positions
   bool floor_mat = false;
   bool lab_given = false;  // absorbing mat on the floor during the map
+  lvt::cli::LiveDemoOptions live;  // the live scenarios' own options
 };
-
-// Distribution of a set of errors.
-struct Stats {
-  int n = 0;
-  double mean = std::nan("");
-  double median = std::nan("");
-  double p95 = std::nan("");
-  double max = std::nan("");
-};
-
-Stats Summarise(std::vector<double> v) {
-  Stats s;
-  s.n = static_cast<int>(v.size());
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  double sum = 0.0;
-  for (double x : v) sum += x;
-  s.mean = sum / static_cast<double>(v.size());
-  s.median = v[v.size() / 2];
-  // Nearest-rank percentile: the smallest value with at least 95 % of the set at or below.
-  const auto rank = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size())));
-  s.p95 = v[std::max<std::size_t>(rank, 1) - 1];
-  s.max = v.back();
-  return s;
-}
-
-json StatsJson(const Stats& s) {
-  auto num = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
-  return {{"n", s.n},
-          {"mean", num(s.mean)},
-          {"median", num(s.median)},
-          {"p95", num(s.p95)},
-          {"max", num(s.max)}};
-}
 
 std::string Fixed(double x, int digits) {
   std::ostringstream out;
@@ -171,10 +143,12 @@ int RunDemo(DemoOptions options) {
            " s";
   };
   if (options.scenario != "static") {
-    std::cerr << "lvt demo: --scenario " << options.scenario
-              << ": not built yet (live tracking needs the DDS services of issue 6); only "
-                 "'static' runs\n";
-    return 2;
+    options.live.lab = options.lab;
+    options.live.scenario = options.scenario;
+    options.live.report = options.report;
+    options.live.seed = options.seed;
+    options.live.calibration_frames = options.calibration_frames;
+    return lvt::cli::RunLiveDemo(options.live);
   }
 
   // 1. The lab: the runtime's view (what every service reads) and the [sim] truth.
@@ -324,14 +298,8 @@ int RunDemo(DemoOptions options) {
                            {"observations", calibration.num_observations},
                            {"outliers", calibration.num_outliers},
                            {"internal_correction", true}};
-  report["not_built"] =
-      json::array({"camera-gateway service (issue 6)",
-                   "mirror-controller service (issue 6)",
-                   "tracker service (issue 6)",
-                   "calibrator service",
-                   "recorder service",
-                   "live tracking over DDS of walker / runner / sprinter / blind-walk (issue 6)",
-                   "lvt demo --live (lvt up of the lab's services)"});
+  // The offline map runs in process; the live scenarios use the services (demo_live.cpp).
+  report["not_built"] = json::array({"calibrator service", "recorder service"});
 
   auto write_report = [&]() -> bool {
     if (options.report.empty()) return true;
@@ -622,7 +590,7 @@ int RunDemo(DemoOptions options) {
   report["body_orientation_error_deg_true_calibration"] = StatsJson(body_rot_true);
 
   // 4. What is not built yet.
-  std::cout << "[4/4] not built yet (this demo runs offline, in process, no DDS):" << std::endl;
+  std::cout << "[4/4] not built yet (live tracking: lvt demo --scenario walk):" << std::endl;
   for (const auto& item : report["not_built"]) {
     std::cout << "      - " << item.get<std::string>() << std::endl;
   }
@@ -638,7 +606,22 @@ std::function<int()> SetupDemo(CLI::App& app) {
       ->check(CLI::ExistingFile);
   app.add_option("--scenario",
                  options->scenario,
-                 "static (the 6.2.2 accuracy map); live scenarios are not built yet");
+                 "static (offline 6.2.2 accuracy map) | walk | run | sprint | blind-walk (live, "
+                 "every service started with lvt up)")
+      ->check(CLI::IsMember({"static", "walk", "run", "sprint", "blind-walk"}));
+  app.add_option("--duration", options->live.duration_s, "live: seconds of lab time (0: the whole pass)")
+      ->check(CLI::Range(0.0, 3600.0));
+  app.add_option("--track-bodies",
+                 options->live.track_bodies,
+                 "live: bodies whose markers the mirrors track and are judged on (default: all)")
+      ->delimiter(',');
+  app.add_option("--workdir", options->live.workdir, "live: run folder (default: new one under $TMPDIR)");
+  app.add_option("--domain", options->live.domain, "live: DDS domain (default: the lab's)")
+      ->check(CLI::Range(0, 230));
+  app.add_option("--metrics-base-port",
+                 options->live.metrics_base_port,
+                 "live: services' metrics ports from here, 10 apart (default: the lab's)")
+      ->check(CLI::Range(1024, 65000));
   app.add_option("--report", options->report, "write the JSON report here");
   app.add_option("--seed", options->seed, "override [sim].seed");
   app.add_option("--calibration-frames",

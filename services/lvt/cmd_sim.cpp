@@ -8,10 +8,10 @@
 #include <functional>
 #include <iostream>
 #include <memory>
-#include <numbers>
 #include <optional>
 #include <string>
 
+#include "calibration/lvt_problem_builder.h"
 #include "command_registry.h"
 #include "io/calibration_data.h"
 #include "io/calibration_truth.h"
@@ -64,15 +64,14 @@ lvt::io::CalibrationData ToObservations(const lvt::sim::LabSpec& spec,
     row.unit_id = r.unit_id;
     row.placement = r.placement;
     row.table_step = r.table_step;
-    row.table_angle_rad = 2.0 * std::numbers::pi * static_cast<double>(r.table_step) /
-                          static_cast<double>(spec.structure.table_steps_per_rev);
+    row.table_angle_rad =
+        lvt::calibration::TableAngleFromStep(r.table_step, spec.structure.table_steps_per_rev);
     row.encoder_count = r.encoder_count;
     std::int64_t counts = 655360;
     for (const lvt::sim::UnitSpec& u : spec.units) {
       if (u.id == r.unit_id) counts = u.encoder.counts_per_rev;
     }
-    row.mirror_angle_rad =
-        2.0 * std::numbers::pi * static_cast<double>(r.encoder_count) / static_cast<double>(counts);
+    row.mirror_angle_rad = lvt::calibration::MirrorAngleFromCount(r.encoder_count, counts);
     row.marker_id = r.marker_index;
     row.image_su = r.image.mean_su;
     row.image_std_su = r.image.std_su;

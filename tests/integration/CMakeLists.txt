@@ -5,3 +5,12 @@ lvt_add_test(NAME integration/demo_static
   TIMEOUT 600)
 # The test runs build/bin/lvt, so it must exist and be current.
 add_dependencies(test_integration_demo_static lvt)
+
+# The live system (issue 6): every service a process, started with `lvt up` (domains 100-103,
+# metrics ports 19100-19499). Each case calibrates the virtual lab first.
+lvt_add_test(NAME integration/live
+  SOURCES live_test.cpp
+  LIBS lvt::dds nlohmann_json::nlohmann_json
+  TIMEOUT 900)
+target_include_directories(test_integration_live PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
+add_dependencies(test_integration_live lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker)

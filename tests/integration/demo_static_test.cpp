@@ -13,11 +13,8 @@
 //    error of 10 millimeters"), with thesis-level image noise as the virtual lab has;
 //  - mean structure orientation error <= 0.6 deg, the thesis' figure from the same test;
 //  - issue 6's criterion, estimated <= 1.3x true-calibration error with single frames (the
-//    noise floor then dominates both), is NOT met yet: measured 2.0x (7.7 vs 3.8 mm), because
-//    the LVT calibration ends "marginal" (1.55 SU RMS on 30-frame averages: a model misfit,
-//    not noise; see docs/demo.md). That criterion belongs to issue 6's live tracking; the guard
-//    here is 3x, which still catches a wrong datum or a broken record mapping (both gave 8x or more
-//    while this demo was written).
+//    noise floor then dominates both): measured 1.18x on these seeds since the LVT bundle
+//    refines the structure's as-built geometry (docs/calibration.md); before that it was 2.0x.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -110,7 +107,7 @@ void CheckRun(const json& r) {
   std::cout << "[measured] reflection-free mean 3D error: estimated calibration " << mean
             << " mm, true calibration " << mean_true << " mm, ratio " << mean / mean_true << "\n";
   EXPECT_LE(mean, 10.0);
-  EXPECT_LE(mean, 3.0 * mean_true) << "estimated " << mean << " mm vs true " << mean_true;
+  EXPECT_LE(mean, 1.3 * mean_true) << "estimated " << mean << " mm vs true " << mean_true;
 
   const double pos = Num(r, "body_position_error_mm_no_reflection", "mean");
   const double rot = Num(r, "body_orientation_error_deg_no_reflection", "mean");

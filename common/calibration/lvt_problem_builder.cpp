@@ -1,0 +1,115 @@
+#include "calibration/lvt_problem_builder.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <set>
+
+namespace lvt::calibration {
+
+double TableAngleFromStep(std::int64_t step, std::int64_t steps_per_rev) {
+  return 2.0 * std::numbers::pi * static_cast<double>(step) / static_cast<double>(steps_per_rev);
+}
+
+double MirrorAngleFromCount(std::int64_t count, std::int64_t counts_per_rev) {
+  return 2.0 * std::numbers::pi * static_cast<double>(count) / static_cast<double>(counts_per_rev);
+}
+
+LvtProblemBuild BuildLvtProblem(const LvtProblemInput& input,
+                                const std::vector<LvtImageRow>& rows) {
+  LvtProblemBuild out;
+  if (input.table_steps_per_rev <= 0) {
+    out.error = "table steps per revolution must be positive";
+    return out;
+  }
+  std::map<int, int> marker_index;
+  for (const auto& [id, position] : input.structure_m) {
+    if (!position.allFinite()) {
+      out.error = "structure marker " + std::to_string(id) + ": non-finite position";
+      return out;
+    }
+    marker_index[id] = static_cast<int>(out.problem.structure_markers.size());
+    out.problem.structure_markers.push_back(position);
+    out.marker_ids.push_back(id);
+  }
+  std::set<int> observed;
+  for (const LvtImageRow& r : rows) observed.insert(r.unit_id);
+  std::map<int, int> unit_index;
+  std::vector<const LvtUnitImaging*> imaging;
+  for (const LvtUnitImaging& u : input.units) {
+    if (observed.count(u.unit_id) == 0) continue;
+    if (unit_index.count(u.unit_id) != 0) {
+      out.error = "unit " + std::to_string(u.unit_id) + " is given twice";
+      return out;
+    }
+    if (!(u.intrinsics.principal_distance_su > 0.0) || u.encoder_counts_per_rev <= 0) {
+      out.error = "unit " + std::to_string(u.unit_id) +
+                  ": principal distance and encoder counts per revolution must be positive";
+      return out;
+    }
+    unit_index[u.unit_id] = static_cast<int>(out.problem.units.size());
+    out.problem.units.push_back({u.unit_id, u.intrinsics.principal_distance_su});
+    out.unit_ids.push_back(u.unit_id);
+    out.rejected_total[u.unit_id] = 0;
+    imaging.push_back(&u);
+  }
+  int max_placement = -1;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const LvtImageRow& r = rows[i];
+    const std::string where = "row " + std::to_string(i) + ": ";
+    const auto unit = unit_index.find(r.unit_id);
+    if (unit == unit_index.end()) {
+      out.error = where + "unit " + std::to_string(r.unit_id) +
+                  " has structure images but no imaging model (internal calibration)";
+      return out;
+    }
+    const auto marker = marker_index.find(r.marker_id);
+    if (marker == marker_index.end()) {
+      out.error = where + "marker " + std::to_string(r.marker_id) + " is not in the structure";
+      return out;
+    }
+    if (r.placement < 0) {
+      out.error = where + "negative placement";
+      return out;
+    }
+    const LvtUnitImaging& u = *imaging[static_cast<std::size_t>(unit->second)];
+    LvtObservation ob;
+    ob.unit = unit->second;
+    ob.placement = r.placement;
+    ob.table_angle_rad = TableAngleFromStep(r.table_step, input.table_steps_per_rev);
+    ob.encoder_angle_rad = MirrorAngleFromCount(r.encoder_count, u.encoder_counts_per_rev);
+    ob.marker = marker->second;
+    if (u.table != nullptr) {
+      // u' = (u + du(u) - u_p) / d (2.1.3, 4.2.1). A point whose correction is not
+      // trustworthy is dropped and counted, never used raw.
+      const photogrammetry::NormalizedResult n =
+          photogrammetry::NormalizedFromRaw(u.intrinsics, *u.table, r.image_su);
+      if (!n.usable()) {
+        ++out.rejected[r.unit_id][n.status];
+        ++out.rejected_total[r.unit_id];
+        continue;
+      }
+      ob.normalized = n.normalized;
+    } else {
+      if (!r.image_su.allFinite()) {
+        ++out.rejected[r.unit_id][photogrammetry::CorrectionStatus::kNotFinite];
+        ++out.rejected_total[r.unit_id];
+        continue;
+      }
+      ob.normalized =
+          (r.image_su - u.intrinsics.principal_point_su) / u.intrinsics.principal_distance_su;
+    }
+    out.problem.observations.push_back(ob);
+    max_placement = std::max(max_placement, r.placement);
+  }
+  out.problem.num_placements = max_placement + 1;
+  out.problem.reference_placement = input.reference_placement;
+  out.problem.global_from_reference_structure = geometry::RigidTransform::Identity();
+  if (input.reference_placement < 0 || input.reference_placement > max_placement) {
+    out.error = "reference placement " + std::to_string(input.reference_placement) +
+                " has no structure images";
+  }
+  return out;
+}
+
+}  // namespace lvt::calibration

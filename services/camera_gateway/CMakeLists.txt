@@ -1,0 +1,18 @@
+# lvt-camera-gateway: camera-gateway@U (issue 6, docs/camera-gateway.md).
+# camera_gateway_core: the frame checks and the internal correction, the driver interface and
+# the replay driver; no DDS, so its tests need no participant. camera_gateway_dds: the
+# virtual-lab driver and the Gateway (DDS, metrics, calibration updates). main.cpp runs it
+# under lvt::runtime.
+add_library(camera_gateway_core STATIC frame_correction.cpp replay_driver.cpp)
+target_include_directories(camera_gateway_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(camera_gateway_core PUBLIC lvt::photogrammetry lvt::io)
+lvt_set_warnings(camera_gateway_core)
+
+add_library(camera_gateway_dds STATIC labsim_driver.cpp gateway.cpp)
+target_include_directories(camera_gateway_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(camera_gateway_dds PUBLIC camera_gateway_core lvt::dds lvt::runtime)
+lvt_set_warnings(camera_gateway_dds)
+
+add_executable(lvt-camera-gateway main.cpp)
+target_link_libraries(lvt-camera-gateway PRIVATE camera_gateway_dds lvt::runtime CLI11::CLI11)
+lvt_set_warnings(lvt-camera-gateway)

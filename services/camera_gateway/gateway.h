@@ -1,0 +1,164 @@
+// camera-gateway@U on DDS (docs/camera-gateway.md): frames from a CameraDriver, checked and
+// corrected with the unit's internal calibration (frame_correction.h), published as
+// CameraFrame under a DEADLINE from the unit's frame rate; the calibration is replaced at
+// run time by newer UnitCalibration versions for the unit. main.cpp only builds this from
+// the lab config and calls Step() until shutdown.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "camera_driver.h"
+#include "dds/entities.h"
+#include "dds/topics.h"
+#include "frame_correction.h"
+#include "io/raw_frame_log.h"
+#include "runtime/lab_config.h"
+#include "staleness.h"
+
+namespace prometheus {
+class Registry;
+}  // namespace prometheus
+
+namespace spdlog {
+class logger;
+}
+
+namespace lvt::camera_gateway {
+
+// The nominal principal distance used without an internal calibration: a 30 degree field
+// across the 4096 SU detector (thesis 1.4 and 6.1.1), d = 2048 / tan(15 deg) = 7643.2 SU.
+inline constexpr double kNominalPrincipalDistanceSu = 7643.2;
+
+enum class DriverKind { kLabsim, kReplay };
+
+// [services.camera_gateway] keys (docs/camera-gateway.md "Configuration").
+struct GatewayConfig {
+  DriverKind driver = DriverKind::kLabsim;
+  std::filesystem::path replay_file;  // resolved against the config folder
+  bool replay_realtime = true;
+  // A replay starts once a CameraFrame reader matched, waiting at most this long (0: start at
+  // once), so a replay started together with its consumers does not lose its beginning.
+  double replay_wait_for_reader_s = 10.0;
+  std::filesystem::path raw_log_file;  // record every input frame here (empty: off)
+  Thresholds thresholds;
+  double nominal_principal_distance_su = kNominalPrincipalDistanceSu;
+};
+
+// Reads the keys with runtime::ServiceKeys; every problem is returned, naming the key.
+std::vector<runtime::ConfigError> ReadGatewayConfig(const runtime::LabConfig& lab,
+                                                    const std::string& service,
+                                                    GatewayConfig& config);
+
+// What the runtime gives the gateway (ServiceContext in the process, plain objects in tests).
+struct GatewayEnvironment {
+  prometheus::Registry* metrics = nullptr;  // required
+  spdlog::logger* log = nullptr;            // required
+  // EventOptions for a reader/writer on a topic (ServiceContext::DdsEvents); may be empty.
+  std::function<dds::EventOptions(const std::string& topic)> dds_events;
+  // Called when the gateway's health changes: degraded = uncorrected or input stale.
+  std::function<void(bool degraded, const std::string& message)> on_state;
+};
+
+// The internal calibration at start: the [[unit]] internal_calibration file (version 1) if
+// the key is set and the file exists; otherwise uncorrected with the nominal intrinsics.
+// A file that exists but cannot be read is an error (the gateway refuses to start rather than
+// run silently uncorrected): `error` names the file and key.
+struct InitialCorrection {
+  UnitCorrection correction;
+  bool from_file = false;
+  std::string note;   // why uncorrected, for the DEGRADED message
+  std::string error;  // non-empty: refuse to start
+};
+InitialCorrection LoadInitialCorrection(const runtime::UnitConfig& unit,
+                                        double nominal_principal_distance_su);
+
+// The correction from a received UnitCalibration, or an error naming the field.
+bool CorrectionFromSample(const lvt_UnitCalibration& sample,
+                          UnitCorrection& out,
+                          std::string& error);
+
+struct GatewayCounters {
+  std::uint64_t frames_published = 0;
+  std::uint64_t frames_rejected = 0;
+  std::uint64_t markers = 0;
+  std::uint64_t publish_errors = 0;
+  std::uint64_t calibrations_applied = 0;
+  std::uint64_t calibrations_refused = 0;
+  std::uint64_t calibrations_ignored = 0;  // not newer than the one in use
+  std::uint64_t input_deadline_misses = 0;
+};
+
+class Gateway {
+ public:
+  Gateway(const dds::Participant& participant,
+          const runtime::UnitConfig& unit,
+          GatewayConfig config,
+          UnitCorrection initial,
+          std::unique_ptr<CameraDriver> driver,
+          GatewayEnvironment environment);
+  ~Gateway();
+  Gateway(const Gateway&) = delete;
+  Gateway& operator=(const Gateway&) = delete;
+
+  // One turn of the loop: new calibrations, then the frames the driver delivers within
+  // `timeout`, then the staleness check. Never throws for bad input.
+  void Step(std::chrono::nanoseconds timeout);
+
+  bool driver_finished() const { return driver_->finished(); }
+  const UnitCorrection& correction() const { return correction_; }
+  const GatewayCounters& counters() const { return counters_; }
+  const CameraDriver& driver() const { return *driver_; }
+  // Blocks until the CameraFrame readers acknowledged everything written (end of a replay).
+  void Flush(std::chrono::nanoseconds timeout) const;
+  // Blocks until a CameraFrame reader matched or the timeout passed; true if one did.
+  bool WaitForReader(std::chrono::nanoseconds timeout) const;
+
+ private:
+  struct Metrics;
+  void TakeCalibrations();
+  void HandleFrame(io::RawFrame& frame);
+  void Publish(const CorrectedFrame& frame);
+  void UpdateState();
+  void LogLimited(const std::string& kind, const std::string& text);
+
+  int unit_id_;
+  GatewayConfig config_;
+  UnitCorrection correction_;
+  std::unique_ptr<CameraDriver> driver_;
+  GatewayEnvironment env_;
+  std::unique_ptr<Metrics> metrics_;
+  InputChecker checker_;
+  StalenessMonitor staleness_;
+
+  dds::Topic<lvt_CameraFrame> frame_topic_;
+  dds::Writer<lvt_CameraFrame> frame_writer_;
+  dds::Topic<lvt_UnitCalibration> calibration_topic_;
+  dds::Reader<lvt_UnitCalibration> calibration_reader_;
+
+  io::RawFrameLogWriter raw_log_;
+  std::vector<io::RawFrame> frames_;
+  CorrectedFrame corrected_;
+  std::vector<lvt_CameraMarker> wire_markers_;
+  GatewayCounters counters_;
+  std::uint64_t driver_bad_input_seen_ = 0;
+  std::uint64_t driver_misses_seen_ = 0;
+  std::uint64_t missing_seen_ = 0;
+  bool reported_degraded_ = false;
+  bool reported_once_ = false;
+  std::string reported_message_;
+  // Rate limit of repeated warnings: per kind, the count and the time of the last line.
+  struct LogState {
+    std::uint64_t suppressed = 0;
+    std::chrono::steady_clock::time_point last{};
+  };
+  std::vector<std::pair<std::string, LogState>> log_states_;
+};
+
+}  // namespace lvt::camera_gateway

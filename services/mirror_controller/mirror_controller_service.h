@@ -1,0 +1,95 @@
+// lvt-mirror-controller@U on DDS (issue 6, docs/mirror-controller.md): reads EncoderSample,
+// CameraFrame and MirrorCommand of unit U and the tracker's Markers3D, runs the
+// MirrorController core once per encoder batch, writes ServoCommand and publishes MirrorState
+// at the encoder rate (every encoder sample since the previous state in MirrorState.samples).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "controller.h"
+#include "dds/entities.h"
+#include "dds/topics.h"
+#include "runtime/lab_config.h"
+#include "runtime/service.h"
+
+namespace lvt::mirror_controller {
+
+// Everything the service needs, read and checked at start.
+struct ServiceConfig {
+  int unit_id = 0;
+  double encoder_rate_hz = 1000.0;
+  ControllerParams params;
+  DriveLimits limits;
+  std::optional<calibration::UnitModel> unit_model;  // from [[unit]] lvt_calibration
+  std::string calibration_note;  // what happened to the calibration file, for the log
+  bool use_calibration = true;   // also take UnitCalibration samples of the unit at run time
+};
+
+// Reads [services.mirror_controller] and the unit's [[unit]] into `out`. Errors (wrong type,
+// out of range, unknown start_mode) are appended to `errors` naming file and key; a missing or
+// unreadable calibration file is not an error (no feed-forward, said in calibration_note).
+void ReadServiceConfig(const runtime::LabConfig& lab,
+                       const runtime::UnitConfig& unit,
+                       const std::string& service_name,
+                       ServiceConfig& out,
+                       std::vector<std::string>& errors);
+
+class MirrorControllerService {
+ public:
+  MirrorControllerService(runtime::ServiceContext& ctx, ServiceConfig config);
+  ~MirrorControllerService();
+
+  // Takes every pending input, runs the controller, writes the outputs. Never throws for bad
+  // input (counted in metrics, logged at most once per burst).
+  void Step();
+  // Blocks until an encoder sample is pending or the timeout passes.
+  void WaitForInput(std::chrono::nanoseconds timeout);
+
+  const MirrorController& controller() const { return controller_; }
+
+ private:
+  struct Metrics;
+  void TakeCommands();
+  void TakeFrames();
+  void TakeMarkers3D();
+  void TakeCalibrations();
+  void PublishState(const std::vector<lvt_MirrorAngleSample>& samples);
+  void WriteServo(const ServoOutput& out);
+  void SyncMetrics();
+  void WarnBadInput(const std::string& what);
+
+  runtime::ServiceContext& ctx_;
+  ServiceConfig config_;
+  MirrorController controller_;
+  dds::Topic<lvt_EncoderSample> encoder_topic_;
+  dds::Topic<lvt_CameraFrame> frame_topic_;
+  dds::Topic<lvt_Markers3D> markers_topic_;
+  dds::Topic<lvt_MirrorCommand> command_topic_;
+  dds::Topic<lvt_MirrorState> state_topic_;
+  dds::Topic<lvt_ServoCommand> servo_topic_;
+  dds::Reader<lvt_EncoderSample> encoder_reader_;
+  dds::Reader<lvt_CameraFrame> frame_reader_;
+  dds::Reader<lvt_Markers3D> markers_reader_;
+  dds::Reader<lvt_MirrorCommand> command_reader_;
+  dds::Writer<lvt_MirrorState> state_writer_;
+  dds::Writer<lvt_ServoCommand> servo_writer_;
+  dds::Topic<lvt_UnitCalibration> calibration_topic_;
+  dds::Reader<lvt_UnitCalibration> calibration_reader_;
+  std::unique_ptr<Metrics> metrics_;
+  std::uint64_t state_seq_ = 0;
+  std::uint64_t servo_seq_ = 0;
+  std::chrono::steady_clock::time_point last_encoder_wall_;
+  bool encoder_lost_ = false;
+  std::chrono::steady_clock::time_point last_metrics_sync_;
+  std::chrono::steady_clock::time_point last_warning_;
+  Mode last_logged_mode_ = Mode::kTrack;
+  FaultReason last_logged_fault_ = FaultReason::kNone;
+  std::uint64_t suppressed_warnings_ = 0;
+};
+
+}  // namespace lvt::mirror_controller

@@ -1,0 +1,16 @@
+# lvt-tracker (issue 6): tracker_core is the DDS-free computation (tested in tests/tracker and
+# used in-process by the live demo); tracker_service adds the wire; main.cpp only runs it.
+add_library(tracker_core STATIC tracker_core.cpp)
+add_library(lvt::tracker_core ALIAS tracker_core)
+target_include_directories(tracker_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tracker_core PUBLIC lvt::calibration lvt::photogrammetry lvt::geometry)
+lvt_set_warnings(tracker_core)
+
+add_library(tracker_service STATIC tracker_service.cpp)
+target_include_directories(tracker_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tracker_service PUBLIC tracker_core lvt::dds lvt::runtime lvt::io)
+lvt_set_warnings(tracker_service)
+
+add_executable(lvt-tracker main.cpp)
+target_link_libraries(lvt-tracker PRIVATE tracker_service)
+lvt_set_warnings(lvt-tracker)

@@ -1,0 +1,586 @@
+#include "tracker_core.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "photogrammetry/camera_model.h"
+#include "photogrammetry/rigid_body.h"
+
+namespace lvt::tracker {
+namespace {
+
+constexpr int kMaxMarkerId = 127;  // SELSPOT II: 128 LED addresses (idl MAX_MARKERS)
+
+std::int64_t MidExposure(const FrameInput& frame) {
+  return frame.t_exposure_start_ns + (frame.t_exposure_end_ns - frame.t_exposure_start_ns) / 2;
+}
+
+bool Orthonormal(const Eigen::Matrix3d& m) {
+  return m.allFinite() && (m * m.transpose() - Eigen::Matrix3d::Identity()).norm() < 1e-6;
+}
+
+double DistanceToRay(const photogrammetry::CameraPose& pose,
+                     const Eigen::Vector2d& normalized,
+                     const Eigen::Vector3d& x_o) {
+  const photogrammetry::Ray ray = photogrammetry::RayThroughNormalized(pose, normalized);
+  const Eigen::Vector3d d = x_o - ray.origin;
+  return (d - d.dot(ray.direction) * ray.direction).norm();
+}
+
+}  // namespace
+
+bool TrackerOptions::IsValid(std::string* why) const {
+  auto fail = [why](const char* message) {
+    if (why) *why = message;
+    return false;
+  };
+  if (grouping_tolerance_ns <= 0) return fail("grouping_tolerance_ns must be > 0");
+  if (max_wait_ns < 0) return fail("max_wait_ns must be >= 0");
+  if (max_extrapolation_ns < 0) return fail("max_extrapolation_ns must be >= 0");
+  if (!(max_skew_normalized > 0.0)) return fail("max_skew_normalized must be > 0");
+  if (min_rays < 2) return fail("min_rays must be >= 2 (one ray fixes no depth)");
+  if (min_points_for_fit < 3) return fail("min_points_for_fit must be >= 3");
+  if (!(max_point_fit_rms_m > 0.0)) return fail("max_point_fit_rms_m must be > 0");
+  if (min_direct_observations < 4) return fail("min_direct_observations must be >= 4");
+  if (!(max_direct_rms_m > 0.0)) return fail("max_direct_rms_m must be > 0");
+  if (!(image_noise_normalized > 0.0)) return fail("image_noise_normalized must be > 0");
+  if (!(max_rotation_std_rad > 0.0) || !(max_translation_std_m > 0.0))
+    return fail("max_rotation_std_rad and max_translation_std_m must be > 0");
+  if (mirror_history_ns <= 0) return fail("mirror_history_ns must be > 0");
+  if (max_pending_instants < 1) return fail("max_pending_instants must be >= 1");
+  return true;
+}
+
+AngleEstimate InterpolateAngle(const std::deque<std::pair<std::int64_t, double>>& samples,
+                               std::int64_t t_ns,
+                               std::int64_t max_extrapolation_ns) {
+  AngleEstimate out;
+  if (samples.empty()) return out;
+  auto extrapolate = [&](const std::pair<std::int64_t, double>& end,
+                         const std::pair<std::int64_t, double>* other) {
+    if (std::llabs(t_ns - end.first) > max_extrapolation_ns) return;
+    out.available = true;
+    out.extrapolated = true;
+    out.encoder_angle_rad = end.second;
+    if (other != nullptr && other->first != end.first) {
+      const double rate =
+          (end.second - other->second) / static_cast<double>(end.first - other->first);
+      out.encoder_angle_rad += rate * static_cast<double>(t_ns - end.first);
+    }
+  };
+  if (t_ns < samples.front().first) {
+    extrapolate(samples.front(), samples.size() > 1 ? &samples[1] : nullptr);
+    return out;
+  }
+  if (t_ns > samples.back().first) {
+    extrapolate(samples.back(), samples.size() > 1 ? &samples[samples.size() - 2] : nullptr);
+    return out;
+  }
+  // First sample at or after t.
+  const auto after =
+      std::lower_bound(samples.begin(), samples.end(), t_ns, [](const auto& s, std::int64_t t) {
+        return s.first < t;
+      });
+  out.available = true;
+  if (after->first == t_ns || after == samples.begin()) {
+    out.encoder_angle_rad = after->second;
+    return out;
+  }
+  const auto before = std::prev(after);
+  const double f =
+      static_cast<double>(t_ns - before->first) / static_cast<double>(after->first - before->first);
+  out.encoder_angle_rad = before->second + f * (after->second - before->second);
+  return out;
+}
+
+TrackerCore::TrackerCore(TrackerOptions options, std::vector<BodyDefinition> bodies)
+    : options_(options), bodies_(std::move(bodies)), warm_start_(bodies_.size()) {}
+
+bool TrackerCore::SetCalibration(int unit_id,
+                                 const calibration::UnitModel& model,
+                                 std::uint32_t version) {
+  const bool finite = model.x_cm.allFinite() && model.x_om.allFinite() &&
+                      std::isfinite(model.gamma_rad) && std::isfinite(model.encoder_zero_rad) &&
+                      std::isfinite(model.encoder_harmonic_cos_rad) &&
+                      std::isfinite(model.encoder_harmonic_sin_rad);
+  if (unit_id < 1 || !finite || !Orthonormal(model.M_cm) || !Orthonormal(model.M_om)) {
+    ++counters_.calibrations_refused;
+    return false;
+  }
+  UnitState& unit = Unit(unit_id);
+  unit.model = model;
+  unit.version = version;
+  return true;
+}
+
+void TrackerCore::RemoveCalibration(int unit_id) {
+  auto it = units_.find(unit_id);
+  if (it == units_.end()) return;
+  it->second.model.reset();
+  it->second.version = 0;
+}
+
+std::uint32_t TrackerCore::calibration_version(int unit_id) const {
+  auto it = units_.find(unit_id);
+  return it == units_.end() ? 0 : it->second.version;
+}
+
+void TrackerCore::AddMirrorSamples(
+    int unit_id, const std::vector<std::pair<std::int64_t, double>>& t_ns_encoder_angle) {
+  if (unit_id < 1) {
+    counters_.mirror_samples_bad_unit += t_ns_encoder_angle.size();
+    return;
+  }
+  UnitState& unit = Unit(unit_id);
+  for (const auto& [t_ns, angle] : t_ns_encoder_angle) {
+    if (!std::isfinite(angle)) {
+      ++counters_.mirror_samples_non_finite;
+      continue;
+    }
+    if (!unit.mirror.empty()) {
+      const auto& newest = unit.mirror.back();
+      // A state may repeat the newest sample (a controller that republishes); that is not
+      // an error, but a different angle at the same or an earlier time is.
+      if (t_ns == newest.first && angle == newest.second) continue;
+      if (t_ns <= newest.first) {
+        ++counters_.mirror_samples_non_monotonic;
+        continue;
+      }
+    }
+    unit.mirror.emplace_back(t_ns, angle);
+  }
+}
+
+void TrackerCore::AddFrame(const FrameInput& input) {
+  if (input.unit_id < 1) {
+    ++counters_.frames_bad_unit;
+    return;
+  }
+  if (input.t_exposure_end_ns < input.t_exposure_start_ns) {
+    ++counters_.frames_bad_time;
+    return;
+  }
+  UnitState& unit = Unit(input.unit_id);
+  unit.seen = true;
+  if (!unit.model) {
+    ++counters_.frames_uncalibrated;
+    return;
+  }
+  if (input.t_exposure_start_ns <= unit.last_exposure_start_ns) {
+    ++counters_.frames_non_monotonic;
+    return;
+  }
+  const std::int64_t mid = MidExposure(input);
+  const bool by_seq = options_.grouping == GroupingMode::kFrameSeq;
+  if (solved_any_ && (by_seq ? input.frame_seq <= last_solved_seq_
+                             : mid <= last_solved_t_ns_ + options_.grouping_tolerance_ns)) {
+    // Its instant was already published; a late frame cannot change it.
+    ++counters_.frames_late;
+    unit.last_exposure_start_ns = input.t_exposure_start_ns;
+    return;
+  }
+  unit.last_exposure_start_ns = input.t_exposure_start_ns;
+  unit.newest_frame_mid_ns = mid;
+  unit.newest_frame_seq = input.frame_seq;
+  ++counters_.frames;
+
+  FrameInput frame = input;
+  frame.markers.clear();
+  std::set<int> ids;
+  for (const MarkerObservation& m : input.markers) {
+    if (m.marker_id < 0 || m.marker_id > kMaxMarkerId) {
+      ++counters_.markers_bad_id;
+      continue;
+    }
+    if (!m.usable) continue;
+    if (!m.normalized.allFinite()) {
+      ++counters_.markers_non_finite;
+      continue;
+    }
+    if (!ids.insert(m.marker_id).second) {
+      ++counters_.markers_duplicate;
+      continue;
+    }
+    frame.markers.push_back(m);
+  }
+
+  auto matches = [&](const Instant& instant) {
+    if (instant.frames.count(frame.unit_id) != 0) return false;
+    return by_seq ? instant.frame_seq == frame.frame_seq
+                  : std::llabs(instant.t_ref_ns - mid) <= options_.grouping_tolerance_ns;
+  };
+  auto it = std::find_if(instants_.begin(), instants_.end(), matches);
+  if (it == instants_.end()) {
+    Instant instant;
+    instant.t_ref_ns = mid;
+    instant.frame_seq = frame.frame_seq;
+    instant.t_newest_end_ns = frame.t_exposure_end_ns;
+    const auto pos = std::find_if(instants_.begin(), instants_.end(), [&](const Instant& i) {
+      return by_seq ? i.frame_seq > frame.frame_seq : i.t_ref_ns > mid;
+    });
+    it = instants_.insert(pos, std::move(instant));
+  }
+  it->t_newest_end_ns = std::max(it->t_newest_end_ns, frame.t_exposure_end_ns);
+  it->frames.emplace(frame.unit_id, std::move(frame));
+}
+
+void TrackerCore::SetUnitStale(int unit_id, bool stale) {
+  if (unit_id < 1) return;
+  Unit(unit_id).stale = stale;
+}
+
+bool TrackerCore::unit_stale(int unit_id) const {
+  auto it = units_.find(unit_id);
+  return it != units_.end() && it->second.stale;
+}
+
+std::vector<int> TrackerCore::known_units() const {
+  std::vector<int> out;
+  for (const auto& [id, unit] : units_) {
+    if (unit.model || unit.stale || unit.seen) out.push_back(id);
+  }
+  return out;
+}
+
+bool TrackerCore::UnitLive(int /*unit_id*/, const UnitState& unit) const {
+  // A unit is waited for once it has sent a frame: a calibrated camera that never started
+  // must not add max_wait_ns to every instant (DDS deadlines only start with a first sample).
+  return unit.model.has_value() && !unit.stale && unit.seen;
+}
+
+bool TrackerCore::MirrorCovers(const UnitState& unit, const FrameInput& frame) const {
+  std::int64_t last = frame.t_exposure_end_ns;
+  if (!frame.markers.empty()) {
+    last = frame.markers.front().t_sample_ns;
+    for (const MarkerObservation& m : frame.markers) last = std::max(last, m.t_sample_ns);
+  }
+  return !unit.mirror.empty() && unit.mirror.back().first >= last;
+}
+
+bool TrackerCore::Ready(const Instant& instant, std::int64_t now_ns, bool* forced) const {
+  bool complete = true;
+  const bool by_seq = options_.grouping == GroupingMode::kFrameSeq;
+  for (const auto& [id, unit] : units_) {
+    auto frame = instant.frames.find(id);
+    if (frame != instant.frames.end()) {
+      if (!MirrorCovers(unit, frame->second)) complete = false;
+      continue;
+    }
+    if (!UnitLive(id, unit)) continue;
+    // Frames of one unit arrive in order: once a newer one is here, this one is lost.
+    const bool overtaken =
+        by_seq ? unit.newest_frame_seq > instant.frame_seq
+               : unit.newest_frame_mid_ns > instant.t_ref_ns + options_.grouping_tolerance_ns;
+    if (!overtaken) complete = false;
+  }
+  *forced = !complete;
+  return complete || now_ns >= instant.t_newest_end_ns + options_.max_wait_ns;
+}
+
+std::vector<Solution> TrackerCore::Poll(std::int64_t now_ns) {
+  // The newest ready instant releases every older one too, so solutions leave in time order
+  // and one slow instant cannot hold back those behind it for longer than its own wait.
+  int last_ready = -1;
+  std::vector<bool> forced(instants_.size(), true);
+  for (std::size_t i = 0; i < instants_.size(); ++i) {
+    bool f = true;
+    if (Ready(instants_[i], now_ns, &f)) last_ready = static_cast<int>(i);
+    forced[i] = f;
+  }
+  const int overflow = static_cast<int>(instants_.size()) - options_.max_pending_instants - 1;
+  last_ready = std::max(last_ready, overflow);
+  std::vector<Solution> out;
+  for (int i = 0; i <= last_ready; ++i)
+    out.push_back(
+        Solve(instants_[static_cast<std::size_t>(i)], forced[static_cast<std::size_t>(i)]));
+  if (last_ready >= 0) {
+    const Instant& newest = instants_[static_cast<std::size_t>(last_ready)];
+    last_solved_t_ns_ = std::max(last_solved_t_ns_, newest.t_ref_ns);
+    last_solved_seq_ = std::max(last_solved_seq_, newest.frame_seq);
+    solved_any_ = true;
+    instants_.erase(instants_.begin(), instants_.begin() + last_ready + 1);
+  }
+  PruneMirrorSamples();
+  return out;
+}
+
+std::vector<Solution> TrackerCore::Flush() {
+  std::vector<Solution> out;
+  for (const Instant& instant : instants_) {
+    bool forced = true;
+    Ready(instant, INT64_MAX, &forced);
+    out.push_back(Solve(instant, forced));
+    last_solved_t_ns_ = std::max(last_solved_t_ns_, instant.t_ref_ns);
+    last_solved_seq_ = std::max(last_solved_seq_, instant.frame_seq);
+    solved_any_ = true;
+  }
+  instants_.clear();
+  PruneMirrorSamples();
+  return out;
+}
+
+void TrackerCore::PruneMirrorSamples() {
+  const std::int64_t reference = instants_.empty() ? last_solved_t_ns_ : instants_.front().t_ref_ns;
+  if (reference == INT64_MIN) return;
+  const std::int64_t keep_from = reference - options_.mirror_history_ns;
+  for (auto& [id, unit] : units_) {
+    while (unit.mirror.size() > 2 && unit.mirror[1].first < keep_from) unit.mirror.pop_front();
+  }
+}
+
+Solution TrackerCore::Solve(const Instant& instant, bool forced) {
+  Solution solution;
+  solution.seq = next_seq_++;
+  solution.stats.forced = forced;
+
+  // Rays of every marker of every unit, each at the mirror angle of its own LED pulse
+  // (markers are pulsed ~100 us apart while the mirror turns; thesis 6.1.2).
+  std::vector<UnitRay> rays;
+  double t_sum = 0.0;
+  for (const auto& [id, frame] : instant.frames) {
+    auto unit_it = units_.find(id);
+    if (unit_it == units_.end() || !unit_it->second.model) continue;
+    const UnitState& unit = unit_it->second;
+    solution.units_used.push_back(id);
+    t_sum += static_cast<double>(MidExposure(frame));
+    for (const MarkerObservation& m : frame.markers) {
+      const AngleEstimate angle =
+          InterpolateAngle(unit.mirror, m.t_sample_ns, options_.max_extrapolation_ns);
+      if (!angle.available) {
+        ++solution.stats.rays_no_mirror_angle;
+        continue;
+      }
+      UnitRay r;
+      r.unit_id = id;
+      r.marker_id = m.marker_id;
+      r.t_sample_ns = m.t_sample_ns;
+      r.extrapolated = angle.extrapolated;
+      r.ray.pose = calibration::VirtualCamera(*unit.model, angle.encoder_angle_rad);
+      r.ray.normalized = m.normalized;
+      // Intensity 0 would give weight 0, which Triangulate refuses; a detection the gateway
+      // called usable carries at least the weight of the faintest level.
+      r.ray.weight = options_.intensity_weights
+                         ? photogrammetry::WeightFromIntensity(std::clamp(m.intensity, 1, 15))
+                         : 1.0;
+      r.ray.camera_id = id;
+      if (r.extrapolated) ++solution.stats.rays_extrapolated;
+      rays.push_back(std::move(r));
+    }
+  }
+  solution.stats.rays = static_cast<int>(rays.size());
+  solution.t_ns = solution.units_used.empty()
+                      ? instant.t_ref_ns
+                      : static_cast<std::int64_t>(
+                            std::llround(t_sum / static_cast<double>(solution.units_used.size())));
+
+  for (const auto& [id, unit] : units_) {
+    const bool used = std::find(solution.units_used.begin(), solution.units_used.end(), id) !=
+                      solution.units_used.end();
+    if (used) continue;
+    if (unit.stale || (unit.seen && !unit.model)) {
+      solution.units_stale.push_back(id);
+    } else if (UnitLive(id, unit)) {
+      solution.units_missing.push_back(id);
+    }
+  }
+
+  std::map<int, std::vector<int>> by_marker;  // marker id -> indices into rays
+  for (std::size_t i = 0; i < rays.size(); ++i)
+    by_marker[rays[i].marker_id].push_back(static_cast<int>(i));
+
+  photogrammetry::TriangulationOptions tri;
+  tri.max_skew_normalized = options_.max_skew_normalized;
+  tri.leave_one_out = options_.leave_one_out;
+  std::map<int, std::vector<int>> excluded;  // marker id -> ray indices not to trust
+  for (const auto& [marker_id, indices] : by_marker) {
+    if (static_cast<int>(indices.size()) < options_.min_rays) {
+      if (indices.size() == 1) ++solution.stats.markers_single_ray;
+      continue;
+    }
+    if (indices.size() >= 3) ++solution.stats.markers_three_rays;
+    std::vector<photogrammetry::RayObservation> obs;
+    obs.reserve(indices.size());
+    for (int i : indices) obs.push_back(rays[static_cast<std::size_t>(i)].ray);
+    const photogrammetry::TriangulatedPoint p = photogrammetry::Triangulate(obs, tri);
+    const bool high_skew = p.status == photogrammetry::PointStatus::kSkewTooLarge;
+    if (!p.usable() && !high_skew) continue;  // degenerate, behind a camera, bad input
+    if (!p.x_o.allFinite()) continue;
+    MarkerSolution m;
+    m.marker_id = marker_id;
+    m.position_m = p.x_o;
+    m.skew_normalized = p.skew_normalized;
+    std::vector<int> used = p.rays_used;
+    if (high_skew && used.empty())
+      for (std::size_t k = 0; k < obs.size(); ++k) used.push_back(static_cast<int>(k));
+    double sq = 0.0;
+    // Mean sample time as an offset from the first ray's: lab-clock ns (~1.8e18) in a double
+    // keep only ~256 ns, which would move a marker off its own LED pulse.
+    const std::int64_t t_first =
+        used.empty() ? 0 : rays[static_cast<std::size_t>(indices[static_cast<std::size_t>(used.front())])].t_sample_ns;
+    double t = 0.0;
+    bool extrapolated = false;
+    for (int k : used) {
+      const UnitRay& r = rays[static_cast<std::size_t>(indices[static_cast<std::size_t>(k)])];
+      const double d = DistanceToRay(r.ray.pose, r.ray.normalized, p.x_o);
+      sq += d * d;
+      t += static_cast<double>(r.t_sample_ns - t_first);
+      extrapolated = extrapolated || r.extrapolated;
+      m.unit_ids.push_back(r.unit_id);
+    }
+    m.rms_ray_distance_m = used.empty() ? 0.0 : std::sqrt(sq / static_cast<double>(used.size()));
+    m.t_sample_ns =
+        used.empty()
+            ? instant.t_ref_ns
+            : t_first + static_cast<std::int64_t>(std::llround(t / static_cast<double>(used.size())));
+    if (high_skew) {
+      m.quality = kPointHighSkew;
+      ++solution.stats.markers_high_skew;
+      // Which ray is wrong is unknown with two: neither may feed a direct pose.
+      excluded[marker_id] = indices;
+    } else {
+      m.quality = extrapolated ? kPointExtrapolated : kPointOk;
+      // Only rays leave-one-out rejected (section 3.2: a reflection moves the centroid); rays
+      // refused as invalid input never reach here.
+      m.rays_rejected = static_cast<int>(p.rays_rejected.size());
+      solution.stats.rays_rejected += m.rays_rejected;
+      for (int k : p.rays_rejected)
+        excluded[marker_id].push_back(indices[static_cast<std::size_t>(k)]);
+    }
+    std::sort(m.unit_ids.begin(), m.unit_ids.end());
+    solution.markers.push_back(std::move(m));
+  }
+  SolveBodies(rays, excluded, solution);
+  return solution;
+}
+
+void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
+                              const std::map<int, std::vector<int>>& excluded,
+                              Solution& solution) {
+  std::map<int, const MarkerSolution*> points;
+  for (const MarkerSolution& m : solution.markers)
+    if (m.quality != kPointHighSkew) points[m.marker_id] = &m;
+
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const BodyDefinition& body = bodies_[b];
+    BodySolution out;
+    out.name = body.name;
+
+    // 2.3: absolute orientation from three or more triangulated markers.
+    std::vector<Eigen::Vector3d> body_pts;
+    std::vector<Eigen::Vector3d> global_pts;
+    std::vector<int> ids;
+    for (std::size_t k = 0; k < body.marker_ids.size() && k < body.markers_m.size(); ++k) {
+      auto it = points.find(body.marker_ids[k]);
+      if (it == points.end()) continue;
+      body_pts.push_back(body.markers_m[k]);
+      global_pts.push_back(it->second->position_m);
+      ids.push_back(body.marker_ids[k]);
+    }
+    if (static_cast<int>(ids.size()) >= options_.min_points_for_fit) {
+      photogrammetry::RigidBodyResult fit = photogrammetry::SolveKabsch(body_pts, global_pts);
+      if (fit.usable() && fit.rms_residual_m > options_.max_point_fit_rms_m &&
+          static_cast<int>(ids.size()) > options_.min_points_for_fit) {
+        // One badly triangulated marker: drop the worst-fitting one and fit again.
+        std::size_t worst = 0;
+        double worst_d = -1.0;
+        for (std::size_t k = 0; k < ids.size(); ++k) {
+          const double d = (fit.global_from_body.Apply(body_pts[k]) - global_pts[k]).norm();
+          if (d > worst_d) {
+            worst_d = d;
+            worst = k;
+          }
+        }
+        body_pts.erase(body_pts.begin() + static_cast<std::ptrdiff_t>(worst));
+        global_pts.erase(global_pts.begin() + static_cast<std::ptrdiff_t>(worst));
+        ids.erase(ids.begin() + static_cast<std::ptrdiff_t>(worst));
+        fit = photogrammetry::SolveKabsch(body_pts, global_pts);
+      }
+      if (fit.usable() && fit.rms_residual_m <= options_.max_point_fit_rms_m) {
+        out.valid = true;
+        out.from_rays = false;
+        out.global_from_body = fit.global_from_body;
+        out.rms_residual_m = fit.rms_residual_m;
+        out.marker_ids = ids;
+        warm_start_[b] = fit.global_from_body;
+        solution.bodies.push_back(std::move(out));
+        continue;
+      }
+      out.reason = fit.usable() ? "point fit residual above max_point_fit_rms_m"
+                                : std::string("point fit: ") +
+                                      std::string(photogrammetry::ToString(fit.status));
+    }
+
+    // Appendix B: directly from the image rays, which also uses markers one unit saw.
+    if (!options_.direct_pose) {
+      if (out.reason.empty()) out.reason = "too few triangulated markers";
+      solution.bodies.push_back(std::move(out));
+      continue;
+    }
+    std::vector<photogrammetry::CameraPose> cameras;
+    std::vector<photogrammetry::PoseObservation> obs;
+    std::vector<const UnitRay*> obs_rays;
+    std::set<int> marker_set;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      const UnitRay& r = rays[i];
+      const auto k = std::find(body.marker_ids.begin(), body.marker_ids.end(), r.marker_id);
+      if (k == body.marker_ids.end()) continue;
+      const auto idx = static_cast<std::size_t>(k - body.marker_ids.begin());
+      if (idx >= body.markers_m.size()) continue;
+      auto ex = excluded.find(r.marker_id);
+      if (ex != excluded.end() &&
+          std::find(ex->second.begin(), ex->second.end(), static_cast<int>(i)) != ex->second.end())
+        continue;
+      photogrammetry::PoseObservation o;
+      o.camera = static_cast<int>(cameras.size());
+      o.marker = static_cast<int>(idx);
+      o.normalized = r.ray.normalized;
+      o.weight = r.ray.weight;
+      cameras.push_back(r.ray.pose);
+      obs.push_back(o);
+      obs_rays.push_back(&r);
+      marker_set.insert(r.marker_id);
+    }
+    if (static_cast<int>(obs.size()) < options_.min_direct_observations) {
+      if (out.reason.empty()) out.reason = "too few rays for a direct pose";
+      solution.bodies.push_back(std::move(out));
+      continue;
+    }
+    photogrammetry::DirectPoseOptions dp;
+    dp.min_observations = options_.min_direct_observations;
+    dp.image_noise_normalized = options_.image_noise_normalized;
+    dp.max_rotation_std_rad = options_.max_rotation_std_rad;
+    dp.max_translation_std_m = options_.max_translation_std_m;
+    const photogrammetry::DirectPoseResult pose =
+        photogrammetry::SolveDirectPose(cameras, body.markers_m, obs, warm_start_[b], dp);
+    if (!pose.usable()) {
+      out.reason =
+          std::string("direct pose: ") + std::string(photogrammetry::ToString(pose.status));
+      solution.bodies.push_back(std::move(out));
+      continue;
+    }
+    double sq = 0.0;
+    for (std::size_t k = 0; k < obs.size(); ++k) {
+      const Eigen::Vector3d x =
+          pose.global_from_body.Apply(body.markers_m[static_cast<std::size_t>(obs[k].marker)]);
+      const double d = DistanceToRay(cameras[k], obs[k].normalized, x);
+      sq += d * d;
+    }
+    const double rms = std::sqrt(sq / static_cast<double>(obs.size()));
+    if (rms > options_.max_direct_rms_m) {
+      out.reason = "direct pose residual above max_direct_rms_m";
+      solution.bodies.push_back(std::move(out));
+      continue;
+    }
+    out.valid = true;
+    out.from_rays = true;
+    out.reason.clear();
+    out.global_from_body = pose.global_from_body;
+    out.rms_residual_m = rms;
+    out.marker_ids.assign(marker_set.begin(), marker_set.end());
+    warm_start_[b] = pose.global_from_body;
+    solution.bodies.push_back(std::move(out));
+  }
+}
+
+}  // namespace lvt::tracker

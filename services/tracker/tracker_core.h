@@ -1,0 +1,265 @@
+// The tracker's computation, free of DDS (docs/tracker.md): it groups one instant's camera
+// frames across units, finds each unit's mirror angle at every marker's own sample time,
+// builds the virtual cameras of thesis 5.2 (eqs 5.21, 5.22), triangulates every marker seen by
+// two or more units (2.2, eq. 2.24) with the skew check and leave-one-out, and solves the
+// configured rigid bodies from 3D points (2.3) or directly from image rays (appendix B).
+//
+// The service (tracker_service.h) feeds it from the wire; the live demo runs a second
+// TrackerCore in-process with the virtual lab's true calibration on the same frames. Nothing
+// here reads a clock: every time is an argument (lab clock ns), so a run is reproducible.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "calibration/mirror_model.h"
+#include "geometry/rigid_transform.h"
+#include "photogrammetry/direct_pose.h"
+#include "photogrammetry/triangulation.h"
+
+namespace lvt::tracker {
+
+// Values of lvt_Marker3DQuality (idl/lvt/tracking.idl), without the DDS header.
+enum MarkerQuality : int { kPointOk = 0, kPointHighSkew = 1, kPointExtrapolated = 2 };
+
+struct MarkerObservation {
+  int marker_id = -1;                                    // LED address 0..127
+  bool usable = false;                                   // CameraMarker.status == MARKER_OK
+  Eigen::Vector2d normalized = Eigen::Vector2d::Zero();  // (x_c/z_c, y_c/z_c), real camera
+  int intensity = 15;                                    // 0..15
+  std::int64_t t_sample_ns = 0;                          // lab clock: middle of the LED pulse
+};
+
+struct FrameInput {
+  int unit_id = 0;
+  std::uint64_t frame_seq = 0;
+  std::int64_t t_exposure_start_ns = 0;
+  std::int64_t t_exposure_end_ns = 0;
+  double principal_distance_su = 0.0;  // d the gateway normalised with (for SU figures)
+  std::vector<MarkerObservation> markers;
+};
+
+struct BodyDefinition {
+  std::string name;
+  std::vector<int> marker_ids;
+  std::vector<Eigen::Vector3d> markers_m;  // body frame, m
+};
+
+enum class GroupingMode {
+  // Frames whose mid-exposure times lie within grouping_tolerance_ns of the instant's first
+  // frame belong together. Default: it needs nothing shared between cameras but the lab clock,
+  // and survives a camera whose frame counter was restarted.
+  kExposureTime,
+  // Frames with the same frame_seq belong together: for cameras driven by one master clock
+  // whose counters start together (the SELSPOT II of the thesis runs both cameras from one
+  // control unit), and for replays whose clock offsets are unknown.
+  kFrameSeq,
+};
+
+struct TrackerOptions {
+  GroupingMode grouping = GroupingMode::kExposureTime;
+  // Half a 200 Hz frame period is the widest that cannot merge two consecutive frames.
+  std::int64_t grouping_tolerance_ns = 2'000'000;
+  // An instant is solved with what it has this long after its newest frame ended (lab clock):
+  // a missing frame, or mirror samples that did not reach past the last marker, no longer hold
+  // it. 20 ms covers a 100 Hz MirrorState (10 ms) with margin.
+  std::int64_t max_wait_ns = 20'000'000;
+  // Extrapolating a mirror angle further than this past the newest (or before the oldest)
+  // encoder sample drops the ray instead: at 10 rad/s, 50 ms is 0.5 rad of guessing.
+  std::int64_t max_extrapolation_ns = 50'000'000;
+  // Skew gate and leave-one-out (thesis 2.2.2; photogrammetry::TriangulationOptions).
+  double max_skew_normalized = 1.5e-3;
+  bool leave_one_out = true;
+  int min_rays = 2;
+  // Weights from the 4-bit intensity (thesis 3.1, fig. 3.2) instead of equal weights.
+  bool intensity_weights = true;
+  // Rigid bodies: a fit to points needs this many triangulated markers (absolute orientation
+  // is determined by three non-colinear points, 2.3).
+  int min_points_for_fit = 3;
+  // A fit whose rms marker residual exceeds this is refused (a wrongly triangulated marker).
+  double max_point_fit_rms_m = 0.010;
+  // Direct pose from rays (appendix B) when fewer points were triangulated.
+  bool direct_pose = true;
+  int min_direct_observations = 4;
+  // Rms distance of the posed markers from their rays above which a direct pose is refused.
+  double max_direct_rms_m = 0.010;
+  double image_noise_normalized = 1.3e-4;  // ~1 SU at d = 7600 SU
+  double max_rotation_std_rad = 0.01;
+  double max_translation_std_m = 0.005;
+  // Encoder samples older than the oldest pending instant minus this are dropped.
+  std::int64_t mirror_history_ns = 2'000'000'000;
+  // Frames queued per unit before the oldest instants are forced out (bounds memory when a
+  // unit's mirror stream stops).
+  int max_pending_instants = 64;
+
+  bool IsValid(std::string* why) const;
+};
+
+struct MarkerSolution {
+  int marker_id = -1;
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  // global frame
+  double skew_normalized = 0.0;
+  double rms_ray_distance_m = 0.0;
+  int quality = kPointOk;        // MarkerQuality / lvt_Marker3DQuality
+  std::int64_t t_sample_ns = 0;  // mean sample time of the rays used
+  std::vector<int> unit_ids;     // units whose rays were used
+  int rays_rejected = 0;         // by leave-one-out
+};
+
+struct BodySolution {
+  std::string name;
+  bool valid = false;
+  bool from_rays = false;  // true: appendix B direct pose; false: fit to 3D points
+  geometry::RigidTransform global_from_body;
+  double rms_residual_m = 0.0;  // points: rms fit residual; rays: rms marker-to-ray distance
+  std::vector<int> marker_ids;  // markers used
+  std::string reason;           // why it is not valid (empty when valid)
+};
+
+struct SolutionStats {
+  int rays = 0;                  // usable rays formed (all units, all markers)
+  int rays_rejected = 0;         // dropped by leave-one-out (likely reflections)
+  int rays_extrapolated = 0;     // mirror angle extrapolated past the encoder samples
+  int rays_no_mirror_angle = 0;  // dropped: no encoder sample near enough
+  int markers_single_ray = 0;    // seen by one unit only (still used by direct poses)
+  int markers_high_skew = 0;
+  int markers_three_rays = 0;  // triangulated from three or more rays (leave-one-out possible)
+  bool forced = false;         // solved because its wait expired or newer frames overtook it
+};
+
+struct Solution {
+  std::uint64_t seq = 0;
+  std::int64_t t_ns = 0;  // lab clock: mean mid-exposure time of the frames used
+  std::vector<int> units_used;
+  std::vector<int> units_stale;         // known units that are stale or have no calibration
+  std::vector<int> units_missing;       // live units whose frame for this instant never came
+  std::vector<MarkerSolution> markers;  // sorted by marker id
+  std::vector<BodySolution> bodies;     // in definition order
+  SolutionStats stats;
+};
+
+// Bad input seen so far; none of it is fatal (docs/tracker.md "Bad input").
+struct InputCounters {
+  std::uint64_t frames = 0;                // accepted
+  std::uint64_t frames_bad_unit = 0;       // unit id < 1
+  std::uint64_t frames_bad_time = 0;       // end before start
+  std::uint64_t frames_non_monotonic = 0;  // exposure not after the unit's previous frame
+  std::uint64_t frames_late = 0;           // for an instant already solved
+  std::uint64_t frames_uncalibrated = 0;   // from a unit without calibration
+  std::uint64_t markers_bad_id = 0;        // outside 0..127
+  std::uint64_t markers_non_finite = 0;    // NaN/inf coordinates on a usable marker
+  std::uint64_t markers_duplicate = 0;     // same id twice in one frame
+  std::uint64_t mirror_samples_bad_unit = 0;
+  std::uint64_t mirror_samples_non_finite = 0;
+  std::uint64_t mirror_samples_non_monotonic = 0;
+  std::uint64_t calibrations_refused = 0;
+  std::uint64_t instants_dropped = 0;  // pushed out by max_pending_instants
+  std::uint64_t bad_input() const {
+    return frames_bad_unit + frames_bad_time + frames_non_monotonic + frames_late + markers_bad_id +
+           markers_non_finite + markers_duplicate + mirror_samples_bad_unit +
+           mirror_samples_non_finite + mirror_samples_non_monotonic + calibrations_refused;
+  }
+};
+
+// A mirror angle at a time, from a unit's encoder samples.
+struct AngleEstimate {
+  bool available = false;     // false: no sample, or too far outside the samples
+  bool extrapolated = false;  // past the newest (or before the oldest) sample
+  double encoder_angle_rad = 0.0;
+};
+
+// Linear interpolation in (t, angle) pairs sorted by time; linear extrapolation from the
+// two end samples up to max_extrapolation_ns beyond them.
+AngleEstimate InterpolateAngle(const std::deque<std::pair<std::int64_t, double>>& samples,
+                               std::int64_t t_ns,
+                               std::int64_t max_extrapolation_ns);
+
+class TrackerCore {
+ public:
+  TrackerCore(TrackerOptions options, std::vector<BodyDefinition> bodies);
+
+  // Replaces the unit's model (version is reported back by calibration_version). Refuses
+  // (false, counted) a model with non-finite values or rotations that are not orthonormal.
+  bool SetCalibration(int unit_id, const calibration::UnitModel& model, std::uint32_t version);
+  void RemoveCalibration(int unit_id);
+  std::uint32_t calibration_version(int unit_id) const;  // 0 = none
+
+  // (t_ns, encoder angle rad) pairs, oldest first. Non-finite and non-increasing times are
+  // refused one by one (counted); equal repeats of the newest sample are ignored.
+  void AddMirrorSamples(int unit_id,
+                        const std::vector<std::pair<std::int64_t, double>>& t_ns_encoder_angle);
+  void AddFrame(const FrameInput& frame);
+  // A stale unit (deadline missed, writer gone) is not waited for; its frames are still used
+  // when they come.
+  void SetUnitStale(int unit_id, bool stale);
+  bool unit_stale(int unit_id) const;
+
+  // Solves every instant that is complete (every live unit's frame there and its mirror
+  // samples past the frame's last marker time) or whose wait expired at now_ns (lab clock),
+  // oldest first.
+  std::vector<Solution> Poll(std::int64_t now_ns);
+  // Solves every pending instant regardless of completeness (end of a replay).
+  std::vector<Solution> Flush();
+
+  const InputCounters& counters() const { return counters_; }
+  const TrackerOptions& options() const { return options_; }
+  const std::vector<BodyDefinition>& bodies() const { return bodies_; }
+  std::size_t pending_instants() const { return instants_.size(); }
+  // Units known (calibrated, stale-flagged, or seen sending frames), ascending.
+  std::vector<int> known_units() const;
+
+ private:
+  struct UnitState {
+    std::optional<calibration::UnitModel> model;
+    std::uint32_t version = 0;
+    bool stale = false;
+    bool seen = false;
+    std::deque<std::pair<std::int64_t, double>> mirror;  // (t_ns, encoder angle)
+    std::int64_t last_exposure_start_ns = INT64_MIN;
+    std::int64_t newest_frame_mid_ns = INT64_MIN;
+    std::uint64_t newest_frame_seq = 0;
+  };
+  struct Instant {
+    std::int64_t t_ref_ns = 0;  // mid-exposure of the first frame
+    std::uint64_t frame_seq = 0;
+    std::int64_t t_newest_end_ns = 0;
+    std::map<int, FrameInput> frames;  // by unit
+  };
+  // One marker ray of one unit at its own mirror angle.
+  struct UnitRay {
+    int unit_id = 0;
+    int marker_id = 0;
+    photogrammetry::RayObservation ray;
+    std::int64_t t_sample_ns = 0;
+    bool extrapolated = false;
+  };
+
+  UnitState& Unit(int unit_id) { return units_[unit_id]; }
+  bool UnitLive(int unit_id, const UnitState& unit) const;
+  bool Ready(const Instant& instant, std::int64_t now_ns, bool* forced) const;
+  bool MirrorCovers(const UnitState& unit, const FrameInput& frame) const;
+  Solution Solve(const Instant& instant, bool forced);
+  void SolveBodies(const std::vector<UnitRay>& rays,
+                   const std::map<int, std::vector<int>>& rejected_rays,
+                   Solution& solution);
+  void PruneMirrorSamples();
+
+  TrackerOptions options_;
+  std::vector<BodyDefinition> bodies_;
+  std::map<int, UnitState> units_;
+  std::deque<Instant> instants_;  // ordered by t_ref_ns (or frame_seq)
+  std::uint64_t next_seq_ = 1;
+  std::int64_t last_solved_t_ns_ = INT64_MIN;
+  std::uint64_t last_solved_seq_ = 0;
+  bool solved_any_ = false;
+  std::vector<std::optional<geometry::RigidTransform>> warm_start_;  // per body
+  InputCounters counters_;
+};
+
+}  // namespace lvt::tracker

@@ -1,0 +1,554 @@
+#include "tracker_service.h"
+
+#include <prometheus/registry.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "dds/sample_util.h"
+#include "dds/unit_calibration_sample.h"
+
+namespace lvt::tracker {
+namespace {
+
+constexpr dds_attach_t kFrameToken = 1;
+constexpr dds_attach_t kMirrorToken = 2;
+constexpr dds_attach_t kCalibrationToken = 3;
+
+std::int64_t NsFromMs(double ms) { return static_cast<std::int64_t>(std::llround(ms * 1e6)); }
+
+double MaxFrameRate(const runtime::LabConfig& lab) {
+  double rate = 0.0;
+  for (const runtime::UnitConfig& u : lab.units) rate = std::max(rate, u.frame_rate_hz);
+  return rate;
+}
+
+double MinFrameRate(const runtime::LabConfig& lab) {
+  double rate = 0.0;
+  for (const runtime::UnitConfig& u : lab.units)
+    if (u.frame_rate_hz > 0.0)
+      rate = rate == 0.0 ? u.frame_rate_hz : std::min(rate, u.frame_rate_hz);
+  return rate;
+}
+
+std::vector<BodyDefinition> Bodies(const runtime::LabConfig& lab) {
+  std::vector<BodyDefinition> out;
+  for (const runtime::BodyConfig& b : lab.bodies)
+    out.push_back({b.name, b.marker_ids, b.markers_m});
+  return out;
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+}  // namespace
+
+TrackerServiceOptions LoadTrackerServiceOptions(const runtime::LabConfig& lab,
+                                                std::vector<runtime::ConfigError>& errors) {
+  TrackerServiceOptions o;
+  runtime::ServiceKeys keys(lab, "tracker");
+  TrackerOptions& c = o.core;
+  const std::string grouping = keys.String("grouping", "exposure_time");
+  if (grouping == "exposure_time") {
+    c.grouping = GroupingMode::kExposureTime;
+  } else if (grouping == "frame_seq") {
+    c.grouping = GroupingMode::kFrameSeq;
+  } else {
+    errors.push_back({lab.path.string(),
+                      "services.tracker.grouping",
+                      "expected \"exposure_time\" or \"frame_seq\", got \"" + grouping + "\"",
+                      0});
+  }
+  c.grouping_tolerance_ns = NsFromMs(keys.Number("grouping_tolerance_ms", 2.0, 0.001, 1000.0));
+  c.max_wait_ns = NsFromMs(keys.Number("max_wait_ms", 20.0, 0.0, 10000.0));
+  c.max_extrapolation_ns = NsFromMs(keys.Number("max_extrapolation_ms", 50.0, 0.0, 10000.0));
+  // `skew_gate` is the name tests/runtime/data/lab_full.toml uses; max_skew_normalized wins.
+  c.max_skew_normalized = keys.Number("skew_gate", c.max_skew_normalized, 1e-7, 1.0);
+  c.max_skew_normalized = keys.Number("max_skew_normalized", c.max_skew_normalized, 1e-7, 1.0);
+  c.leave_one_out = keys.Bool("leave_one_out", true);
+  c.min_rays = static_cast<int>(keys.Int("min_rays", 2, 2, 16));
+  c.intensity_weights = keys.Bool("intensity_weights", true);
+  c.min_points_for_fit = static_cast<int>(keys.Int("min_points_for_fit", 3, 3, 128));
+  c.max_point_fit_rms_m = keys.Number("max_point_fit_rms_mm", 10.0, 1e-3, 1000.0) * 1e-3;
+  c.direct_pose = keys.Bool("direct_pose", true);
+  c.min_direct_observations = static_cast<int>(keys.Int("min_direct_observations", 4, 4, 1024));
+  c.max_direct_rms_m = keys.Number("max_direct_rms_mm", 10.0, 1e-3, 1000.0) * 1e-3;
+  c.image_noise_normalized =
+      keys.Number("image_noise_normalized", c.image_noise_normalized, 1e-7, 1.0);
+  c.max_rotation_std_rad = keys.Number("max_rotation_std_rad", c.max_rotation_std_rad, 1e-6, 3.2);
+  c.max_translation_std_m =
+      keys.Number("max_translation_std_mm", c.max_translation_std_m * 1e3, 1e-3, 1e4) * 1e-3;
+  o.stale_after_periods = keys.Number("stale_after_periods", 2.0, 1.0, 100.0);
+  o.summary_period_s = keys.Number("summary_period_s", 5.0, 0.1, 3600.0);
+  errors.insert(errors.end(), keys.errors().begin(), keys.errors().end());
+  std::string why;
+  if (!c.IsValid(&why)) errors.push_back({lab.path.string(), "services.tracker", why, 0});
+  return o;
+}
+
+TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptions options)
+    : ctx_(ctx),
+      options_(options),
+      core_(options.core, Bodies(ctx.lab())),
+      frame_topic_(ctx.participant()),
+      mirror_topic_(ctx.participant()),
+      calibration_topic_(ctx.participant()),
+      markers_topic_(ctx.participant()),
+      pose_topic_(ctx.participant()) {
+  prometheus::Registry& registry = ctx.metrics();
+  // Exposure (mid-exposure of the instant, lab clock) to the return of the Markers3D write.
+  latency_ = &prometheus::BuildHistogram()
+                  .Name("lvt_tracker_latency_seconds")
+                  .Help("exposure time of an instant to publication of its Markers3D, s")
+                  .Register(registry)
+                  .Add({},
+                       prometheus::Histogram::BucketBoundaries{0.0005,
+                                                               0.001,
+                                                               0.002,
+                                                               0.004,
+                                                               0.006,
+                                                               0.008,
+                                                               0.010,
+                                                               0.015,
+                                                               0.020,
+                                                               0.030,
+                                                               0.050,
+                                                               0.100,
+                                                               0.250});
+  skew_ = &prometheus::BuildHistogram()
+               .Name("lvt_tracker_skew_normalized")
+               .Help("normalised skew-ray error of reconstructed markers (thesis 2.2.2)")
+               .Register(registry)
+               .Add({},
+                    prometheus::Histogram::BucketBoundaries{
+                        1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 1.5e-3, 3e-3, 1e-2});
+  markers_tracked_ = &prometheus::BuildGauge()
+                          .Name("lvt_tracker_markers_tracked")
+                          .Help("markers reconstructed in the newest instant")
+                          .Register(registry)
+                          .Add({});
+  markers_total_ = &prometheus::BuildCounter()
+                        .Name("lvt_tracker_markers_total")
+                        .Help("markers reconstructed (POINT_OK or POINT_EXTRAPOLATED)")
+                        .Register(registry)
+                        .Add({});
+  rays_rejected_ = &prometheus::BuildCounter()
+                        .Name("lvt_tracker_rays_rejected_total")
+                        .Help("rays rejected by leave-one-out (likely reflections)")
+                        .Register(registry)
+                        .Add({});
+  rays_extrapolated_ = &prometheus::BuildCounter()
+                            .Name("lvt_tracker_rays_extrapolated_total")
+                            .Help("rays whose mirror angle was extrapolated")
+                            .Register(registry)
+                            .Add({});
+  auto& instants = prometheus::BuildCounter()
+                       .Name("lvt_tracker_instants_solved_total")
+                       .Help("instants solved; forced = wait expired or overtaken")
+                       .Register(registry);
+  instants_complete_ = &instants.Add({{"forced", "false"}});
+  instants_forced_ = &instants.Add({{"forced", "true"}});
+  auto& bodies = prometheus::BuildCounter()
+                     .Name("lvt_tracker_body_solutions_total")
+                     .Help("rigid-body solutions by method")
+                     .Register(registry);
+  bodies_from_points_ = &bodies.Add({{"method", "points"}});
+  bodies_from_rays_ = &bodies.Add({{"method", "rays"}});
+  bodies_invalid_ = &bodies.Add({{"method", "invalid"}});
+  write_errors_ = &prometheus::BuildCounter()
+                       .Name("lvt_tracker_write_errors_total")
+                       .Help("Markers3D / RigidBodyPose writes refused")
+                       .Register(registry)
+                       .Add({});
+  bad_input_family_ = &prometheus::BuildCounter()
+                           .Name("lvt_tracker_bad_input_total")
+                           .Help("input refused, by reason (never fatal)")
+                           .Register(registry);
+  auto& stale = prometheus::BuildGauge()
+                    .Name("lvt_tracker_unit_stale")
+                    .Help("1 while the unit is stale (frames stopped or writer gone)")
+                    .Register(registry);
+  auto& version = prometheus::BuildGauge()
+                      .Name("lvt_tracker_unit_calibration_version")
+                      .Help("UnitCalibration version in use (0 = none)")
+                      .Register(registry);
+  auto& stale_events = prometheus::BuildCounter()
+                           .Name("lvt_tracker_unit_stale_events_total")
+                           .Help("times a unit turned stale")
+                           .Register(registry);
+  for (const runtime::UnitConfig& u : ctx.lab().units) {
+    UnitLink link;
+    link.config = &u;
+    link.period_ns = u.frame_rate_hz > 0.0
+                         ? static_cast<std::int64_t>(std::llround(1e9 / u.frame_rate_hz))
+                         : 5'000'000;
+    const std::string id = std::to_string(u.id);
+    link.stale_gauge = &stale.Add({{"unit", id}});
+    link.version_gauge = &version.Add({{"unit", id}});
+    link.stale_events = &stale_events.Add({{"unit", id}});
+    units_[u.id] = link;
+  }
+
+  // Requested deadline: 1.5 periods of the slowest unit, so it is compatible with every
+  // gateway's offer (a request stricter than an offer never matches); faster units are
+  // checked against their own period in CheckStale.
+  dds::QosOptions frame_qos;
+  frame_qos.rate_hz = MinFrameRate(ctx.lab());
+  frame_reader_ = std::make_unique<dds::Reader<lvt_CameraFrame>>(
+      ctx.participant(),
+      frame_topic_,
+      frame_qos,
+      ctx.DdsEvents(frame_topic_.name(), [this](const dds::Event& e) {
+        if (e.kind == dds::EventKind::kDeadlineMissed && e.on_reader) {
+          std::lock_guard<std::mutex> lock(deadline_mutex_);
+          deadline_instances_.push_back(e.handle);
+        }
+      }));
+  mirror_reader_ = std::make_unique<dds::Reader<lvt_MirrorState>>(
+      ctx.participant(), mirror_topic_, dds::QosOptions{}, ctx.DdsEvents(mirror_topic_.name()));
+  calibration_reader_ =
+      std::make_unique<dds::Reader<lvt_UnitCalibration>>(ctx.participant(),
+                                                         calibration_topic_,
+                                                         dds::QosOptions{},
+                                                         ctx.DdsEvents(calibration_topic_.name()));
+  dds::QosOptions out_qos;
+  out_qos.rate_hz = MaxFrameRate(ctx.lab());
+  markers_writer_ = std::make_unique<dds::Writer<lvt_Markers3D>>(
+      ctx.participant(), markers_topic_, out_qos, ctx.DdsEvents(markers_topic_.name()));
+  pose_writer_ = std::make_unique<dds::Writer<lvt_RigidBodyPose>>(
+      ctx.participant(), pose_topic_, out_qos, ctx.DdsEvents(pose_topic_.name()));
+  waitset_ = std::make_unique<dds::WaitSet>(ctx.participant());
+  waitset_->AttachDataAvailable(*frame_reader_, kFrameToken);
+  waitset_->AttachDataAvailable(*mirror_reader_, kMirrorToken);
+  waitset_->AttachDataAvailable(*calibration_reader_, kCalibrationToken);
+}
+
+TrackerService::~TrackerService() = default;
+
+void TrackerService::CountBad(const std::string& reason, const std::string& detail) {
+  auto it = bad_input_.find(reason);
+  if (it == bad_input_.end())
+    it = bad_input_.emplace(reason, &bad_input_family_->Add({{"reason", reason}})).first;
+  it->second->Increment();
+  ctx_.log().warn("bad input ({}): {}", reason, detail);
+}
+
+int TrackerService::LoadCalibrationFiles() {
+  int loaded = 0;
+  for (auto& [id, unit] : units_) {
+    const runtime::UnitConfig& u = *unit.config;
+    if (u.internal_calibration.empty() && u.lvt_calibration.empty()) {
+      ctx_.log().warn(
+          "unit {}: no calibration files in the lab config; waiting for UnitCalibration", id);
+      continue;
+    }
+    const dds::LoadedUnitCalibration c = dds::LoadUnitCalibrationFiles(
+        id, u.internal_calibration.string(), u.lvt_calibration.string());
+    if (!c.ok || !c.has_lvt) {
+      CountBad("calibration_file",
+               "unit " + std::to_string(id) + ": " +
+                   (c.ok ? std::string("no lvt_calibration file") : c.error));
+      continue;
+    }
+    if (!core_.SetCalibration(id, dds::ToUnitModel(c.data.lvt), 1)) {
+      CountBad("calibration_file",
+               "unit " + std::to_string(id) + ": " + u.lvt_calibration.string() +
+                   ": model not usable (non-finite or non-orthonormal rotation)");
+      continue;
+    }
+    unit.version_gauge->Set(1);
+    ctx_.log().info("unit {}: calibration version 1 from {}", id, u.lvt_calibration.string());
+    ++loaded;
+  }
+  return loaded;
+}
+
+void TrackerService::WakeUp() { waitset_->Wake(); }
+
+void TrackerService::TakeCalibrations() {
+  for (;;) {
+    dds::LoanedSamples<lvt_UnitCalibration> samples = calibration_reader_->Take(8);
+    if (samples.empty()) return;
+    for (const auto& s : samples) {
+      if (!s.valid()) continue;
+      const int id = s.data.unit_id;
+      auto unit = units_.find(id);
+      if (unit == units_.end()) {
+        CountBad("unknown_unit",
+                 "UnitCalibration for unit " + std::to_string(id) +
+                     ", which is not a [[unit]] of the lab config");
+        continue;
+      }
+      if (s.data.version <= core_.calibration_version(id)) continue;  // not newer
+      dds::UnitCalibrationData data;
+      std::string error;
+      if (!dds::FromSample(s.data, data, error)) {
+        CountBad("calibration_sample",
+                 "UnitCalibration unit " + std::to_string(id) + " version " +
+                     std::to_string(s.data.version) + " refused: " + error + "; keeping version " +
+                     std::to_string(core_.calibration_version(id)));
+        continue;
+      }
+      if (!core_.SetCalibration(id, dds::ToUnitModel(data.lvt), data.version)) {
+        CountBad("calibration_sample",
+                 "UnitCalibration unit " + std::to_string(id) + " version " +
+                     std::to_string(data.version) + ": model not usable");
+        continue;
+      }
+      unit->second.version_gauge->Set(static_cast<double>(data.version));
+      ctx_.log().info(
+          "unit {}: calibration version {} in use ({})",
+          id,
+          data.version,
+          data.lvt_calibration_file.empty() ? "from the wire" : data.lvt_calibration_file);
+    }
+  }
+}
+
+void TrackerService::TakeMirrorStates() {
+  std::vector<std::pair<std::int64_t, double>> samples;
+  for (;;) {
+    dds::LoanedSamples<lvt_MirrorState> states = mirror_reader_->Take(64);
+    if (states.empty()) return;
+    for (const auto& s : states) {
+      if (!s.valid()) continue;
+      const int id = s.data.unit_id;
+      if (units_.find(id) == units_.end()) {
+        CountBad("unknown_unit", "MirrorState for unit " + std::to_string(id));
+        continue;
+      }
+      samples.clear();
+      for (const lvt_MirrorAngleSample& a : dds::ViewSequence(s.data.samples))
+        samples.emplace_back(a.t_ns, a.encoder_angle_rad);
+      if (samples.empty()) samples.emplace_back(s.data.t_ns, s.data.encoder_angle_rad);
+      core_.AddMirrorSamples(id, samples);
+    }
+  }
+}
+
+void TrackerService::SetStale(UnitLink& unit, bool stale, const char* why) {
+  if (unit.stale == stale) return;
+  unit.stale = stale;
+  core_.SetUnitStale(unit.config->id, stale);
+  unit.stale_gauge->Set(stale ? 1.0 : 0.0);
+  if (stale) {
+    unit.stale_events->Increment();
+    ctx_.log().warn("unit {} stale: {}", unit.config->id, why);
+  } else {
+    ctx_.log().info("unit {} back: {}", unit.config->id, why);
+  }
+}
+
+void TrackerService::TakeFrames(std::int64_t now_ns) {
+  FrameInput frame;
+  for (;;) {
+    dds::LoanedSamples<lvt_CameraFrame> frames = frame_reader_->Take(64);
+    if (frames.empty()) return;
+    for (const auto& s : frames) {
+      const int id = s.data.unit_id;
+      auto unit = units_.find(id);
+      if (unit == units_.end()) {
+        if (s.valid())
+          CountBad("unknown_unit",
+                   "CameraFrame for unit " + std::to_string(id) +
+                       ", which is not a [[unit]] of the lab config");
+        continue;
+      }
+      if (!s.valid()) {
+        // Instance state only: the gateway's writer is gone (killed or stopped).
+        if (!s.alive()) SetStale(unit->second, true, "camera-gateway writer gone");
+        continue;
+      }
+      frame.unit_id = id;
+      frame.frame_seq = s.data.frame_seq;
+      frame.t_exposure_start_ns = s.data.t_exposure_start_ns;
+      frame.t_exposure_end_ns = s.data.t_exposure_end_ns;
+      frame.principal_distance_su = s.data.principal_distance_su;
+      frame.markers.clear();
+      for (const lvt_CameraMarker& m : dds::ViewSequence(s.data.markers)) {
+        MarkerObservation o;
+        o.marker_id = m.marker_id;
+        o.usable = m.status == lvt_MARKER_OK;
+        o.normalized = Eigen::Vector2d(m.u_normalized, m.v_normalized);
+        o.intensity = m.intensity;
+        o.t_sample_ns = m.t_sample_ns;
+        frame.markers.push_back(o);
+      }
+      const InputCounters before = core_.counters();
+      core_.AddFrame(frame);
+      const InputCounters& after = core_.counters();
+      if (after.frames_non_monotonic != before.frames_non_monotonic)
+        ctx_.log().warn("unit {}: frame {} refused: exposure not after the unit's previous frame",
+                        id,
+                        frame.frame_seq);
+      UnitLink& link = unit->second;
+      link.last_frame_rx_ns = now_ns;
+      link.has_frames = true;
+      SetStale(link, false, "frames again");
+    }
+  }
+}
+
+void TrackerService::CheckStale(std::int64_t now_ns) {
+  std::vector<dds_instance_handle_t> handles;
+  {
+    std::lock_guard<std::mutex> lock(deadline_mutex_);
+    handles.swap(deadline_instances_);
+  }
+  for (dds_instance_handle_t h : handles) {
+    lvt_CameraFrame key{};
+    if (dds_instance_get_key(frame_reader_->handle(), h, &key) != DDS_RETCODE_OK) continue;
+    auto unit = units_.find(key.unit_id);
+    // A deadline event can race a frame taken in this same pass: trust it only when no frame
+    // came within the last period.
+    if (unit != units_.end() && now_ns - unit->second.last_frame_rx_ns > unit->second.period_ns)
+      SetStale(unit->second, true, "CameraFrame deadline missed");
+  }
+  for (auto& [id, unit] : units_) {
+    if (!unit.has_frames || unit.stale) continue;
+    const double age = static_cast<double>(now_ns - unit.last_frame_rx_ns);
+    if (age > options_.stale_after_periods * static_cast<double>(unit.period_ns))
+      SetStale(unit, true, "no frame for stale_after_periods frame periods");
+  }
+}
+
+void TrackerService::Publish(const std::vector<Solution>& solutions) {
+  std::vector<lvt_Marker3D> markers;
+  std::vector<std::vector<std::int32_t>> marker_units;
+  std::vector<std::int32_t> used, stale;
+  std::vector<std::uint16_t> body_ids;
+  for (const Solution& s : solutions) {
+    markers.assign(s.markers.size(), lvt_Marker3D{});
+    marker_units.assign(s.markers.size(), {});
+    int tracked = 0;
+    for (std::size_t i = 0; i < s.markers.size(); ++i) {
+      const MarkerSolution& m = s.markers[i];
+      lvt_Marker3D& out = markers[i];
+      out.marker_id = static_cast<std::uint16_t>(m.marker_id);
+      out.quality = static_cast<lvt_Marker3DQuality>(m.quality);
+      for (int k = 0; k < 3; ++k) out.position_m[k] = m.position_m[k];
+      out.skew_normalized = m.skew_normalized;
+      out.rms_ray_distance_m = m.rms_ray_distance_m;
+      out.t_sample_ns = m.t_sample_ns;
+      marker_units[i].assign(m.unit_ids.begin(), m.unit_ids.end());
+      dds::BorrowSequence(out.unit_ids, std::span<std::int32_t>(marker_units[i]));
+      if (m.quality != kPointHighSkew) {
+        ++tracked;
+        skew_->Observe(m.skew_normalized);
+      }
+    }
+    used.assign(s.units_used.begin(), s.units_used.end());
+    stale.assign(s.units_stale.begin(), s.units_stale.end());
+    lvt_Markers3D sample{};
+    sample.seq = s.seq;
+    sample.t_ns = s.t_ns;
+    dds::BorrowSequence(sample.units_used, std::span<std::int32_t>(used));
+    dds::BorrowSequence(sample.units_stale, std::span<std::int32_t>(stale));
+    dds::BorrowSequence(sample.markers, std::span<lvt_Marker3D>(markers));
+    const dds::Status status = markers_writer_->Write(sample);
+    const std::int64_t published_ns = runtime::LabClockNs();
+    if (!status.ok()) {
+      write_errors_->Increment();
+      ctx_.log().error("{}", status.message());
+    } else {
+      ++published_;
+      const double latency_s = static_cast<double>(published_ns - s.t_ns) * 1e-9;
+      latency_->Observe(latency_s);
+      recent_latency_us_.push_back(latency_s * 1e6);
+    }
+    markers_tracked_->Set(tracked);
+    markers_total_->Increment(tracked);
+    rays_rejected_->Increment(s.stats.rays_rejected);
+    rays_extrapolated_->Increment(s.stats.rays_extrapolated);
+    (s.stats.forced ? instants_forced_ : instants_complete_)->Increment();
+
+    for (const BodySolution& b : s.bodies) {
+      lvt_RigidBodyPose pose{};
+      if (!dds::SetString(pose.body_name, b.name).ok()) continue;  // checked names: not reached
+      pose.seq = s.seq;
+      pose.t_ns = s.t_ns;
+      pose.valid = b.valid;
+      pose.method = b.from_rays ? lvt_POSE_FROM_RAYS : lvt_POSE_FROM_POINTS;
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c)
+          pose.global_from_body_rotation[3 * r + c] = b.global_from_body.rotation(r, c);
+        pose.global_from_body_translation_m[r] = b.global_from_body.translation[r];
+      }
+      pose.rms_residual_m = b.rms_residual_m;
+      body_ids.assign(b.marker_ids.begin(), b.marker_ids.end());
+      dds::BorrowSequence(pose.marker_ids, std::span<std::uint16_t>(body_ids));
+      const dds::Status ps = pose_writer_->Write(pose);
+      if (!ps.ok()) {
+        write_errors_->Increment();
+        ctx_.log().error("{}", ps.message());
+      }
+      (b.valid ? (b.from_rays ? bodies_from_rays_ : bodies_from_points_) : bodies_invalid_)
+          ->Increment();
+    }
+  }
+}
+
+void TrackerService::ExportCounters() {
+  const InputCounters& c = core_.counters();
+  const std::pair<const char*, std::uint64_t> all[] = {
+      {"frame_bad_unit", c.frames_bad_unit},
+      {"frame_bad_time", c.frames_bad_time},
+      {"frame_non_monotonic", c.frames_non_monotonic},
+      {"frame_late", c.frames_late},
+      {"frame_uncalibrated", c.frames_uncalibrated},
+      {"marker_bad_id", c.markers_bad_id},
+      {"marker_non_finite", c.markers_non_finite},
+      {"marker_duplicate", c.markers_duplicate},
+      {"mirror_bad_unit", c.mirror_samples_bad_unit},
+      {"mirror_non_finite", c.mirror_samples_non_finite},
+      {"mirror_non_monotonic", c.mirror_samples_non_monotonic},
+      {"calibration_model", c.calibrations_refused},
+  };
+  for (const auto& [reason, value] : all) {
+    std::uint64_t& done = exported_[reason];
+    if (value == done) continue;
+    auto it = bad_input_.find(reason);
+    if (it == bad_input_.end())
+      it = bad_input_.emplace(reason, &bad_input_family_->Add({{"reason", reason}})).first;
+    it->second->Increment(static_cast<double>(value - done));
+    done = value;
+  }
+}
+
+void TrackerService::Step(std::chrono::nanoseconds timeout) {
+  waitset_->Wait(timeout);
+  // Calibration and mirror samples first: a frame taken in this pass may need both.
+  TakeCalibrations();
+  TakeMirrorStates();
+  const std::int64_t now_ns = runtime::LabClockNs();
+  TakeFrames(now_ns);
+  CheckStale(now_ns);
+  Publish(core_.Poll(runtime::LabClockNs()));
+  ExportCounters();
+  ctx_.Heartbeat();
+
+  const std::int64_t t = runtime::LabClockNs();
+  if (t >= next_summary_ns_) {
+    if (next_summary_ns_ != 0) {
+      std::string stale;
+      for (const auto& [id, u] : units_)
+        if (u.stale) stale += (stale.empty() ? "" : ",") + std::to_string(id);
+      ctx_.log().info(
+          "{} instants published, latency p50 {:.0f} us p99 {:.0f} us, {} frames, bad input {}, "
+          "stale units [{}]",
+          published_,
+          Percentile(recent_latency_us_, 0.5),
+          Percentile(recent_latency_us_, 0.99),
+          core_.counters().frames,
+          core_.counters().bad_input(),
+          stale);
+    }
+    recent_latency_us_.clear();
+    next_summary_ns_ = t + static_cast<std::int64_t>(options_.summary_period_s * 1e9);
+  }
+}
+
+}  // namespace lvt::tracker

@@ -1,0 +1,122 @@
+// lvt-tracker on DDS (docs/tracker.md): reads CameraFrame, MirrorState and UnitCalibration,
+// runs TrackerCore, publishes Markers3D and RigidBodyPose. One process for the lab (not per
+// unit). Units come and go at run time: each unit is one instance of the keyed topics, seen
+// stale when its frames stop (DEADLINE event, or no frame for stale_after_periods of its own
+// frame period, or its writer gone) and live again with its next frame.
+#pragma once
+
+#include <prometheus/counter.h>
+#include <prometheus/family.h>
+#include <prometheus/gauge.h>
+#include <prometheus/histogram.h>
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "dds/entities.h"
+#include "dds/topics.h"
+#include "runtime/lab_config.h"
+#include "runtime/service.h"
+#include "tracker_core.h"
+
+namespace lvt::tracker {
+
+struct TrackerServiceOptions {
+  TrackerOptions core;
+  // A unit whose last frame is older than this many of its frame periods is stale (a
+  // backstop to the DEADLINE event, per unit at its own rate).
+  double stale_after_periods = 2.0;
+  // How often a summary line is logged, s.
+  double summary_period_s = 5.0;
+};
+
+// [services.tracker] keys (docs/tracker.md lists them); problems are appended to `errors`,
+// each naming the file and key.
+TrackerServiceOptions LoadTrackerServiceOptions(const runtime::LabConfig& lab,
+                                                std::vector<runtime::ConfigError>& errors);
+
+class TrackerService {
+ public:
+  TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptions options);
+  ~TrackerService();
+  TrackerService(const TrackerService&) = delete;
+  TrackerService& operator=(const TrackerService&) = delete;
+
+  // Loads every [[unit]]'s calibration files as version 1. Returns the number of units
+  // calibrated; problems are logged and counted (the unit waits for a UnitCalibration).
+  int LoadCalibrationFiles();
+  // One pass: waits up to `timeout` for data, takes everything, solves and publishes.
+  void Step(std::chrono::nanoseconds timeout);
+  void WakeUp();
+
+  const TrackerCore& core() const { return core_; }
+  std::uint64_t published() const { return published_; }
+
+ private:
+  struct UnitLink {
+    const runtime::UnitConfig* config = nullptr;
+    std::int64_t period_ns = 0;
+    std::int64_t last_frame_rx_ns = 0;  // lab clock when its newest frame was taken
+    bool has_frames = false;
+    bool stale = false;
+    prometheus::Gauge* stale_gauge = nullptr;
+    prometheus::Gauge* version_gauge = nullptr;
+    prometheus::Counter* stale_events = nullptr;
+  };
+  void TakeCalibrations();
+  void TakeMirrorStates();
+  void TakeFrames(std::int64_t now_ns);
+  void CheckStale(std::int64_t now_ns);
+  void SetStale(UnitLink& unit, bool stale, const char* why);
+  void Publish(const std::vector<Solution>& solutions);
+  void ExportCounters();
+  void CountBad(const std::string& reason, const std::string& detail);
+
+  runtime::ServiceContext& ctx_;
+  TrackerServiceOptions options_;
+  TrackerCore core_;
+  std::map<int, UnitLink> units_;
+
+  dds::Topic<lvt_CameraFrame> frame_topic_;
+  dds::Topic<lvt_MirrorState> mirror_topic_;
+  dds::Topic<lvt_UnitCalibration> calibration_topic_;
+  dds::Topic<lvt_Markers3D> markers_topic_;
+  dds::Topic<lvt_RigidBodyPose> pose_topic_;
+  std::unique_ptr<dds::Reader<lvt_CameraFrame>> frame_reader_;
+  std::unique_ptr<dds::Reader<lvt_MirrorState>> mirror_reader_;
+  std::unique_ptr<dds::Reader<lvt_UnitCalibration>> calibration_reader_;
+  std::unique_ptr<dds::Writer<lvt_Markers3D>> markers_writer_;
+  std::unique_ptr<dds::Writer<lvt_RigidBodyPose>> pose_writer_;
+  std::unique_ptr<dds::WaitSet> waitset_;
+
+  std::mutex deadline_mutex_;
+  std::vector<dds_instance_handle_t> deadline_instances_;  // from the listener thread
+
+  // Metrics (docs/tracker.md "Metrics").
+  prometheus::Histogram* latency_ = nullptr;
+  prometheus::Histogram* skew_ = nullptr;
+  prometheus::Gauge* markers_tracked_ = nullptr;
+  prometheus::Counter* markers_total_ = nullptr;
+  prometheus::Counter* rays_rejected_ = nullptr;
+  prometheus::Counter* instants_complete_ = nullptr;
+  prometheus::Counter* instants_forced_ = nullptr;
+  prometheus::Counter* rays_extrapolated_ = nullptr;
+  prometheus::Counter* bodies_from_points_ = nullptr;
+  prometheus::Counter* bodies_from_rays_ = nullptr;
+  prometheus::Counter* bodies_invalid_ = nullptr;
+  prometheus::Counter* write_errors_ = nullptr;
+  prometheus::Family<prometheus::Counter>* bad_input_family_ = nullptr;
+  std::map<std::string, prometheus::Counter*> bad_input_;
+  std::map<std::string, std::uint64_t> exported_;  // core counters already exported
+
+  std::uint64_t published_ = 0;
+  std::int64_t next_summary_ns_ = 0;
+  std::vector<double> recent_latency_us_;
+};
+
+}  // namespace lvt::tracker

@@ -1,0 +1,355 @@
+// LVT calibration (5.3, 6.2) on the virtual lab's own calibration data (sim::Lab and
+// sim::RunCalibration, the same protocol `lvt sim calibration-data` and `lvt demo` run), for
+// random mount misalignments of the units. Where tests/calibration/physical_lab.h checks the
+// mathematics on an idealised generator, this checks it on the lab: real servo positioning,
+// SELSPOT noise, occlusion, the levelling error of the structure, LED standoff.
+//
+// The image model is the sensor's own (distortion removed by the truth, true principal point
+// and distance), so that the camera frame is the truth's and M_cm, x_cm can be compared; the
+// internal calibration (4.2.1) is tested on its own and makes the camera frame the plotter's.
+//
+// The 50 misalignments run by default (~0.5 s each); LVT_VIRTUAL_LAB_TRIALS=N changes
+// the count.
+#include <gtest/gtest.h>
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+
+#include "calibration/lvt_calibration.h"
+#include "calibration/lvt_problem_builder.h"
+#include "geometry/rotation.h"
+#include "photogrammetry/rigid_body.h"
+#include "sim/calibration_run.h"
+#include "sim/lab.h"
+#include "sim/scene.h"
+#include "sim/spec_toml.h"
+
+namespace lvt::calibration {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+sim::LabSpec LoadLab() {
+  const char* dir = std::getenv("LVT_SOURCE_DIR");
+  const std::string path = std::string(dir ? dir : ".") + "/deploy/labs/virtual-lab-2.toml";
+  const toml::table root = toml::parse_file(path);
+  const sim::LabSpecResult r = sim::LabSpecFromToml(root);
+  EXPECT_TRUE(r.usable()) << path << ": " << r.error;
+  return r.spec;
+}
+
+// Mount misalignments of the acceptance: axis tilt up to 1 deg, mirror tilt 45 +- 1
+// deg, camera tilt up to 1 deg, offsets of centimetres.
+void Misalign(sim::LabSpec& spec, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (sim::UnitSpec& u : spec.units) {
+    const double tilt = 1.0 * kDeg * std::sqrt(0.5 * (unit(rng) + 1.0));
+    const double dir = 3.14159265358979323846 * unit(rng);
+    u.axis_tilt_rad = {tilt * std::cos(dir), tilt * std::sin(dir)};
+    u.gamma_rad = (45.0 + unit(rng)) * kDeg;
+    u.camera_misalignment_rad = {unit(rng) * kDeg, unit(rng) * kDeg, unit(rng) * kDeg};
+    u.axis_offset_m = {0.01 * unit(rng), 0.01 * unit(rng)};
+    u.mirror_offset_m = 0.003 * unit(rng);
+    u.camera_centre_m += Eigen::Vector3d(0.03 * unit(rng), 0.03 * unit(rng), 0.03 * unit(rng));
+  }
+  spec.seed = seed;
+}
+
+Eigen::Vector2d TrueCorrected(const sim::SelspotSensor& sensor, const Eigen::Vector2d& raw) {
+  Eigen::Vector2d ideal = raw;
+  for (int i = 0; i < 8; ++i) ideal = raw - sensor.Distortion(ideal);
+  return ideal;
+}
+
+struct Trial {
+  LvtCalibrationResult result;
+  std::vector<Eigen::Matrix<double, kUnitParameterCount, 1>> errors;  // truth - estimate
+  double structure_error_m = 0.0;      // worst refined marker vs the true emission centre
+  double structure_error_sigma = 0.0;  // the same over its reported sigma (worst)
+  double structure_scale_error = 0.0;  // refined size / true size - 1 (linearised)
+};
+
+// One calibration run in the lab and the solve; errors in the estimated global frame, which
+// is placement 0's structure frame as the given (nominal) geometry defines it: the nominal
+// markers' best fit to the true ones (the frame `lvt demo` scores in).
+// `measured_diameters`: the eight diameters of the two circles (opposite markers) measured
+// on the as-built structure, as a lab would with a caliper; they then fix the scale.
+Trial RunTrial(const sim::LabSpec& spec,
+               const LvtOptions& options,
+               bool measured_diameters = false) {
+  sim::Lab lab(spec);
+  sim::CalibrationRunOptions run_options;
+  run_options.plotter = false;
+  const sim::CalibrationRun run = sim::RunCalibration(lab, run_options);
+  LvtProblemInput input;
+  const std::vector<Eigen::Vector3d> nominal = sim::NominalStructureMarkers();
+  for (std::size_t i = 0; i < nominal.size(); ++i)
+    input.structure_m[static_cast<int>(i) + 1] = nominal[i];
+  input.table_steps_per_rev = spec.structure.table_steps_per_rev;
+  for (int id : lab.unit_ids()) {
+    const auto& s = lab.unit(id).sensor().spec();
+    input.units.push_back({id,
+                           lab.unit(id).spec().encoder.counts_per_rev,
+                           {s.principal_distance_su, s.principal_point_su},
+                           nullptr});
+  }
+  std::vector<LvtImageRow> rows;
+  for (const sim::LvtRecord& r : run.lvt) {
+    rows.push_back({r.unit_id,
+                    r.placement,
+                    r.table_step,
+                    r.encoder_count,
+                    r.marker_index,
+                    TrueCorrected(lab.unit(r.unit_id).sensor(), r.image.mean_su)});
+  }
+  LvtProblemBuild build = BuildLvtProblem(input, rows);
+  EXPECT_TRUE(build.usable()) << build.error;
+  if (measured_diameters) {
+    const auto& c = lab.structure().emission_centres();
+    for (int circle = 0; circle < 2; ++circle) {
+      for (int k = 0; k < 4; ++k) {
+        const int a = 8 * circle + k;
+        const int b = a + 4;
+        build.problem.structure_distances.push_back({a, b, (c[a] - c[b]).norm()});
+      }
+    }
+  }
+  Trial trial;
+  trial.result = CalibrateLvt(build.problem, options);
+  if (!trial.result.usable()) return trial;
+
+  const sim::PlacementRecord& ref = run.placements.at(0);
+  const auto& centres = lab.structure().emission_centres();
+  std::vector<Eigen::Vector3d> true_global;
+  for (const Eigen::Vector3d& c : centres) {
+    true_global.push_back(ref.global_from_structure_rotation * c +
+                          ref.global_from_structure_translation_m);
+  }
+  const photogrammetry::RigidBodyResult datum = photogrammetry::SolveKabsch(nominal, true_global);
+  EXPECT_TRUE(datum.usable());
+  const geometry::RigidTransform sim_from_est = datum.global_from_body;
+  const geometry::RigidTransform est_from_sim = sim_from_est.Inverse();
+  for (std::size_t u = 0; u < build.unit_ids.size(); ++u) {
+    const sim::ThesisUnitParameters t = lab.TrueThesisParameters(build.unit_ids[u]);
+    UnitModel truth;
+    truth.M_cm = t.M_cm;
+    truth.x_cm = t.x_cm;
+    truth.M_om = t.M_om * sim_from_est.rotation;
+    truth.x_om = est_from_sim.Apply(t.x_om);
+    truth.gamma_rad = t.gamma_rad;
+    const UnitModel& est = trial.result.units[u].model;
+    Eigen::Matrix<double, kUnitParameterCount, 1> e = Eigen::Matrix<double, 15, 1>::Zero();
+    e.segment<3>(0) = geometry::VectorFromRotation(truth.M_cm * est.M_cm.transpose());
+    e.segment<3>(3) = truth.x_cm - est.x_cm;
+    e.segment<3>(6) = geometry::VectorFromRotation(truth.M_om * est.M_om.transpose());
+    e.segment<3>(9) = truth.x_om - est.x_om;
+    e(12) = truth.gamma_rad - est.gamma_rad;
+    trial.errors.push_back(e);
+  }
+  const StructureRefinement& st = trial.result.structure;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& m : st.markers_m) centroid += m;
+  centroid /= static_cast<double>(st.markers_m.size());
+  double num = 0.0;
+  double den = 0.0;
+  for (std::size_t k = 0; k < st.markers_m.size(); ++k) {
+    const Eigen::Vector3d truth = est_from_sim.Apply(true_global[build.marker_ids[k] - 1]);
+    const Eigen::Vector3d r = st.markers_m[k] - centroid;
+    num += r.dot(st.markers_m[k] - truth);
+    den += r.squaredNorm();
+  }
+  trial.structure_scale_error = num / den;
+  for (std::size_t k = 0; k < st.markers_m.size(); ++k) {
+    const int index = build.marker_ids[k] - 1;
+    const double err = (est_from_sim.Apply(true_global[index]) - st.markers_m[k]).norm();
+    trial.structure_error_m = std::max(trial.structure_error_m, err);
+    if (st.marker_sigma_m[k] > 0.0) {
+      trial.structure_error_sigma =
+          std::max(trial.structure_error_sigma, err / st.marker_sigma_m[k]);
+    }
+  }
+  return trial;
+}
+
+int TrialCount(int fallback) {
+  const char* env = std::getenv("LVT_VIRTUAL_LAB_TRIALS");
+  return env ? std::max(1, std::atoi(env)) : fallback;
+}
+
+// Random misalignments; only the effects the calibration models (or that a gauge absorbs)
+// are on, so the errors against the truth must be consistent with the reported covariance:
+// structure built to nominal (plus the LED standoff, a translation), no encoder periodic
+// error, no intensity-dependent centroid bias (3.3.1; it is a systematic error in the image
+// that no LVT parameter can absorb, see the next test).
+TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
+  const sim::LabSpec base = LoadLab();
+  const int trials = TrialCount(50);
+  int usable = 0;
+  int good = 0;
+  int components = 0;
+  int beyond_3_sigma = 0;
+  double sum_sq = 0.0;
+  double worst_rot = 0.0;
+  double worst_pos = 0.0;
+  double worst_marker_sigma = 0.0;
+  double worst_rms = 0.0;
+  for (int trial = 0; trial < trials; ++trial) {
+    sim::LabSpec spec = base;
+    spec.structure.as_built = "nominal";
+    spec.calibration.frames_per_observation = 30;
+    for (sim::UnitSpec& u : spec.units) {
+      u.encoder.periodic_amplitude_rad = 0.0;
+      u.camera_model.intensity_bias_centre_su = 0.0;
+      u.camera_model.intensity_bias_edge_su = 0.0;
+      u.camera_model.saturation_bias_su = 0.0;
+    }
+    Misalign(spec, 500 + static_cast<std::uint64_t>(trial));
+    LvtOptions options;
+    options.harmonic = HarmonicMode::kOff;
+    const Trial t = RunTrial(spec, options);
+    const LvtCalibrationResult& r = t.result;
+    EXPECT_TRUE(r.usable()) << "trial " << trial << ": " << r.reason;
+    if (!r.usable()) continue;
+    ++usable;
+    if (r.verdict == LvtVerdict::kGood) ++good;
+    EXPECT_TRUE(r.structure.refined);
+    worst_rms = std::max(worst_rms, r.rms_su);
+    worst_marker_sigma = std::max(worst_marker_sigma, t.structure_error_sigma);
+    for (std::size_t u = 0; u < t.errors.size(); ++u) {
+      const auto& e = t.errors[u];
+      worst_rot = std::max({worst_rot, e.segment<3>(0).norm(), e.segment<3>(6).norm()});
+      worst_pos = std::max({worst_pos, e.segment<3>(3).norm(), e.segment<3>(9).norm()});
+      for (int i = 0; i < 13; ++i) {
+        const double sigma = std::sqrt(r.units[u].covariance(i, i));
+        ASSERT_GT(sigma, 0.0) << UnitParameterName(i);
+        const double z = e(i) / sigma;
+        sum_sq += z * z;
+        ++components;
+        if (std::abs(z) > 3.0) {
+          ++beyond_3_sigma;
+          std::printf("  trial %d unit %zu %s: error %.3g, sigma %.3g\n",
+                      trial,
+                      u,
+                      UnitParameterName(i),
+                      e(i),
+                      sigma);
+        }
+      }
+    }
+  }
+  std::printf(
+      "virtual lab, %d misalignments: usable %d, good %d, worst rms %.3f SU, worst rotation "
+      "error %.3g mrad, worst position error %.3g mm, worst marker error %.2f sigma, "
+      "normalised errors: mean square %.3f, beyond 3 sigma %d of %d\n",
+      trials,
+      usable,
+      good,
+      worst_rms,
+      worst_rot * 1e3,
+      worst_pos * 1e3,
+      worst_marker_sigma,
+      components > 0 ? sum_sq / components : 0.0,
+      beyond_3_sigma,
+      components);
+  EXPECT_EQ(usable, trials);
+  EXPECT_EQ(good, trials);
+  EXPECT_LT(worst_rms, 0.8);
+  // Nearly all within 3 sigma (Gaussian: 0.27 %), and the covariance neither far too small
+  // nor far too large.
+  EXPECT_LE(beyond_3_sigma, std::max(1, components / 50));
+  EXPECT_GT(sum_sq / components, 0.3);
+  EXPECT_LT(sum_sq / components, 2.0);
+  EXPECT_LT(worst_marker_sigma, 5.0);
+  EXPECT_LT(worst_rot, 3e-3);
+  EXPECT_LT(worst_pos, 1e-2);
+}
+
+// The lab as configured (as-built structure of table 4.2, encoder periodic error, intensity
+// bias): the refinement recovers the as-built shape to a fraction of a millimetre and the
+// calibration is "good". What it cannot recover is the structure's scale (a similarity of the
+// whole world leaves every image unchanged): the gauge takes the nominal size, and the
+// as-built structure of table 4.2 is 0.076 % larger (docs/calibration.md).
+TEST(LvtVirtualLab, LabAsConfiguredRefinesTheAsBuiltStructure) {
+  const sim::LabSpec base = LoadLab();
+  const int trials = std::min(TrialCount(2), 5);
+  for (int trial = 0; trial < trials; ++trial) {
+    sim::LabSpec spec = base;
+    spec.calibration.frames_per_observation = 30;
+    Misalign(spec, 900 + static_cast<std::uint64_t>(trial));
+    LvtOptions refined;
+    const Trial t = RunTrial(spec, refined);
+    ASSERT_TRUE(t.result.usable()) << t.result.reason;
+    EXPECT_EQ(t.result.verdict, LvtVerdict::kGood) << t.result.reason;
+    LvtOptions fixed;
+    fixed.refine_structure = false;
+    const Trial f = RunTrial(spec, fixed);
+    std::printf(
+        "trial %d: refined rms %.3f SU, markers moved %.2f mm rms (max %.2f), worst marker "
+        "error vs truth %.2f mm; nominal structure rms %.3f SU (%s)\n",
+        trial,
+        t.result.rms_su,
+        t.result.structure.rms_change_m * 1e3,
+        t.result.structure.max_change_m * 1e3,
+        t.structure_error_m * 1e3,
+        f.result.rms_su,
+        ToString(f.result.verdict));
+    // The as-built markers are up to ~9 mm off nominal (table 4.2; up to ~3 mm once their
+    // best fit to nominal is taken out); after refinement the worst is the scale share
+    // (0.076 % of 0.6 m ~ 0.45 mm) plus noise.
+    EXPECT_GT(t.result.structure.max_change_m, 2e-3);
+    EXPECT_LT(t.structure_error_m, 1.2e-3);
+    EXPECT_LT(t.result.rms_su, 0.6 * f.result.rms_su);
+    // The intensity bias (3.3.1) stays in the images and moves M_cm by a few mrad.
+    for (const auto& e : t.errors) {
+      EXPECT_LT(e.segment<3>(0).norm(), 5e-3);
+      EXPECT_LT(e.segment<3>(6).norm(), 5e-3);
+      EXPECT_LT(e.segment<3>(9).norm(), 1.5e-2);
+    }
+  }
+}
+
+// The scale is what the camera data cannot give: with the two circles' diameters measured on
+// the as-built structure instead of the nominal size, the refined markers match the truth to
+// the noise and the global-to-mirror positions lose the scale error.
+TEST(LvtVirtualLab, MeasuredDiametersFixTheScale) {
+  sim::LabSpec spec = LoadLab();
+  spec.calibration.frames_per_observation = 30;
+  Misalign(spec, 901);
+  const Trial nominal_size = RunTrial(spec, LvtOptions{});
+  const Trial measured = RunTrial(spec, LvtOptions{}, true);
+  ASSERT_TRUE(nominal_size.result.usable()) << nominal_size.result.reason;
+  ASSERT_TRUE(measured.result.usable()) << measured.result.reason;
+  EXPECT_TRUE(measured.result.structure.scale_from_distances);
+  EXPECT_FALSE(nominal_size.result.structure.scale_from_distances);
+  double x_om_nominal = 0.0;
+  double x_om_measured = 0.0;
+  for (size_t u = 0; u < measured.errors.size(); ++u) {
+    x_om_nominal = std::max(x_om_nominal, nominal_size.errors[u].segment<3>(9).norm());
+    x_om_measured = std::max(x_om_measured, measured.errors[u].segment<3>(9).norm());
+  }
+  std::printf(
+      "scale from nominal size: structure scale error %.4f %%, worst marker error %.2f mm, "
+      "worst x_om error %.2f mm; from measured diameters: %.4f %%, %.2f mm, %.2f mm\n",
+      nominal_size.structure_scale_error * 100.0,
+      nominal_size.structure_error_m * 1e3,
+      x_om_nominal * 1e3,
+      measured.structure_scale_error * 100.0,
+      measured.structure_error_m * 1e3,
+      x_om_measured * 1e3);
+  // Table 4.2's as-built structure is 0.076 % larger than nominal.
+  EXPECT_LT(nominal_size.structure_scale_error, -5e-4);
+  EXPECT_GT(nominal_size.structure_scale_error, -1e-3);
+  EXPECT_LT(std::abs(measured.structure_scale_error),
+            0.25 * std::abs(nominal_size.structure_scale_error));
+  // Same data, same fit quality: the scale does not change a single image.
+  EXPECT_NEAR(measured.result.rms_su, nominal_size.result.rms_su, 0.01);
+}
+
+}  // namespace
+}  // namespace lvt::calibration

@@ -1,0 +1,315 @@
+// The live system end to end (issue 6 acceptance), every service a real process on the
+// loopback profile, started with `lvt up` as an operator would:
+//   - `lvt demo --scenario walk` (2 units, walker over the 7.3 m area): markers tracked in
+//     >= 99 % of the frames where at least two units see them directly, and the estimated
+//     calibration's mean 3D error and rigid-body position/orientation errors at most 1.3x those
+//     of the same frames solved with the virtual lab's true calibration;
+//   - `lvt demo --scenario sprint` (10 m/s passing 3 m from the units): each mirror keeps the
+//     markers in its camera's view in >= 99 % of the frames without exceeding 25 rad/s^2;
+//   - a camera gateway SIGKILLed mid-run (4-unit lab): the tracker goes on with the other
+//     units, flags the lost one stale within two frame periods and takes it back once `lvt up`
+//     has restarted it; that unit's controller holds its mirror meanwhile;
+//   - a unit whose gateway and controller are started during a run joins the solution.
+// Domains 100-103, metrics ports 19100-19499 (tests/integration/CMakeLists.txt).
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "dds/entities.h"
+#include "dds/sample_util.h"
+#include "dds/topics.h"
+#include "process_util.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using lvt::test::BinaryDir;
+using lvt::test::Child;
+using lvt::test::Clock;
+using lvt::test::SourceDir;
+using namespace std::chrono_literals;
+
+fs::path ScratchFolder(const std::string& name) {
+  const fs::path dir = BinaryDir() / "tests" / "integration-live" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// Runs `lvt demo` to completion (bounded) and returns its report.
+json RunDemo(const std::vector<std::string>& args, const fs::path& dir) {
+  std::vector<std::string> argv = {(BinaryDir() / "bin" / "lvt").string(), "demo",
+                                   "--workdir", (dir / "run").string(), "--report",
+                                   (dir / "report.json").string()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  Child demo(argv);
+  const auto status = demo.Wait(std::chrono::minutes(6));
+  std::ofstream(dir / "demo.log") << demo.output();
+  if (!status) {
+    demo.Signal(SIGTERM);
+    demo.Wait(10s);
+    ADD_FAILURE() << "lvt demo did not finish in 6 min; log in " << (dir / "demo.log");
+    return nullptr;
+  }
+  EXPECT_EQ(lvt::test::ExitCode(*status), 0) << demo.output();
+  std::ifstream in(dir / "report.json");
+  if (!in) {
+    ADD_FAILURE() << "no report; log:\n" << demo.output();
+    return nullptr;
+  }
+  return json::parse(in, nullptr, false);
+}
+
+double Mean(const json& r, const char* key) {
+  return r.contains(key) && r[key]["mean"].is_number() ? r[key]["mean"].get<double>() : std::nan("");
+}
+
+std::string Lab(const char* name) { return (SourceDir() / "deploy" / "labs" / name).string(); }
+
+TEST(Live, WalkerIsTrackedAsWellAsTheTrueCalibrationAllows) {
+  const fs::path dir = ScratchFolder("walk");
+  const json r = RunDemo({"--lab", Lab("virtual-lab-2.toml"), "--scenario", "walk", "--domain",
+                          "100", "--metrics-base-port", "19100"},
+                         dir);
+  ASSERT_TRUE(r.is_object());
+  EXPECT_EQ(r["units"].get<int>(), 2);
+  EXPECT_GT(r["frames"].get<int>(), 800) << "the whole pass at 200 Hz";
+  EXPECT_GT(r["markers_visible_to_two_units"].get<int>(), 1000);
+  const double tracked = r["markers_tracked_fraction"].get<double>();
+  const double e = Mean(r, "error_mm"), et = Mean(r, "error_mm_true_calibration");
+  const double p = Mean(r, "body_position_error_mm"), pt = Mean(r, "body_position_error_mm_true_calibration");
+  const double o = Mean(r, "body_orientation_error_deg"),
+               ot = Mean(r, "body_orientation_error_deg_true_calibration");
+  std::cout << "[measured] walk: tracked " << tracked << " of markers seen by >= 2 units; mean 3D error "
+            << e << " mm (true calibration " << et << "), body position " << p << " mm (" << pt
+            << "), body orientation " << o << " deg (" << ot << "); latency p50 "
+            << r["latency_us"]["median"] << " us, p99-ish p95 " << r["latency_us"]["p95"] << " us\n";
+  EXPECT_GE(tracked, 0.99);
+  ASSERT_TRUE(std::isfinite(e) && std::isfinite(et) && std::isfinite(p) && std::isfinite(pt) &&
+              std::isfinite(o) && std::isfinite(ot))
+      << r.dump(2);
+  EXPECT_LE(e, 1.3 * et);
+  EXPECT_LE(p, 1.3 * pt);
+  EXPECT_LE(o, 1.3 * ot);
+  EXPECT_GT(r["latency_us"]["n"].get<int>(), 500);
+}
+
+TEST(Live, SprinterStaysInEveryMirrorsView) {
+  const fs::path dir = ScratchFolder("sprint");
+  const json r = RunDemo({"--lab", Lab("virtual-lab-2.toml"), "--scenario", "sprint", "--domain",
+                          "101", "--metrics-base-port", "19200"},
+                         dir);
+  ASSERT_TRUE(r.is_object());
+  ASSERT_EQ(r["mirrors"].size(), 2u) << r.dump(2);
+  for (const json& m : r["mirrors"]) {
+    std::cout << "[measured] sprint: unit " << m["unit_id"] << " in view "
+              << m["in_view_fraction"] << " of " << m["frames"] << " frames, peak "
+              << m["peak_accel_rad_s2"] << " rad/s^2, peak speed " << m["peak_speed_rad_s"]
+              << " rad/s\n";
+    EXPECT_GE(m["in_view_fraction"].get<double>(), 0.99) << m.dump();
+    EXPECT_LE(m["peak_accel_rad_s2"].get<double>(), 25.0) << m.dump();
+    EXPECT_GT(m["peak_speed_rad_s"].get<double>(), 1.0) << "the mirror must have followed";
+  }
+}
+
+// What the test sees of the live system on the wire.
+class Monitor {
+ public:
+  explicit Monitor(int domain)
+      : participant_(domain),
+        markers_topic_(participant_),
+        mirror_topic_(participant_),
+        markers_(participant_, markers_topic_, Deep()),
+        mirrors_(participant_, mirror_topic_, Deep()) {}
+
+  struct Instant {
+    std::int64_t t_ns = 0;
+    std::set<int> used, stale, marker_units;
+    int markers_ok = 0;
+  };
+
+  // Takes what arrived; returns the Markers3D instants.
+  std::vector<Instant> Poll() {
+    std::vector<Instant> out;
+    for (const auto& s : markers_.Take(1000)) {
+      if (!s.valid()) continue;
+      Instant i;
+      i.t_ns = s.data.t_ns;
+      for (auto u : lvt::dds::ViewSequence(s.data.units_used)) i.used.insert(u);
+      for (auto u : lvt::dds::ViewSequence(s.data.units_stale)) i.stale.insert(u);
+      for (const auto& m : lvt::dds::ViewSequence(s.data.markers)) {
+        if (m.quality != lvt_POINT_OK) continue;
+        ++i.markers_ok;
+        for (auto u : lvt::dds::ViewSequence(m.unit_ids)) i.marker_units.insert(u);
+      }
+      out.push_back(i);
+    }
+    for (const auto& s : mirrors_.Take(1000)) {
+      if (s.valid()) mirror_mode_[s.data.unit_id] = s.data.mode;
+      if (s.valid()) mirror_velocity_[s.data.unit_id] = s.data.velocity_rad_s;
+    }
+    return out;
+  }
+  int mirror_mode(int unit) { return mirror_mode_.count(unit) ? mirror_mode_[unit] : -1; }
+  double mirror_velocity(int unit) { return mirror_velocity_[unit]; }
+
+  // Polls until `pred` holds for an instant, or the timeout; returns that instant.
+  std::optional<Instant> WaitFor(const std::function<bool(const Instant&)>& pred,
+                                 std::chrono::milliseconds timeout) {
+    const auto deadline = Clock::now() + timeout;
+    while (Clock::now() < deadline) {
+      for (const Instant& i : Poll()) {
+        if (pred(i)) return i;
+      }
+      std::this_thread::sleep_for(5ms);
+    }
+    return std::nullopt;
+  }
+
+ private:
+  static lvt::dds::QosOptions Deep() {
+    lvt::dds::QosOptions q;
+    q.history_depth = 1000;
+    return q;
+  }
+  lvt::dds::Participant participant_;
+  lvt::dds::Topic<lvt_Markers3D> markers_topic_;
+  lvt::dds::Topic<lvt_MirrorState> mirror_topic_;
+  lvt::dds::Reader<lvt_Markers3D> markers_;
+  lvt::dds::Reader<lvt_MirrorState> mirrors_;
+  std::map<int, int> mirror_mode_;
+  std::map<int, double> mirror_velocity_;
+};
+
+// The pid of the running `service` instance for `unit` that `lvt up` started from `config`.
+std::optional<pid_t> ServicePid(const std::string& executable, int unit, const std::string& config) {
+  for (pid_t pid : lvt::test::ProcessesMentioning(config)) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/cmdline");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::vector<std::string> args;
+    std::stringstream ss(text);
+    for (std::string a; std::getline(ss, a, '\0');) args.push_back(a);
+    if (args.empty() || fs::path(args[0]).filename() != executable) continue;
+    for (std::size_t i = 0; i + 1 < args.size(); ++i) {
+      if (args[i] == "--instance" && args[i + 1] == std::to_string(unit)) return pid;
+    }
+  }
+  return std::nullopt;
+}
+
+// A calibrated 4-unit lab for the run-time tests: the demo's own calibration and run config.
+fs::path CalibratedFourUnitLab(const fs::path& dir, int domain, int metrics_base) {
+  const json r = RunDemo({"--lab", Lab("virtual-lab-4.toml"), "--scenario", "walk", "--duration",
+                          "1", "--domain", std::to_string(domain), "--metrics-base-port",
+                          std::to_string(metrics_base)},
+                         dir);
+  EXPECT_TRUE(r.is_object());
+  return dir / "run" / "lab.toml";
+}
+
+TEST(Live, LostGatewayIsDroppedAndTakenBack) {
+  const fs::path dir = ScratchFolder("unit-loss");
+  const fs::path config = CalibratedFourUnitLab(dir, 102, 19300);
+  ASSERT_TRUE(fs::exists(config));
+  Monitor monitor(102);
+  Child up({(BinaryDir() / "bin" / "lvt").string(), "up", config.string()});
+  const auto all_four = monitor.WaitFor(
+      [](const Monitor::Instant& i) { return i.used.size() == 4 && i.markers_ok > 0; }, 30s);
+  ASSERT_TRUE(all_four) << "no Markers3D with all 4 units and tracked markers; lvt up:\n"
+                        << (up.Pump(100ms), up.output());
+
+  const auto gateway = ServicePid("lvt-camera-gateway", 2, config.string());
+  ASSERT_TRUE(gateway);
+  ::kill(*gateway, SIGKILL);
+  const auto t_kill = Clock::now();
+  // The last instant unit 2 contributed to, then the first one that lists it stale.
+  std::int64_t last_with_2 = 0;
+  const auto stale = monitor.WaitFor(
+      [&](const Monitor::Instant& i) {
+        if (i.used.count(2)) last_with_2 = std::max(last_with_2, i.t_ns);
+        return !i.used.count(2) && i.stale.count(2);
+      },
+      10s);
+  ASSERT_TRUE(stale) << "unit 2 never reported stale";
+  const double frame_period_ns = 5e6;  // 200 Hz
+  std::cout << "[measured] unit 2 stale " << (stale->t_ns - last_with_2) / frame_period_ns
+            << " frame periods after its last instant\n";
+  EXPECT_LE(stale->t_ns - last_with_2, 2.0 * frame_period_ns + 1e6);
+  // The others go on producing points.
+  const auto without_2 = monitor.WaitFor(
+      [](const Monitor::Instant& i) {
+        return !i.used.count(2) && i.markers_ok > 0 && !i.marker_units.count(2);
+      },
+      10s);
+  EXPECT_TRUE(without_2) << "no points from the remaining units";
+  // Its controller holds the mirror while its frames are gone.
+  bool held = false;
+  for (int k = 0; k < 100 && !held; ++k) {
+    monitor.Poll();
+    held = (monitor.mirror_mode(2) == lvt_MIRROR_HOLD || monitor.mirror_mode(2) == lvt_MIRROR_FAULT) &&
+           std::abs(monitor.mirror_velocity(2)) < 0.05;
+    std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_TRUE(held) << "controller 2 mode " << monitor.mirror_mode(2);
+
+  const auto back = monitor.WaitFor(
+      [](const Monitor::Instant& i) { return i.used.count(2) && !i.stale.count(2); }, 20s);
+  ASSERT_TRUE(back) << "unit 2 not taken back after the restart";
+  std::cout << "[measured] unit 2 back in the solution "
+            << std::chrono::duration<double>(Clock::now() - t_kill).count()
+            << " s after the kill (restart by lvt up)\n";
+  up.Signal(SIGTERM);
+  const auto code = up.Wait(20s);
+  ASSERT_TRUE(code);
+  EXPECT_TRUE(lvt::test::ProcessesMentioning(config.string()).empty());
+}
+
+TEST(Live, UnitStartedDuringARunJoins) {
+  const fs::path dir = ScratchFolder("unit-join");
+  const fs::path config = CalibratedFourUnitLab(dir, 103, 19400);
+  ASSERT_TRUE(fs::exists(config));
+  Monitor monitor(103);
+  const std::string bin = (BinaryDir() / "bin").string();
+  Child up({bin + "/lvt", "up", config.string(), "--only", "labsim", "--only", "tracker"});
+  std::vector<std::unique_ptr<Child>> units;
+  const auto start_unit = [&](int id) {
+    for (const char* service : {"lvt-camera-gateway", "lvt-mirror-controller"}) {
+      units.push_back(std::make_unique<Child>(std::vector<std::string>{
+          bin + "/" + service, "--config", config.string(), "--instance", std::to_string(id)}));
+    }
+  };
+  start_unit(1);
+  start_unit(2);
+  const auto two = monitor.WaitFor(
+      [](const Monitor::Instant& i) {
+        return i.used == std::set<int>{1, 2} && i.markers_ok > 0;
+      },
+      30s);
+  ASSERT_TRUE(two) << "units 1 and 2 never solved together";
+  start_unit(3);
+  const auto t_start = Clock::now();
+  const auto three = monitor.WaitFor(
+      [](const Monitor::Instant& i) { return i.used.count(3) && i.marker_units.count(3); }, 30s);
+  ASSERT_TRUE(three) << "unit 3 never joined the solution";
+  std::cout << "[measured] unit 3 in the solution "
+            << std::chrono::duration<double>(Clock::now() - t_start).count()
+            << " s after its gateway and controller were started\n";
+  for (auto& c : units) c->Signal(SIGTERM);
+  for (auto& c : units) EXPECT_TRUE(c->Wait(10s));
+  up.Signal(SIGTERM);
+  EXPECT_TRUE(up.Wait(20s));
+}
+
+}  // namespace

@@ -1,0 +1,17 @@
+# Mirror controller tests (issue 6). The core and closed-loop tests use no DDS; the service
+# test starts lvt-labsim and lvt-mirror-controller as processes in DDS domains 85-89.
+if(TARGET mirror_controller_core)
+  lvt_add_test(NAME mirror_controller/core SOURCES core_test.cpp
+    LIBS mirror_controller_core lvt::sim TIMEOUT 60)
+  target_include_directories(test_mirror_controller_core PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim)
+  lvt_add_test(NAME mirror_controller/closed_loop SOURCES closed_loop_test.cpp
+    LIBS mirror_controller_core lvt::sim TIMEOUT 300)
+  target_include_directories(test_mirror_controller_closed_loop
+    PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim)
+endif()
+if(TARGET lvt-mirror-controller AND TARGET lvt-labsim)
+  lvt_add_test(NAME mirror_controller/service SOURCES service_test.cpp LIBS lvt::dds TIMEOUT 120)
+  target_include_directories(test_mirror_controller_service
+    PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
+  add_dependencies(test_mirror_controller_service lvt-mirror-controller lvt-labsim)
+endif()

@@ -1,0 +1,109 @@
+// TrackerCore compute time per frame set (issue 6 benchmark): 2 and 4 units x 32 markers,
+// with the markers grouped into 8 rigid bodies of 4 (as the walker's segments), mirrors
+// turning at 2 rad/s so every marker needs its own virtual camera. One iteration = one
+// instant: every unit's frame and encoder samples added, then Poll solves it.
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "synthetic.h"
+#include "tracker_core.h"
+
+namespace {
+
+using namespace lvt::tracker;
+using namespace lvt::tracker::testing;
+
+std::vector<SyntheticUnit> Units(int n) {
+  std::vector<SyntheticUnit> units;
+  const Eigen::Vector3d centre(1.5, 4.0, 1.0);
+  for (int i = 0; i < n; ++i) {
+    SyntheticUnit u;
+    u.unit_id = i + 1;
+    // Units on both sides of the volume, two per side.
+    const bool front = i % 2 == 0;
+    const double x = i < 2 ? 0.0 : 3.0;
+    const double xx = (i % 2 == 0) ? x : 3.0 - x;
+    u.model = front ? MakeUnit({xx, 0.0, 0.8}, Eigen::Vector3d::UnitY())
+                    : MakeUnit({xx, 8.0, 0.8}, -Eigen::Vector3d::UnitY());
+    u.mirror.angle0_rad = AimAngle(u.model, centre);
+    u.mirror.rate_rad_s = 2.0;
+    units.push_back(u);
+  }
+  return units;
+}
+
+void BM_TrackerFrameSet(benchmark::State& state) {
+  const int n_units = static_cast<int>(state.range(0));
+  const int n_markers = static_cast<int>(state.range(1));
+  const auto units = Units(n_units);
+  std::vector<int> ids;
+  for (int i = 0; i < n_markers; ++i) ids.push_back(i);
+  std::vector<BodyDefinition> bodies;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-0.08, 0.08);
+  for (int b = 0; b + 4 <= n_markers; b += 4) {
+    BodyDefinition body;
+    body.name = "body" + std::to_string(b / 4);
+    for (int k = 0; k < 4; ++k) {
+      body.marker_ids.push_back(b + k);
+      body.markers_m.emplace_back(u(rng), u(rng), u(rng));
+    }
+    bodies.push_back(body);
+  }
+  // Markers: each body at its own place in the volume.
+  std::vector<Eigen::Vector3d> points(static_cast<std::size_t>(n_markers));
+  const auto centres = CloudPoints(static_cast<int>(bodies.size()), 5);
+  for (std::size_t b = 0; b < bodies.size(); ++b)
+    for (std::size_t k = 0; k < 4; ++k)
+      points[static_cast<std::size_t>(bodies[b].marker_ids[k])] =
+          centres[b] + bodies[b].markers_m[k];
+
+  TrackerCore core({}, bodies);
+  for (const SyntheticUnit& unit : units) core.SetCalibration(unit.unit_id, unit.model, 1);
+  // Frames precomputed so the loop times the tracker only (the mirror turns 10 mrad per frame;
+  // 20 distinct frames are replayed with advancing times by shifting the mirror motion's t0).
+  std::mt19937 noise(3);
+  std::int64_t t = 0;
+  std::uint64_t seq = 1;
+  std::int64_t solved = 0;
+  std::int64_t markers = 0;
+  std::vector<std::vector<FrameInput>> frames;
+  for (int k = 0; k < 20; ++k) {
+    std::vector<FrameInput> set;
+    for (const SyntheticUnit& unit : units)
+      set.push_back(MakeFrame(unit, 0, k * kFramePeriodNs, ids, points, 1.3e-4, &noise));
+    frames.push_back(set);
+  }
+  for (auto _ : state) {
+    const int k = static_cast<int>((seq - 1) % 20);
+    const std::int64_t offset = t - k * kFramePeriodNs;
+    for (std::size_t i = 0; i < units.size(); ++i) {
+      SyntheticUnit shifted = units[i];
+      shifted.mirror.t0_ns += offset;
+      core.AddMirrorSamples(units[i].unit_id,
+                            EncoderSamples(shifted, t - 4'000'000, t + 5'000'000 - 1));
+      FrameInput f = frames[static_cast<std::size_t>(k)][i];
+      f.frame_seq = seq;
+      f.t_exposure_start_ns += offset;
+      f.t_exposure_end_ns += offset;
+      for (MarkerObservation& m : f.markers) m.t_sample_ns += offset;
+      core.AddFrame(f);
+    }
+    const std::vector<Solution> out = core.Poll(t + 4'000'000);
+    solved += static_cast<std::int64_t>(out.size());
+    for (const Solution& s : out) markers += static_cast<std::int64_t>(s.markers.size());
+    benchmark::DoNotOptimize(out);
+    t += kFramePeriodNs;
+    ++seq;
+  }
+  state.counters["instants"] = static_cast<double>(solved);
+  state.counters["markers_per_instant"] =
+      solved > 0 ? static_cast<double>(markers) / static_cast<double>(solved) : 0.0;
+}
+
+BENCHMARK(BM_TrackerFrameSet)->Args({2, 32})->Args({4, 32})->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
