@@ -422,8 +422,9 @@ void ParseBodies(Checker& check, const toml::table& root, LabConfig& lab) {
             check.Array(*table, prefix, "marker_ids", true, "an array of marker ids", line)) {
       for (std::size_t k = 0; k < ids->size(); ++k) {
         const std::string path = prefix + ".marker_ids[" + std::to_string(k) + "]";
-        // SELSPOT II samples at most 128 LEDs, numbered from 1.
-        if (auto id = check.IntValue((*ids)[k], path, 1, 128)) {
+        // SELSPOT II samples at most 128 LEDs; their addresses on the wire are 0..127
+        // (idl/lvt/types.idl MAX_MARKERS, CameraMarker.marker_id).
+        if (auto id = check.IntValue((*ids)[k], path, 0, 127)) {
           if (!seen_markers.insert(*id).second) {
             check.Error(path,
                         "marker id " + std::to_string(*id) + " is used twice in the lab",

@@ -93,7 +93,7 @@ struct SampleTruth {
   // The straight path reaches the mirror unobstructed with the LED facing it, whether or not
   // its image falls on the detector: the marker is the mirror's to keep in view.
   bool in_reach = false;
-  int reflections = 0;               // extra paths via floor / panels that reached the camera
+  int reflections = 0;  // extra paths via floor / panels that reached the camera
   Eigen::Vector2d ideal_su = Eigen::Vector2d::Zero();  // direct path's pinhole image
   Eigen::Vector2d mean_su = Eigen::Vector2d::Zero();   // expected reading before noise
   Eigen::Vector2d noise_std_su = Eigen::Vector2d::Zero();

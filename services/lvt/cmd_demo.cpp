@@ -64,7 +64,7 @@ struct DemoOptions {
   int static_frames = 10;                 // frames averaged per static-map position
   int positions = 0;                      // 0: all of the lab's static positions
   bool floor_mat = false;
-  bool lab_given = false;  // absorbing mat on the floor during the map
+  bool lab_given = false;          // absorbing mat on the floor during the map
   lvt::cli::LiveDemoOptions live;  // the live scenarios' own options
 };
 
@@ -609,13 +609,15 @@ std::function<int()> SetupDemo(CLI::App& app) {
                  "static (offline 6.2.2 accuracy map) | walk | run | sprint | blind-walk (live, "
                  "every service started with lvt up)")
       ->check(CLI::IsMember({"static", "walk", "run", "sprint", "blind-walk"}));
-  app.add_option("--duration", options->live.duration_s, "live: seconds of lab time (0: the whole pass)")
+  app.add_option(
+         "--duration", options->live.duration_s, "live: seconds of lab time (0: the whole pass)")
       ->check(CLI::Range(0.0, 3600.0));
   app.add_option("--track-bodies",
                  options->live.track_bodies,
                  "live: bodies whose markers the mirrors track and are judged on (default: all)")
       ->delimiter(',');
-  app.add_option("--workdir", options->live.workdir, "live: run folder (default: new one under $TMPDIR)");
+  app.add_option(
+      "--workdir", options->live.workdir, "live: run folder (default: new one under $TMPDIR)");
   app.add_option("--domain", options->live.domain, "live: DDS domain (default: the lab's)")
       ->check(CLI::Range(0, 230));
   app.add_option("--metrics-base-port",

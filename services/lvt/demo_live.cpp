@@ -33,6 +33,7 @@
 #include "sim/lab.h"
 #include "sim/spec_toml.h"
 #include "tracker_core.h"
+#include "tracker_service.h"
 
 namespace lvt::cli {
 namespace {
@@ -91,7 +92,8 @@ bool WriteRunConfig(const runtime::LabConfig& lab,
     return false;
   }
   if (!lab.cyclonedds_profile.empty()) {
-    lab_table->insert_or_assign("cyclonedds_profile", fs::absolute(lab.cyclonedds_profile).string());
+    lab_table->insert_or_assign("cyclonedds_profile",
+                                fs::absolute(lab.cyclonedds_profile).string());
   }
   if (options.domain >= 0) lab_table->insert_or_assign("dds_domain", options.domain);
   if (toml::array* units = root["unit"].as_array()) {
@@ -114,8 +116,8 @@ bool WriteRunConfig(const runtime::LabConfig& lab,
     toml::table* section = node.as_table();
     if (section == nullptr) continue;
     const std::string service(name.str());
-    const bool live = std::find(kLiveServices.begin(), kLiveServices.end(), service) !=
-                      kLiveServices.end();
+    const bool live =
+        std::find(kLiveServices.begin(), kLiveServices.end(), service) != kLiveServices.end();
     std::string executable = "lvt-" + service;
     std::replace(executable.begin(), executable.end(), '_', '-');
     const bool built = fs::exists(bin_dir / executable);
@@ -188,8 +190,10 @@ calibration::UnitModel TrueUnitModel(const io::UnitTruth& t) {
   m.gamma_rad = t.gamma_rad;
   m.encoder_zero_rad = 0.0;
   m.encoder_harmonic_cycles = std::max(1, t.encoder_periodic_cycles_per_rev);
-  m.encoder_harmonic_cos_rad = -t.encoder_periodic_amplitude_rad * std::sin(t.encoder_periodic_phase_rad);
-  m.encoder_harmonic_sin_rad = -t.encoder_periodic_amplitude_rad * std::cos(t.encoder_periodic_phase_rad);
+  m.encoder_harmonic_cos_rad =
+      -t.encoder_periodic_amplitude_rad * std::sin(t.encoder_periodic_phase_rad);
+  m.encoder_harmonic_sin_rad =
+      -t.encoder_periodic_amplitude_rad * std::cos(t.encoder_periodic_phase_rad);
   return m;
 }
 
@@ -210,14 +214,14 @@ geometry::RigidTransform FromRowMajor(const double (&r)[9], const double (&t)[3]
 using PulseKey = std::pair<int, std::int64_t>;
 
 struct TruthInstant {
-  std::int64_t t_ns = 0;  // frame start
-  std::map<int, Eigen::Vector3d> markers;            // id -> position at its pulse (sim frame)
-  std::map<int, std::int64_t> pulse_ns;              // id -> pulse time
-  std::map<int, std::set<int>> direct;               // unit -> markers seen by the direct path
-  std::map<int, std::set<int>> out_of_field;         // unit -> in reach but off the detector
-  std::set<int> reflected;                           // markers some unit saw a reflection of
-  std::map<int, double> mirror_angle_rad;            // unit -> true physical angle
-  bool subject_in_area = false;  // the markers' centroid over the measurement area
+  std::int64_t t_ns = 0;                      // frame start
+  std::map<int, Eigen::Vector3d> markers;     // id -> position at its pulse (sim frame)
+  std::map<int, std::int64_t> pulse_ns;       // id -> pulse time
+  std::map<int, std::set<int>> direct;        // unit -> markers seen by the direct path
+  std::map<int, std::set<int>> out_of_field;  // unit -> in reach but off the detector
+  std::set<int> reflected;                    // markers some unit saw a reflection of
+  std::map<int, double> mirror_angle_rad;     // unit -> true physical angle
+  bool subject_in_area = false;               // the markers' centroid over the measurement area
 };
 
 // One solution of an instant, from the services (estimated calibration, estimated global
@@ -245,7 +249,9 @@ class LiveScore {
   }
   // Estimated solutions arrive keyed by the tracker's seq; true ones by their own seq.
   void AddEstimated(std::uint64_t seq, SolvedInstant s) { estimated_[seq] = std::move(s); }
-  void AddEstimatedBody(std::uint64_t seq, const std::string& name, geometry::RigidTransform pose,
+  void AddEstimatedBody(std::uint64_t seq,
+                        const std::string& name,
+                        geometry::RigidTransform pose,
                         std::vector<int> markers) {
     pending_bodies_[seq][name] = {pose, std::move(markers)};
   }
@@ -269,7 +275,7 @@ class LiveScore {
     std::vector<double> err, err_true, err_clean, err_true_clean, err_all;
     std::vector<double> body_pos, body_rot, body_pos_true, body_rot_true;
     int visible_two = 0, tracked_two = 0, missed_no_solution = 0, missed_reflected = 0;
-    int visible_two_clean = 0, tracked_two_clean = 0;
+    int visible_two_clean = 0, tracked_two_clean = 0, tracked_two_clean_true = 0;
     std::map<std::string, int> missed_by_quality;
     for (const auto& [t, truth] : truths_) {
       const auto e = est_at.find(t);
@@ -301,12 +307,14 @@ class LiveScore {
             if (truth.reflected.count(id)) ++missed_reflected;
           }
         }
-        if (est != nullptr) err_all.push_back((sim_from_estimated_.Apply(*est) - position).norm() * 1e3);
+        if (est != nullptr)
+          err_all.push_back((sim_from_estimated_.Apply(*est) - position).norm() * 1e3);
         const Eigen::Vector3d* tru = nullptr;
         if (tr != true_at.end()) {
           if (auto it = tr->second->markers.find(id); it != tr->second->markers.end())
             tru = &it->second;
         }
+        if (two && !truth.reflected.count(id) && tru != nullptr) ++tracked_two_clean_true;
         if (est == nullptr || tru == nullptr) continue;  // the same frames only
         err.push_back((sim_from_estimated_.Apply(*est) - position).norm() * 1e3);
         err_true.push_back((*tru - position).norm() * 1e3);
@@ -343,6 +351,9 @@ class LiveScore {
     r["markers_visible_to_two_units_no_reflection"] = visible_two_clean;
     r["markers_tracked_fraction_no_reflection"] =
         visible_two_clean > 0 ? static_cast<double>(tracked_two_clean) / visible_two_clean : 0.0;
+    r["markers_tracked_fraction_no_reflection_true_calibration"] =
+        visible_two_clean > 0 ? static_cast<double>(tracked_two_clean_true) / visible_two_clean
+                              : 0.0;
     // Why the others were not: no solution for the instant, or the tracker's verdict on the
     // marker (a reflection merged into a centroid gives a high skew, 2.2.2).
     r["markers_not_tracked"] = {{"no_solution_for_instant", missed_no_solution},
@@ -376,7 +387,8 @@ class LiveScore {
  private:
   std::optional<std::int64_t> InstantOf(const SolvedInstant& s) const {
     for (const auto& [id, t] : s.pulse_ns) {
-      if (auto it = pulse_to_instant_.find({id, t}); it != pulse_to_instant_.end()) return it->second;
+      if (auto it = pulse_to_instant_.find({id, t}); it != pulse_to_instant_.end())
+        return it->second;
     }
     return std::nullopt;
   }
@@ -453,7 +465,8 @@ class LiveScore {
   std::map<std::int64_t, TruthInstant> truths_;
   std::map<PulseKey, std::int64_t> pulse_to_instant_;
   std::map<std::uint64_t, SolvedInstant> estimated_;
-  std::map<std::uint64_t, std::map<std::string, std::pair<geometry::RigidTransform, std::vector<int>>>>
+  std::map<std::uint64_t,
+           std::map<std::string, std::pair<geometry::RigidTransform, std::vector<int>>>>
       pending_bodies_;
   std::vector<SolvedInstant> true_;
 };
@@ -523,15 +536,17 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   // 1. Calibration with the tool's own commands, as a researcher would run them.
   const std::string data = (work / "calibration-data.csv").string();
   std::vector<std::vector<std::string>> steps;
-  std::vector<std::string> collect = {"sim", "calibration-data", "--lab", options.lab, "--out", data};
+  std::vector<std::string> collect = {
+      "sim", "calibration-data", "--lab", options.lab, "--out", data};
   if (options.seed) collect.insert(collect.end(), {"--seed", std::to_string(*options.seed)});
   if (options.calibration_frames)
     collect.insert(collect.end(), {"--frames", std::to_string(*options.calibration_frames)});
   steps.push_back(collect);
   steps.push_back({"calib", "internal", "--input", data, "--output-dir", calib_dir.string()});
-  std::vector<std::string> lvt_step = {"calib", "lvt", "--input", data, "--output-dir",
-                                       calib_dir.string(), "--internal"};
-  for (const runtime::UnitConfig& u : lab.units) lvt_step.push_back(UnitFile(calib_dir, u.id, "internal"));
+  std::vector<std::string> lvt_step = {
+      "calib", "lvt", "--input", data, "--output-dir", calib_dir.string(), "--internal"};
+  for (const runtime::UnitConfig& u : lab.units)
+    lvt_step.push_back(UnitFile(calib_dir, u.id, "internal"));
   steps.push_back(lvt_step);
   for (const auto& step : steps) {
     std::string command = "lvt";
@@ -541,7 +556,8 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     const int code = RunChild(self, step, (logs / "calibration.log").string(), error);
     if (code != 0) {
       return Fail("`" + command + "` failed (exit " + std::to_string(code) + ")" +
-                  (error.empty() ? "" : ": " + error) + "; see " + (logs / "calibration.log").string());
+                  (error.empty() ? "" : ": " + error) + "; see " +
+                  (logs / "calibration.log").string());
     }
   }
   std::cout << "[calibrate] unit calibration files in " << calib_dir.string() << " (" << elapsed()
@@ -587,7 +603,8 @@ int RunLiveDemo(const LiveDemoOptions& options) {
                            truth.placements[0].global_from_structure_translation_m);
     }
   }
-  const photogrammetry::RigidBodyResult datum = photogrammetry::SolveKabsch(datum_nominal, datum_true);
+  const photogrammetry::RigidBodyResult datum =
+      photogrammetry::SolveKabsch(datum_nominal, datum_true);
   if (!datum.usable()) return Fail("scoring datum: structure markers do not match");
   std::set<int> tracked_markers;
   for (const std::string& name : options.track_bodies) {
@@ -597,7 +614,13 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   }
   LiveScore score(datum.global_from_body, tracked_markers, body_models);
 
-  tracker::TrackerCore true_tracker(tracker::TrackerOptions{}, bodies);
+  // The same solver settings as the tracker service ([services.tracker]); only the
+  // calibration differs.
+  std::vector<runtime::ConfigError> tracker_errors;
+  const tracker::TrackerServiceOptions tracker_options =
+      tracker::LoadTrackerServiceOptions(*run_lab.config, tracker_errors);
+  if (!tracker_errors.empty()) return Fail(tracker_errors.front().ToString());
+  tracker::TrackerCore true_tracker(tracker_options.core, bodies);
   std::vector<int> unit_ids;
   for (const io::UnitTruth& u : truth.units) {
     true_tracker.SetCalibration(u.unit_id, TrueUnitModel(u), 1);
@@ -605,10 +628,11 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   }
 
   // 4. The monitor, then the live system.
-  dds::Participant participant(domain, dds::ChooseProfile(
-                                           run_lab.config->cyclonedds_profile.empty()
-                                               ? std::string()
-                                               : "file://" + run_lab.config->cyclonedds_profile.string()));
+  dds::Participant participant(
+      domain,
+      dds::ChooseProfile(run_lab.config->cyclonedds_profile.empty()
+                             ? std::string()
+                             : "file://" + run_lab.config->cyclonedds_profile.string()));
   dds::Topic<lvt_GroundTruth> truth_topic(participant);
   dds::Topic<lvt_Markers3D> markers_topic(participant);
   dds::Topic<lvt_RigidBodyPose> pose_topic(participant);
@@ -649,7 +673,8 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     if (std::find(not_built.begin(), not_built.end(), s) == not_built.end()) std::cout << s << " ";
   }
   std::cout << "), logs in " << logs.string() << std::endl;
-  const pid_t up = StartChild(self, {"up", run_config.string()}, (logs / "lvt-up.log").string(), error);
+  const pid_t up =
+      StartChild(self, {"up", run_config.string()}, (logs / "lvt-up.log").string(), error);
   if (up < 0) return Fail("lvt up: " + error);
 
   // Scored: `duration_s` of lab time from one second after the tracker first solved with
@@ -686,16 +711,19 @@ int RunLiveDemo(const LiveDemoOptions& options) {
       for (const auto& v : dds::ViewSequence(s.data.views)) {
         for (auto id : dds::ViewSequence(v.direct_marker_ids)) t.direct[v.unit_id].insert(id);
         for (auto id : dds::ViewSequence(v.reflected_marker_ids)) t.reflected.insert(id);
-        for (auto id : dds::ViewSequence(v.out_of_field_marker_ids)) t.out_of_field[v.unit_id].insert(id);
+        for (auto id : dds::ViewSequence(v.out_of_field_marker_ids))
+          t.out_of_field[v.unit_id].insert(id);
       }
-      for (const auto& m : dds::ViewSequence(s.data.mirrors)) t.mirror_angle_rad[m.unit_id] = m.angle_rad;
+      for (const auto& m : dds::ViewSequence(s.data.mirrors))
+        t.mirror_angle_rad[m.unit_id] = m.angle_rad;
       if (!t.markers.empty()) {
         Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
         for (const auto& [id, p] : t.markers) centroid += p;
         centroid /= static_cast<double>(t.markers.size());
         const sim::SubjectSpec& area = spec.spec.subject;
-        t.subject_in_area = centroid.x() >= area.area_min_m.x() && centroid.x() <= area.area_max_m.x() &&
-                            centroid.y() >= area.area_min_m.y() && centroid.y() <= area.area_max_m.y();
+        t.subject_in_area =
+            centroid.x() >= area.area_min_m.x() && centroid.x() <= area.area_max_m.x() &&
+            centroid.y() >= area.area_min_m.y() && centroid.y() <= area.area_max_m.y();
       }
       if (scoring_from_ns == 0 || t.t_ns < scoring_from_ns) continue;
       if (t.t_ns - scoring_from_ns > static_cast<std::int64_t>(duration_s * 1e9)) running = false;
@@ -728,7 +756,8 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     for (const auto& s : mirror_reader.Take(512)) {
       if (!s.valid()) continue;
       std::vector<std::pair<std::int64_t, double>> samples;
-      for (const auto& m : dds::ViewSequence(s.data.samples)) samples.emplace_back(m.t_ns, m.encoder_angle_rad);
+      for (const auto& m : dds::ViewSequence(s.data.samples))
+        samples.emplace_back(m.t_ns, m.encoder_angle_rad);
       true_tracker.AddMirrorSamples(s.data.unit_id, samples);
     }
     const std::int64_t now_ns = runtime::LabClockNs();
@@ -766,24 +795,28 @@ int RunLiveDemo(const LiveDemoOptions& options) {
       if (!s.valid() || !s.data.valid) continue;
       std::vector<int> ids;
       for (auto id : dds::ViewSequence(s.data.marker_ids)) ids.push_back(id);
-      score.AddEstimatedBody(s.data.seq, std::string(dds::GetString(s.data.body_name)),
-                             FromRowMajor(s.data.global_from_body_rotation,
-                                          s.data.global_from_body_translation_m),
-                             std::move(ids));
+      score.AddEstimatedBody(
+          s.data.seq,
+          std::string(dds::GetString(s.data.body_name)),
+          FromRowMajor(s.data.global_from_body_rotation, s.data.global_from_body_translation_m),
+          std::move(ids));
     }
-    for (const tracker::Solution& solution : true_tracker.Poll(now_ns)) score.AddTrue(FromSolution(solution));
+    for (const tracker::Solution& solution : true_tracker.Poll(now_ns))
+      score.AddTrue(FromSolution(solution));
     if (exposure_end.size() > 4000) exposure_end.erase(exposure_end.begin());
     if (Clock::now() - last_status > std::chrono::seconds(1)) {
       last_status = Clock::now();
       const Stats l = Summarise(latency_us);
-      std::cout << "[live] " << elapsed() << ": truth frames " << score.truths() << ", camera frames "
-                << frames << ", 3D markers " << markers_total << ", latency p50 "
-                << (l.n > 0 ? Fixed(l.median, 0) + " us" : std::string("-")) << std::endl;
+      std::cout << "[live] " << elapsed() << ": truth frames " << score.truths()
+                << ", camera frames " << frames << ", 3D markers " << markers_total
+                << ", latency p50 " << (l.n > 0 ? Fixed(l.median, 0) + " us" : std::string("-"))
+                << std::endl;
     }
   }
   std::cout << "[live] stopping the services" << std::endl;
   const int up_code = StopChild(up, std::chrono::milliseconds(5000));
-  for (const tracker::Solution& solution : true_tracker.Flush()) score.AddTrue(FromSolution(solution));
+  for (const tracker::Solution& solution : true_tracker.Flush())
+    score.AddTrue(FromSolution(solution));
 
   // 5. Report.
   json report = score.Report(unit_ids);

@@ -18,7 +18,7 @@
 namespace lvt::cli {
 
 struct LiveDemoOptions {
-  std::string lab;               // lab config with a [sim] section
+  std::string lab;                // lab config with a [sim] section
   std::string scenario = "walk";  // walk | run | sprint | blind-walk
   double duration_s = 0.0;        // 0: the subject's whole pass, plus a second
   std::string report;             // JSON report file (empty: none)

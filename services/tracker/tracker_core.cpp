@@ -417,7 +417,10 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
     // Mean sample time as an offset from the first ray's: lab-clock ns (~1.8e18) in a double
     // keep only ~256 ns, which would move a marker off its own LED pulse.
     const std::int64_t t_first =
-        used.empty() ? 0 : rays[static_cast<std::size_t>(indices[static_cast<std::size_t>(used.front())])].t_sample_ns;
+        used.empty()
+            ? 0
+            : rays[static_cast<std::size_t>(indices[static_cast<std::size_t>(used.front())])]
+                  .t_sample_ns;
     double t = 0.0;
     bool extrapolated = false;
     for (int k : used) {
@@ -429,10 +432,9 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
       m.unit_ids.push_back(r.unit_id);
     }
     m.rms_ray_distance_m = used.empty() ? 0.0 : std::sqrt(sq / static_cast<double>(used.size()));
-    m.t_sample_ns =
-        used.empty()
-            ? instant.t_ref_ns
-            : t_first + static_cast<std::int64_t>(std::llround(t / static_cast<double>(used.size())));
+    m.t_sample_ns = used.empty() ? instant.t_ref_ns
+                                 : t_first + static_cast<std::int64_t>(std::llround(
+                                                 t / static_cast<double>(used.size())));
     if (high_skew) {
       m.quality = kPointHighSkew;
       ++solution.stats.markers_high_skew;

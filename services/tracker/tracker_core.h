@@ -68,13 +68,21 @@ struct TrackerOptions {
   std::int64_t grouping_tolerance_ns = 2'000'000;
   // An instant is solved with what it has this long after its newest frame ended (lab clock):
   // a missing frame, or mirror samples that did not reach past the last marker, no longer hold
-  // it. 20 ms covers a 100 Hz MirrorState (10 ms) with margin.
-  std::int64_t max_wait_ns = 20'000'000;
+  // it. It costs latency only when a frame is really missing (a stopped unit is not waited
+  // for once it is stale, within two frame periods), so it is generous: on a loaded 2-core
+  // lab PC the live walker's frames reached the tracker up to 30-150 ms late, and at 20 ms
+  // 5 % of its instants were solved without one unit.
+  std::int64_t max_wait_ns = 100'000'000;
   // Extrapolating a mirror angle further than this past the newest (or before the oldest)
   // encoder sample drops the ray instead: at 10 rad/s, 50 ms is 0.5 rad of guessing.
   std::int64_t max_extrapolation_ns = 50'000'000;
   // Skew gate and leave-one-out (thesis 2.2.2; photogrammetry::TriangulationOptions).
-  double max_skew_normalized = 1.5e-3;
+  // 3e-3 is about 23 SU at d = 7600 SU: room for what no calibration removes from two honest
+  // rays, the intensity-dependent centroid bias of 3.3.1 (10 SU or more at the edge of the
+  // field) plus the ~5 SU noise of a dim marker (fig. 3.2), while a reflection merged into a
+  // centroid (3.2, tens to hundreds of SU) is still refused. At 1.5e-3 the live walker lost
+  // 1.7 % of its reflection-free two-unit markers, with the true calibration as much.
+  double max_skew_normalized = 3.0e-3;
   bool leave_one_out = true;
   int min_rays = 2;
   // Weights from the 4-bit intensity (thesis 3.1, fig. 3.2) instead of equal weights.

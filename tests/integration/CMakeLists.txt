@@ -14,3 +14,6 @@ lvt_add_test(NAME integration/live
   TIMEOUT 900)
 target_include_directories(test_integration_live PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
 add_dependencies(test_integration_live lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker)
+# Real-time runs of seven processes: alone, so that `ctest -j2` on a 2-core machine does not
+# starve them of CPU while they are judged.
+set_tests_properties(integration/live PROPERTIES RUN_SERIAL TRUE)

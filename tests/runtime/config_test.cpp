@@ -281,7 +281,7 @@ TEST(LabConfig, WrongTypesAndRangesNameKeyAndValue) {
       {5,
        "marker_ids",
        "[1, 2, 200]",
-       "lab.toml: body[0].marker_ids[2]: expected an integer in [1, 128], got 200"},
+       "lab.toml: body[0].marker_ids[2]: expected an integer in [0, 127], got 200"},
       {5,
        "markers_m",
        "[[0, 0, 0], [0.1, 0], [0, 0.1, 0]]",

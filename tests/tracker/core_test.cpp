@@ -159,7 +159,7 @@ TEST(TrackerCore, GroupsByFrameSeqWhenConfigured) {
   by_time.AddMirrorSamples(2, EncoderSamples(units[1], -10'000'000, 40'000'000));
   by_time.AddFrame(MakeFrame(units[0], 7, 0, Ids(8), points));
   by_time.AddFrame(MakeFrame(units[1], 7, 3'000'000, Ids(8), points));
-  const std::vector<Solution> split = by_time.Poll(100'000'000);
+  const std::vector<Solution> split = by_time.Poll(10'000'000 + TrackerOptions{}.max_wait_ns);
   ASSERT_EQ(split.size(), 2u);
   EXPECT_TRUE(split[0].markers.empty());
   EXPECT_EQ(split[0].stats.markers_single_ray, 8);

@@ -306,7 +306,9 @@ TEST_P(TrackerVirtualLab, WalkerWithTrueCalibration) {
   // averages their noise); the body-origin figures are larger because the segment origin
   // (the proximal joint) lies outside the marker cluster, which levers the rotation noise.
   ASSERT_GT(body_pos_mm.size(), 100u);
-  EXPECT_LT(Mean(body_marker_mm), Mean(error_mm));
+  // (Over all points, reflections included, within 5 %: the skew gate passes small reflection
+  // shifts, and a fit spreads a shifted marker's error over its body.)
+  EXPECT_LT(Mean(body_marker_mm), Mean(error_mm) * 1.05);
   EXPECT_LT(Mean(body_marker_clean_mm), Mean(error_clean_mm) * 1.1);
   EXPECT_LT(Mean(body_rot_clean_deg), 5.0);
   // Four units (two on each side of the walkway) see both sides of the walker: about twice
