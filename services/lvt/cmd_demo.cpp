@@ -31,6 +31,7 @@
 
 #include "calibration/internal_calibration.h"
 #include "calibration/lvt_calibration.h"
+#include "calibration/lvt_problem_builder.h"
 #include "calibration/mirror_model.h"
 #include "command_registry.h"
 #include "demo_live.h"
@@ -57,7 +58,7 @@ constexpr double kDegPerRad = 180.0 / kPi;
 
 struct DemoOptions {
   std::string lab = "deploy/labs/virtual-lab-2.toml";
-  std::string scenario = "static";
+  std::string scenario = "walk";
   std::string report;
   std::optional<std::uint64_t> seed;
   std::optional<int> calibration_frames;  // frames averaged per calibration observation
@@ -235,45 +236,36 @@ int RunDemo(DemoOptions options) {
               << " valid nodes" << std::endl;
   }
 
-  // Structure records -> LVT problem. The global frame is the structure frame of placement 0
-  // at table step 0 (the thesis referenced its location 11 the same way, 6.2.2).
-  lvt::calibration::LvtProblem problem;
-  std::map<int, int> marker_index;
-  for (const auto& [marker_id, position] : structure_nominal) {
-    marker_index[marker_id] = static_cast<int>(problem.structure_markers.size());
-    problem.structure_markers.push_back(position);
-  }
-  std::map<int, int> unit_index;
+  // Structure records -> LVT problem, through the one mapping lvt calib lvt uses. The global
+  // frame is the structure frame of placement 0 at table step 0 (the thesis referenced its
+  // location 11 the same way, 6.2.2).
+  lvt::calibration::LvtProblemInput input;
+  input.structure_m = structure_nominal;
+  input.table_steps_per_rev = spec.spec.structure.table_steps_per_rev;
+  input.reference_placement = 0;
   for (const auto& [id, m] : units) {
-    unit_index[id] = static_cast<int>(problem.units.size());
-    problem.units.push_back({id, m.internal.principal_distance_su});
+    input.units.push_back({id,
+                           static_cast<std::int64_t>(m.counts_per_rev),
+                           IntrinsicsOf(m.internal),
+                           &m.internal.table});
   }
-  int refused = 0;
-  int max_placement = -1;
+  std::vector<lvt::calibration::LvtImageRow> rows;
   for (const lvt::sim::LvtRecord& r : run.lvt) {
-    const MeasuredUnit& m = units.at(r.unit_id);
-    const int marker_id = lvt::sim::Lab::kStructureFirstId + r.marker_index - 1;
-    const auto marker = marker_index.find(marker_id);
-    const lvt::photogrammetry::NormalizedResult n = lvt::photogrammetry::NormalizedFromRaw(
-        IntrinsicsOf(m.internal), m.internal.table, r.image.mean_su);
-    if (marker == marker_index.end() || !n.usable()) {
-      ++refused;
-      continue;
-    }
-    lvt::calibration::LvtObservation ob;
-    ob.unit = unit_index.at(r.unit_id);
-    ob.placement = r.placement;
-    ob.table_angle_rad = 2.0 * kPi * static_cast<double>(r.table_step) /
-                         static_cast<double>(spec.spec.structure.table_steps_per_rev);
-    ob.encoder_angle_rad = 2.0 * kPi * static_cast<double>(r.encoder_count) / m.counts_per_rev;
-    ob.marker = marker->second;
-    ob.normalized = n.normalized;
-    problem.observations.push_back(ob);
-    max_placement = std::max(max_placement, r.placement);
+    rows.push_back({r.unit_id,
+                    r.placement,
+                    r.table_step,
+                    r.encoder_count,
+                    lvt::sim::Lab::kStructureFirstId + r.marker_index - 1,
+                    r.image.mean_su});
   }
-  problem.num_placements = max_placement + 1;
-  problem.reference_placement = 0;
-  problem.global_from_reference_structure = lvt::geometry::RigidTransform::Identity();
+  const lvt::calibration::LvtProblemBuild build = lvt::calibration::BuildLvtProblem(input, rows);
+  if (!build.usable()) {
+    std::cerr << "lvt demo: calibration records: " << build.error << "\n";
+    return 1;
+  }
+  const lvt::calibration::LvtProblem& problem = build.problem;
+  int refused = 0;
+  for (const auto& [unit_id, n] : build.rejected_total) refused += n;
   std::cout << "      LVT calibration on " << problem.observations.size()
             << " internally corrected observations (" << refused
             << " refused by the correction table)" << std::endl;

@@ -75,7 +75,7 @@ double Num(const json& j, const char* a, const char* b) {
 constexpr int kSeeds[] = {3, 11, 29};
 
 json SingleFrameRun(int seed) {
-  return RunDemo("--seed " + std::to_string(seed) +
+  return RunDemo("--scenario static --seed " + std::to_string(seed) +
                      " --calibration-frames 30 --positions 14 --static-frames 1 --floor-mat",
                  "single-frames-seed" + std::to_string(seed));
 }
