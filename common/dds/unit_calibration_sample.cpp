@@ -62,6 +62,18 @@ calibration::UnitModel ToUnitModel(const io::LvtUnitCalibrationFile& lvt) {
   return model;
 }
 
+void SetUnitModel(io::LvtUnitCalibrationFile& lvt, const calibration::UnitModel& model) {
+  lvt.M_cm = model.M_cm;
+  lvt.x_cm = model.x_cm;
+  lvt.M_om = model.M_om;
+  lvt.x_om = model.x_om;
+  lvt.gamma_rad = model.gamma_rad;
+  lvt.encoder_zero_rad = model.encoder_zero_rad;
+  lvt.harmonic_cycles_per_rev = model.encoder_harmonic_cycles;
+  lvt.harmonic_cos_rad = model.encoder_harmonic_cos_rad;
+  lvt.harmonic_sin_rad = model.encoder_harmonic_sin_rad;
+}
+
 bool ToSample(const UnitCalibrationData& data, UnitCalibrationSample& out, std::string& error) {
   if (data.unit_id < 1) return Fail(error, "unit_id " + std::to_string(data.unit_id) + " < 1");
   if (data.version < 1) return Fail(error, "version 0 is not a calibration version");

@@ -22,6 +22,7 @@
 #include "calibration/lvt_problem_builder.h"
 #include "calibration/resection.h"
 #include "command_registry.h"
+#include "dds/unit_calibration_sample.h"
 #include "io/calibration_data.h"
 #include "io/csv.h"
 #include "io/eigen_json.h"
@@ -481,15 +482,7 @@ int RunLvt(const LvtArgs& args) {
     const UnitImageModel& m = models[static_cast<size_t>(unit_index.at(u.unit_id))];
     lvt::io::LvtUnitCalibrationFile f;
     f.unit_id = u.unit_id;
-    f.M_cm = u.model.M_cm;
-    f.x_cm = u.model.x_cm;
-    f.M_om = u.model.M_om;
-    f.x_om = u.model.x_om;
-    f.gamma_rad = u.model.gamma_rad;
-    f.encoder_zero_rad = u.model.encoder_zero_rad;
-    f.harmonic_cycles_per_rev = u.model.encoder_harmonic_cycles;
-    f.harmonic_cos_rad = u.model.encoder_harmonic_cos_rad;
-    f.harmonic_sin_rad = u.model.encoder_harmonic_sin_rad;
+    lvt::dds::SetUnitModel(f, u.model);
     f.harmonic_estimated = u.harmonic_estimated;
     for (int i = 0; i < lvt::calibration::kUnitParameterCount; ++i)
       f.covariance_parameters.emplace_back(lvt::calibration::UnitParameterName(i));

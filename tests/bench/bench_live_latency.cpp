@@ -41,6 +41,7 @@
 #include "dds/profile.h"
 #include "dds/sample_util.h"
 #include "dds/topics.h"
+#include "dds/unit_calibration_sample.h"
 #include "io/unit_calibration.h"
 #include "synthetic.h"
 #include "tracker_core.h"
@@ -342,13 +343,7 @@ std::vector<FrameSet> MakeFrameSets(const Scene& scene, std::int64_t period_ns, 
 io::LvtUnitCalibrationFile CalibrationFile(const SyntheticUnit& u) {
   io::LvtUnitCalibrationFile f;
   f.unit_id = u.unit_id;
-  f.M_cm = u.model.M_cm;
-  f.x_cm = u.model.x_cm;
-  f.M_om = u.model.M_om;
-  f.x_om = u.model.x_om;
-  f.gamma_rad = u.model.gamma_rad;
-  f.encoder_zero_rad = u.model.encoder_zero_rad;
-  f.harmonic_cycles_per_rev = u.model.encoder_harmonic_cycles;
+  dds::SetUnitModel(f, u.model);
   f.verdict = "good";
   f.principal_distance_su = kPrincipalDistanceSu;
   f.num_observations = 100;

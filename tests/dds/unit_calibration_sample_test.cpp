@@ -93,6 +93,13 @@ TEST(UnitCalibrationSample, SurvivesTheWire) {
   const auto pb = calibration::VirtualCamera(b, 0.4);
   EXPECT_LT((pa.M - pb.M).norm(), 1e-15);
   EXPECT_LT((pa.x_oc - pb.x_oc).norm(), 1e-15);
+  io::LvtUnitCalibrationFile back;
+  SetUnitModel(back, a);
+  EXPECT_EQ(back.M_om, in.lvt.M_om);
+  EXPECT_EQ(back.x_cm, in.lvt.x_cm);
+  EXPECT_EQ(back.encoder_zero_rad, in.lvt.encoder_zero_rad);
+  EXPECT_EQ(back.harmonic_cycles_per_rev, 2);
+  EXPECT_EQ(back.harmonic_cos_rad, in.lvt.harmonic_cos_rad);
 }
 
 TEST(UnitCalibrationSample, BadSamplesNameTheField) {
