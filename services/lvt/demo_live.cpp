@@ -720,10 +720,14 @@ int RunLiveDemo(const LiveDemoOptions& options) {
         Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
         for (const auto& [id, p] : t.markers) centroid += p;
         centroid /= static_cast<double>(t.markers.size());
+        // Over the area, with a quarter metre of the body's own width across it (the sprint
+        // path runs along the area's edge, 3 m from the units).
         const sim::SubjectSpec& area = spec.spec.subject;
-        t.subject_in_area =
-            centroid.x() >= area.area_min_m.x() && centroid.x() <= area.area_max_m.x() &&
-            centroid.y() >= area.area_min_m.y() && centroid.y() <= area.area_max_m.y();
+        constexpr double kBodyHalfWidthM = 0.25;
+        t.subject_in_area = centroid.x() >= area.area_min_m.x() &&
+                            centroid.x() <= area.area_max_m.x() &&
+                            centroid.y() >= area.area_min_m.y() - kBodyHalfWidthM &&
+                            centroid.y() <= area.area_max_m.y() + kBodyHalfWidthM;
       }
       if (scoring_from_ns == 0 || t.t_ns < scoring_from_ns) continue;
       if (t.t_ns - scoring_from_ns > static_cast<std::int64_t>(duration_s * 1e9)) running = false;

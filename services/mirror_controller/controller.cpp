@@ -19,6 +19,8 @@ constexpr double kMaxNormalized = 1.0;
 // quantisation (2 pi / 655360 per ms = 0.0096 rad/s) out of in_position without lagging
 // the 25 rad/s^2 motions much.
 constexpr double kVelocityFilterS = 0.005;
+// Faster than any subject turns about a unit (a sprinter at 10 m/s and 1 m: 10 rad/s).
+constexpr double kMaxSubjectRateRadS = 15.0;
 
 double Seconds(std::int64_t ns) { return static_cast<double>(ns) * 1e-9; }
 
@@ -74,6 +76,18 @@ const char* ToString(FaultReason reason) {
   return "unknown";
 }
 
+const char* ToString(FeedForwardSource source) {
+  switch (source) {
+    case FeedForwardSource::kNone:
+      return "none";
+    case FeedForwardSource::kMarkers3D:
+      return "markers3d";
+    case FeedForwardSource::kImage:
+      return "image";
+  }
+  return "unknown";
+}
+
 bool DriveLimits::IsValid(std::string* why) const {
   auto fail = [&](const std::string& text) {
     if (why) *why = text;
@@ -107,6 +121,8 @@ bool ControllerParams::IsValid(std::string* why) const {
     return fail("feedforward_gain must be in 0..2");
   if (!positive(feedforward_window_s)) return fail("feedforward_window_s must be > 0");
   if (!positive(feedforward_max_age_s)) return fail("feedforward_max_age_s must be > 0");
+  if (!non_negative(image_rate_window_s) || image_rate_window_s > 1.0)
+    return fail("image_rate_window_s must be in 0..1");
   if (!positive(frame_max_age_s)) return fail("frame_max_age_s must be > 0");
   if (!positive(accel_limit_fraction) || accel_limit_fraction > 1.0)
     return fail("accel_limit_fraction must be in (0, 1]");
@@ -121,6 +137,7 @@ bool ControllerParams::IsValid(std::string* why) const {
   if (!positive(encoder_timeout_s)) return fail("encoder_timeout_s must be > 0");
   if (!non_negative(search_after_s)) return fail("search_after_s must be >= 0");
   if (!non_negative(search_coast_s)) return fail("search_coast_s must be >= 0");
+  if (!non_negative(search_hold_s)) return fail("search_hold_s must be >= 0");
   if (!non_negative(search_3d_max_age_s)) return fail("search_3d_max_age_s must be >= 0");
   if (!non_negative(search_predict_max_s)) return fail("search_predict_max_s must be >= 0");
   if (!positive(search_sweep_speed_rad_s)) return fail("search_sweep_speed_rad_s must be > 0");
@@ -236,6 +253,7 @@ void MirrorController::OnFrame(const FrameInput& frame) {
   double sum_t = 0.0;
   std::vector<std::pair<double, double>> uv;
   std::vector<int> ids;
+  std::vector<std::int64_t> times;
   const std::int64_t mid_ns =
       frame.t_exposure_start_ns + (frame.t_exposure_end_ns - frame.t_exposure_start_ns) / 2;
   for (const ImageMarker& m : frame.markers) {
@@ -247,7 +265,8 @@ void MirrorController::OnFrame(const FrameInput& frame) {
     if (!Tracked(m.marker_id)) continue;
     uv.emplace_back(m.u_normalized, m.v_normalized);
     ids.push_back(m.marker_id);
-    sum_t += Seconds((m.t_sample_ns != 0 ? m.t_sample_ns : mid_ns) - frame.t_exposure_start_ns);
+    times.push_back(m.t_sample_ns != 0 ? m.t_sample_ns : mid_ns);
+    sum_t += Seconds(times.back() - frame.t_exposure_start_ns);
   }
   const int used = static_cast<int>(uv.size());
   state_.markers_used = used;
@@ -282,9 +301,85 @@ void MirrorController::OnFrame(const FrameInput& frame) {
   }
   frame_roll_rad_ = roll;
   frame_error_valid_ = true;
+  UpdateImageRate(ids, uv, times);
   last_seen_ns_ = frame_sample_ns_;
   last_seen_angle_rad_ = frame_angle_rad_ + frame_error_rad_;
   ever_seen_ = true;
+}
+
+void MirrorController::UpdateImageRate(const std::vector<int>& ids,
+                                       const std::vector<std::pair<double, double>>& uv,
+                                       const std::vector<std::int64_t>& times) {
+  if (params_.image_rate_window_s <= 0.0 || ids.empty()) return;
+  std::int64_t newest = times.front();
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    newest = std::max(newest, times[k]);
+    // A marker's azimuth in encoder terms: the encoder angle when its LED pulsed plus its
+    // eq. 6.1 offset in the view. The view turns 1:1 with the mirror (the derivation in
+    // docs/mirror-controller.md), so this is the marker's direction about the mirror axis
+    // whatever the mirror did meanwhile, and its rate is the subject's own.
+    const double angle = AngleAt(times[k]);
+    const double roll = ImageRollAngle(angle);
+    const double az =
+        angle + std::atan(uv[k].first * std::cos(roll) + uv[k].second * std::sin(roll));
+    auto& h = image_azimuth_[ids[k]];
+    if (!h.empty()) {
+      const double dt = Seconds(times[k] - h.back().first);
+      if (dt <= 0.0) continue;  // the same pulse again
+      // A jump no subject makes in the time (a reflection taken for the marker) restarts the
+      // marker's history rather than bending its rate.
+      if (std::abs(az - h.back().second) > kMaxSubjectRateRadS * dt + 0.01) h.clear();
+    }
+    h.emplace_back(times[k], az);
+  }
+  const auto window = static_cast<std::int64_t>(params_.image_rate_window_s * 1e9);
+  const double min_span_s = 1.5 / params_.frame_rate_hz;
+  std::vector<double> rates;
+  for (auto it = image_azimuth_.begin(); it != image_azimuth_.end();) {
+    auto& h = it->second;
+    while (!h.empty() && h.front().first < newest - window) h.pop_front();
+    if (h.empty()) {
+      it = image_azimuth_.erase(it);
+      continue;
+    }
+    if (h.size() >= 3 && Seconds(h.back().first - h.front().first) >= min_span_s) {
+      // Least-squares slope: the marker's turn rate over the window.
+      double mean_t = 0.0, mean_a = 0.0;
+      for (const auto& [t, a] : h) {
+        mean_t += Seconds(t - h.back().first);
+        mean_a += a;
+      }
+      mean_t /= static_cast<double>(h.size());
+      mean_a /= static_cast<double>(h.size());
+      double stt = 0.0, sta = 0.0;
+      for (const auto& [t, a] : h) {
+        const double dt = Seconds(t - h.back().first) - mean_t;
+        stt += dt * dt;
+        sta += dt * (a - mean_a);
+      }
+      if (stt > 0.0) rates.push_back(sta / stt);
+    }
+    ++it;
+  }
+  if (rates.empty()) return;
+  // The median over markers: a marker whose image is disturbed (a reflection merging with it,
+  // a limb swinging across) does not carry the rate.
+  std::sort(rates.begin(), rates.end());
+  const std::size_t n = rates.size();
+  image_rate_rad_s_ = n % 2 == 1 ? rates[n / 2] : 0.5 * (rates[n / 2 - 1] + rates[n / 2]);
+  image_rate_valid_ = true;
+  image_rate_ns_ = frame_sample_ns_;
+}
+
+std::optional<double> MirrorController::ImageRate() const {
+  if (!image_rate_valid_ || Seconds(now_ns_ - image_rate_ns_) > params_.frame_max_age_s)
+    return std::nullopt;
+  return image_rate_rad_s_;
+}
+
+double MirrorController::PredictedDirection(double horizon_s) const {
+  const double since = std::clamp(Seconds(now_ns_ - last_seen_ns_), 0.0, horizon_s);
+  return last_seen_angle_rad_ + last_rate_rad_s_ * since;
 }
 
 void MirrorController::OnMarkers3D(const Markers3DInput& markers) {
@@ -353,6 +448,7 @@ MirrorController::Target3D MirrorController::Centroid3D() const {
   }
   if (n_p == 0) return target;
   target.valid = true;
+  target.markers = n_p;
   target.position_m = sum_p / n_p;
   target.t_ns = last3d_ns_;
   if (!velocities.empty()) {
@@ -479,7 +575,6 @@ void MirrorController::EnterMode(Mode mode) {
   if (mode == Mode::kSearch) {
     ++counters_.searches;
     search_start_ns_ = now_ns_;
-    search_coast_velocity_ = last_command_velocity_;
     search_centre_rad_ = ever_seen_ ? last_seen_angle_rad_ : angle_rad_;
     search_direction_ = last_command_velocity_ < 0.0 ? -1 : 1;
   }
@@ -585,6 +680,9 @@ ServoOutput MirrorController::Update() {
   state_.in_position = false;
   state_.feedforward_active = false;
   state_.feedforward_rad_s = 0.0;
+  state_.frame_age_s = have_frame_ ? Seconds(now_ns_ - last_frame_end_ns_) : -1.0;
+  state_.sample_age_s = frame_error_valid_ ? Seconds(now_ns_ - frame_sample_ns_) : -1.0;
+  state_.markers3d_age_s = last3d_ns_ > 0 ? Seconds(now_ns_ - last3d_ns_) : -1.0;
 
   if (encoder_fault_) {
     // The count cannot be trusted: no position loop; stop at the drive's acceleration.
@@ -640,7 +738,17 @@ ServoOutput MirrorController::Update() {
         hold_set_ = false;
       }
       const Target3D target3d = Centroid3D();
-      const std::optional<double> ff = FeedForwardRate(target3d, angle_rad_);
+      state_.markers3d_fresh = target3d.markers;
+      // The feed-forward: the tracker's 3D when fresh (it knows the range, so its rate is the
+      // subject's now), else the camera's own marker azimuths (a rate over the last
+      // image_rate_window_s). With two units the tracker has 3D only for markers both see,
+      // so a subject one unit alone sees still gets a feed-forward from that unit's frames.
+      std::optional<double> ff = FeedForwardRate(target3d, angle_rad_);
+      state_.feedforward_source = ff ? FeedForwardSource::kMarkers3D : FeedForwardSource::kNone;
+      if (!ff && params_.feedforward_gain > 0.0) {
+        ff = ImageRate();
+        if (ff) state_.feedforward_source = FeedForwardSource::kImage;
+      }
       const double ff_rate = ff ? params_.feedforward_gain * *ff : 0.0;
       state_.feedforward_active = ff.has_value();
       state_.feedforward_rad_s = ff_rate;
@@ -655,6 +763,7 @@ ServoOutput MirrorController::Update() {
         const double e = TrackError(target3d, ff_rate);
         const double beyond = std::max(std::abs(e) - params_.dead_band_rad, 0.0);
         wanted = ff_rate + params_.track_gain_per_s * std::copysign(beyond, e);
+        last_rate_rad_s_ = ff_rate;
         state_.pointing_error_rad = e;
         state_.in_position = beyond == 0.0;
         target = angle_rad_ + e;
@@ -663,10 +772,11 @@ ServoOutput MirrorController::Update() {
       }
       if (mode_ == Mode::kTrack) {
         if (ever_seen_ && Seconds(now_ns_ - last_seen_ns_) < params_.search_after_s) {
-          // A short dropout (occlusion of every marker for a frame or two): keep going.
-          wanted = last_command_velocity_;
+          // A short dropout (occlusion of every marker for a frame or two): follow where they
+          // are predicted to be.
+          target = PredictedDirection(params_.search_after_s);
+          wanted = last_rate_rad_s_ + params_.track_gain_per_s * (target - angle_rad_);
           state_.mode = Mode::kTrack;
-          target = angle_rad_;
           break;
         }
         EnterMode(Mode::kSearch);
@@ -698,14 +808,28 @@ ServoOutput MirrorController::Update() {
         wanted = ff_rate + params_.track_gain_per_s * *e3;
         target = angle_rad_ + *e3;
       } else if (elapsed < params_.search_coast_s) {
-        wanted = search_coast_velocity_;
-        target = angle_rad_;
+        // A subject that left the field while being tracked most likely went on as it was
+        // going: follow the predicted direction (the last rate) for the coast time.
+        target = PredictedDirection(params_.search_after_s + params_.search_coast_s);
+        wanted =
+            ever_seen_ ? last_rate_rad_s_ + params_.track_gain_per_s * (target - angle_rad_) : 0.0;
+        search_centre_rad_ = ever_seen_ ? target : angle_rad_;
       } else if (e3) {
         target = angle_rad_ + *e3;
         wanted = std::clamp(PositionLoop(target),
                             -params_.search_sweep_speed_rad_s,
                             params_.search_sweep_speed_rad_s);
         if (std::abs(*e3) < params_.search_sweep_half_width_rad * 0.5) search_centre_rad_ = target;
+      } else if (ever_seen_ && elapsed < params_.search_coast_s + params_.search_hold_s) {
+        // Then wait where the subject was predicted: a marker set that turned away or was
+        // occluded most likely comes back near there, and a sweep started at once would be
+        // half a field away when it does. (Nothing ever seen: sweep at once, there is no
+        // better guess; measured on the live walker, whose start is 0.9 rad off one unit.)
+        target =
+            std::clamp(search_centre_rad_, limits_.soft_limit_min_rad, limits_.soft_limit_max_rad);
+        wanted = std::clamp(PositionLoop(target),
+                            -params_.search_sweep_speed_rad_s,
+                            params_.search_sweep_speed_rad_s);
       } else {
         const double hi = std::min(search_centre_rad_ + params_.search_sweep_half_width_rad,
                                    limits_.soft_limit_max_rad);

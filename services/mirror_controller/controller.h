@@ -57,8 +57,12 @@ struct ControllerParams {
   double feedforward_gain = 1.0;        // 0 turns the 3D feed-forward off
   double feedforward_window_s = 0.1;    // 3D history used for the velocity fit
   double feedforward_max_age_s = 0.06;  // newer 3D data than this feeds forward
-  double frame_max_age_s = 0.05;        // older pointing errors are not used
-  double accel_limit_fraction = 0.95;   // of max_accel, headroom for the drive's own loop
+  // The camera's own feed-forward: each tracked marker's azimuth (encoder angle at its sample
+  // time plus its eq. 6.1 offset) fitted over this window gives the subject's turn rate without
+  // any 3D data (used when the tracker's 3D is not fresh; 0 turns it off).
+  double image_rate_window_s = 0.04;
+  double frame_max_age_s = 0.05;       // older pointing errors are not used
+  double accel_limit_fraction = 0.95;  // of max_accel, headroom for the drive's own loop
 
   // GOTO / HOLD.
   double position_gain_per_s = 30.0;
@@ -75,7 +79,8 @@ struct ControllerParams {
 
   // SEARCH.
   double search_after_s = 0.03;       // TRACK with no active marker this long -> SEARCH
-  double search_coast_s = 0.2;        // first: keep the last velocity this long
+  double search_coast_s = 0.2;        // first: follow the predicted direction this long
+  double search_hold_s = 1.0;         // no 3D: then wait where the subject was predicted
   double search_3d_max_age_s = 3.0;   // a 3D position this recent is steered to
   double search_predict_max_s = 0.5;  // 3D extrapolation horizon at its fitted velocity
   double search_sweep_speed_rad_s = 1.0;
@@ -138,6 +143,10 @@ struct ServoOutput {
 enum class FaultReason { kNone, kFramesStale, kEncoderFault, kEncoderStale };
 const char* ToString(FaultReason reason);
 
+// Where TRACK's feed-forward rate came from.
+enum class FeedForwardSource { kNone, kMarkers3D, kImage };
+const char* ToString(FeedForwardSource source);
+
 struct ControllerState {
   std::int64_t t_ns = 0;
   Mode mode = Mode::kTrack;            // what the mirror does now (reported)
@@ -151,9 +160,15 @@ struct ControllerState {
   int markers_used = 0;             // active markers in the newest frame
   bool feedforward_active = false;
   double feedforward_rad_s = 0.0;
+  FeedForwardSource feedforward_source = FeedForwardSource::kNone;
   double commanded_velocity_rad_s = 0.0;
   double commanded_accel_rad_s2 = 0.0;
   bool soft_limited = false;  // the last command was cut by a soft limit
+  // Diagnostics (the service's trace and metrics): how old the inputs were at this step.
+  double frame_age_s = -1.0;      // now - newest frame's exposure end (-1: no frame yet)
+  double sample_age_s = -1.0;     // now - the pointing error's mean sample time (-1: none)
+  double markers3d_age_s = -1.0;  // now - newest 3D marker time (-1: none)
+  int markers3d_fresh = 0;        // tracked 3D markers of the newest instants
 };
 
 struct ControllerCounters {
@@ -220,6 +235,7 @@ class MirrorController {
     Eigen::Vector3d velocity_m_s = Eigen::Vector3d::Zero();
     bool has_velocity = false;
     std::int64_t t_ns = 0;
+    int markers = 0;  // tracked markers in the centroid
   };
   double AngleAt(std::int64_t t_ns) const;  // encoder angle interpolated from the history
   double CountsToRad(std::int64_t count) const;
@@ -229,6 +245,14 @@ class MirrorController {
   // TRACK's error now from the newest frame; with the extent centre, markers the camera does
   // not see but the tracker has (fresh 3D) widen the extent.
   double TrackError(const Target3D& target, double ff_rate) const;
+  void UpdateImageRate(const std::vector<int>& ids,
+                       const std::vector<std::pair<double, double>>& uv,
+                       const std::vector<std::int64_t>& times);
+  // The subject's turn rate from the camera's own frames (image_rate_window_s), if fresh.
+  std::optional<double> ImageRate() const;
+  // Where the markers are expected now after they were last seen: the last seen direction
+  // moved on at the last rate, for at most `horizon_s`.
+  double PredictedDirection(double horizon_s) const;
   double PositionLoop(double target_rad) const;
   void EnterMode(Mode mode);
   void StartHold();
@@ -268,6 +292,12 @@ class MirrorController {
   std::int64_t last_seen_ns_ = 0;           // newest frame with an active marker
   double last_seen_angle_rad_ = 0.0;
   bool ever_seen_ = false;
+  // Image feed-forward: per tracked marker, recent (sample time, azimuth in encoder terms).
+  std::map<int, std::deque<std::pair<std::int64_t, double>>> image_azimuth_;
+  bool image_rate_valid_ = false;
+  double image_rate_rad_s_ = 0.0;
+  std::int64_t image_rate_ns_ = 0;
+  double last_rate_rad_s_ = 0.0;  // the feed-forward rate of the last step with markers seen
 
   // 3D markers: per marker, recent (t_ns, position).
   std::map<int, std::deque<std::pair<std::int64_t, Eigen::Vector3d>>> history3d_;
@@ -284,7 +314,6 @@ class MirrorController {
   std::int64_t settled_since_ns_ = -1;
   bool stale_hold_ = false;  // holding because frames are stale (reported FAULT)
   std::int64_t search_start_ns_ = 0;
-  double search_coast_velocity_ = 0.0;
   double search_centre_rad_ = 0.0;
   int search_direction_ = 1;
   bool search_expired_ = false;

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <span>
 
@@ -80,6 +81,7 @@ void ReadServiceConfig(const runtime::LabConfig& lab,
   p.feedforward_window_s = keys.Number("feedforward_window_s", d.feedforward_window_s, 0.005, 1.0);
   p.feedforward_max_age_s =
       keys.Number("feedforward_max_age_s", d.feedforward_max_age_s, 0.001, 1.0);
+  p.image_rate_window_s = keys.Number("image_rate_window_s", d.image_rate_window_s, 0.0, 1.0);
   p.frame_max_age_s = keys.Number("frame_max_age_s", d.frame_max_age_s, 0.001, 1.0);
   p.accel_limit_fraction = keys.Number("accel_limit_fraction", d.accel_limit_fraction, 0.05, 1.0);
   p.position_gain_per_s = keys.Number("position_gain_per_s", d.position_gain_per_s, 0.1, 500.0);
@@ -95,6 +97,7 @@ void ReadServiceConfig(const runtime::LabConfig& lab,
   p.encoder_timeout_s = keys.Number("encoder_timeout_s", d.encoder_timeout_s, 0.002, 10.0);
   p.search_after_s = keys.Number("search_after_s", d.search_after_s, 0.0, 10.0);
   p.search_coast_s = keys.Number("search_coast_s", d.search_coast_s, 0.0, 10.0);
+  p.search_hold_s = keys.Number("search_hold_s", d.search_hold_s, 0.0, 60.0);
   p.search_3d_max_age_s = keys.Number("search_3d_max_age_s", d.search_3d_max_age_s, 0.0, 60.0);
   p.search_predict_max_s = keys.Number("search_predict_max_s", d.search_predict_max_s, 0.0, 5.0);
   p.search_sweep_speed_rad_s =
@@ -134,6 +137,7 @@ struct MirrorControllerService::Metrics {
   prometheus::Gauge* pointing_error = nullptr;
   prometheus::Gauge* markers_used = nullptr;
   prometheus::Gauge* feedforward = nullptr;
+  prometheus::Gauge* feedforward_source = nullptr;
   prometheus::Gauge* in_position = nullptr;
   prometheus::Counter* encoder_samples = nullptr;
   prometheus::Counter* encoder_gaps = nullptr;
@@ -212,6 +216,8 @@ MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, S
   m.pointing_error = gauge("lvt_mirror_pointing_error_rad", "TRACK pointing error (eq. 6.1), rad");
   m.markers_used = gauge("lvt_mirror_markers_used", "Active markers in the newest frame");
   m.feedforward = gauge("lvt_mirror_feedforward_rad_s", "3D feed-forward rate, rad/s (0: none)");
+  m.feedforward_source = gauge("lvt_mirror_feedforward_source",
+                               "Feed-forward from: 0 none, 1 tracker 3D, 2 the camera's frames");
   m.in_position = gauge("lvt_mirror_in_position", "1 when MirrorState.in_position");
   m.encoder_samples = counter("lvt_mirror_encoder_samples_total", "Encoder samples used");
   m.encoder_gaps = counter("lvt_mirror_encoder_gaps_total", "Encoder samples missing (seq gaps)");
@@ -249,9 +255,51 @@ MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, S
   last_metrics_sync_ = Clock::now();
   last_warning_ = Clock::now() - std::chrono::seconds(10);
   last_logged_mode_ = controller_.state().mode;
+  // A debug aid for the live system, where the controller runs inside `lvt up` with no other
+  // handle on it: with LVT_MIRROR_TRACE_DIR set, every control step is written to
+  // <dir>/mirror-<unit>.csv (docs/mirror-controller.md, "Trace").
+  if (const char* dir = std::getenv("LVT_MIRROR_TRACE_DIR"); dir != nullptr && *dir != '\0') {
+    const std::string path =
+        std::string(dir) + "/mirror-" + std::to_string(config_.unit_id) + ".csv";
+    trace_ = std::fopen(path.c_str(), "w");
+    if (trace_ == nullptr) {
+      ctx_.log().warn("LVT_MIRROR_TRACE_DIR: cannot write {}", path);
+    } else {
+      ctx_.log().info("tracing every control step to {}", path);
+      std::fprintf(trace_,
+                   "wall_ns,t_ns,samples,mode,angle_rad,velocity_rad_s,cmd_velocity_rad_s,"
+                   "pointing_error_rad,feedforward_rad_s,markers_used,frame_age_s,sample_age_s,"
+                   "markers3d_age_s,markers3d_fresh,target_angle_rad,feedforward_source\n");
+    }
+  }
 }
 
-MirrorControllerService::~MirrorControllerService() = default;
+MirrorControllerService::~MirrorControllerService() {
+  if (trace_ != nullptr) std::fclose(trace_);
+}
+
+void MirrorControllerService::Trace(std::size_t encoder_samples) {
+  if (trace_ == nullptr) return;
+  const ControllerState& st = controller_.state();
+  std::fprintf(trace_,
+               "%lld,%lld,%zu,%d,%.6f,%.4f,%.4f,%.5f,%.4f,%d,%.4f,%.4f,%.4f,%d,%.5f,%d\n",
+               static_cast<long long>(runtime::LabClockNs()),
+               static_cast<long long>(st.t_ns),
+               encoder_samples,
+               static_cast<int>(st.mode),
+               st.encoder_angle_rad,
+               st.velocity_rad_s,
+               st.commanded_velocity_rad_s,
+               st.pointing_error_rad,
+               st.feedforward_active ? st.feedforward_rad_s : 0.0,
+               st.markers_used,
+               st.frame_age_s,
+               st.sample_age_s,
+               st.markers3d_age_s,
+               st.markers3d_fresh,
+               st.target_angle_rad,
+               static_cast<int>(st.feedforward_source));
+}
 
 void MirrorControllerService::WaitForInput(std::chrono::nanoseconds timeout) {
   encoder_reader_.WaitForData(timeout);
@@ -428,6 +476,7 @@ void MirrorControllerService::Step() {
     last_encoder_wall_ = now;
     WriteServo(controller_.Update());
     PublishState(samples);
+    Trace(samples.size());
   } else if (!encoder_lost_ && controller_.counters().encoder_samples > 0 &&
              now - last_encoder_wall_ >
                  std::chrono::duration<double>(config_.params.encoder_timeout_s)) {
@@ -475,6 +524,7 @@ void MirrorControllerService::SyncMetrics() {
   m.pointing_error->Set(st.pointing_error_rad);
   m.markers_used->Set(st.markers_used);
   m.feedforward->Set(st.feedforward_active ? st.feedforward_rad_s : 0.0);
+  m.feedforward_source->Set(static_cast<double>(static_cast<int>(st.feedforward_source)));
   m.in_position->Set(st.in_position ? 1.0 : 0.0);
   ControllerCounters& s = m.synced;
   auto add = [](prometheus::Counter* counter, std::uint64_t now, std::uint64_t& was) {

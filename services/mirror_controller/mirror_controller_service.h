@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <optional>
 #include <string>
@@ -62,6 +63,7 @@ class MirrorControllerService {
   void WriteServo(const ServoOutput& out);
   void SyncMetrics();
   void WarnBadInput(const std::string& what);
+  void Trace(std::size_t encoder_samples);
 
   runtime::ServiceContext& ctx_;
   ServiceConfig config_;
@@ -90,6 +92,8 @@ class MirrorControllerService {
   Mode last_logged_mode_ = Mode::kTrack;
   FaultReason last_logged_fault_ = FaultReason::kNone;
   std::uint64_t suppressed_warnings_ = 0;
+  // Debug trace (LVT_MIRROR_TRACE_DIR): one CSV line per control step.
+  std::FILE* trace_ = nullptr;
 };
 
 }  // namespace lvt::mirror_controller

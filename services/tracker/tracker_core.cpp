@@ -37,6 +37,7 @@ bool TrackerOptions::IsValid(std::string* why) const {
   };
   if (grouping_tolerance_ns <= 0) return fail("grouping_tolerance_ns must be > 0");
   if (max_wait_ns < 0) return fail("max_wait_ns must be >= 0");
+  if (max_wait_wall_ns < max_wait_ns) return fail("max_wait_wall_ns must be >= max_wait_ns");
   if (max_extrapolation_ns < 0) return fail("max_extrapolation_ns must be >= 0");
   if (!(max_skew_normalized > 0.0)) return fail("max_skew_normalized must be > 0");
   if (min_rays < 2) return fail("min_rays must be >= 2 (one ray fixes no depth)");
@@ -222,6 +223,7 @@ void TrackerCore::AddFrame(const FrameInput& input) {
     it = instants_.insert(pos, std::move(instant));
   }
   it->t_newest_end_ns = std::max(it->t_newest_end_ns, frame.t_exposure_end_ns);
+  newest_exposure_end_ns_ = std::max(newest_exposure_end_ns_, frame.t_exposure_end_ns);
   it->frames.emplace(frame.unit_id, std::move(frame));
 }
 
@@ -275,7 +277,8 @@ bool TrackerCore::Ready(const Instant& instant, std::int64_t now_ns, bool* force
     if (!overtaken) complete = false;
   }
   *forced = !complete;
-  return complete || now_ns >= instant.t_newest_end_ns + options_.max_wait_ns;
+  return complete || newest_exposure_end_ns_ >= instant.t_newest_end_ns + options_.max_wait_ns ||
+         now_ns >= instant.t_newest_end_ns + options_.max_wait_wall_ns;
 }
 
 std::vector<Solution> TrackerCore::Poll(std::int64_t now_ns) {

@@ -66,13 +66,17 @@ struct TrackerOptions {
   GroupingMode grouping = GroupingMode::kExposureTime;
   // Half a 200 Hz frame period is the widest that cannot merge two consecutive frames.
   std::int64_t grouping_tolerance_ns = 2'000'000;
-  // An instant is solved with what it has this long after its newest frame ended (lab clock):
-  // a missing frame, or mirror samples that did not reach past the last marker, no longer hold
-  // it. It costs latency only when a frame is really missing (a stopped unit is not waited
-  // for once it is stale, within two frame periods), so it is generous: on a loaded 2-core
-  // lab PC the live walker's frames reached the tracker up to 30-150 ms late, and at 20 ms
-  // 5 % of its instants were solved without one unit.
+  // An instant is solved with what it has once frames this much newer than its own have
+  // arrived (data time: the newest exposure end of any unit): a missing frame, or mirror
+  // samples that did not reach past the last marker, no longer hold it. Data time rather than
+  // the clock, so that a pause of the whole pipeline (a loaded machine: the live walker's
+  // frames reached the tracker up to 30-600 ms late in bursts) does not force out instants
+  // whose frames are still queued behind it. It costs latency only when a frame is really
+  // missing; a stopped unit is stale within two frame periods and no longer waited for.
   std::int64_t max_wait_ns = 100'000'000;
+  // Backstop on the lab clock for when every stream stops: past this since its newest frame
+  // ended, an instant is solved with what it has.
+  std::int64_t max_wait_wall_ns = 1'000'000'000;
   // Extrapolating a mirror angle further than this past the newest (or before the oldest)
   // encoder sample drops the ray instead: at 10 rad/s, 50 ms is 0.5 rad of guessing.
   std::int64_t max_extrapolation_ns = 50'000'000;
@@ -263,6 +267,7 @@ class TrackerCore {
   std::map<int, UnitState> units_;
   std::deque<Instant> instants_;  // ordered by t_ref_ns (or frame_seq)
   std::uint64_t next_seq_ = 1;
+  std::int64_t newest_exposure_end_ns_ = INT64_MIN;  // data time (max_wait_ns)
   std::int64_t last_solved_t_ns_ = INT64_MIN;
   std::uint64_t last_solved_seq_ = 0;
   bool solved_any_ = false;

@@ -15,3 +15,10 @@ if(TARGET lvt-mirror-controller AND TARGET lvt-labsim)
     PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
   add_dependencies(test_mirror_controller_service lvt-mirror-controller lvt-labsim)
 endif()
+# A debug aid, not a test: writes the virtual lab's GroundTruth per unit as CSV next to a live
+# run (docs/mirror-controller.md, "Trace").
+if(TARGET lvt::dds)
+  add_executable(mirror-truth-monitor truth_monitor.cpp)
+  target_link_libraries(mirror-truth-monitor PRIVATE lvt::dds CLI11::CLI11 Eigen3::Eigen)
+  lvt_set_warnings(mirror-truth-monitor)
+endif()

@@ -74,7 +74,8 @@ DriveLimits LabDrive() {
 std::map<int, UnitResult> RunClosedLoop(sim::LabSpec spec,
                                         double duration_s,
                                         bool feedforward,
-                                        const std::vector<int>& tracked = {}) {
+                                        const std::vector<int>& tracked = {},
+                                        bool tracker_3d = true) {
   auto is_tracked = [&](int id) {
     return tracked.empty() || std::find(tracked.begin(), tracked.end(), id) != tracked.end();
   };
@@ -128,7 +129,7 @@ std::map<int, UnitResult> RunClosedLoop(sim::LabSpec spec,
         const std::int64_t start = next_frame[id];
         next_frame[id] += period;
         // The tracker's output for the previous frame, once per frame period.
-        if (id == ids.front() && start > 0 && start != last_3d_frame) {
+        if (tracker_3d && id == ids.front() && start > 0 && start != last_3d_frame) {
           last_3d_frame = start;
           const std::int64_t t3d = start - period / 2;
           Markers3DInput m3d;
@@ -301,6 +302,21 @@ TEST(ClosedLoop, Walker) {
   const auto results = RunClosedLoop(spec, spec.subject.path_length_m / 1.4 - 0.01, true);
   Print("walker", results);
   ExpectAcceptance(results, 1000);
+}
+
+// No tracker at all: the feed-forward comes from each camera's own frames (the marker azimuths'
+// rate, image_rate_window_s). Live, with two units, the tracker has 3D only for the markers
+// both cameras see, often none of the tracked set, so this is the feed-forward that carries
+// the sprinter there; it must meet the acceptance by itself.
+TEST(ClosedLoop, SprinterWithImageFeedForwardOnly) {
+  // Started 8.8 m before unit 2 (not 13.8 m as above), where both cameras already see the
+  // trunk's LEDs: with no 3D a unit has nothing to aim by until its camera sees a marker.
+  sim::LabSpec spec = SprinterLab();
+  spec.subject.start_m = {-3.0, 0.0};
+  spec.subject.path_length_m = 12.5;
+  const auto results = RunClosedLoop(spec, 1.24, true, kTrunkMarkers, false);
+  Print("sprinter (pelvis + thighs, no 3D, image feed-forward)", results);
+  ExpectAcceptance(results, 200);
 }
 
 // The thesis' law alone (no feed-forward) is printed for comparison: the sprinter is where the

@@ -217,6 +217,40 @@ TEST(Core, FieldCentreTracksTheMiddleOfTheSetMeanTracksItsMean) {
   }
 }
 
+// Without any 3D data the camera's own frames give the feed-forward: a subject turning at
+// 2 rad/s about the unit is followed without the proportional law's lag (2 / 15 = 0.13 rad);
+// with the image rate off that lag is there.
+TEST(Core, ImageRateFeedsForwardWithout3D) {
+  for (const double window : {0.04, 0.0}) {
+    ControllerParams p;
+    p.image_rate_window_s = window;
+    MirrorController c(p, Drive(), std::nullopt);
+    Plant plant{c};
+    constexpr double kRate = 2.0;
+    auto frames = [&] {
+      if (plant.t % (5 * kMs) != 0) return;
+      const double w = -0.05 + kRate * static_cast<double>(plant.t - kMs) * 1e-9;
+      std::vector<std::pair<double, double>> uv;
+      for (double offset : {-0.03, 0.0, 0.04}) {
+        const double e = std::tan(w + offset - plant.angle);
+        uv.emplace_back(e * std::cos(plant.angle), e * std::sin(plant.angle));
+      }
+      c.OnFrame(FrameAt(plant.t, uv));
+    };
+    plant.Run(600 * kMs, frames);
+    ASSERT_EQ(c.state().mode, Mode::kTrack) << "window " << window;
+    if (window > 0.0) {
+      EXPECT_EQ(c.state().feedforward_source, FeedForwardSource::kImage);
+      EXPECT_NEAR(c.state().feedforward_rad_s, kRate, 0.05);
+      EXPECT_LT(std::abs(c.state().pointing_error_rad), 0.02);
+    } else {
+      EXPECT_EQ(c.state().feedforward_source, FeedForwardSource::kNone);
+      EXPECT_GT(std::abs(c.state().pointing_error_rad), 0.1);
+    }
+    EXPECT_LE(plant.peak_accel, 25.0 + 1e-6);
+  }
+}
+
 TEST(Core, LostSubjectIsSearchedAndReacquired) {
   sim::Lab lab(sim::testing::DefaultLab2());
   ControllerParams p;

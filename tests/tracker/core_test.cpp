@@ -159,7 +159,7 @@ TEST(TrackerCore, GroupsByFrameSeqWhenConfigured) {
   by_time.AddMirrorSamples(2, EncoderSamples(units[1], -10'000'000, 40'000'000));
   by_time.AddFrame(MakeFrame(units[0], 7, 0, Ids(8), points));
   by_time.AddFrame(MakeFrame(units[1], 7, 3'000'000, Ids(8), points));
-  const std::vector<Solution> split = by_time.Poll(10'000'000 + TrackerOptions{}.max_wait_ns);
+  const std::vector<Solution> split = by_time.Poll(10'000'000 + TrackerOptions{}.max_wait_wall_ns);
   ASSERT_EQ(split.size(), 2u);
   EXPECT_TRUE(split[0].markers.empty());
   EXPECT_EQ(split[0].stats.markers_single_ray, 8);
@@ -170,6 +170,7 @@ TEST(TrackerCore, WaitsForMirrorSamplesThenExtrapolatesWhenTheWaitExpires) {
   const auto points = CloudPoints(16);
   TrackerOptions options;
   options.max_wait_ns = 20'000'000;
+  options.max_wait_wall_ns = 40'000'000;
   TrackerCore core = MakeCore(units, options);
   // Encoder samples only up to t = 1 ms; the markers pulse until 1.6 ms.
   Feed(core, units, 1, 0, Ids(16), points, -10'000'000, 1'000'000);
@@ -182,11 +183,13 @@ TEST(TrackerCore, WaitsForMirrorSamplesThenExtrapolatesWhenTheWaitExpires) {
   EXPECT_EQ(out[0].stats.rays_extrapolated, 0);
   EXPECT_LT(MaxError(out[0], points), 1e-6);
 
-  // Next frame, and the encoder stream stops: solved once the wait expires, extrapolated
-  // (still accurate at constant speed), and flagged.
+  // Next frame, and every stream stops: no newer data ends the wait, so it is solved at the
+  // clock's backstop, extrapolated (still accurate at constant speed), and flagged.
   Feed(core, units, 2, kFramePeriodNs, Ids(16), points, 4'000'000, 5'000'000);
   EXPECT_TRUE(core.Poll(kFramePeriodNs + 10'000'000).empty());
-  out = core.Poll(kFramePeriodNs + 1'600'000 + options.max_wait_ns);
+  EXPECT_TRUE(core.Poll(kFramePeriodNs + 1'600'000 + options.max_wait_ns).empty())
+      << "data time has not moved: a paused pipeline must not force instants out";
+  out = core.Poll(kFramePeriodNs + 1'600'000 + options.max_wait_wall_ns);
   ASSERT_EQ(out.size(), 1u);
   EXPECT_TRUE(out[0].stats.forced);
   EXPECT_EQ(out[0].stats.rays_extrapolated, 32);
@@ -260,6 +263,32 @@ TEST(TrackerCore, MissingFrameOvertakenByNewerFrameIsNotWaitedFor) {
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(out[0].units_missing, (std::vector<int>{2}));
   EXPECT_EQ(out[1].units_used, (std::vector<int>{1, 2}));
+}
+
+// A loaded machine pauses the whole pipeline and then delivers a burst, one unit's frames
+// before the other's: the clock has run far past every instant, but the data has not, so
+// nothing is forced out and every instant gets both units.
+TEST(TrackerCore, BurstAfterAPauseIsGroupedNotForcedOut) {
+  const auto units = TwoUnits();
+  const auto points = CloudPoints(8);
+  TrackerCore core = MakeCore(units);
+  for (const SyntheticUnit& u : units)
+    core.AddMirrorSamples(u.unit_id, EncoderSamples(u, -10'000'000, 60'000'000));
+  for (const SyntheticUnit& u : units) core.AddFrame(MakeFrame(u, 0, 0, Ids(8), points));
+  ASSERT_EQ(core.Poll(2'000'000).size(), 1u);      // both units live
+  const std::int64_t late_clock_ns = 600'000'000;  // the pause
+  for (int k = 1; k <= 5; ++k)
+    core.AddFrame(MakeFrame(units[0], k, k * kFramePeriodNs, Ids(8), points));
+  EXPECT_TRUE(core.Poll(late_clock_ns).empty()) << "unit 2's frames are still on their way";
+  for (int k = 1; k <= 5; ++k)
+    core.AddFrame(MakeFrame(units[1], k, k * kFramePeriodNs, Ids(8), points));
+  const std::vector<Solution> out = core.Poll(late_clock_ns);
+  ASSERT_EQ(out.size(), 5u);
+  for (const Solution& solution : out) {
+    EXPECT_EQ(solution.units_used, (std::vector<int>{1, 2}));
+    EXPECT_FALSE(solution.stats.forced);
+    EXPECT_EQ(solution.markers.size(), 8u);
+  }
 }
 
 TEST(TrackerCore, NewCalibrationVersionReplacesTheOldAndBadOneIsRefused) {
