@@ -248,7 +248,23 @@ class LiveScore {
     truths_[truth.t_ns] = std::move(truth);
   }
   // Estimated solutions arrive keyed by the tracker's seq; true ones by their own seq.
-  void AddEstimated(std::uint64_t seq, SolvedInstant s) { estimated_[seq] = std::move(s); }
+  void AddEstimated(std::uint64_t seq, SolvedInstant s) {
+    // Running 3D error for the live status line (the report recomputes it over the same
+    // frames as the true calibration's solution).
+    for (const auto& [id, position] : s.markers) {
+      const auto instant = pulse_to_instant_.find({id, s.pulse_ns.at(id)});
+      if (instant == pulse_to_instant_.end()) continue;
+      const TruthInstant& truth = truths_.at(instant->second);
+      if (auto t = truth.markers.find(id); t != truth.markers.end()) {
+        running_error_sum_mm_ += (sim_from_estimated_.Apply(position) - t->second).norm() * 1e3;
+        ++running_error_n_;
+      }
+    }
+    estimated_[seq] = std::move(s);
+  }
+  double running_error_mean_mm() const {
+    return running_error_n_ > 0 ? running_error_sum_mm_ / running_error_n_ : std::nan("");
+  }
   void AddEstimatedBody(std::uint64_t seq,
                         const std::string& name,
                         geometry::RigidTransform pose,
@@ -469,6 +485,8 @@ class LiveScore {
            std::map<std::string, std::pair<geometry::RigidTransform, std::vector<int>>>>
       pending_bodies_;
   std::vector<SolvedInstant> true_;
+  double running_error_sum_mm_ = 0.0;
+  long long running_error_n_ = 0;
 };
 
 SolvedInstant FromSolution(const tracker::Solution& s) {
@@ -813,6 +831,10 @@ int RunLiveDemo(const LiveDemoOptions& options) {
       const Stats l = Summarise(latency_us);
       std::cout << "[live] " << elapsed() << ": truth frames " << score.truths()
                 << ", camera frames " << frames << ", 3D markers " << markers_total
+                << ", mean 3D error "
+                << (std::isfinite(score.running_error_mean_mm())
+                        ? Fixed(score.running_error_mean_mm(), 1) + " mm"
+                        : std::string("-"))
                 << ", latency p50 " << (l.n > 0 ? Fixed(l.median, 0) + " us" : std::string("-"))
                 << std::endl;
     }

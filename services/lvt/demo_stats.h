@@ -14,6 +14,7 @@ struct Stats {
   double mean = std::nan("");
   double median = std::nan("");
   double p95 = std::nan("");
+  double p99 = std::nan("");
   double max = std::nan("");
 };
 
@@ -26,9 +27,13 @@ inline Stats Summarise(std::vector<double> v) {
   for (double x : v) sum += x;
   s.mean = sum / static_cast<double>(v.size());
   s.median = v[v.size() / 2];
-  // Nearest-rank percentile: the smallest value with at least 95 % of the set at or below.
-  const auto rank = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size())));
-  s.p95 = v[std::max<std::size_t>(rank, 1) - 1];
+  // Nearest-rank percentile: the smallest value with at least that share of the set at or below.
+  const auto percentile = [&](double share) {
+    const auto rank = static_cast<std::size_t>(std::ceil(share * static_cast<double>(v.size())));
+    return v[std::max<std::size_t>(rank, 1) - 1];
+  };
+  s.p95 = percentile(0.95);
+  s.p99 = percentile(0.99);
   s.max = v.back();
   return s;
 }
@@ -39,7 +44,9 @@ inline nlohmann::json StatsJson(const Stats& s) {
   return {{"n", s.n},
           {"mean", num(s.mean)},
           {"median", num(s.median)},
+          {"p50", num(s.median)},
           {"p95", num(s.p95)},
+          {"p99", num(s.p99)},
           {"max", num(s.max)}};
 }
 
