@@ -695,9 +695,9 @@ int RunLiveDemo(const LiveDemoOptions& options) {
       StartChild(self, {"up", run_config.string()}, (logs / "lvt-up.log").string(), error);
   if (up < 0) return Fail("lvt up: " + error);
 
-  // Scored: `duration_s` of lab time from one second after the tracker first solved with
-  // every unit (the services start in any order, and the mirrors need a moment to find the
-  // subject); by default one whole back-and-forth of the subject's path.
+  // Scored: `duration_s` of lab time from one second after every unit's rays are first in
+  // triangulated points (the services start in any order, and the mirrors need a moment to
+  // find the subject); by default one whole back-and-forth of the subject's path.
   double duration_s = options.duration_s;
   if (duration_s <= 0.0) {
     const double speed = spec.spec.subject.speed_m_s > 0.0 ? spec.spec.subject.speed_m_s
@@ -785,10 +785,19 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     const std::int64_t now_ns = runtime::LabClockNs();
     for (const auto& s : markers_reader.Take(512)) {
       if (!s.valid()) continue;
-      if (scoring_from_ns == 0 && s.data.units_used._length == unit_ids.size()) {
-        scoring_from_ns = s.data.t_ns + 1'000'000'000;
-        std::cout << "[live] every unit in the solution after " << elapsed() << "; scoring "
-                  << duration_s << " s from one second later" << std::endl;
+      // The system has found the subject once every unit's rays are in triangulated points
+      // (every mirror pointing at it); scoring starts a second later.
+      if (scoring_from_ns == 0) {
+        std::set<int> contributing;
+        for (const auto& m : dds::ViewSequence(s.data.markers)) {
+          if (m.quality != lvt_POINT_OK) continue;
+          for (auto u : dds::ViewSequence(m.unit_ids)) contributing.insert(u);
+        }
+        if (contributing.size() == unit_ids.size()) {
+          scoring_from_ns = s.data.t_ns + 1'000'000'000;
+          std::cout << "[live] every unit's rays in the solution after " << elapsed()
+                    << "; scoring " << duration_s << " s from one second later" << std::endl;
+        }
       }
       SolvedInstant solved;
       std::int64_t last_pulse = 0;

@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -200,12 +201,16 @@ class Monitor {
   };
   const std::vector<MirrorSeen>& mirror_history(int unit) { return mirror_history_[unit]; }
 
-  // Polls until `pred` holds for an instant, or the timeout; returns that instant.
+  // Hands the instants to `pred` in order until it holds for one, or the timeout; returns
+  // that instant. Instants after it stay queued for the next call, so none is skipped.
   std::optional<Instant> WaitFor(const std::function<bool(const Instant&)>& pred,
                                  std::chrono::milliseconds timeout) {
     const auto deadline = Clock::now() + timeout;
     while (Clock::now() < deadline) {
-      for (const Instant& i : Poll()) {
+      for (const Instant& i : Poll()) queued_.push_back(i);
+      while (!queued_.empty()) {
+        const Instant i = queued_.front();
+        queued_.pop_front();
         if (pred(i)) return i;
       }
       std::this_thread::sleep_for(5ms);
@@ -225,6 +230,7 @@ class Monitor {
   lvt::dds::Reader<lvt_Markers3D> markers_;
   lvt::dds::Reader<lvt_MirrorState> mirrors_;
   std::map<int, std::vector<MirrorSeen>> mirror_history_;
+  std::deque<Instant> queued_;
 };
 
 // The pid of the running `service` instance for `unit` that `lvt up` started from `config`.
@@ -278,7 +284,7 @@ TEST(Live, LostGatewayIsDroppedAndTakenBack) {
   ::kill(*gateway, SIGKILL);
   const auto t_kill = Clock::now();
   // The last instant unit 2 contributed to, then the first one that lists it stale.
-  std::int64_t last_with_2 = 0;
+  std::int64_t last_with_2 = all_four->t_ns;
   const auto stale = monitor.WaitFor(
       [&](const Monitor::Instant& i) {
         if (i.used.count(2)) last_with_2 = std::max(last_with_2, i.t_ns);
@@ -319,7 +325,8 @@ TEST(Live, LostGatewayIsDroppedAndTakenBack) {
   EXPECT_LT(slowest_in_fault, 0.05) << "controller 2 did not bring its mirror to rest";
   std::cout << "[measured] unit 2 back in the solution "
             << std::chrono::duration<double>(Clock::now() - t_kill).count()
-            << " s after the kill (restart by lvt up)\n";
+            << " s after the kill (restart by lvt up), " << (back->t_ns - stale->t_ns) * 1e-9
+            << " s of lab time after it went stale\n";
   up.Signal(SIGTERM);
   const auto code = up.Wait(20s);
   ASSERT_TRUE(code);
