@@ -32,6 +32,7 @@
 #include "sim/lab.h"
 #include "sim/selspot_sensor.h"
 #include "test_lab_spec.h"
+#include "true_model.h"
 
 namespace lvt::mirror_controller {
 namespace {
@@ -49,16 +50,7 @@ struct UnitResult {
   }
 };
 
-calibration::UnitModel TrueModel(const sim::Lab& lab, int unit_id) {
-  const sim::ThesisUnitParameters p = lab.TrueThesisParameters(unit_id);
-  calibration::UnitModel m;
-  m.M_cm = p.M_cm;
-  m.x_cm = p.x_cm;
-  m.M_om = p.M_om;
-  m.x_om = p.x_om;
-  m.gamma_rad = p.gamma_rad;
-  return m;
-}
+using lvt::mirror_controller::testing::TrueModel;
 
 DriveLimits LabDrive() {
   // deploy/labs/virtual-lab-2.toml [unit.mirror_drive].

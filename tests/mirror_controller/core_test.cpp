@@ -8,6 +8,7 @@
 #include "controller.h"
 #include "sim/lab.h"
 #include "test_lab_spec.h"
+#include "true_model.h"
 
 namespace lvt::mirror_controller {
 namespace {
@@ -21,16 +22,7 @@ std::int64_t Counts(double angle_rad) {
       std::llround(angle_rad / (2.0 * 3.14159265358979323846) * 655360.0));
 }
 
-calibration::UnitModel TrueModel(const sim::Lab& lab, int unit_id) {
-  const sim::ThesisUnitParameters p = lab.TrueThesisParameters(unit_id);
-  calibration::UnitModel m;
-  m.M_cm = p.M_cm;
-  m.x_cm = p.x_cm;
-  m.M_om = p.M_om;
-  m.x_om = p.x_om;
-  m.gamma_rad = p.gamma_rad;
-  return m;
-}
+using lvt::mirror_controller::testing::TrueModel;
 
 // A simple plant: the commanded velocity is followed exactly; the encoder reads the angle.
 struct Plant {
