@@ -14,6 +14,7 @@ namespace {
 constexpr dds_attach_t kFrameToken = 1;
 constexpr dds_attach_t kMirrorToken = 2;
 constexpr dds_attach_t kCalibrationToken = 3;
+constexpr std::int64_t kLoggedStaleSpellNs = 100'000'000;  // 20 periods at 200 Hz
 
 std::int64_t NsFromMs(double ms) { return static_cast<std::int64_t>(std::llround(ms * 1e6)); }
 double MsFromNs(std::int64_t ns) { return static_cast<double>(ns) * 1e-6; }
@@ -339,16 +340,23 @@ void TrackerService::TakeMirrorStates() {
   }
 }
 
-void TrackerService::SetStale(UnitLink& unit, bool stale, const char* why) {
+void TrackerService::SetStale(UnitLink& unit, bool stale, const char* why, std::int64_t now_ns) {
   if (unit.stale == stale) return;
   unit.stale = stale;
   core_.SetUnitStale(unit.config->id, stale);
   unit.stale_gauge->Set(stale ? 1.0 : 0.0);
   if (stale) {
     unit.stale_events->Increment();
-    ctx_.log().warn("unit {} stale: {}", unit.config->id, why);
+    unit.stale_since_ns = now_ns;
+    unit.stale_why = why;
+    unit.stale_logged = false;
+  } else if (unit.stale_logged) {
+    ctx_.log().info("unit {} back after {:.3f} s: {}",
+                    unit.config->id,
+                    static_cast<double>(now_ns - unit.stale_since_ns) * 1e-9,
+                    why);
   } else {
-    ctx_.log().info("unit {} back: {}", unit.config->id, why);
+    ++unit.brief_stale_spells;
   }
 }
 
@@ -369,7 +377,7 @@ void TrackerService::TakeFrames(std::int64_t now_ns) {
       }
       if (!s.valid()) {
         // Instance state only: the gateway's writer is gone (killed or stopped).
-        if (!s.alive()) SetStale(unit->second, true, "camera-gateway writer gone");
+        if (!s.alive()) SetStale(unit->second, true, "camera-gateway writer gone", now_ns);
         continue;
       }
       frame.unit_id = id;
@@ -397,7 +405,7 @@ void TrackerService::TakeFrames(std::int64_t now_ns) {
       UnitLink& link = unit->second;
       link.last_frame_rx_ns = now_ns;
       link.has_frames = true;
-      SetStale(link, false, "frames again");
+      SetStale(link, false, "frames again", now_ns);
     }
   }
 }
@@ -415,13 +423,17 @@ void TrackerService::CheckStale(std::int64_t now_ns) {
     // A deadline event can race a frame taken in this same pass: trust it only when no frame
     // came within the last period.
     if (unit != units_.end() && now_ns - unit->second.last_frame_rx_ns > unit->second.period_ns)
-      SetStale(unit->second, true, "CameraFrame deadline missed");
+      SetStale(unit->second, true, "CameraFrame deadline missed", now_ns);
   }
   for (auto& [id, unit] : units_) {
+    if (unit.stale && !unit.stale_logged && now_ns - unit.stale_since_ns >= kLoggedStaleSpellNs) {
+      ctx_.log().warn("unit {} stale: {}", id, unit.stale_why);
+      unit.stale_logged = true;
+    }
     if (!unit.has_frames || unit.stale) continue;
     const double age = static_cast<double>(now_ns - unit.last_frame_rx_ns);
     if (age > options_.stale_after_periods * static_cast<double>(unit.period_ns))
-      SetStale(unit, true, "no frame for stale_after_periods frame periods");
+      SetStale(unit, true, "no frame for stale_after_periods frame periods", now_ns);
   }
 }
 
@@ -543,18 +555,23 @@ void TrackerService::Step(std::chrono::nanoseconds timeout) {
   const std::int64_t t = runtime::LabClockNs();
   if (t >= next_summary_ns_) {
     if (next_summary_ns_ != 0) {
-      std::string stale;
-      for (const auto& [id, u] : units_)
+      std::string stale, brief;
+      for (auto& [id, u] : units_) {
         if (u.stale) stale += (stale.empty() ? "" : ",") + std::to_string(id);
+        if (u.brief_stale_spells > 0)
+          brief += fmt::format("{}unit {} x{}", brief.empty() ? "" : ", ", id, u.brief_stale_spells);
+        u.brief_stale_spells = 0;
+      }
       ctx_.log().info(
           "{} instants published, latency p50 {:.0f} us p99 {:.0f} us, {} frames, bad input {}, "
-          "stale units [{}]",
+          "stale units [{}], brief stale spells [{}]",
           published_,
           Percentile(recent_latency_us_, 0.5),
           Percentile(recent_latency_us_, 0.99),
           core_.counters().frames,
           core_.counters().bad_input(),
-          stale);
+          stale,
+          brief);
     }
     recent_latency_us_.clear();
     next_summary_ns_ = t + static_cast<std::int64_t>(options_.summary_period_s * 1e9);

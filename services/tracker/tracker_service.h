@@ -64,6 +64,13 @@ class TrackerService {
     std::int64_t last_frame_rx_ns = 0;  // lab clock when its newest frame was taken
     bool has_frames = false;
     bool stale = false;
+    // A stale spell is logged only once it outlasts kLoggedStaleSpellNs: on a busy machine a
+    // frame later than the 1.5-period deadline makes spells of one period many times a
+    // second, which would bury the log. Brief ones are counted in the status line instead.
+    std::int64_t stale_since_ns = 0;
+    std::string stale_why;
+    bool stale_logged = false;
+    int brief_stale_spells = 0;  // since the last status line
     prometheus::Gauge* stale_gauge = nullptr;
     prometheus::Gauge* version_gauge = nullptr;
     prometheus::Counter* stale_events = nullptr;
@@ -72,7 +79,7 @@ class TrackerService {
   void TakeMirrorStates();
   void TakeFrames(std::int64_t now_ns);
   void CheckStale(std::int64_t now_ns);
-  void SetStale(UnitLink& unit, bool stale, const char* why);
+  void SetStale(UnitLink& unit, bool stale, const char* why, std::int64_t now_ns);
   void Publish(const std::vector<Solution>& solutions);
   void ExportCounters();
   void CountBad(const std::string& reason, const std::string& detail);

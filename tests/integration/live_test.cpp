@@ -273,7 +273,15 @@ TEST(Live, LostGatewayIsDroppedAndTakenBack) {
   const fs::path config = CalibratedFourUnitLab(dir, 102, 19300);
   ASSERT_TRUE(fs::exists(config));
   Monitor monitor(102);
-  Child up({(BinaryDir() / "bin" / "lvt").string(), "up", config.string()});
+  // `lvt up` restarts the killed gateway after this delay. The window without unit 2 must be
+  // long enough to see the others go on alone, whatever the restart costs on a busy machine:
+  // with the default 100 ms a restart can come back before the first solution without it.
+  constexpr auto kRestartDelay = 1500ms;
+  Child up({(BinaryDir() / "bin" / "lvt").string(),
+            "up",
+            config.string(),
+            "--restart-delay-ms",
+            std::to_string(kRestartDelay.count())});
   const auto all_four = monitor.WaitFor(
       [](const Monitor::Instant& i) { return i.used.size() == 4 && i.markers_ok > 0; }, 30s);
   ASSERT_TRUE(all_four) << "no Markers3D with all 4 units and tracked markers; lvt up:\n"
@@ -283,14 +291,34 @@ TEST(Live, LostGatewayIsDroppedAndTakenBack) {
   ASSERT_TRUE(gateway);
   ::kill(*gateway, SIGKILL);
   const auto t_kill = Clock::now();
-  // The last instant unit 2 contributed to, then the first one that lists it stale.
+  // One pass over the instants from the kill to unit 2's return: the last one it contributed
+  // to, the first that lists it stale, the solutions with points from the others alone, and
+  // the first after that with unit 2 used again.
   std::int64_t last_with_2 = all_four->t_ns;
-  const auto stale = monitor.WaitFor(
+  std::optional<Monitor::Instant> stale;
+  int solved_without_2 = 0;
+  const auto back = monitor.WaitFor(
       [&](const Monitor::Instant& i) {
-        if (i.used.count(2)) last_with_2 = std::max(last_with_2, i.t_ns);
-        return !i.used.count(2) && i.stale.count(2);
+        if (!stale) {
+          if (i.used.count(2)) last_with_2 = std::max(last_with_2, i.t_ns);
+          if (!i.used.count(2) && i.stale.count(2)) stale = i;
+          return false;
+        }
+        if (i.used.count(2) && !i.stale.count(2)) {
+          // Back within less than the restart delay: a late frame before the kill flagged it
+          // (a busy machine), not the kill. Start again from this instant.
+          if (i.t_ns - stale->t_ns > std::chrono::nanoseconds(kRestartDelay).count() / 2)
+            return true;
+          stale.reset();
+          last_with_2 = i.t_ns;
+          solved_without_2 = 0;
+          return false;
+        }
+        if (i.markers_ok > 0 && !i.marker_units.count(2)) ++solved_without_2;
+        return false;
       },
-      10s);
+      30s);
+  const double t_back_s = std::chrono::duration<double>(Clock::now() - t_kill).count();
   ASSERT_TRUE(stale) << "unit 2 never reported stale";
   const double frame_period_ns = 5e6;  // 200 Hz
   std::cout << "[measured] unit 2 stale " << (stale->t_ns - last_with_2) / frame_period_ns
@@ -299,16 +327,12 @@ TEST(Live, LostGatewayIsDroppedAndTakenBack) {
   // a quiet machine). What must hold on any machine: the tracker flags the unit itself, by its
   // DEADLINE, long before the 1 s liveliness lease would, and goes on without it.
   EXPECT_LE(stale->t_ns - last_with_2, 100 * frame_period_ns);
-  // The others go on producing points.
-  const auto without_2 = monitor.WaitFor(
-      [](const Monitor::Instant& i) {
-        return !i.used.count(2) && i.markers_ok > 0 && !i.marker_units.count(2);
-      },
-      10s);
-  EXPECT_TRUE(without_2) << "no points from the remaining units";
-  const auto back = monitor.WaitFor(
-      [](const Monitor::Instant& i) { return i.used.count(2) && !i.stale.count(2); }, 20s);
   ASSERT_TRUE(back) << "unit 2 not taken back after the restart";
+  const double gap_s = (back->t_ns - stale->t_ns) * 1e-9;
+  std::cout << "[measured] units 1, 3, 4 alone: " << solved_without_2 << " solutions with points in "
+            << gap_s << " s of lab time without unit 2\n";
+  // The others go on producing points: at 200 Hz the restart delay alone is 300 instants.
+  EXPECT_GT(solved_without_2, 0) << "no points from the remaining units";
   // Its controller held the mirror while its frames were gone (MirrorState between the kill
   // and the return): FAULT (frames stale), the mirror brought to rest.
   double slowest_in_fault = 1e9;
@@ -324,9 +348,8 @@ TEST(Live, LostGatewayIsDroppedAndTakenBack) {
   EXPECT_GT(fault_states, 0) << "controller 2 did not hold when its frames stopped";
   EXPECT_LT(slowest_in_fault, 0.05) << "controller 2 did not bring its mirror to rest";
   std::cout << "[measured] unit 2 back in the solution "
-            << std::chrono::duration<double>(Clock::now() - t_kill).count()
-            << " s after the kill (restart by lvt up), " << (back->t_ns - stale->t_ns) * 1e-9
-            << " s of lab time after it went stale\n";
+            << t_back_s - std::chrono::duration<double>(kRestartDelay).count()
+            << " s after lvt up's restart delay (" << t_back_s << " s after the kill)\n";
   up.Signal(SIGTERM);
   const auto code = up.Wait(20s);
   ASSERT_TRUE(code);
