@@ -13,6 +13,7 @@
 
 #include "dds/sample_util.h"
 #include "dds/unit_calibration_sample.h"
+#include "runtime/service.h"
 
 namespace lvt::camera_gateway {
 
@@ -421,6 +422,7 @@ void Gateway::Publish(const CorrectedFrame& frame) {
   sample.internal_calibration_version = frame.internal_calibration_version;
   sample.principal_distance_su = frame.principal_distance_su;
   dds::BorrowSequence(sample.markers, std::span<lvt_CameraMarker>(wire_markers_));
+  sample.t_published_ns = runtime::LabClockNs();
   if (const dds::Status s = frame_writer_.Write(sample); !s.ok()) {
     ++counters_.publish_errors;
     metrics_->publish_errors->Increment();

@@ -708,9 +708,20 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     duration_s = std::clamp(2.0 * spec.spec.subject.path_length_m / speed, 4.0, 60.0);
   }
   std::int64_t scoring_from_ns = 0;  // 0: not started
-  std::vector<double> latency_us;
+  // Latency of an instant, in three legs (lab clock): the end of its exposure -> the last of
+  // its CameraFrames written (labsim's frame period end, the gateway's correction) -> its
+  // Markers3D written (delivery to the tracker, grouping, solving) -> received here (delivery,
+  // plus up to one 5 ms pass of this loop). `latency_us` is the first two together, the
+  // tracker's own measure (exposure -> publication).
+  std::vector<double> latency_us, to_frame_us, to_markers_us, to_monitor_us;
   std::uint64_t frames = 0;
-  std::map<std::int64_t, std::int64_t> exposure_end;  // frame start -> end (lab clock)
+  struct FrameTimes {
+    std::int64_t exposure_end_ns = 0;
+    std::int64_t last_published_ns = 0;  // the latest of the units' CameraFrames
+  };
+  // All units expose together (one LED pulse is sampled by every camera), so the frame start
+  // names the instant.
+  std::map<std::int64_t, FrameTimes> exposure;  // frame start -> its times
   auto last_status = Clock::now();
   const auto hard_stop = Clock::now() + std::chrono::duration<double>(duration_s + 60.0);
   bool running = true;
@@ -754,7 +765,9 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     for (const auto& s : frame_reader.Take(512)) {
       if (!s.valid()) continue;
       ++frames;
-      exposure_end[s.data.t_exposure_start_ns] = s.data.t_exposure_end_ns;
+      FrameTimes& times = exposure[s.data.t_exposure_start_ns];
+      times.exposure_end_ns = s.data.t_exposure_end_ns;
+      times.last_published_ns = std::max(times.last_published_ns, s.data.t_published_ns);
       if (!truth_lab.has_unit(s.data.unit_id)) continue;
       const sim::SelspotSensor& sensor = truth_lab.unit(s.data.unit_id).sensor();
       tracker::FrameInput f;
@@ -812,12 +825,18 @@ int RunLiveDemo(const LiveDemoOptions& options) {
         solved.pulse_ns[m.marker_id] = m.t_sample_ns;
         last_pulse = std::max(last_pulse, m.t_sample_ns);
       }
-      // Latency: end of the instant's exposure (its frame's last pulse) to reception here.
       if (last_pulse > 0) {
-        auto it = exposure_end.upper_bound(last_pulse);
-        if (it != exposure_end.begin()) {
+        auto it = exposure.upper_bound(last_pulse);
+        if (it != exposure.begin()) {
           --it;
-          if (it->second >= last_pulse) latency_us.push_back((now_ns - it->second) * 1e-3);
+          const FrameTimes& times = it->second;
+          const std::int64_t published_ns = s.data.t_published_ns;
+          if (times.exposure_end_ns >= last_pulse && published_ns > 0) {
+            latency_us.push_back((published_ns - times.exposure_end_ns) * 1e-3);
+            to_frame_us.push_back((times.last_published_ns - times.exposure_end_ns) * 1e-3);
+            to_markers_us.push_back((published_ns - times.last_published_ns) * 1e-3);
+            to_monitor_us.push_back((now_ns - published_ns) * 1e-3);
+          }
         }
       }
       score.AddEstimated(s.data.seq, std::move(solved));
@@ -834,7 +853,7 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     }
     for (const tracker::Solution& solution : true_tracker.Poll(now_ns))
       score.AddTrue(FromSolution(solution));
-    if (exposure_end.size() > 4000) exposure_end.erase(exposure_end.begin());
+    if (exposure.size() > 4000) exposure.erase(exposure.begin());
     if (Clock::now() - last_status > std::chrono::seconds(1)) {
       last_status = Clock::now();
       const Stats l = Summarise(latency_us);
@@ -862,6 +881,10 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   report["camera_frames"] = frames;
   report["units"] = unit_ids.size();
   report["latency_us"] = StatsJson(Summarise(latency_us));
+  report["latency_breakdown_us"] = {
+      {"exposure_end_to_camera_frame", StatsJson(Summarise(to_frame_us))},
+      {"camera_frame_to_markers3d", StatsJson(Summarise(to_markers_us))},
+      {"markers3d_to_demo", StatsJson(Summarise(to_monitor_us))}};
   report["deadline_missed"] = frame_reader.counters().deadline_missed.load();
   report["recording"] = nullptr;  // no recorder service yet
   report["lvt_up_exit"] = up_code;

@@ -470,8 +470,9 @@ void TrackerService::Publish(const std::vector<Solution>& solutions) {
     dds::BorrowSequence(sample.units_used, std::span<std::int32_t>(used));
     dds::BorrowSequence(sample.units_stale, std::span<std::int32_t>(stale));
     dds::BorrowSequence(sample.markers, std::span<lvt_Marker3D>(markers));
-    const dds::Status status = markers_writer_->Write(sample);
     const std::int64_t published_ns = runtime::LabClockNs();
+    sample.t_published_ns = published_ns;
+    const dds::Status status = markers_writer_->Write(sample);
     if (!status.ok()) {
       write_errors_->Increment();
       ctx_.log().error("{}", status.message());
@@ -502,6 +503,7 @@ void TrackerService::Publish(const std::vector<Solution>& solutions) {
       pose.rms_residual_m = b.rms_residual_m;
       body_ids.assign(b.marker_ids.begin(), b.marker_ids.end());
       dds::BorrowSequence(pose.marker_ids, std::span<std::uint16_t>(body_ids));
+      pose.t_published_ns = runtime::LabClockNs();
       const dds::Status ps = pose_writer_->Write(pose);
       if (!ps.ok()) {
         write_errors_->Increment();

@@ -18,6 +18,7 @@
 
 #include "dds/sample_util.h"
 #include "dds/unit_calibration_sample.h"
+#include "runtime/service.h"
 
 namespace lvt::camera_gateway {
 namespace {
@@ -167,7 +168,9 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
   queue.push_back(bad_times);
   queue.push_back(Frame(0));  // frame_seq not increasing
   queue.push_back(Frame(3));  // a gap of 2 (lost frames)
+  const std::int64_t before_step_ns = runtime::LabClockNs();
   gateway.Step(10ms);
+  const std::int64_t after_step_ns = runtime::LabClockNs();
 
   Received got;
   const auto deadline = std::chrono::steady_clock::now() + 5s;
@@ -185,6 +188,8 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
   EXPECT_EQ(f.t_exposure_end_ns, raw.t_exposure_end_ns);
   EXPECT_EQ(f.internal_calibration_version, 0u);
   EXPECT_DOUBLE_EQ(f.principal_distance_su, 7643.2);
+  EXPECT_GE(f.t_published_ns, before_step_ns);
+  EXPECT_LE(f.t_published_ns, after_step_ns);
   ASSERT_EQ(got.markers[1].size(), raw.markers.size());
   const lvt_MarkerStatus expected_status[6] = {lvt_MARKER_LOW_INTENSITY,
                                                lvt_MARKER_OK,

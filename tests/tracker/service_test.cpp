@@ -82,8 +82,16 @@ summary_period_s = 1.0
   return t;
 }
 
+// The tracker stamps a solution when it writes it: after its frames were written (this
+// harness writes them at the exposure start, under 3 ms before the instant's mid-exposure
+// t_ns) and before it was received.
+bool Stamped(std::int64_t t_ns, std::int64_t published_ns, std::int64_t received_ns) {
+  return published_ns >= t_ns - 3'000'000 && published_ns <= received_ns;
+}
+
 struct Received {
   std::int64_t rx_ns = 0;
+  std::int64_t t_ns = 0, published_ns = 0;  // the instant's exposure; the tracker's write
   std::uint64_t seq = 0;
   std::vector<int> used, stale;
   std::vector<std::pair<int, Eigen::Vector3d>> markers;
@@ -190,6 +198,8 @@ class Harness {
       if (!s.valid()) continue;
       Received r;
       r.rx_ns = Now();
+      r.t_ns = s.data.t_ns;
+      r.published_ns = s.data.t_published_ns;
       r.seq = s.data.seq;
       for (std::int32_t u : dds::ViewSequence(s.data.units_used)) r.used.push_back(u);
       for (std::int32_t u : dds::ViewSequence(s.data.units_stale)) r.stale.push_back(u);
@@ -212,7 +222,9 @@ class Harness {
       const Eigen::Vector3d t(s.data.global_from_body_translation_m[0],
                               s.data.global_from_body_translation_m[1],
                               s.data.global_from_body_translation_m[2]);
-      if ((t - truth.translation).norm() < 1e-4 && s.data.method == lvt_POSE_FROM_POINTS)
+      const bool stamped = Stamped(s.data.t_ns, s.data.t_published_ns, Now());
+      if ((t - truth.translation).norm() < 1e-4 && s.data.method == lvt_POSE_FROM_POINTS &&
+          stamped)
         ++*valid_close;
     }
     return n;
@@ -301,8 +313,9 @@ TEST(TrackerService, TracksUnitsComingAndGoingAndTakesNewCalibrations) {
   ASSERT_GE(got.size(), 8u) << tracker.output();
   int good = 0;
   for (const Received& r : got) {
+    const bool stamped = Stamped(r.t_ns, r.published_ns, r.rx_ns);
     if (r.used == std::vector<int>{1, 2} && r.markers.size() == points.size() &&
-        MaxError(r, points) < 1e-4)
+        MaxError(r, points) < 1e-4 && stamped)
       ++good;
   }
   EXPECT_GE(good, 8) << tracker.output();
