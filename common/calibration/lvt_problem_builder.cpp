@@ -32,6 +32,20 @@ LvtProblemBuild BuildLvtProblem(const LvtProblemInput& input,
     out.problem.structure_markers.push_back(position);
     out.marker_ids.push_back(id);
   }
+  for (const MeasuredStructureDistance& d : input.measured_distances) {
+    const std::string name =
+        "structure distance " + std::to_string(d.marker_a) + "-" + std::to_string(d.marker_b);
+    if (marker_index.count(d.marker_a) == 0 || marker_index.count(d.marker_b) == 0) {
+      out.error = name + ": marker id not in the structure";
+      return out;
+    }
+    if (d.marker_a == d.marker_b || !(d.distance_m > 0.0) || !std::isfinite(d.distance_m)) {
+      out.error = name + ": needs two different markers and a positive length";
+      return out;
+    }
+    out.problem.structure_distances.push_back(
+        {marker_index[d.marker_a], marker_index[d.marker_b], d.distance_m});
+  }
   std::set<int> observed;
   for (const LvtImageRow& r : rows) observed.insert(r.unit_id);
   std::map<int, int> unit_index;

@@ -37,8 +37,17 @@ struct LvtUnitImaging {
   const photogrammetry::InternalCorrectionTable* table = nullptr;
 };
 
+// A distance measured on the real structure between two markers, by marker id.
+struct MeasuredStructureDistance {
+  int marker_a = 0;
+  int marker_b = 0;
+  double distance_m = 0.0;
+};
+
 struct LvtProblemInput {
   std::map<int, Eigen::Vector3d> structure_m;  // marker id -> structure frame (m), known geometry
+  // Optional: they fix the structure's scale instead of its nominal size (docs/calibration.md).
+  std::vector<MeasuredStructureDistance> measured_distances;
   std::int64_t table_steps_per_rev = 36000;
   std::vector<LvtUnitImaging> units;  // units without rows are left out of the problem
   int reference_placement = 0;        // its structure frame at table step 0 is the global frame

@@ -39,6 +39,7 @@ namespace {
 constexpr std::string_view kFormatName = "lvt-calibration-data";
 constexpr std::string_view kUnitsHeader = "unit_id,camera,encoder_counts_per_rev,frame_rate_hz";
 constexpr std::string_view kStructureHeader = "marker_id,x_m,y_m,z_m";
+constexpr std::string_view kStructureDistancesHeader = "marker_a,marker_b,distance_m,std_m";
 constexpr std::string_view kPlotterHeader =
     "unit_id,distance_index,nominal_distance_m,node_i,node_j,target_x_m,target_y_m,"
     "u_su,v_su,u_std_su,v_std_su,intensity,samples";
@@ -68,7 +69,7 @@ class Parser {
   }
 
  private:
-  enum class Section { kNone, kMetadata, kUnits, kStructure, kPlotter, kLvt };
+  enum class Section { kNone, kMetadata, kUnits, kStructure, kStructureDistances, kPlotter, kLvt };
 
   IoStatus Fail(int line, int column, std::string message) const {
     return IoStatus::Error(std::string(source_), line, column, std::move(message));
@@ -106,6 +107,8 @@ class Parser {
           section = Section::kUnits;
         } else if (name == "structure") {
           section = Section::kStructure;
+        } else if (name == "structure_distances") {
+          section = Section::kStructureDistances;
         } else if (name == "plotter") {
           section = Section::kPlotter;
         } else if (name == "lvt") {
@@ -143,6 +146,9 @@ class Parser {
         case Section::kStructure:
           status = ParseStructureRow(line, line_no, data.structure);
           break;
+        case Section::kStructureDistances:
+          status = ParseStructureDistanceRow(line, line_no, data.structure_distances);
+          break;
         case Section::kPlotter:
           status = ParsePlotterRow(line, line_no, data.plotter);
           break;
@@ -175,6 +181,8 @@ class Parser {
         return kUnitsHeader;
       case Section::kStructure:
         return kStructureHeader;
+      case Section::kStructureDistances:
+        return kStructureDistancesHeader;
       case Section::kPlotter:
         return kPlotterHeader;
       case Section::kLvt:
@@ -301,6 +309,33 @@ class Parser {
     return IoStatus::Ok();
   }
 
+  IoStatus ParseStructureDistanceRow(std::string_view line,
+                                     int line_no,
+                                     std::vector<StructureDistance>& rows) {
+    FieldReader fields(line, 4);
+    if (!fields.count_ok()) return Fail(line_no, 1, fields.CountMessage());
+    StructureDistance row;
+    for (int k = 0; k < 2; ++k) {
+      std::int64_t id = 0;
+      if (!fields.Int(k, id) || id < 1 || id > 1000000) {
+        return Fail(line_no, fields.Column(k), "marker id must be an integer >= 1");
+      }
+      (k == 0 ? row.marker_a : row.marker_b) = static_cast<int>(id);
+    }
+    if (row.marker_a == row.marker_b) {
+      return Fail(line_no, fields.Column(1), "marker_b must differ from marker_a");
+    }
+    if (!fields.Double(2, row.distance_m) || !(row.distance_m > 0.0)) {
+      return Fail(line_no, fields.Column(2), "distance_m must be a finite number > 0");
+    }
+    if (!fields.Double(3, row.std_m) || row.std_m < 0.0) {
+      return Fail(line_no, fields.Column(3), "std_m must be a finite number >= 0");
+    }
+    rows.push_back(row);
+    line_of_distance_.push_back(line_no);
+    return IoStatus::Ok();
+  }
+
   // The measurement tail shared by [plotter] and [lvt]: u, v, u_std, v_std, intensity, samples.
   IoStatus ParseMeasurement(const FieldReader& fields,
                             int first,
@@ -421,6 +456,12 @@ class Parser {
     }
     std::set<int> marker_ids;
     for (const StructureMarker& marker : data.structure) marker_ids.insert(marker.marker_id);
+    for (std::size_t i = 0; i < data.structure_distances.size(); ++i) {
+      const StructureDistance& d = data.structure_distances[i];
+      if (!marker_ids.count(d.marker_a) || !marker_ids.count(d.marker_b)) {
+        return Fail(line_of_distance_[i], 0, "marker id not declared in [structure]");
+      }
+    }
     for (std::size_t i = 0; i < data.lvt.size(); ++i) {
       const LvtObservation& row = data.lvt[i];
       const UnitInfo* unit = find_unit(row.unit_id);
@@ -442,6 +483,7 @@ class Parser {
   std::string_view source_;
   std::vector<int> line_of_plotter_;
   std::vector<int> line_of_lvt_;
+  std::vector<int> line_of_distance_;
 };
 
 void AppendMeasurement(std::string& out,
@@ -528,6 +570,18 @@ std::string FormatCalibrationData(const CalibrationData& data) {
       AppendDouble(out, marker.position_m[k]);
     }
     out += '\n';
+  }
+  if (!data.structure_distances.empty()) {
+    out += "\n[structure_distances]\n";
+    out += kStructureDistancesHeader;
+    out += '\n';
+    for (const StructureDistance& d : data.structure_distances) {
+      out += std::to_string(d.marker_a) + "," + std::to_string(d.marker_b) + ",";
+      AppendDouble(out, d.distance_m);
+      out += ',';
+      AppendDouble(out, d.std_m);
+      out += '\n';
+    }
   }
   out += "\n[plotter]\n";
   out += kPlotterHeader;

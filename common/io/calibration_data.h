@@ -75,6 +75,17 @@ struct StructureMarker {
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
 };
 
+// [structure_distances] section (optional): distances between pairs of structure markers
+// measured on the real structure (caliper, tape), with the measurement's standard deviation.
+// The cameras cannot see the structure's scale (a similarity of the whole world leaves every
+// image unchanged); these distances give it to the LVT calibration (docs/calibration.md).
+struct StructureDistance {
+  int marker_a = 0;  // as in [structure]
+  int marker_b = 0;
+  double distance_m = 0.0;
+  double std_m = 0.0;  // of the measurement, >= 0
+};
+
 // [plotter] section: one row per unit x plotter distance x grid node where the marker was
 // seen. The camera looks straight at the plotter bed (no mirror: internal calibration is of
 // the camera alone, 4.2.1); the target is the plotter's LED at (target_x, target_y) in the
@@ -114,6 +125,7 @@ struct CalibrationData {
   CalibrationMetadata metadata;
   std::vector<UnitInfo> units;
   std::vector<StructureMarker> structure;
+  std::vector<StructureDistance> structure_distances;
   std::vector<PlotterObservation> plotter;
   std::vector<LvtObservation> lvt;
 };

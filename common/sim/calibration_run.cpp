@@ -1,5 +1,7 @@
 #include "sim/calibration_run.h"
 
+#include "sim/random.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -147,6 +149,26 @@ CalibrationRun RunCalibration(Lab& lab, const CalibrationRunOptions& options) {
   }
 
   if (options.lvt) {
+    // The lab engineer measures the structure before the run; the cameras never see its scale.
+    const std::vector<Eigen::Vector3d>& centres = lab.structure().emission_centres();
+    for (const auto& [a, b] : spec.calibration.measured_distances) {
+      if (a < 1 || b < 1 || a > static_cast<int>(centres.size()) ||
+          b > static_cast<int>(centres.size()))
+        continue;  // spec_toml checks the range; a spec built in code may not
+      const double error =
+          spec.calibration.distance_std_m *
+          StandardNormal(HashKeys(spec.seed,
+                                  Stream::kDistanceMeasurement,
+                                  static_cast<std::uint64_t>(a),
+                                  static_cast<std::uint64_t>(b)));
+      run.distances.push_back({a,
+                               b,
+                               (centres[static_cast<std::size_t>(a - 1)] -
+                                centres[static_cast<std::size_t>(b - 1)])
+                                       .norm() +
+                                   error,
+                               spec.calibration.distance_std_m});
+    }
     std::vector<PlacementSpec> placements = spec.calibration.placements;
     if (placements.empty()) placements = DefaultPlacements(spec);
     for (std::size_t p = 0; p < placements.size(); ++p) {

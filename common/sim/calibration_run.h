@@ -45,6 +45,15 @@ struct PlacementRecord {
   Eigen::Vector3d table_axis_direction = Eigen::Vector3d::UnitZ();
 };
 
+// A distance the lab measured on the as-built structure, between two LED emission centres
+// (spec().calibration.measured_distances), with the measurement's own error.
+struct DistanceRecord {
+  int marker_a = 0;  // 1..16, as LvtRecord::marker_index
+  int marker_b = 0;
+  double distance_m = 0.0;
+  double std_m = 0.0;
+};
+
 struct CalibrationRunOptions {
   bool plotter = true;
   bool lvt = true;
@@ -58,6 +67,7 @@ struct CalibrationRun {
   std::vector<PlotterRecord> plotter;
   std::vector<LvtRecord> lvt;
   std::vector<PlacementRecord> placements;
+  std::vector<DistanceRecord> distances;  // with the LVT run
 };
 
 // Runs the protocol of spec().calibration on the lab (drives the servos with a simple

@@ -16,6 +16,7 @@ enum class Stream : std::uint64_t {
   kStructureError = 4,
   kPlotterError = 5,
   kBlindWalk = 6,
+  kDistanceMeasurement = 7,
 };
 
 // SplitMix64 finaliser (Steele, Lea, Flood 2014): a bijective 64-bit mixer.

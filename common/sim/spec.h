@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace lvt::sim {
@@ -154,6 +155,12 @@ struct CalibrationRunSpec {
   // A light-absorbing mat over the floor during the run (3.2: "applying a light absorptive
   // material to the surface"), so floor reflections do not bias the averaged points.
   bool floor_covered = true;
+  // Distances the lab measures on the as-built structure (caliper between LED centres): pairs
+  // of structure marker numbers (1..16, table 4.2). No camera sees the structure's scale;
+  // these give it. Default: the four diameters of each circle.
+  std::vector<std::pair<int, int>> measured_distances = {
+      {1, 5}, {2, 6}, {3, 7}, {4, 8}, {9, 13}, {10, 14}, {11, 15}, {12, 16}};
+  double distance_std_m = 0.0001;  // of one such measurement (a 0.1 mm caliper reading)
 };
 
 // A moving or static subject (chapter 6 uses cases).

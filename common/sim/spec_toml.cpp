@@ -407,6 +407,29 @@ LabSpecResult LabSpecFromToml(const toml::table& root) {
     }
   }
   calibration.NumberList("mirror_offsets_deg", spec.calibration.mirror_offsets_rad, kDegToRad);
+  calibration.Number("distance_std_m", spec.calibration.distance_std_m, 0.0, 0.01);
+  if (const toml::node* node =
+          calibration.table() ? calibration.table()->get("measured_distances") : nullptr) {
+    const toml::array* pairs = node->as_array();
+    std::vector<std::pair<int, int>> out;
+    bool good = pairs != nullptr;
+    for (std::size_t i = 0; good && i < pairs->size(); ++i) {
+      const toml::array* pair = (*pairs)[i].as_array();
+      std::optional<std::int64_t> a, b;
+      if (pair && pair->size() == 2) {
+        a = (*pair)[0].value_exact<std::int64_t>();
+        b = (*pair)[1].value_exact<std::int64_t>();
+      }
+      good = a && b && *a >= 1 && *a <= 16 && *b >= 1 && *b <= 16 && *a != *b;
+      if (good) out.emplace_back(static_cast<int>(*a), static_cast<int>(*b));
+    }
+    if (good) {
+      spec.calibration.measured_distances = out;
+    } else {
+      calibration.Fail("measured_distances",
+                       "expected an array of [a, b] pairs of different structure markers 1..16");
+    }
+  }
   if (const toml::array* placements = calibration.ArrayOfTables("placement")) {
     for (std::size_t i = 0; i < placements->size(); ++i) {
       Reader p((*placements)[i].as_table(),

@@ -355,11 +355,9 @@ int RunLvt(const LvtArgs& args) {
     rows.push_back(
         {o.unit_id, o.placement, o.table_step, o.encoder_count, o.marker_id, o.image_su});
   }
-  lvt::calibration::LvtProblemBuild build = lvt::calibration::BuildLvtProblem(input, rows);
-  if (!build.usable()) {
-    std::cerr << "lvt calib lvt: " << args.input << ": " << build.error << "\n";
-    return 2;
-  }
+  // Measured distances: the file's [structure_distances], then --structure-distance.
+  for (const lvt::io::StructureDistance& d : data.structure_distances)
+    input.measured_distances.push_back({d.marker_a, d.marker_b, d.distance_m});
   for (const std::string& text : args.structure_distances) {
     // "A,B,D": the distance D (m) between the markers with ids A and B, measured on the
     // real structure; the measured distances then fix the scale (docs/calibration.md).
@@ -372,16 +370,12 @@ int RunLvt(const LvtArgs& args) {
                 << "': expected A,B,D (marker ids and metres)\n";
       return 2;
     }
-    const auto ia = std::find(build.marker_ids.begin(), build.marker_ids.end(), a);
-    const auto ib = std::find(build.marker_ids.begin(), build.marker_ids.end(), b);
-    if (ia == build.marker_ids.end() || ib == build.marker_ids.end()) {
-      std::cerr << "lvt calib lvt: --structure-distance '" << text << "': marker id not in "
-                << args.input << " [structure]\n";
-      return 2;
-    }
-    build.problem.structure_distances.push_back({static_cast<int>(ia - build.marker_ids.begin()),
-                                                 static_cast<int>(ib - build.marker_ids.begin()),
-                                                 d});
+    input.measured_distances.push_back({a, b, d});
+  }
+  lvt::calibration::LvtProblemBuild build = lvt::calibration::BuildLvtProblem(input, rows);
+  if (!build.usable()) {
+    std::cerr << "lvt calib lvt: " << args.input << ": " << build.error << "\n";
+    return 2;
   }
   const lvt::calibration::LvtProblem& problem = build.problem;
   std::vector<UnitImageModel> models;
@@ -455,8 +449,23 @@ int RunLvt(const LvtArgs& args) {
                          {"position_m", VectorJson(r.structure.markers_m[k])},
                          {"sigma_m", r.structure.marker_sigma_m[k]}});
   }
+  // Each measured distance beside the refined structure's: their sum is met exactly (the
+  // scale constraint); the spread of the differences shows how well they agree with the data.
+  json distances = json::array();
+  for (const lvt::calibration::StructureDistance& d : problem.structure_distances) {
+    json row = {{"marker_a", build.marker_ids[static_cast<size_t>(d.marker_a)]},
+                {"marker_b", build.marker_ids[static_cast<size_t>(d.marker_b)]},
+                {"measured_m", d.distance_m}};
+    if (r.structure.markers_m.size() == problem.structure_markers.size()) {
+      row["refined_m"] = (r.structure.markers_m[static_cast<size_t>(d.marker_a)] -
+                          r.structure.markers_m[static_cast<size_t>(d.marker_b)])
+                             .norm();
+    }
+    distances.push_back(row);
+  }
   report["structure"] = {{"refined", r.structure.refined},
                          {"scale_from_measured_distances", r.structure.scale_from_distances},
+                         {"measured_distances", distances},
                          {"markers", structure},
                          {"max_change_m", r.structure.max_change_m},
                          {"rms_change_m", r.structure.rms_change_m},

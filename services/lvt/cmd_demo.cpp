@@ -249,6 +249,11 @@ int RunDemo(DemoOptions options) {
                            IntrinsicsOf(m.internal),
                            &m.internal.table});
   }
+  for (const lvt::sim::DistanceRecord& d : run.distances) {
+    input.measured_distances.push_back({lvt::sim::Lab::kStructureFirstId + d.marker_a - 1,
+                                        lvt::sim::Lab::kStructureFirstId + d.marker_b - 1,
+                                        d.distance_m});
+  }
   std::vector<lvt::calibration::LvtImageRow> rows;
   for (const lvt::sim::LvtRecord& r : run.lvt) {
     rows.push_back({r.unit_id,

@@ -45,6 +45,9 @@ lvt::io::CalibrationData ToObservations(const lvt::sim::LabSpec& spec,
   for (std::size_t i = 0; i < nominal.size(); ++i) {
     data.structure.push_back({static_cast<int>(i) + 1, nominal[i]});
   }
+  for (const lvt::sim::DistanceRecord& d : run.distances) {
+    data.structure_distances.push_back({d.marker_a, d.marker_b, d.distance_m, d.std_m});
+  }
   for (const lvt::sim::PlotterRecord& r : run.plotter) {
     lvt::io::PlotterObservation row;
     row.unit_id = r.unit_id;

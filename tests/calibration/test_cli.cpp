@@ -184,6 +184,13 @@ TEST(CalibCli, InternalThenLvtOnVirtualLabData) {
       nlohmann::json::parse(Slurp(corr_dir + "/lvt-calibration-report.json"));
   EXPECT_NE(corr_report["verdict"].get<std::string>(), "rejected");
   EXPECT_TRUE(corr_report["internal_correction"].get<bool>());
+  // The lab's measured diameters (the data file's [structure_distances]) gave the scale, and
+  // the refined structure meets each to well under a millimetre.
+  EXPECT_TRUE(corr_report["structure"]["scale_from_measured_distances"].get<bool>());
+  ASSERT_EQ(corr_report["structure"]["measured_distances"].size(), 8u);
+  for (const auto& d : corr_report["structure"]["measured_distances"]) {
+    EXPECT_NEAR(d["refined_m"].get<double>(), d["measured_m"].get<double>(), 5e-4) << d.dump();
+  }
   const double raw_rms = raw_report["rms_su"].get<double>();
   const double corr_rms = corr_report["rms_su"].get<double>();
   // Measured 1.530 vs 1.762 SU: the correction removes the distortion share; what remains is

@@ -78,8 +78,8 @@ struct Trial {
 // One calibration run in the lab and the solve; errors in the estimated global frame, which
 // is placement 0's structure frame as the given (nominal) geometry defines it: the nominal
 // markers' best fit to the true ones (the frame `lvt demo` scores in).
-// `measured_diameters`: the eight diameters of the two circles (opposite markers) measured
-// on the as-built structure, as a lab would with a caliper; they then fix the scale.
+// `measured_diameters`: the eight diameters of the two circles (opposite markers) the run
+// measured on the as-built structure, as a lab would with a caliper; they then fix the scale.
 Trial RunTrial(const sim::LabSpec& spec,
                const LvtOptions& options,
                bool measured_diameters = false) {
@@ -108,18 +108,14 @@ Trial RunTrial(const sim::LabSpec& spec,
                     r.marker_index,
                     TrueCorrected(lab.unit(r.unit_id).sensor(), r.image.mean_su)});
   }
+  // The run measured them (0.1 mm caliper error); without, the nominal size holds the scale.
+  if (measured_diameters) {
+    EXPECT_EQ(run.distances.size(), 8u);
+    for (const sim::DistanceRecord& d : run.distances)
+      input.measured_distances.push_back({d.marker_a, d.marker_b, d.distance_m});
+  }
   LvtProblemBuild build = BuildLvtProblem(input, rows);
   EXPECT_TRUE(build.usable()) << build.error;
-  if (measured_diameters) {
-    const auto& c = lab.structure().emission_centres();
-    for (int circle = 0; circle < 2; ++circle) {
-      for (int k = 0; k < 4; ++k) {
-        const int a = 8 * circle + k;
-        const int b = a + 4;
-        build.problem.structure_distances.push_back({a, b, (c[a] - c[b]).norm()});
-      }
-    }
-  }
   Trial trial;
   trial.result = CalibrateLvt(build.problem, options);
   if (!trial.result.usable()) return trial;

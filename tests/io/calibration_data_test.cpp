@@ -38,6 +38,12 @@ CalibrationData RandomData(std::mt19937_64& rng) {
   for (int m = 1; m <= 16; ++m) {
     data.structure.push_back({m, Eigen::Vector3d(any(rng), any(rng), any(rng)) * 1e-4});
   }
+  // Some data sets carry measured distances, some do not (the section is optional).
+  const int distances = static_cast<int>(rng() % 3) * 4;
+  for (int k = 0; k < distances; ++k) {
+    const int a = 1 + static_cast<int>(rng() % 16);
+    data.structure_distances.push_back({a, a % 16 + 1, 0.01 + positive(rng), 1e-4 * positive(rng)});
+  }
   for (int k = 0; k < 50; ++k) {
     PlotterObservation row;
     row.unit_id = 1 + static_cast<int>(rng() % static_cast<unsigned>(units));
@@ -80,6 +86,13 @@ void ExpectEqual(const CalibrationData& a, const CalibrationData& b) {
   ASSERT_EQ(a.structure.size(), b.structure.size());
   for (std::size_t i = 0; i < a.structure.size(); ++i) {
     EXPECT_EQ(a.structure[i].position_m, b.structure[i].position_m);  // exact: lossless
+  }
+  ASSERT_EQ(a.structure_distances.size(), b.structure_distances.size());
+  for (std::size_t i = 0; i < a.structure_distances.size(); ++i) {
+    EXPECT_EQ(a.structure_distances[i].marker_a, b.structure_distances[i].marker_a);
+    EXPECT_EQ(a.structure_distances[i].marker_b, b.structure_distances[i].marker_b);
+    EXPECT_EQ(a.structure_distances[i].distance_m, b.structure_distances[i].distance_m);
+    EXPECT_EQ(a.structure_distances[i].std_m, b.structure_distances[i].std_m);
   }
   ASSERT_EQ(a.plotter.size(), b.plotter.size());
   for (std::size_t i = 0; i < a.plotter.size(); ++i) {
@@ -189,6 +202,25 @@ TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
   std::string nan_field = good;
   nan_field += "1,0,0,0,0,0,1,nan,1,1,1,1,1\n";
   EXPECT_FALSE(ParseCalibrationData(nan_field, "e").usable());
+  // [structure_distances]: each bad row named by what is wrong.
+  const auto with_distance = [&](const std::string& row) {
+    std::string text = good;
+    text.insert(text.find("\n[plotter]"), "\n[structure_distances]\nmarker_a,marker_b,distance_m,std_m\n" + row);
+    return ParseCalibrationData(text, "d.csv");
+  };
+  EXPECT_TRUE(with_distance("1,5,0.6494,0.0001\n").usable());
+  EXPECT_EQ(with_distance("1,5,0.6494,0.0001\n").data.structure_distances.size(), 1u);
+  const std::pair<const char*, const char*> bad_distances[] = {
+      {"1,17,0.6,0.0001\n", "marker id not declared in [structure]"},
+      {"1,1,0.6,0.0001\n", "marker_b must differ from marker_a"},
+      {"1,5,-0.6,0.0001\n", "distance_m must be a finite number > 0"},
+      {"1,5,0.6,-1\n", "std_m must be a finite number >= 0"},
+      {"1,5,0.6\n", ""}};
+  for (const auto& [row, message] : bad_distances) {
+    const CalibrationDataResult r = with_distance(row);
+    ASSERT_FALSE(r.usable()) << row;
+    EXPECT_NE(r.status.message.find(message), std::string::npos) << r.status.ToString();
+  }
   // Random byte damage: never a crash, and either a clean error or a valid read.
   for (int trial = 0; trial < 2000; ++trial) {
     std::string damaged = good;

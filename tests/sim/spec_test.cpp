@@ -75,6 +75,13 @@ TEST(LabSpec, ErrorsNameTheKey) {
        "sim.unit[0].camera_centre_m"},
       {"[[sim.unit]]\nid = 2", "[[sim.unit]]\nid = 7", "sim.unit[1].id"},
       {"distances_m = [1.5, 2.5]", "distances_m = [1.5, 0.01]", "sim.plotter.distances_m"},
+      {"measured_distances = [[1, 5],",
+       "measured_distances = [[1, 1],",
+       "sim.calibration.measured_distances"},
+      {"measured_distances = [[1, 5],",
+       "measured_distances = [[1, 17],",
+       "sim.calibration.measured_distances"},
+      {"distance_std_m = 0.0001", "distance_std_m = -1", "sim.calibration.distance_std_m"},
   };
   for (const Case& c : cases) {
     const LabSpecResult result = LabSpecFromTomlText(Replace(good, c.from, c.to), "lab.toml");
