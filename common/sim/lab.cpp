@@ -261,6 +261,22 @@ void Lab::CollectSpots(const UnitRuntime& runtime,
   }
 }
 
+std::vector<int> Lab::PulseOrder(std::int64_t frame_start_ns) const {
+  // The LEDs of the whole lab are pulsed in id order, one per pulse period (SELSPOT-II);
+  // every camera sees the same pulse at the same time.
+  std::vector<int> ids;
+  const SceneState scene = SceneAt(frame_start_ns);
+  for (const LightSource& s : scene.sources) ids.push_back(s.marker_id);
+  if (plotter_unit_ != 0) ids.push_back(kPlotterMarkerId);
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  return ids;
+}
+
+std::int64_t Lab::FrameExposureEndNs(std::int64_t frame_start_ns) const {
+  return frame_start_ns + static_cast<std::int64_t>(PulseOrder(frame_start_ns).size()) * pulse_ns_;
+}
+
 CameraFrame Lab::CaptureFrame(int unit_id,
                               std::int64_t frame_start_ns,
                               std::vector<SampleTruth>* samples) const {
@@ -270,16 +286,7 @@ CameraFrame Lab::CaptureFrame(int unit_id,
   frame.unit_id = unit_id;
   frame.frame_start_ns = frame_start_ns;
   if (samples) samples->clear();
-  // The LEDs of the whole lab are pulsed in id order, one per pulse period (SELSPOT-II);
-  // every camera sees the same pulse at the same time.
-  std::vector<int> ids;
-  {
-    const SceneState scene = SceneAt(frame_start_ns);
-    for (const LightSource& s : scene.sources) ids.push_back(s.marker_id);
-  }
-  if (plotter_unit_ != 0) ids.push_back(kPlotterMarkerId);
-  std::sort(ids.begin(), ids.end());
-  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  const std::vector<int> ids = PulseOrder(frame_start_ns);
   const bool plotter_here = plotter_unit_ == unit_id;
   for (std::size_t k = 0; k < ids.size(); ++k) {
     const int id = ids[k];

@@ -126,6 +126,9 @@ class Lab {
   // The true physical mirror angle at t (now - history <= t <= now), interpolated.
   double TrueMirrorAngle(int unit_id, std::int64_t t_ns) const;
   EncoderReading ReadEncoder(int unit_id, std::int64_t t_ns) const;
+  // When the frame whose first pulse is at frame_start_ns has pulsed its last LED (one LED
+  // per pulse period, every LED of the lab in turn): a camera's frame is complete then.
+  std::int64_t FrameExposureEndNs(std::int64_t frame_start_ns) const;
   // The frame whose first pulse is at frame_start_ns. All its pulses must be <= now.
   CameraFrame CaptureFrame(int unit_id,
                            std::int64_t frame_start_ns,
@@ -166,6 +169,7 @@ class Lab {
   };
   UnitRuntime* FindUnit(int unit_id);
   const UnitRuntime* FindUnit(int unit_id) const;
+  std::vector<int> PulseOrder(std::int64_t frame_start_ns) const;  // LED ids, in pulse order
   const UnitRuntime& Unit(int unit_id) const;
   // Light from one source reaching the unit's detector by every path, as detector spots.
   void CollectSpots(const UnitRuntime& unit,

@@ -38,6 +38,7 @@ LabSim::LabSim(const dds::Participant& participant, sim::LabSpec spec, LabSimOpt
     const double hz =
         rate != options_.encoder_rate_hz.end() && rate->second > 0.0 ? rate->second : 1000.0;
     unit.encoder_period_ns = static_cast<std::int64_t>(std::llround(1e9 / hz));
+    unit.next_frame_due_ns = lab_.FrameExposureEndNs(unit.next_frame_ns);
     units_.push_back(unit);
   }
 }
@@ -147,11 +148,7 @@ void LabSim::AdvanceTo(std::int64_t t_ns) {
   TakeCommands();
   std::map<std::int64_t, std::vector<FrameView>> views;  // frame start -> what each unit saw
   while (lab_.now_ns() < t_ns) {
-    // Advance to the next event: a control tick, a frame end or an encoder latch.
-    std::int64_t next = std::min(t_ns, next_control_ns_);
-    for (const UnitState& u : units_) {
-      next = std::min({next, u.next_frame_ns + u.frame_period_ns, u.next_encoder_ns});
-    }
+    const std::int64_t next = std::min(t_ns, next_event_ns());
     if (next > lab_.now_ns()) lab_.Step(next);
     if (lab_.now_ns() >= next_control_ns_) {
       ControlTick(static_cast<double>(kControlTickNs) * 1e-9);
@@ -162,9 +159,17 @@ void LabSim::AdvanceTo(std::int64_t t_ns) {
         PublishEncoder(u, u.next_encoder_ns);
         u.next_encoder_ns += u.encoder_period_ns;
       }
-      while (u.next_frame_ns + u.frame_period_ns <= lab_.now_ns()) {
+      // A frame leaves once its last pulse is past, as a SELSPOT frame is complete then; the
+      // due time is taken again here, since a rig command may have changed the LEDs lit.
+      while (u.next_frame_due_ns <= lab_.now_ns()) {
+        const std::int64_t due = lab_.FrameExposureEndNs(u.next_frame_ns);
+        if (due > lab_.now_ns()) {
+          u.next_frame_due_ns = due;
+          break;
+        }
         views[u.next_frame_ns].push_back(PublishFrame(u, u.next_frame_ns));
         u.next_frame_ns += u.frame_period_ns;
+        u.next_frame_due_ns = lab_.FrameExposureEndNs(u.next_frame_ns);
       }
     }
     // Truth once per frame of the first unit, after every unit's frame of that instant, so it
@@ -179,6 +184,12 @@ void LabSim::AdvanceTo(std::int64_t t_ns) {
     }
     views.clear();
   }
+}
+
+std::int64_t LabSim::next_event_ns() const {
+  std::int64_t next = next_control_ns_;
+  for (const UnitState& u : units_) next = std::min({next, u.next_frame_due_ns, u.next_encoder_ns});
+  return next;
 }
 
 LabSim::FrameView LabSim::PublishFrame(UnitState& unit, std::int64_t frame_start_ns) {

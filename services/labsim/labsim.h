@@ -41,6 +41,9 @@ class LabSim {
   // Takes pending commands, advances the lab to sim time t_ns and publishes everything due:
   // each frame once its last pulse is past, encoder samples at their rate, truth per frame.
   void AdvanceTo(std::int64_t t_ns);
+  // Sim time of the next thing due (an encoder latch, a frame complete, a control tick): a
+  // real-time driver sleeps until then, so samples leave at their own times, not in bursts.
+  std::int64_t next_event_ns() const;
 
   sim::Lab& lab() { return lab_; }
   const LabSimCounters& counters() const { return counters_; }
@@ -55,7 +58,8 @@ class LabSim {
   struct UnitState {
     int id = 0;
     std::int64_t frame_period_ns = 5000000;
-    std::int64_t next_frame_ns = 0;
+    std::int64_t next_frame_ns = 0;  // start (first pulse) of the unit's next frame
+    std::int64_t next_frame_due_ns = 0;  // ... and when its last pulse is past
     std::int64_t encoder_period_ns = 1000000;
     std::int64_t next_encoder_ns = 0;
     std::uint64_t frame_seq = 0;

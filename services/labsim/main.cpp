@@ -4,6 +4,7 @@
 #include <toml++/toml.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 
 #include "labsim.h"
@@ -90,7 +91,13 @@ int main(int argc, char** argv) {
                                         ? static_cast<std::int64_t>(options->duration_s * 1e9)
                                         : INT64_MAX;
         if (realtime) {
-          while (!ctx.WaitFor(std::chrono::milliseconds(1))) {
+          // Sleep until the next sample is due (at most 1 ms, to take commands promptly).
+          const auto until_next_event = [&] {
+            const std::int64_t wait =
+                start_ns + sim.next_event_ns() - lvt::runtime::LabClockNs();
+            return std::chrono::nanoseconds(std::clamp<std::int64_t>(wait, 0, 1'000'000));
+          };
+          while (!ctx.WaitFor(until_next_event())) {
             const std::int64_t t = std::min(lvt::runtime::LabClockNs() - start_ns, end_ns);
             sim.AdvanceTo(t);
             if (t >= end_ns) break;

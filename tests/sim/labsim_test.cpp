@@ -325,5 +325,51 @@ TEST(LabSim, FourUnitLabPublishesEveryUnit) {
       "4-unit lab: %d raw points compared with truth, worst %.1f SU\n", total_compared, worst_su);
 }
 
+// A SELSPOT frame is complete at its last LED pulse, not at the end of its frame period: the
+// frame leaves then, and the sim says when that is so a real-time driver can wake for it.
+TEST(LabSim, FrameLeavesWhenItsLastPulseIsPast) {
+  dds::Participant participant(kDomain + 2);
+  sim::LabSpec spec = sim::testing::DefaultLab2();
+  LabSim labsim(participant, spec, {});
+  dds::Topic<lvt_CameraRaw> camera_topic(participant);
+  dds::QosOptions deep;
+  deep.history_depth = 64;
+  dds::Reader<lvt_CameraRaw> camera_reader(participant, camera_topic, deep);
+  ASSERT_TRUE(camera_reader.WaitForWriters(1, 5s).ok());
+  const auto unit1_frames = [&] {
+    std::vector<lvt_CameraRaw> out;
+    for (const auto& s : camera_reader.Take(64))
+      if (s.valid() && s.data.unit_id == 1) out.push_back(s.data);
+    return out;
+  };
+  labsim.AdvanceTo(1'000'000'000);  // the walker's markers are lit
+  (void)camera_reader.WaitForData(100ms);
+  (void)unit1_frames();
+  const std::int64_t period = labsim.lab().frame_period_ns(1);
+  const std::int64_t start = (1'000'000'000 / period + 1) * period;  // the next frame
+  const std::int64_t end = labsim.lab().FrameExposureEndNs(start);
+  const std::int64_t pulses = (end - start) / labsim.lab().pulse_period_ns();
+  ASSERT_GT(pulses, 10) << "the walker's LEDs";
+  ASSERT_LT(end, start + period) << "a frame shorter than its period, or nothing to show";
+  EXPECT_LE(labsim.next_event_ns(), end);
+
+  // The publication count says when frames left, whatever DDS delivery takes. (The physics
+  // advances in whole steps, so "just before" is one step before.)
+  labsim.AdvanceTo(end - labsim.lab().physics_step_ns());
+  const std::uint64_t before = labsim.counters().frames;
+  labsim.AdvanceTo(end);
+  EXPECT_EQ(labsim.counters().frames, before + 2) << "both units' frames at their last pulse";
+  std::vector<lvt_CameraRaw> frames;
+  const auto give_up = std::chrono::steady_clock::now() + 5s;
+  while (frames.empty() && std::chrono::steady_clock::now() < give_up) {
+    (void)camera_reader.WaitForData(100ms);
+    for (const lvt_CameraRaw& f : unit1_frames())
+      if (f.t_exposure_start_ns == start) frames.push_back(f);
+  }
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0].t_exposure_end_ns, end);
+  EXPECT_EQ(static_cast<std::int64_t>(dds::ViewSequence(frames[0].markers).size()), pulses);
+}
+
 }  // namespace
 }  // namespace lvt::labsim
