@@ -709,7 +709,7 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   }
   std::int64_t scoring_from_ns = 0;  // 0: not started
   // Latency of an instant, in three legs (lab clock): the end of its exposure -> the last of
-  // its CameraFrames written (labsim's frame period end, the gateway's correction) -> its
+  // its CameraFrames written (labsim hands it over, the gateway corrects it) -> its
   // Markers3D written (delivery to the tracker, grouping, solving) -> received here (delivery,
   // plus up to one 5 ms pass of this loop). `latency_us` is the first two together, the
   // tracker's own measure (exposure -> publication).
