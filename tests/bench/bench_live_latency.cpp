@@ -524,6 +524,10 @@ struct LiveResult {
   std::string error;
   Stats latency_us;             // last CameraFrame write -> Markers3D taken
   Stats write_us;               // the last CameraFrame's dds_write itself
+  // latency_us split at Markers3D.t_published_ns: in the tracker (delivery to it, grouping,
+  // solving) and the delivery of Markers3D back.
+  Stats in_tracker_us;
+  Stats delivery_us;
   std::size_t published = 0;    // instants published (after warm-up)
   std::size_t received = 0;     // their Markers3D received
   std::size_t complete = 0;     // ... with all 32 markers and both units, none stale
@@ -536,6 +540,7 @@ struct LiveResult {
 struct Received {
   std::int64_t t_ns = 0;
   std::int64_t rx_ns = 0;
+  std::int64_t published_ns = 0;  // Markers3D.t_published_ns
   std::size_t markers = 0;
   std::size_t used = 0;
   std::size_t stale = 0;
@@ -625,6 +630,7 @@ LiveResult RunLive(const Scene& scene,
         if (!s.valid()) continue;
         received.push_back({s.data.t_ns,
                             rx,
+                            s.data.t_published_ns,
                             dds::ViewSequence(s.data.markers).size(),
                             dds::ViewSequence(s.data.units_used).size(),
                             dds::ViewSequence(s.data.units_stale).size()});
@@ -711,7 +717,7 @@ LiveResult RunLive(const Scene& scene,
   static const std::regex stopped_line(R"(stopped: [^\n]*)");
   if (std::regex_search(log, stopped, stopped_line)) r.tracker_stopped = stopped.str();
 
-  std::vector<double> latency;
+  std::vector<double> latency, in_tracker, delivery;
   std::vector<bool> seen(sets.size(), false);
   for (const Received& m : received) {
     const std::int64_t rel = m.t_ns - base - sets.front().mid_ns;
@@ -728,9 +734,13 @@ LiveResult RunLive(const Scene& scene,
         m.stale == 0)
       ++r.complete;
     latency.push_back(1e-3 * static_cast<double>(m.rx_ns - published_at[i]));
+    in_tracker.push_back(1e-3 * static_cast<double>(m.published_ns - published_at[i]));
+    delivery.push_back(1e-3 * static_cast<double>(m.rx_ns - m.published_ns));
   }
   r.published = sets.size() > warmup_sets ? sets.size() - warmup_sets : 0;
   r.latency_us = Summarise(latency);
+  r.in_tracker_us = Summarise(in_tracker);
+  r.delivery_us = Summarise(delivery);
   r.write_us = Summarise(write_us);
   r.ok = r.error.empty() && r.received > 0;
   if (r.received == 0 && r.error.empty()) r.error = "no Markers3D received:\n" + log;
@@ -932,6 +942,21 @@ int main(int argc, char** argv) {
         r.ddsperf.p99_us,
         l.p50 / r.ddsperf.p50_us,
         l.p99 / r.ddsperf.p99_us);
+  }
+  std::printf(
+      "\nThe same, split at Markers3D.t_published_ns: in the tracker (last CameraFrame write -> "
+      "Markers3D written) and the delivery back (written -> taken)\n");
+  std::printf("| rate | tracker p50 us | tracker p99 us | delivery p50 us | delivery p99 us |"
+              " delivery p50 / one-way p50 |\n");
+  std::printf("| --- | --- | --- | --- | --- | --- |\n");
+  for (const Row& r : rows) {
+    std::printf("| %.0f Hz | %.0f | %.0f | %.0f | %.0f | %.1f |\n",
+                r.rate_hz,
+                r.live.in_tracker_us.p50,
+                r.live.in_tracker_us.p99,
+                r.live.delivery_us.p50,
+                r.live.delivery_us.p99,
+                r.live.delivery_us.p50 / r.ddsperf.p50_us);
   }
   std::printf(
       "ddsperf one-way at the frame rate (ping at that rate, %d B); back-to-back: p50 %.1f us, "
