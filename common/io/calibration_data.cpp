@@ -223,8 +223,8 @@ class Parser {
     } else if (key == "format_version") {
       std::int64_t version = 0;
       if (!ParseInt(value, version)) return bad("not an integer");
-      if (version != kCalibrationDataFormatVersion) {
-        return bad("unsupported version " + std::string(value) + " (this reader knows " +
+      if (version < 1 || version > kCalibrationDataFormatVersion) {
+        return bad("unsupported version " + std::string(value) + " (this reader knows 1 to " +
                    std::to_string(kCalibrationDataFormatVersion) + ")");
       }
       meta.format_version = static_cast<int>(version);
@@ -456,6 +456,9 @@ class Parser {
     }
     std::set<int> marker_ids;
     for (const StructureMarker& marker : data.structure) marker_ids.insert(marker.marker_id);
+    if (!data.structure_distances.empty() && data.metadata.format_version < 2) {
+      return Fail(line_of_distance_.front(), 0, "[structure_distances] needs format_version 2");
+    }
     for (std::size_t i = 0; i < data.structure_distances.size(); ++i) {
       const StructureDistance& d = data.structure_distances[i];
       if (!marker_ids.count(d.marker_a) || !marker_ids.count(d.marker_b)) {

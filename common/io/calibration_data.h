@@ -37,7 +37,9 @@ struct IoStatus {
   static IoStatus Error(std::string file, int line, int column, std::string message);
 };
 
-inline constexpr int kCalibrationDataFormatVersion = 1;
+// Version 2 added the optional [structure_distances] section; version 1 files (without it)
+// are still read.
+inline constexpr int kCalibrationDataFormatVersion = 2;
 
 // Header metadata: [metadata] section, one `key,value` row each.
 struct CalibrationMetadata {

@@ -152,9 +152,9 @@ CalibrationRun RunCalibration(Lab& lab, const CalibrationRunOptions& options) {
     // The lab engineer measures the structure before the run; the cameras never see its scale.
     const std::vector<Eigen::Vector3d>& centres = lab.structure().emission_centres();
     for (const auto& [a, b] : spec.calibration.measured_distances) {
-      if (a < 1 || b < 1 || a > static_cast<int>(centres.size()) ||
+      if (a == b || a < 1 || b < 1 || a > static_cast<int>(centres.size()) ||
           b > static_cast<int>(centres.size()))
-        continue;  // spec_toml checks the range; a spec built in code may not
+        continue;  // spec_toml refuses these; a spec built in code may not
       const double error =
           spec.calibration.distance_std_m *
           StandardNormal(HashKeys(spec.seed,

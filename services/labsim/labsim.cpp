@@ -146,6 +146,8 @@ void LabSim::ControlTick(double dt_s) {
 
 void LabSim::AdvanceTo(std::int64_t t_ns) {
   TakeCommands();
+  // A rig command may have changed the LEDs lit, and with them when the next frames end.
+  for (UnitState& u : units_) u.next_frame_due_ns = lab_.FrameExposureEndNs(u.next_frame_ns);
   std::map<std::int64_t, std::vector<FrameView>> views;  // frame start -> what each unit saw
   while (lab_.now_ns() < t_ns) {
     const std::int64_t next = std::min(t_ns, next_event_ns());
@@ -159,8 +161,8 @@ void LabSim::AdvanceTo(std::int64_t t_ns) {
         PublishEncoder(u, u.next_encoder_ns);
         u.next_encoder_ns += u.encoder_period_ns;
       }
-      // A frame leaves once its last pulse is past, as a SELSPOT frame is complete then; the
-      // due time is taken again here, since a rig command may have changed the LEDs lit.
+      // A frame leaves once its last pulse is past, as a SELSPOT frame is complete then. The
+      // due time is checked again before the capture, which needs every pulse simulated.
       while (u.next_frame_due_ns <= lab_.now_ns()) {
         const std::int64_t due = lab_.FrameExposureEndNs(u.next_frame_ns);
         if (due > lab_.now_ns()) {

@@ -98,9 +98,11 @@ int main(int argc, char** argv) {
             return std::chrono::nanoseconds(std::clamp<std::int64_t>(wait, 0, 1'000'000));
           };
           while (!ctx.WaitFor(until_next_event())) {
-            const std::int64_t t = std::min(lvt::runtime::LabClockNs() - start_ns, end_ns);
-            sim.AdvanceTo(t);
-            if (t >= end_ns) break;
+            // Whole physics steps only: the lab steps past its target, and nothing may leave
+            // before its time on the lab clock.
+            const std::int64_t now = std::min(lvt::runtime::LabClockNs() - start_ns, end_ns);
+            sim.AdvanceTo(now - now % sim.lab().physics_step_ns());
+            if (now >= end_ns) break;
           }
         } else {
           std::int64_t t = 0;

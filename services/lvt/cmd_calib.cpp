@@ -408,6 +408,11 @@ int RunLvt(const LvtArgs& args) {
   if (args.harmonic == "off") options.harmonic = lvt::calibration::HarmonicMode::kOff;
   if (args.harmonic == "on") options.harmonic = lvt::calibration::HarmonicMode::kOn;
   options.refine_structure = !args.no_refine_structure;
+  if (args.no_refine_structure && !problem.structure_distances.empty()) {
+    std::cerr << "lvt calib lvt: warning: --no-refine-structure holds the structure at its "
+                 "given geometry, so the "
+              << problem.structure_distances.size() << " measured distances are not used\n";
+  }
   options.harmonic_cycles_per_rev = args.harmonic_cycles;
   const lvt::calibration::LvtCalibrationResult r = lvt::calibration::CalibrateLvt(problem, options);
 
@@ -449,7 +454,7 @@ int RunLvt(const LvtArgs& args) {
                          {"position_m", VectorJson(r.structure.markers_m[k])},
                          {"sigma_m", r.structure.marker_sigma_m[k]}});
   }
-  // Each measured distance beside the refined structure's: their sum is met exactly (the
+  // Each measured distance beside the refined structure's: their sum is met (the
   // scale constraint); the spread of the differences shows how well they agree with the data.
   json distances = json::array();
   for (const lvt::calibration::StructureDistance& d : problem.structure_distances) {

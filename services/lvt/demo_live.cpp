@@ -711,13 +711,14 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   // Latency of an instant, in three legs (lab clock): the end of its exposure -> the last of
   // its CameraFrames written (labsim hands it over, the gateway corrects it) -> its
   // Markers3D written (delivery to the tracker, grouping, solving) -> received here (delivery,
-  // plus up to one 5 ms pass of this loop). `latency_us` is the first two together, the
-  // tracker's own measure (exposure -> publication).
+  // plus up to one 5 ms pass of this loop). `latency_us` is the first two together: from the
+  // end of the exposure, where the tracker's own metric starts at mid-exposure (t_ns).
   std::vector<double> latency_us, to_frame_us, to_markers_us, to_monitor_us;
   std::uint64_t frames = 0;
   struct FrameTimes {
     std::int64_t exposure_end_ns = 0;
     std::int64_t last_published_ns = 0;  // the latest of the units' CameraFrames
+    std::size_t frames = 0;              // units whose frame the demo has received
   };
   // All units expose together (one LED pulse is sampled by every camera), so the frame start
   // names the instant.
@@ -768,6 +769,7 @@ int RunLiveDemo(const LiveDemoOptions& options) {
       FrameTimes& times = exposure[s.data.t_exposure_start_ns];
       times.exposure_end_ns = s.data.t_exposure_end_ns;
       times.last_published_ns = std::max(times.last_published_ns, s.data.t_published_ns);
+      ++times.frames;
       if (!truth_lab.has_unit(s.data.unit_id)) continue;
       const sim::SelspotSensor& sensor = truth_lab.unit(s.data.unit_id).sensor();
       tracker::FrameInput f;
@@ -833,8 +835,12 @@ int RunLiveDemo(const LiveDemoOptions& options) {
           const std::int64_t published_ns = s.data.t_published_ns;
           if (times.exposure_end_ns >= last_pulse && published_ns > 0) {
             latency_us.push_back((published_ns - times.exposure_end_ns) * 1e-3);
-            to_frame_us.push_back((times.last_published_ns - times.exposure_end_ns) * 1e-3);
-            to_markers_us.push_back((published_ns - times.last_published_ns) * 1e-3);
+            // The split needs the latest unit's frame, which may reach the demo after the
+            // solution: only instants whose every frame is here.
+            if (times.frames >= unit_ids.size()) {
+              to_frame_us.push_back((times.last_published_ns - times.exposure_end_ns) * 1e-3);
+              to_markers_us.push_back((published_ns - times.last_published_ns) * 1e-3);
+            }
             to_monitor_us.push_back((now_ns - published_ns) * 1e-3);
           }
         }

@@ -181,7 +181,9 @@ TEST(CalibrationData, ErrorsNameFileLineAndColumn) {
 
 TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
   std::mt19937_64 rng(13);
-  const std::string good = FormatCalibrationData(RandomData(rng));
+  CalibrationData base = RandomData(rng);
+  base.structure_distances.clear();  // the cases below add their own
+  const std::string good = FormatCalibrationData(base);
   // Structural errors.
   EXPECT_FALSE(ParseCalibrationData("", "e").usable());
   EXPECT_FALSE(ParseCalibrationData("[units]\n", "e").usable());
@@ -189,7 +191,7 @@ TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
   wrong_header.replace(wrong_header.find("u_std_su"), 8, "u_sd_su");
   EXPECT_FALSE(ParseCalibrationData(wrong_header, "e").usable());
   std::string bad_version = good;
-  bad_version.replace(bad_version.find("format_version,1"), 16, "format_version,2");
+  bad_version.replace(bad_version.find("format_version,2"), 16, "format_version,3");
   const CalibrationDataResult v = ParseCalibrationData(bad_version, "e");
   ASSERT_FALSE(v.usable());
   EXPECT_NE(v.status.message.find("format_version"), std::string::npos);
@@ -209,6 +211,15 @@ TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
     return ParseCalibrationData(text, "d.csv");
   };
   EXPECT_TRUE(with_distance("1,5,0.6494,0.0001\n").usable());
+  // Version 1 files are read, but the section came with version 2.
+  std::string version1 = good;
+  version1.replace(version1.find("format_version,2"), 16, "format_version,1");
+  EXPECT_TRUE(ParseCalibrationData(version1, "v1.csv").usable());
+  version1.insert(version1.find("\n[plotter]"),
+                  "\n[structure_distances]\nmarker_a,marker_b,distance_m,std_m\n1,5,0.6,0\n");
+  const CalibrationDataResult v1 = ParseCalibrationData(version1, "v1.csv");
+  ASSERT_FALSE(v1.usable());
+  EXPECT_NE(v1.status.message.find("needs format_version 2"), std::string::npos);
   EXPECT_EQ(with_distance("1,5,0.6494,0.0001\n").data.structure_distances.size(), 1u);
   const std::pair<const char*, const char*> bad_distances[] = {
       {"1,17,0.6,0.0001\n", "marker id not declared in [structure]"},

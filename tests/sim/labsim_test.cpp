@@ -346,16 +346,19 @@ TEST(LabSim, FrameLeavesWhenItsLastPulseIsPast) {
   (void)camera_reader.WaitForData(100ms);
   (void)unit1_frames();
   const std::int64_t period = labsim.lab().frame_period_ns(1);
-  const std::int64_t start = (1'000'000'000 / period + 1) * period;  // the next frame
+  // A frame not yet out: the one after the frame starting at 1 s, still in its exposure.
+  const std::int64_t start = (1'000'000'000 / period + 1) * period;
   const std::int64_t end = labsim.lab().FrameExposureEndNs(start);
   const std::int64_t pulses = (end - start) / labsim.lab().pulse_period_ns();
   ASSERT_GT(pulses, 10) << "the walker's LEDs";
   ASSERT_LT(end, start + period) << "a frame shorter than its period, or nothing to show";
-  EXPECT_LE(labsim.next_event_ns(), end);
 
   // The publication count says when frames left, whatever DDS delivery takes. (The physics
   // advances in whole steps, so "just before" is one step before.)
   labsim.AdvanceTo(end - labsim.lab().physics_step_ns());
+  // Nothing is due before it: encoder latches and drive ticks are on the 1 ms grid, one step
+  // ago at the latest.
+  EXPECT_EQ(labsim.next_event_ns(), end);
   const std::uint64_t before = labsim.counters().frames;
   labsim.AdvanceTo(end);
   EXPECT_EQ(labsim.counters().frames, before + 2) << "both units' frames at their last pulse";
