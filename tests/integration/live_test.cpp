@@ -125,6 +125,16 @@ TEST(Live, WalkerIsTrackedAsWellAsTheTrueCalibrationAllows) {
   EXPECT_LE(p, 1.3 * pt);
   EXPECT_LE(o, 1.3 * ot);
   EXPECT_GT(r["latency_us"]["n"].get<int>(), 500);
+  // The legs come from the writers' publication stamps: every one after what it follows on
+  // the lab clock (a missing stamp would be 0, and the leg hugely negative or positive).
+  for (const char* leg :
+       {"exposure_end_to_camera_frame", "camera_frame_to_markers3d", "markers3d_to_demo"}) {
+    const json& l = r["latency_breakdown_us"][leg];
+    ASSERT_TRUE(l.is_object()) << leg;
+    EXPECT_GT(l["n"].get<int>(), 500) << leg;
+    EXPECT_GE(l["median"].get<double>(), 0.0) << leg;
+    EXPECT_LT(l["median"].get<double>(), 1e6) << leg << ": a stamp is missing";
+  }
 }
 
 TEST(Live, SprinterStaysInEveryMirrorsView) {
