@@ -352,6 +352,9 @@ TEST(TrackerService, TracksUnitsComingAndGoingAndTakesNewCalibrations) {
   EXPECT_EQ(got.back().used, (std::vector<int>{1, 2}));
   EXPECT_FALSE(Has(got.back().stale, 2));
   EXPECT_LT(MaxError(got.back(), points), 1e-4);
+  // A spell long enough to be logged is closed in the log with its length.
+  EXPECT_TRUE(
+      tracker.WaitForOutput(std::regex("unit 2 back after [0-9.]+ s: frames again"), 5s));
 
   // 4. Unit 2's mirror is moved 5 cm and recalibrated: version 2 is published and, from then
   // on, its frames come from the new geometry. Only a tracker that took version 2 is accurate.
