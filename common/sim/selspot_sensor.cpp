@@ -58,6 +58,16 @@ Eigen::Vector2d SelspotSensor::Distortion(const Eigen::Vector2d& ideal_su) const
   return d;
 }
 
+Eigen::Vector2d SelspotSensor::TrueUndistortedSu(const Eigen::Vector2d& raw_su) const {
+  Eigen::Vector2d ideal = raw_su;
+  for (int i = 0; i < 8; ++i) ideal = raw_su - Distortion(ideal);
+  return ideal;
+}
+
+Eigen::Vector2d SelspotSensor::TrueNormalized(const Eigen::Vector2d& raw_su) const {
+  return (TrueUndistortedSu(raw_su) - spec_.principal_point_su) / spec_.principal_distance_su;
+}
+
 Eigen::Vector2d SelspotSensor::IntensityBias(const Eigen::Vector2d& ideal_su,
                                              double intensity) const {
   // 3.3.1: the mean moves repeatably with intensity, by 1-2 SU near the centre and 10 or

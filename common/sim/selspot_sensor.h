@@ -53,6 +53,12 @@ class SelspotSensor {
   // raw_mean = ideal + Distortion(ideal) + IntensityBias(ideal, intensity).
   Eigen::Vector2d Distortion(const Eigen::Vector2d& ideal_su) const;
   Eigen::Vector2d IntensityBias(const Eigen::Vector2d& ideal_su, double intensity) const;
+  // The true internal correction, for references that solve with the true calibration: the
+  // ideal image whose distorted reading is `raw_su` (raw = ideal + Distortion(ideal), inverted
+  // by fixed-point iteration, which contracts because the distortion's slope is far below 1). The intensity bias is not a calibration quantity and stays in.
+  Eigen::Vector2d TrueUndistortedSu(const Eigen::Vector2d& raw_su) const;
+  // ... and through the true pinhole: u' = (ideal - u_p) / d.
+  Eigen::Vector2d TrueNormalized(const Eigen::Vector2d& raw_su) const;
   // Per-axis noise standard deviation at a continuous intensity (figure 3.2).
   Eigen::Vector2d NoiseStd(double intensity) const;
 

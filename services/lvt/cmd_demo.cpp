@@ -93,15 +93,6 @@ lvt::photogrammetry::CameraIntrinsics IntrinsicsOf(
   return {internal.principal_distance_su, internal.principal_point_su};
 }
 
-// The true calibration's image normalisation: the sensor's own distortion removed by
-// fixed-point iteration (raw = ideal + Distortion(ideal)), then the true pinhole. The
-// intensity bias is not a calibration quantity and stays in, as it does for the estimate.
-Eigen::Vector2d TrueNormalized(const lvt::sim::SelspotSensor& sensor, const Eigen::Vector2d& raw) {
-  Eigen::Vector2d ideal = raw;
-  for (int i = 0; i < 8; ++i) ideal = raw - sensor.Distortion(ideal);
-  return (ideal - sensor.spec().principal_point_su) / sensor.spec().principal_distance_su;
-}
-
 struct Averaged {
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
   double intensity_sum = 0.0;
@@ -460,7 +451,7 @@ int RunDemo(DemoOptions options) {
           ++map.ray_failures;
         }
         rays_true.push_back(
-            {true_pose[id], TrueNormalized(lab.unit(id).sensor(), a.mean()), weight, id});
+            {true_pose[id], lab.unit(id).sensor().TrueNormalized(a.mean()), weight, id});
       }
       const auto truth_it = truth_sim.find(marker_id);
       if (truth_it == truth_sim.end()) continue;

@@ -169,15 +169,6 @@ bool WriteRunConfig(const runtime::LabConfig& lab,
   return true;
 }
 
-// The true calibration's image normalisation: the sensor's own distortion removed by
-// fixed-point iteration (raw = ideal + Distortion(ideal)), then the true pinhole. The
-// intensity bias is not a calibration quantity and stays in, as it does for the estimate.
-Eigen::Vector2d TrueNormalized(const sim::SelspotSensor& sensor, const Eigen::Vector2d& raw) {
-  Eigen::Vector2d ideal = raw;
-  for (int i = 0; i < 8; ++i) ideal = raw - sensor.Distortion(ideal);
-  return (ideal - sensor.spec().principal_point_su) / sensor.spec().principal_distance_su;
-}
-
 // The virtual lab's unit in the thesis' parameters, with its encoder's periodic error
 // e = A sin(k theta + phi) written as the encoder model of calibration::UnitModel:
 // theta = enc - e(theta) ~= enc - A sin(k enc) cos(phi) - A cos(k enc) sin(phi), to O(A^2 k).
@@ -783,7 +774,7 @@ int RunLiveDemo(const LiveDemoOptions& options) {
         o.marker_id = m.marker_id;
         // The same detections the services used; only the calibration differs.
         o.usable = m.status == lvt_MARKER_OK;
-        o.normalized = TrueNormalized(sensor, Eigen::Vector2d(m.u_raw_su, m.v_raw_su));
+        o.normalized = sensor.TrueNormalized(Eigen::Vector2d(m.u_raw_su, m.v_raw_su));
         o.intensity = m.intensity;
         o.t_sample_ns = m.t_sample_ns;
         f.markers.push_back(o);

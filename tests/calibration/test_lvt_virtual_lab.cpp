@@ -61,12 +61,6 @@ void Misalign(sim::LabSpec& spec, std::uint64_t seed) {
   spec.seed = seed;
 }
 
-Eigen::Vector2d TrueCorrected(const sim::SelspotSensor& sensor, const Eigen::Vector2d& raw) {
-  Eigen::Vector2d ideal = raw;
-  for (int i = 0; i < 8; ++i) ideal = raw - sensor.Distortion(ideal);
-  return ideal;
-}
-
 struct Trial {
   LvtCalibrationResult result;
   std::vector<Eigen::Matrix<double, kUnitParameterCount, 1>> errors;  // truth - estimate
@@ -106,7 +100,7 @@ Trial RunTrial(const sim::LabSpec& spec,
                     r.table_step,
                     r.encoder_count,
                     r.marker_index,
-                    TrueCorrected(lab.unit(r.unit_id).sensor(), r.image.mean_su)});
+                    lab.unit(r.unit_id).sensor().TrueUndistortedSu(r.image.mean_su)});
   }
   // The run measured them (0.1 mm caliper error); without, the nominal size holds the scale.
   if (measured_diameters) {

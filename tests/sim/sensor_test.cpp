@@ -101,6 +101,25 @@ TEST(SelspotSensor, DistortionMagnitudeSmoothnessAndAnisotropy) {
   EXPECT_GT(asymmetry, 1.0);
 }
 
+// The true correction undoes the distortion: its result, distorted again, is the raw reading.
+TEST(SelspotSensor, TrueUndistortedInvertsTheDistortion) {
+  const SelspotSensor sensor{CameraSpec{}};
+  double worst = 0.0;
+  for (double u = 0.0; u <= 4095.0; u += 455.0) {
+    for (double v = 0.0; v <= 4095.0; v += 455.0) {
+      const Eigen::Vector2d raw(u, v);
+      const Eigen::Vector2d ideal = sensor.TrueUndistortedSu(raw);
+      worst = std::max(worst, (ideal + sensor.Distortion(ideal) - raw).norm());
+      EXPECT_GT((ideal - raw).norm(), 0.0) << "the distortion is not zero anywhere here";
+    }
+  }
+  EXPECT_LT(worst, 1e-6);
+  const Eigen::Vector2d n = sensor.TrueNormalized({2048.0, 2048.0});
+  const Eigen::Vector2d ideal = sensor.TrueUndistortedSu({2048.0, 2048.0});
+  EXPECT_NEAR(n.x(), (ideal.x() - sensor.spec().principal_point_su.x()) /
+                         sensor.spec().principal_distance_su, 1e-15);
+}
+
 TEST(SelspotSensor, IntensityBiasOrderAndSaturationPull) {
   const SelspotSensor sensor{CameraSpec{}};
   // Zero at full scale, 1-2 SU near the centre and ~10 SU at the edge at the lowest level.

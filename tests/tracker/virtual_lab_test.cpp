@@ -29,14 +29,6 @@ std::filesystem::path LabFile(const std::string& name) {
   return std::filesystem::path(root ? root : ".") / "deploy/labs" / name;
 }
 
-// The true image normalisation: raw = ideal + Distortion(ideal) inverted by fixed-point
-// iteration, then the true pinhole (as `lvt demo` forms its true-calibration reference).
-Eigen::Vector2d TrueNormalized(const sim::SelspotSensor& sensor, const Eigen::Vector2d& raw) {
-  Eigen::Vector2d ideal = raw;
-  for (int i = 0; i < 8; ++i) ideal = raw - sensor.Distortion(ideal);
-  return (ideal - sensor.spec().principal_point_su) / sensor.spec().principal_distance_su;
-}
-
 // The unit model the virtual lab was built with. Encoder: reading = theta + A sin(k theta +
 // phi) + noise, so theta ~ reading - A cos(phi) sin(k reading) - A sin(phi) cos(k reading),
 // the model's harmonic with sin = -A cos(phi), cos = -A sin(phi) (first order in A ~ 1.5e-4).
@@ -166,7 +158,7 @@ TEST_P(TrackerVirtualLab, WalkerWithTrueCalibration) {
         m.usable = true;
         m.intensity = p.intensity;
         m.t_sample_ns = p.sample_time_ns;
-        m.normalized = TrueNormalized(sensor, Eigen::Vector2d(p.u_su, p.v_su));
+        m.normalized = sensor.TrueNormalized(Eigen::Vector2d(p.u_su, p.v_su));
         f.markers.push_back(m);
         seen_by[start][p.marker_id] += 1;
       }
