@@ -1,5 +1,6 @@
 #include "calibration/mirror_model.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 
@@ -31,6 +32,15 @@ Eigen::Matrix3d MirrorRotationMatrix(double gamma_rad, double theta_rad) {
 Eigen::Vector3d MirrorAxisInMirror(double gamma_rad) {
   // M_Theta a = a requires M_gamma^-1 a = e_y (the fixed axis of M_theta): a = M_gamma e_y.
   return Eigen::Vector3d(0.0, std::cos(gamma_rad), -std::sin(gamma_rad));
+}
+
+void SetEncoderPeriodicError(UnitModel& unit,
+                             double amplitude_rad,
+                             int cycles_per_rev,
+                             double phase_rad) {
+  unit.encoder_harmonic_cycles = std::max(1, cycles_per_rev);
+  unit.encoder_harmonic_cos_rad = -amplitude_rad * std::sin(phase_rad);
+  unit.encoder_harmonic_sin_rad = -amplitude_rad * std::cos(phase_rad);
 }
 
 double MirrorAngleFromEncoder(const UnitModel& unit, double encoder_angle_rad) {

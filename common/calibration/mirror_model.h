@@ -48,6 +48,14 @@ struct UnitModel {
   double encoder_harmonic_sin_rad = 0.0;
 };
 
+// Sets the model's harmonic for an encoder whose reading has the periodic error
+// reading = theta + A sin(k theta + phi): to first order in A (~1.5e-4 rad for +-30 arcsec),
+// theta = reading - A cos(phi) sin(k reading) - A sin(phi) cos(k reading).
+void SetEncoderPeriodicError(UnitModel& unit,
+                             double amplitude_rad,
+                             int cycles_per_rev,
+                             double phase_rad);
+
 // The mirror angle theta of 5.18 for an encoder reading (the encoder model above).
 double MirrorAngleFromEncoder(const UnitModel& unit, double encoder_angle_rad);
 

@@ -169,9 +169,7 @@ bool WriteRunConfig(const runtime::LabConfig& lab,
   return true;
 }
 
-// The virtual lab's unit in the thesis' parameters, with its encoder's periodic error
-// e = A sin(k theta + phi) written as the encoder model of calibration::UnitModel:
-// theta = enc - e(theta) ~= enc - A sin(k enc) cos(phi) - A cos(k enc) sin(phi), to O(A^2 k).
+// The virtual lab's unit in the thesis' parameters, with its encoder's periodic error.
 calibration::UnitModel TrueUnitModel(const io::UnitTruth& t) {
   calibration::UnitModel m;
   m.M_cm = t.M_cm;
@@ -180,11 +178,10 @@ calibration::UnitModel TrueUnitModel(const io::UnitTruth& t) {
   m.x_om = t.x_om;
   m.gamma_rad = t.gamma_rad;
   m.encoder_zero_rad = 0.0;
-  m.encoder_harmonic_cycles = std::max(1, t.encoder_periodic_cycles_per_rev);
-  m.encoder_harmonic_cos_rad =
-      -t.encoder_periodic_amplitude_rad * std::sin(t.encoder_periodic_phase_rad);
-  m.encoder_harmonic_sin_rad =
-      -t.encoder_periodic_amplitude_rad * std::cos(t.encoder_periodic_phase_rad);
+  calibration::SetEncoderPeriodicError(m,
+                                       t.encoder_periodic_amplitude_rad,
+                                       t.encoder_periodic_cycles_per_rev,
+                                       t.encoder_periodic_phase_rad);
   return m;
 }
 

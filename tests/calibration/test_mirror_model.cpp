@@ -23,6 +23,23 @@ testing::UnitLayout WideLayout() {
   return layout;
 }
 
+// An encoder reading theta + A sin(k theta + phi) gives back theta through the model to second
+// order in A: the harmonic SetEncoderPeriodicError writes is that error's first-order inverse.
+TEST(MirrorModel, EncoderPeriodicErrorIsInvertedToSecondOrder) {
+  const double amplitude = 30.0 / 206264.806;  // +-30 arcsec, 6.1.1
+  for (int cycles : {1, 2, 3}) {
+    UnitModel unit;
+    SetEncoderPeriodicError(unit, amplitude, cycles, 0.7);
+    EXPECT_EQ(unit.encoder_harmonic_cycles, cycles);
+    double worst = 0.0;
+    for (double theta = -3.0; theta <= 3.0; theta += 0.01) {
+      const double reading = theta + amplitude * std::sin(cycles * theta + 0.7);
+      worst = std::max(worst, std::abs(MirrorAngleFromEncoder(unit, reading) - theta));
+    }
+    EXPECT_LT(worst, 2.0 * cycles * amplitude * amplitude) << cycles << " cycles";
+  }
+}
+
 TEST(MirrorModel, MatricesHaveTheirDefiningProperties) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> angle(-3.0, 3.0);

@@ -29,9 +29,7 @@ std::filesystem::path LabFile(const std::string& name) {
   return std::filesystem::path(root ? root : ".") / "deploy/labs" / name;
 }
 
-// The unit model the virtual lab was built with. Encoder: reading = theta + A sin(k theta +
-// phi) + noise, so theta ~ reading - A cos(phi) sin(k reading) - A sin(phi) cos(k reading),
-// the model's harmonic with sin = -A cos(phi), cos = -A sin(phi) (first order in A ~ 1.5e-4).
+// The unit model the virtual lab was built with, its encoder's periodic error included.
 calibration::UnitModel TrueModel(const sim::Lab& lab, const sim::UnitSpec& unit) {
   const sim::ThesisUnitParameters p = lab.TrueThesisParameters(unit.id);
   calibration::UnitModel m;
@@ -41,11 +39,10 @@ calibration::UnitModel TrueModel(const sim::Lab& lab, const sim::UnitSpec& unit)
   m.x_om = p.x_om;
   m.gamma_rad = p.gamma_rad;
   m.encoder_zero_rad = 0.0;
-  m.encoder_harmonic_cycles = unit.encoder.periodic_cycles_per_rev;
-  m.encoder_harmonic_sin_rad =
-      -unit.encoder.periodic_amplitude_rad * std::cos(unit.encoder.periodic_phase_rad);
-  m.encoder_harmonic_cos_rad =
-      -unit.encoder.periodic_amplitude_rad * std::sin(unit.encoder.periodic_phase_rad);
+  calibration::SetEncoderPeriodicError(m,
+                                       unit.encoder.periodic_amplitude_rad,
+                                       unit.encoder.periodic_cycles_per_rev,
+                                       unit.encoder.periodic_phase_rad);
   return m;
 }
 
