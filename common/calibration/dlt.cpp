@@ -2,7 +2,9 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace lvt::calibration {
 namespace {
@@ -35,6 +37,28 @@ Eigen::Matrix<double, D + 1, D + 1> NormalisingTransform(
   return t;
 }
 
+// Principal standard deviations s1 >= s2 >= s3 of the points about their centroid, from the
+// SVD of the centred coordinates (singular values are accurate to eps * s1, where the
+// eigenvalues of the scatter matrix would give s3 only to sqrt(eps) * s1).
+void ControlFieldShape(const std::vector<Eigen::Vector3d>& points,
+                       double* width_ratio,
+                       double* depth_ratio) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& x : points) centroid += x;
+  centroid /= static_cast<double>(points.size());
+  Eigen::MatrixX3d centred(points.size(), 3);
+  for (size_t i = 0; i < points.size(); ++i) centred.row(i) = (points[i] - centroid).transpose();
+  const Eigen::Vector3d s = Eigen::JacobiSVD<Eigen::MatrixX3d>(centred).singularValues();
+  *width_ratio = s(0) > 0.0 ? s(1) / s(0) : 0.0;
+  *depth_ratio = s(0) > 0.0 ? s(2) / s(0) : 0.0;
+}
+
+std::string FormatRatio(double ratio) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.2g", ratio);
+  return text;
+}
+
 }  // namespace
 
 Eigen::Matrix<double, 3, 4> DltMatrix(const DltCoefficients& L) {
@@ -53,7 +77,8 @@ bool DltProject(const DltCoefficients& L, const Eigen::Vector3d& point, Eigen::V
 }
 
 DltResult CalibrateDlt(const std::vector<Eigen::Vector3d>& points,
-                       const std::vector<Eigen::Vector2d>& image) {
+                       const std::vector<Eigen::Vector2d>& image,
+                       const DltOptions& options) {
   DltResult result;
   result.num_points = static_cast<int>(points.size());
   if (points.size() != image.size()) {
@@ -69,6 +94,23 @@ DltResult CalibrateDlt(const std::vector<Eigen::Vector3d>& points,
       result.reason = "non-finite coordinate in control point " + std::to_string(i);
       return result;
     }
+  }
+  // The control field's shape decides first whether the 11 coefficients can be determined
+  // at all: on a plane they cannot (any homography of the plane fits, plus any multiple of
+  // the plane's equation in each row), whatever rounding does to the SVD below.
+  ControlFieldShape(points, &result.width_ratio, &result.depth_ratio);
+  if (result.width_ratio < options.min_depth_ratio) {
+    result.reason = "control points are (nearly) collinear (width " +
+                    FormatRatio(result.width_ratio) +
+                    " of their length): the 11 DLT parameters are not determined";
+    return result;
+  }
+  if (result.depth_ratio < options.min_depth_ratio) {
+    result.reason = "control points are (nearly) coplanar (depth " +
+                    FormatRatio(result.depth_ratio) + " of their width, at least " +
+                    FormatRatio(options.min_depth_ratio) +
+                    " needed): the 11 DLT parameters are not determined";
+    return result;
   }
   const Eigen::Matrix4d t_xyz = NormalisingTransform<3>(points);
   const Eigen::Matrix3d t_uv = NormalisingTransform<2>(image);
@@ -111,11 +153,11 @@ DltResult CalibrateDlt(const std::vector<Eigen::Vector3d>& points,
     sum_sq += (uv - image[i]).squaredNorm();
   }
   result.rms_residual = std::sqrt(sum_sq / n);
-  // Coplanar points leave a 3-dimensional null space: the two smallest singular values are
-  // then both ~0 and the chosen vector is arbitrary.
+  // A field of proper shape can still leave the null vector undetermined (points on a
+  // twisted cubic through the centre, for instance): two singular values both ~0.
   if (result.conditioning > 0.5 && s(11) < 1e-9 * s(0)) {
     result.reason =
-        "control points are (nearly) coplanar: the 11 DLT parameters are not determined";
+        "the control points do not determine the 11 DLT parameters (two null directions)";
     return result;
   }
   result.ok = std::isfinite(result.rms_residual);

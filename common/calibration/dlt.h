@@ -26,14 +26,28 @@ struct DltResult {
   // Ratio of the two smallest singular values of the normalised system: near 1 means the
   // null vector is not determined (e.g. coplanar control points).
   double conditioning = 0.0;
+  // Shape of the control field (principal standard deviations s1 >= s2 >= s3 of the points
+  // about their centroid): width_ratio = s2 / s1 (0 for collinear points), depth_ratio =
+  // s3 / s1 (0 for coplanar points).
+  double width_ratio = 0.0;
+  double depth_ratio = 0.0;
   bool ok = false;
   std::string reason;  // why the result is not usable, empty when ok
   bool usable() const { return ok; }
 };
 
-// Needs >= 6 points, not all coplanar; points.size() == image.size().
+struct DltOptions {
+  // Smallest accepted depth_ratio (and width_ratio) of the control field. Coplanar points do
+  // not determine the DLT at all; points within a slab thinner than 1 % of its width determine
+  // the coefficients along the slab's normal about 1 / depth_ratio times worse than the rest,
+  // which no image accuracy makes up for. A control frame for the DLT must be 3D.
+  double min_depth_ratio = 0.01;
+};
+
+// Needs >= 6 points (11 unknowns) in a 3D field (DltOptions); points.size() == image.size().
 DltResult CalibrateDlt(const std::vector<Eigen::Vector3d>& points,
-                       const std::vector<Eigen::Vector2d>& image);
+                       const std::vector<Eigen::Vector2d>& image,
+                       const DltOptions& options = {});
 
 // Eqs 4.3-4.4. Returns false (and leaves `image`) when the point is on the camera's
 // vanishing plane (denominator 0).

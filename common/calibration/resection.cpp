@@ -265,10 +265,17 @@ ResectionResult Resect(const std::vector<Eigen::Vector3d>& points_global,
   photogrammetry::CameraPose pose_q;
   pose_q.M = m;
   pose_q.x_oc = -m.transpose() * t;
+  std::string refine_failure;
   if (options.refine) {
     Eigen::Matrix<double, 6, 6> cov_q;
     const double sigma = options.image_sigma;
-    if (internal::RefineResection(q, normalized, sigma, &pose_q, &cov_q)) {
+    if (internal::RefineResection(q,
+                                  normalized,
+                                  sigma,
+                                  options.max_refine_iterations,
+                                  &pose_q,
+                                  &cov_q,
+                                  &refine_failure)) {
       result.refined = true;
       result.covariance = cov_q;
       result.covariance.block<3, 3>(0, 3) *= scale;
@@ -284,7 +291,7 @@ ResectionResult Resect(const std::vector<Eigen::Vector3d>& points_global,
     return result;
   }
   if (options.refine && !result.refined) {
-    result.reason = "image-residual refinement did not converge";
+    result.reason = "image-residual refinement did not converge (" + refine_failure + ")";
     return result;
   }
   result.ok = true;

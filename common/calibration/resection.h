@@ -39,6 +39,9 @@ struct ResectionOptions {
   // Stop step 3 when the correction angle and the relative translation step are below this.
   double small_angle_tolerance = 1e-12;
   bool refine = true;  // step 4
+  // Iteration limit of step 4. A refinement that has not converged within it makes the
+  // result unusable (its pose is not the minimum and its covariance describes nothing).
+  int max_refine_iterations = 50;
   // Standard deviation of the normalised image coordinates, for the reported covariance;
   // <= 0 estimates it from the residuals.
   double image_sigma = 0.0;
@@ -74,13 +77,15 @@ double ReprojectionRms(const photogrammetry::CameraPose& pose,
                        const std::vector<Eigen::Vector2d>& normalized);
 
 namespace internal {
-// Step 4 (resection_refine.cpp, the Ceres translation unit). Returns false if Ceres did not
-// converge to a usable solution; `pose` is then unchanged.
+// Step 4 (resection_refine.cpp, the Ceres translation unit). Returns false, with Ceres'
+// termination in `why_not`, unless Ceres reports CONVERGENCE; `pose` is then unchanged.
 bool RefineResection(const std::vector<Eigen::Vector3d>& points_global,
                      const std::vector<Eigen::Vector2d>& normalized,
                      double image_sigma,
+                     int max_iterations,
                      photogrammetry::CameraPose* pose,
-                     Eigen::Matrix<double, 6, 6>* covariance);
+                     Eigen::Matrix<double, 6, 6>* covariance,
+                     std::string* why_not);
 }  // namespace internal
 
 }  // namespace lvt::calibration

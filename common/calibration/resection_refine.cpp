@@ -43,8 +43,10 @@ struct ResectionResidual {
 bool RefineResection(const std::vector<Eigen::Vector3d>& points_global,
                      const std::vector<Eigen::Vector2d>& normalized,
                      double image_sigma,
+                     int max_iterations,
                      photogrammetry::CameraPose* pose,
-                     Eigen::Matrix<double, 6, 6>* covariance) {
+                     Eigen::Matrix<double, 6, 6>* covariance,
+                     std::string* why_not) {
   const Eigen::Matrix3d m0 = pose->M;
   double w[3] = {0.0, 0.0, 0.0};
   double c[3] = {pose->x_oc.x(), pose->x_oc.y(), pose->x_oc.z()};
@@ -56,14 +58,19 @@ bool RefineResection(const std::vector<Eigen::Vector3d>& points_global,
   }
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;
-  options.max_num_iterations = 50;
+  options.max_num_iterations = max_iterations;
   options.function_tolerance = 1e-14;
   options.parameter_tolerance = 1e-14;
   options.gradient_tolerance = 1e-16;
   options.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
-  if (!summary.IsSolutionUsable() || !std::isfinite(summary.final_cost)) {
+  // Only a converged solution is the minimum the covariance below describes; Ceres calls
+  // NO_CONVERGENCE (iteration or time limit reached) "usable", but the pose is then wherever
+  // the iterations stopped.
+  if (summary.termination_type != ceres::CONVERGENCE || !std::isfinite(summary.final_cost)) {
+    *why_not = std::string(ceres::TerminationTypeToString(summary.termination_type)) + " after " +
+               std::to_string(summary.iterations.size() - 1) + " iterations: " + summary.message;
     return false;
   }
   const Eigen::Map<const Eigen::Vector3d> w_vec(w);

@@ -61,9 +61,12 @@ void InternalCorrectionTable::SetNode(int iu,
                                       const Eigen::Vector2d& correction_su,
                                       bool valid) {
   assert(iu >= 0 && iu < kN && iv >= 0 && iv < kN);
-  correction_su_[Index(iu, iv)] = correction_su;
   // A non-finite correction can never be applied, whatever the caller claims.
-  valid_[Index(iu, iv)] = (valid && correction_su.allFinite()) ? 1 : 0;
+  const bool usable = valid && correction_su.allFinite();
+  valid_[Index(iu, iv)] = usable ? 1 : 0;
+  // An invalid node keeps no value: on the edge of the usable field it still enters the
+  // interpolation with weight zero, and 0 x NaN (or 0 x inf) would reach the result.
+  correction_su_[Index(iu, iv)] = usable ? correction_su : Eigen::Vector2d::Zero();
 }
 
 Eigen::Vector2d InternalCorrectionTable::NodeCorrection(int iu, int iv) const {

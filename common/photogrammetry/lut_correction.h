@@ -47,6 +47,8 @@ class InternalCorrectionTable {
   static double NodePositionSu(int index) { return kBorderSu + kSquareSu * index; }
 
   // Node (iu, iv): iu indexes u (columns), iv indexes v (rows). Preconditions: 0 <= i < 51.
+  // An invalid node (valid false, or a non-finite correction) is stored as a zero correction:
+  // its value is not kept, so NodeCorrection of an invalid node is zero.
   void SetNode(int iu, int iv, const Eigen::Vector2d& correction_su, bool valid = true);
   Eigen::Vector2d NodeCorrection(int iu, int iv) const;
   bool NodeValid(int iu, int iv) const;

@@ -1,11 +1,11 @@
 #include "sim/calibration_run.h"
 
-#include "sim/random.h"
-
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <numbers>
+
+#include "sim/random.h"
 
 namespace lvt::sim {
 namespace {
@@ -156,18 +156,17 @@ CalibrationRun RunCalibration(Lab& lab, const CalibrationRunOptions& options) {
           b > static_cast<int>(centres.size()))
         continue;  // spec_toml refuses these; a spec built in code may not
       const double error =
-          spec.calibration.distance_std_m *
-          StandardNormal(HashKeys(spec.seed,
-                                  Stream::kDistanceMeasurement,
-                                  static_cast<std::uint64_t>(a),
-                                  static_cast<std::uint64_t>(b)));
-      run.distances.push_back({a,
-                               b,
-                               (centres[static_cast<std::size_t>(a - 1)] -
-                                centres[static_cast<std::size_t>(b - 1)])
-                                       .norm() +
-                                   error,
-                               spec.calibration.distance_std_m});
+          spec.calibration.distance_std_m * StandardNormal(HashKeys(spec.seed,
+                                                                    Stream::kDistanceMeasurement,
+                                                                    static_cast<std::uint64_t>(a),
+                                                                    static_cast<std::uint64_t>(b)));
+      run.distances.push_back(
+          {a,
+           b,
+           (centres[static_cast<std::size_t>(a - 1)] - centres[static_cast<std::size_t>(b - 1)])
+                   .norm() +
+               error,
+           spec.calibration.distance_std_m});
     }
     std::vector<PlacementSpec> placements = spec.calibration.placements;
     if (placements.empty()) placements = DefaultPlacements(spec);

@@ -55,7 +55,8 @@ class SelspotSensor {
   Eigen::Vector2d IntensityBias(const Eigen::Vector2d& ideal_su, double intensity) const;
   // The true internal correction, for references that solve with the true calibration: the
   // ideal image whose distorted reading is `raw_su` (raw = ideal + Distortion(ideal), inverted
-  // by fixed-point iteration, which contracts because the distortion's slope is far below 1). The intensity bias is not a calibration quantity and stays in.
+  // by fixed-point iteration, which contracts because the distortion's slope is far below 1). The
+  // intensity bias is not a calibration quantity and stays in.
   Eigen::Vector2d TrueUndistortedSu(const Eigen::Vector2d& raw_su) const;
   // ... and through the true pinhole: u' = (ideal - u_p) / d.
   Eigen::Vector2d TrueNormalized(const Eigen::Vector2d& raw_su) const;

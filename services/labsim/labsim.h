@@ -58,7 +58,7 @@ class LabSim {
   struct UnitState {
     int id = 0;
     std::int64_t frame_period_ns = 5000000;
-    std::int64_t next_frame_ns = 0;  // start (first pulse) of the unit's next frame
+    std::int64_t next_frame_ns = 0;      // start (first pulse) of the unit's next frame
     std::int64_t next_frame_due_ns = 0;  // ... and when its last pulse is past
     std::int64_t encoder_period_ns = 1000000;
     std::int64_t next_encoder_ns = 0;

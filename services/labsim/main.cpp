@@ -93,8 +93,7 @@ int main(int argc, char** argv) {
         if (realtime) {
           // Sleep until the next sample is due (at most 1 ms, to take commands promptly).
           const auto until_next_event = [&] {
-            const std::int64_t wait =
-                start_ns + sim.next_event_ns() - lvt::runtime::LabClockNs();
+            const std::int64_t wait = start_ns + sim.next_event_ns() - lvt::runtime::LabClockNs();
             return std::chrono::nanoseconds(std::clamp<std::int64_t>(wait, 0, 1'000'000));
           };
           while (!ctx.WaitFor(until_next_event())) {

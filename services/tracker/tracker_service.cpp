@@ -561,7 +561,8 @@ void TrackerService::Step(std::chrono::nanoseconds timeout) {
       for (auto& [id, u] : units_) {
         if (u.stale) stale += (stale.empty() ? "" : ",") + std::to_string(id);
         if (u.brief_stale_spells > 0)
-          brief += fmt::format("{}unit {} x{}", brief.empty() ? "" : ", ", id, u.brief_stale_spells);
+          brief +=
+              fmt::format("{}unit {} x{}", brief.empty() ? "" : ", ", id, u.brief_stale_spells);
         u.brief_stale_spells = 0;
       }
       ctx_.log().info(

@@ -522,8 +522,8 @@ ComputeResult TimeCore(const Scene& scene,
 struct LiveResult {
   bool ok = false;
   std::string error;
-  Stats latency_us;             // last CameraFrame write -> Markers3D taken
-  Stats write_us;               // the last CameraFrame's dds_write itself
+  Stats latency_us;  // last CameraFrame write -> Markers3D taken
+  Stats write_us;    // the last CameraFrame's dds_write itself
   // latency_us split at Markers3D.t_published_ns: in the tracker (delivery to it, grouping,
   // solving) and the delivery of Markers3D back.
   Stats in_tracker_us;
@@ -946,8 +946,9 @@ int main(int argc, char** argv) {
   std::printf(
       "\nThe same, split at Markers3D.t_published_ns: in the tracker (last CameraFrame write -> "
       "Markers3D written) and the delivery back (written -> taken)\n");
-  std::printf("| rate | tracker p50 us | tracker p99 us | delivery p50 us | delivery p99 us |"
-              " delivery p50 / one-way p50 |\n");
+  std::printf(
+      "| rate | tracker p50 us | tracker p99 us | delivery p50 us | delivery p99 us |"
+      " delivery p50 / one-way p50 |\n");
   std::printf("| --- | --- | --- | --- | --- | --- |\n");
   for (const Row& r : rows) {
     std::printf("| %.0f Hz | %.0f | %.0f | %.0f | %.0f | %.1f |\n",

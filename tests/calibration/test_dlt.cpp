@@ -121,30 +121,40 @@ TEST(Dlt, ReproducesCubeCoefficientsAndErrors) {
   EXPECT_NEAR(mean_error_cm, 0.108730880148, 1e-10);
 }
 
+// A general projective camera looking at the unit cube from about 5 units away.
+Eigen::Matrix<double, 3, 4> RandomCamera(std::mt19937& rng) {
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const Eigen::Vector3d axis(unit(rng), unit(rng), unit(rng));
+  const Eigen::Matrix3d rot =
+      Eigen::AngleAxisd(3.0 * unit(rng), axis.normalized()).toRotationMatrix();
+  const Eigen::Vector3d centre =
+      -rot.transpose() * Eigen::Vector3d(0.3 * unit(rng), 0.3 * unit(rng), 5.0);
+  Eigen::Matrix3d k;
+  k << 800 + 100 * unit(rng), 5 * unit(rng), 300 + 50 * unit(rng), 0, 800 + 100 * unit(rng),
+      200 + 50 * unit(rng), 0, 0, 1;
+  Eigen::Matrix<double, 3, 4> p;
+  p.leftCols<3>() = k * rot;
+  p.col(3) = -k * rot * centre;
+  return p;
+}
+
+Eigen::Vector2d Project(const Eigen::Matrix<double, 3, 4>& p, const Eigen::Vector3d& x) {
+  const Eigen::Vector3d h = p * x.homogeneous();
+  return h.head<2>() / h.z();
+}
+
 // Noise-free synthetic cameras: DLT must be exact for any general camera, and reconstruction
 // from two or more of them exact.
 TEST(Dlt, ExactOnRandomNoiseFreeCameras) {
   std::mt19937 rng(4711);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   for (int trial = 0; trial < 200; ++trial) {
-    Eigen::Matrix<double, 3, 4> p = Eigen::Matrix<double, 3, 4>::Random();
-    // A camera looking at the unit cube from about 5 units away.
-    const Eigen::Matrix3d rot =
-        Eigen::AngleAxisd(3.0 * unit(rng), Eigen::Vector3d::Random().normalized())
-            .toRotationMatrix();
-    const Eigen::Vector3d centre =
-        -rot.transpose() * Eigen::Vector3d(0.3 * unit(rng), 0.3 * unit(rng), 5.0);
-    Eigen::Matrix3d k;
-    k << 800 + 100 * unit(rng), 5 * unit(rng), 300 + 50 * unit(rng), 0, 800 + 100 * unit(rng),
-        200 + 50 * unit(rng), 0, 0, 1;
-    p.leftCols<3>() = k * rot;
-    p.col(3) = -k * rot * centre;
+    const Eigen::Matrix<double, 3, 4> p = RandomCamera(rng);
     std::vector<Eigen::Vector3d> xyz;
     std::vector<Eigen::Vector2d> uv;
     for (int i = 0; i < 12; ++i) {
       xyz.emplace_back(unit(rng), unit(rng), unit(rng));
-      const Eigen::Vector3d h = p * xyz.back().homogeneous();
-      uv.push_back(h.head<2>() / h.z());
+      uv.push_back(Project(p, xyz.back()));
     }
     const DltResult r = CalibrateDlt(xyz, uv);
     ASSERT_TRUE(r.usable()) << r.reason;
@@ -155,6 +165,66 @@ TEST(Dlt, ExactOnRandomNoiseFreeCameras) {
       EXPECT_LT((back - uv[i]).norm(), 1e-6);
     }
   }
+}
+
+// Control points on a plane leave the 11 coefficients undetermined (a 3-dimensional null
+// space: any homography of the plane plus an arbitrary multiple of its equation). The review
+// found planes that do not contain the origin accepted in 375 of 1000 noise-free trials; the
+// refusal must come from the points' own geometry, not from rounding in the SVD.
+TEST(Dlt, RefusesCoplanarAndCollinearControlPointsByTheirGeometry) {
+  std::mt19937 rng(1990);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  int accepted_planar = 0, accepted_near_planar = 0, accepted_collinear = 0;
+  int accepted_slab = 0;
+  const int trials = 1000;
+  for (int trial = 0; trial < trials; ++trial) {
+    const Eigen::Matrix<double, 3, 4> p = RandomCamera(rng);
+    // The review's case: 20 points on z = 0.7 for half the trials, a plane of random
+    // orientation through a random point off the origin for the other half.
+    Eigen::Matrix3d frame = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d origin(0.0, 0.0, 0.7);
+    if (trial % 2 == 1) {
+      const Eigen::Vector3d axis(unit(rng), unit(rng), unit(rng));
+      frame = Eigen::AngleAxisd(3.0 * unit(rng), axis.normalized()).toRotationMatrix();
+      origin = 0.5 * Eigen::Vector3d(unit(rng), unit(rng), unit(rng));
+    }
+    std::vector<Eigen::Vector3d> planar, near_planar, collinear, slab;
+    std::vector<Eigen::Vector2d> uv_planar, uv_near, uv_line, uv_slab;
+    for (int i = 0; i < 20; ++i) {
+      const double a = unit(rng), b = unit(rng), c = unit(rng);
+      planar.push_back(origin + frame * Eigen::Vector3d(a, b, 0.0));
+      near_planar.push_back(origin + frame * Eigen::Vector3d(a, b, 1e-4 * c));
+      collinear.push_back(origin + frame * Eigen::Vector3d(a, 0.0, 0.0));
+      slab.push_back(origin + frame * Eigen::Vector3d(a, b, 0.2 * c));
+      uv_planar.push_back(Project(p, planar.back()));
+      uv_near.push_back(Project(p, near_planar.back()));
+      uv_line.push_back(Project(p, collinear.back()));
+      uv_slab.push_back(Project(p, slab.back()));
+    }
+    const DltResult r_planar = CalibrateDlt(planar, uv_planar);
+    const DltResult r_near = CalibrateDlt(near_planar, uv_near);
+    const DltResult r_line = CalibrateDlt(collinear, uv_line);
+    const DltResult r_slab = CalibrateDlt(slab, uv_slab);
+    accepted_planar += r_planar.usable();
+    accepted_near_planar += r_near.usable();
+    accepted_collinear += r_line.usable();
+    accepted_slab += r_slab.usable();
+    if (!r_planar.usable()) {
+      EXPECT_NE(r_planar.reason.find("coplanar"), std::string::npos) << r_planar.reason;
+    }
+    if (!r_line.usable()) {
+      EXPECT_NE(r_line.reason.find("collinear"), std::string::npos) << r_line.reason;
+    }
+    EXPECT_LT(r_planar.depth_ratio, 1e-9);
+    // 20 random points: the sample ratio scatters about the population value 0.2.
+    EXPECT_GT(r_slab.depth_ratio, 0.05);
+    EXPECT_LT(r_slab.depth_ratio, 0.4);
+  }
+  EXPECT_EQ(accepted_planar, 0) << "of " << trials;
+  EXPECT_EQ(accepted_near_planar, 0) << "of " << trials;
+  EXPECT_EQ(accepted_collinear, 0) << "of " << trials;
+  // A slab a fifth as deep as it is wide is a proper (if weak) 3D control field.
+  EXPECT_EQ(accepted_slab, trials);
 }
 
 TEST(Dlt, RefusesBadInput) {

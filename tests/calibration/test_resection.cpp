@@ -121,6 +121,32 @@ TEST(Resection, ErrorsConsistentWithCovariance) {
   EXPECT_LT(above_99, trials / 20);
 }
 
+// Ceres calls a solve stopped by its iteration limit "usable"; its pose is then wherever the
+// iterations stopped and the covariance describes no minimum. Only CONVERGENCE is accepted.
+TEST(Resection, UnconvergedRefinementIsRefusedWithItsReason) {
+  std::mt19937 rng(15);
+  int refused = 0, accepted_default = 0;
+  const int trials = 50;
+  for (int trial = 0; trial < trials; ++trial) {
+    const Scene s = MakeScene(rng, trial % 2 == 0, true, 2e-3, 24);
+    ResectionOptions options;
+    options.handedness = Handedness::kImproper;
+    options.max_small_angle_iterations = 0;  // refinement starts from the linear estimate
+    options.max_refine_iterations = 1;
+    const ResectionResult r = Resect(s.points, s.uv, options);
+    if (!r.usable()) {
+      ++refused;
+      EXPECT_NE(r.reason.find("NO_CONVERGENCE"), std::string::npos) << r.reason;
+      EXPECT_FALSE(r.refined);
+    }
+    ResectionOptions defaults;
+    defaults.handedness = Handedness::kImproper;
+    accepted_default += Resect(s.points, s.uv, defaults).usable();
+  }
+  EXPECT_EQ(refused, trials);
+  EXPECT_EQ(accepted_default, trials);
+}
+
 TEST(Resection, RefusesDegenerateInput) {
   std::vector<Eigen::Vector3d> pts = {{0, 0, 5}, {1, 0, 5}, {2, 0, 5}, {3, 0, 5}, {4, 0, 5}};
   std::vector<Eigen::Vector2d> uv = {{0, 0}, {0.2, 0}, {0.4, 0}, {0.6, 0}, {0.8, 0}};

@@ -339,8 +339,8 @@ TEST(Live, LostGatewayIsDroppedAndTakenBack) {
   EXPECT_LE(stale->t_ns - last_with_2, 100 * frame_period_ns);
   ASSERT_TRUE(back) << "unit 2 not taken back after the restart";
   const double gap_s = (back->t_ns - stale->t_ns) * 1e-9;
-  std::cout << "[measured] units 1, 3, 4 alone: " << solved_without_2 << " solutions with points in "
-            << gap_s << " s of lab time without unit 2\n";
+  std::cout << "[measured] units 1, 3, 4 alone: " << solved_without_2
+            << " solutions with points in " << gap_s << " s of lab time without unit 2\n";
   // The others go on producing points: at 200 Hz the restart delay alone is 300 instants.
   EXPECT_GT(solved_without_2, 0) << "no points from the remaining units";
   // Its controller held the mirror while its frames were gone (MirrorState between the kill

@@ -207,7 +207,8 @@ TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
   // [structure_distances]: each bad row named by what is wrong.
   const auto with_distance = [&](const std::string& row) {
     std::string text = good;
-    text.insert(text.find("\n[plotter]"), "\n[structure_distances]\nmarker_a,marker_b,distance_m,std_m\n" + row);
+    text.insert(text.find("\n[plotter]"),
+                "\n[structure_distances]\nmarker_a,marker_b,distance_m,std_m\n" + row);
     return ParseCalibrationData(text, "d.csv");
   };
   EXPECT_TRUE(with_distance("1,5,0.6494,0.0001\n").usable());

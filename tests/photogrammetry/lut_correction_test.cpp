@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace lvt::photogrammetry {
@@ -98,6 +99,42 @@ TEST(LutCorrection, OuterRingsAndBorderAreRejected) {
   Table nan_node = t;
   nan_node.SetNode(10, 10, {std::nan(""), 0.0}, true);
   EXPECT_FALSE(nan_node.NodeValid(10, 10));
+}
+
+// An invalid node's stored value must never reach a correction, even with weight zero on
+// the edge of the usable field (0 x NaN is NaN): fill every invalid node with garbage and the
+// corrections must equal those of the same table with the garbage never written.
+TEST(LutCorrection, InvalidNodeValuesNeverReachAResult) {
+  const Table clean = TableFromField();
+  const double garbage[] = {std::nan(""), std::numeric_limits<double>::infinity(), 1e308};
+  for (const double g : garbage) {
+    Table dirty = clean;
+    for (int iv = 0; iv < 51; ++iv)
+      for (int iu = 0; iu < 51; ++iu)
+        if (!clean.NodeValid(iu, iv)) dirty.SetNode(iu, iv, {g, -g}, false);
+    dirty.SetNode(25, 25, {g, g}, false);  // an interior node a calibration refused
+    Table reference = clean;
+    reference.SetNode(25, 25, clean.NodeCorrection(25, 25), false);
+    const DenseCorrectionTable dense(dirty);
+    // Every node line and square centre, so the edges of the usable field are hit exactly.
+    for (int j = 0; j <= 100; ++j) {
+      for (int i = 0; i <= 100; ++i) {
+        const Eigen::Vector2d raw(23.0 + 40.5 * i, 23.0 + 40.5 * j);
+        const CorrectionResult want = reference.Correct(raw);
+        for (const CorrectionResult& got : {dirty.Correct(raw), dense.Correct(raw)}) {
+          ASSERT_EQ(got.status, want.status) << raw.transpose() << " garbage " << g;
+          if (!got.usable()) continue;
+          ASSERT_TRUE(got.correction_su.allFinite()) << raw.transpose() << " garbage " << g;
+          ASSERT_LT((got.correction_su - want.correction_su).norm(), 1e-9) << raw.transpose();
+        }
+      }
+    }
+    // The point the review found: on the last valid node line, next to the outer rings.
+    const CorrectionResult edge = dirty.Correct({3911.0, 2000.0});
+    ASSERT_TRUE(edge.usable());
+    EXPECT_TRUE(edge.correction_su.allFinite()) << edge.correction_su.transpose();
+    EXPECT_EQ(dirty.NodeCorrection(49, 30), Eigen::Vector2d::Zero());  // nothing kept
+  }
 }
 
 TEST(LutCorrection, DenseFormAgreesEverywhere) {

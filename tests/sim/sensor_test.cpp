@@ -116,8 +116,10 @@ TEST(SelspotSensor, TrueUndistortedInvertsTheDistortion) {
   EXPECT_LT(worst, 1e-6);
   const Eigen::Vector2d n = sensor.TrueNormalized({2048.0, 2048.0});
   const Eigen::Vector2d ideal = sensor.TrueUndistortedSu({2048.0, 2048.0});
-  EXPECT_NEAR(n.x(), (ideal.x() - sensor.spec().principal_point_su.x()) /
-                         sensor.spec().principal_distance_su, 1e-15);
+  EXPECT_NEAR(
+      n.x(),
+      (ideal.x() - sensor.spec().principal_point_su.x()) / sensor.spec().principal_distance_su,
+      1e-15);
 }
 
 TEST(SelspotSensor, IntensityBiasOrderAndSaturationPull) {

@@ -223,8 +223,7 @@ class Harness {
                               s.data.global_from_body_translation_m[1],
                               s.data.global_from_body_translation_m[2]);
       const bool stamped = Stamped(s.data.t_ns, s.data.t_published_ns, Now());
-      if ((t - truth.translation).norm() < 1e-4 && s.data.method == lvt_POSE_FROM_POINTS &&
-          stamped)
+      if ((t - truth.translation).norm() < 1e-4 && s.data.method == lvt_POSE_FROM_POINTS && stamped)
         ++*valid_close;
     }
     return n;
@@ -353,8 +352,7 @@ TEST(TrackerService, TracksUnitsComingAndGoingAndTakesNewCalibrations) {
   EXPECT_FALSE(Has(got.back().stale, 2));
   EXPECT_LT(MaxError(got.back(), points), 1e-4);
   // A spell long enough to be logged is closed in the log with its length.
-  EXPECT_TRUE(
-      tracker.WaitForOutput(std::regex("unit 2 back after [0-9.]+ s: frames again"), 5s));
+  EXPECT_TRUE(tracker.WaitForOutput(std::regex("unit 2 back after [0-9.]+ s: frames again"), 5s));
 
   // 4. Unit 2's mirror is moved 5 cm and recalibrated: version 2 is published and, from then
   // on, its frames come from the new geometry. Only a tracker that took version 2 is accurate.
