@@ -74,11 +74,15 @@ function(lvt_add_library)
   lvt_set_warnings(lvt_${ARG_NAME})
 endfunction()
 
-# lvt_add_test(NAME layer/name SOURCES t.cpp LIBS lvt::x [TIMEOUT s] [LABELS l] [NO_GTEST_MAIN])
+# lvt_add_test(NAME layer/name SOURCES t.cpp LIBS lvt::x [TIMEOUT s] [LABELS l] [NO_GTEST_MAIN]
+#              [REAL_TIME])
 # adds one test executable and registers it in ctest as "layer/name", so
-# `ctest -R geometry/` runs one layer. Every test is bounded in time.
+# `ctest -R geometry/` runs one layer. Every test is bounded in time. REAL_TIME marks a test
+# that runs service processes in real time and judges their timing (watchdog pings, data
+# rates, staleness): such tests hold the ctest resource lock "real_time", so `ctest -j2` never
+# runs two of them at once on a 2-core machine, while other tests still run beside them.
 function(lvt_add_test)
-  cmake_parse_arguments(ARG "NO_GTEST_MAIN" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS;ARGS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_GTEST_MAIN;REAL_TIME" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS;ARGS" ${ARGN})
   string(REPLACE "/" "_" exe "test_${ARG_NAME}")
   add_executable(${exe} ${ARG_SOURCES})
   if(ARG_NO_GTEST_MAIN)
@@ -97,6 +101,9 @@ function(lvt_add_test)
     TIMEOUT ${ARG_TIMEOUT}
     LABELS "${layer};${ARG_LABELS}"
     ENVIRONMENT "LVT_SOURCE_DIR=${PROJECT_SOURCE_DIR};LVT_BINARY_DIR=${CMAKE_BINARY_DIR};CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/deploy/cyclonedds/loopback.xml")
+  if(ARG_REAL_TIME)
+    set_tests_properties(${ARG_NAME} PROPERTIES RESOURCE_LOCK real_time)
+  endif()
 endfunction()
 
 # lvt_add_benchmark(NAME name SOURCES b.cpp LIBS ...) -> build/bin/bench_<name>.

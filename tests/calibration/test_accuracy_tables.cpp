@@ -45,8 +45,12 @@ struct SimCamera {
 
 struct Calibrated {
   InternalCalibrationResult internal;
-  Eigen::Vector2d Corrected(const Eigen::Vector2d& raw) const {  // ubar (SU)
-    return raw - internal.principal_point_su + internal.table.Correct(raw).correction_su;
+  // ubar (SU). Every image point of this scene lies in the table's usable field, so a
+  // correction that is not ok is a failure, never a silent zero.
+  Eigen::Vector2d Corrected(const Eigen::Vector2d& raw) const {
+    const photogrammetry::CorrectionResult c = internal.table.Correct(raw);
+    EXPECT_TRUE(c.usable()) << "raw " << raw.transpose() << ": " << ToString(c.status);
+    return raw - internal.principal_point_su + c.correction_su;
   }
 };
 
@@ -204,6 +208,12 @@ TEST(AccuracyTables, Table43And44Rerun) {
                          {"upper 7", "lower 7", upper7, lower7},
                          {"lower 7", "upper 7", lower7, upper7}};
 
+  // Upper bounds of each cell's mean error, mm, [geometry][case][method]: the figures this
+  // seeded run gives (docs/accuracy-tables.md) plus 25 % and 0.2 mm, so a change that makes
+  // any method worse shows here.
+  const double bound_mm[2][4][3] = {
+      {{2.0, 2.0, 2.8}, {3.4, 3.4, 3.6}, {4.3, 3.8, 3.1}, {4.9, 6.7, 3.3}},
+      {{0.6, 0.5, 0.5}, {1.2, 1.0, 0.6}, {2.7, 1.7, 0.6}, {2.1, 1.6, 0.6}}};
   for (int geometry = 0; geometry < 2; ++geometry) {
     const std::vector<Eigen::Vector3d>& assumed = geometry == 0 ? assumed_camera : assumed_direct;
     std::printf("\nTable 4.%d re-run (%s structure geometry): mean/(std) 3D error, mm\n",
@@ -211,7 +221,8 @@ TEST(AccuracyTables, Table43And44Rerun) {
                 geometry == 0 ? "camera measured" : "directly measured");
     std::printf("| Calibrated | Verified | DLT without internal | DLT with internal | 6 DOF |\n");
     std::printf("|---|---|---|---|---|\n");
-    for (const Case& cs : cases) {
+    for (int case_index = 0; case_index < 4; ++case_index) {
+      const Case& cs = cases[case_index];
       Cell cells[3];
       for (int method = 0; method < 3; ++method) {
         DltCoefficients L[2];
@@ -269,9 +280,11 @@ TEST(AccuracyTables, Table43And44Rerun) {
                   cells[1].std_mm,
                   cells[2].mean_mm,
                   cells[2].std_mm);
-      for (const Cell& c : cells) {
-        EXPECT_LT(c.mean_mm, 15.0);
-        EXPECT_GT(c.mean_mm, 0.0);
+      for (int method = 0; method < 3; ++method) {
+        EXPECT_LT(cells[method].mean_mm, 1.25 * bound_mm[geometry][case_index][method] + 0.2)
+            << cs.calibrate << ", method " << method;
+        // Noise of 0.2 SU alone leaves more than this; zero would mean the data were not used.
+        EXPECT_GT(cells[method].mean_mm, 0.1);
       }
       if (geometry == 1) {
         // With accurate geometry the internal correction must help the DLT and the 6-DOF

@@ -4,6 +4,6 @@ lvt_add_test(NAME camera_gateway/raw_frame_log SOURCES raw_frame_log_test.cpp LI
 lvt_add_test(NAME camera_gateway/gateway SOURCES gateway_test.cpp LIBS camera_gateway_dds TIMEOUT 90)
 if(TARGET lvt-labsim)
   lvt_add_test(NAME camera_gateway/processes SOURCES processes_test.cpp
-    LIBS lvt::runtime lvt::dds lvt::io lvt::sim TIMEOUT 180)
+    LIBS lvt::runtime lvt::dds lvt::io lvt::sim TIMEOUT 180 REAL_TIME)
   add_dependencies(test_camera_gateway_processes lvt-labsim lvt-camera-gateway)
 endif()

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <optional>
 #include <string>
@@ -118,9 +119,15 @@ class ChildProcess {
   std::optional<int> exit_status_;
 };
 
+// The build tree, from the environment ctest gives every test; without it the test stops
+// rather than guess (and write somewhere unexpected).
 inline std::string BinaryDir() {
   const char* dir = std::getenv("LVT_BINARY_DIR");
-  return dir ? dir : ".";
+  if (dir == nullptr || *dir == '\0') {
+    std::fprintf(stderr, "LVT_BINARY_DIR is not set: run this test through ctest\n");
+    std::exit(2);
+  }
+  return dir;
 }
 
 inline std::string FixturePath() { return BinaryDir() + "/tests/lvt_dds_fixture"; }

@@ -5,8 +5,11 @@
 // metrics (scraped over HTTP); TRACK again holds where it is. Every wait is bounded.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <regex>
 #include <thread>
 
@@ -52,12 +55,32 @@ struct Latest {
   lvt_MirrorState state{};
   std::size_t samples = 0;
   std::size_t states = 0;
+  // Data-time continuity of the encoder samples carried by the states: every step between
+  // consecutive samples should be one encoder period.
+  std::int64_t last_sample_ns = -1;
+  std::int64_t min_step_ns = std::numeric_limits<std::int64_t>::max();
+  std::int64_t max_step_ns = 0;
+  void ResetCounts() {
+    samples = 0;
+    states = 0;
+    last_sample_ns = -1;
+    min_step_ns = std::numeric_limits<std::int64_t>::max();
+    max_step_ns = 0;
+  }
 };
 
 void Drain(const dds::Reader<lvt_MirrorState>& reader, Latest& latest) {
   for (const auto& s : reader.Take(512)) {
     if (!s.valid() || s.data.unit_id != 1) continue;
     latest.have = true;
+    for (std::uint32_t i = 0; i < s.data.samples._length; ++i) {
+      const std::int64_t t = s.data.samples._buffer[i].t_ns;
+      if (latest.last_sample_ns >= 0) {
+        latest.min_step_ns = std::min(latest.min_step_ns, t - latest.last_sample_ns);
+        latest.max_step_ns = std::max(latest.max_step_ns, t - latest.last_sample_ns);
+      }
+      latest.last_sample_ns = t;
+    }
     latest.state = s.data;
     latest.state.samples = {};  // the loan ends with the take; keep only the count
     latest.samples += s.data.samples._length;
@@ -119,17 +142,21 @@ TEST(MirrorControllerService, GotoHoldAndRefusalOverDds) {
       milliseconds(10000)))
       << controller.output() << labsim.output();
   const double start_angle = latest.state.encoder_angle_rad;
-  latest.samples = 0;
-  latest.states = 0;
-  const auto hold_start = Clock::now();
-  std::this_thread::sleep_for(milliseconds(500));
-  Drain(states, latest);
-  const double held_s = std::chrono::duration<double>(Clock::now() - hold_start).count();
+  latest.ResetCounts();
+  // Hold for 500 encoder samples (data time, however slowly this machine runs).
+  ASSERT_TRUE(WaitState(
+      states,
+      latest,
+      [&](const lvt_MirrorState&) { return latest.samples >= 500; },
+      milliseconds(20000)))
+      << latest.samples << " samples\n"
+      << controller.output();
   EXPECT_EQ(latest.state.mode, lvt_MIRROR_FAULT);
   EXPECT_NEAR(latest.state.encoder_angle_rad, start_angle, 2e-3);
-  // MirrorState carries every encoder sample (1 kHz) and comes at about the encoder rate.
-  EXPECT_GT(static_cast<double>(latest.samples), 0.7 * 1000.0 * held_s) << latest.samples;
-  EXPECT_GT(static_cast<double>(latest.states), 0.3 * 1000.0 * held_s) << latest.states;
+  // MirrorState carries every encoder sample (1 kHz: one per 1e6 ns of lab time), none lost
+  // between states and none twice.
+  EXPECT_GE(latest.min_step_ns, 990'000) << latest.states << " states";
+  EXPECT_LE(latest.max_step_ns, 1'010'000) << latest.states << " states";
 
   // 2. GOTO 0.8 rad: gets there and reports in_position.
   lvt_MirrorCommand goto_cmd{};
@@ -187,8 +214,12 @@ TEST(MirrorControllerService, GotoHoldAndRefusalOverDds) {
       latest,
       [](const lvt_MirrorState& s) { return s.mode == lvt_MIRROR_FAULT; },
       milliseconds(3000)));
-  std::this_thread::sleep_for(milliseconds(300));
-  Drain(states, latest);
+  latest.ResetCounts();
+  EXPECT_TRUE(WaitState(
+      states,
+      latest,
+      [&](const lvt_MirrorState&) { return latest.samples >= 300; },
+      milliseconds(20000)));
   EXPECT_EQ(latest.state.mode, lvt_MIRROR_FAULT);
   EXPECT_NEAR(latest.state.encoder_angle_rad, 0.8, 2e-3);
   const auto scrape = HttpGet(port, "/metrics");

@@ -200,9 +200,8 @@ TEST(Metrics, ExposerPicksAPortAndServesTheRegistry) {
 }
 
 TEST(SystemdNotify, DatagramsReachTheNotifySocket) {
-  test::ScratchDir dir("notify");
-  test::NotifySocket socket(dir.path() / "notify.sock");
-  ASSERT_TRUE(socket.bound());
+  test::NotifySocket socket;
+  ASSERT_TRUE(socket.bound()) << socket.error();
   setenv("NOTIFY_SOCKET", socket.path().c_str(), 1);
   setenv("WATCHDOG_USEC", "300000", 1);
   unsetenv("WATCHDOG_PID");

@@ -13,8 +13,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -29,15 +32,21 @@ namespace lvt::test {
 
 using Clock = std::chrono::steady_clock;
 
-inline std::filesystem::path BinaryDir() {
-  const char* dir = std::getenv("LVT_BINARY_DIR");
-  return dir ? std::filesystem::path(dir) : std::filesystem::current_path().parent_path();
+// The build and source trees, from the environment ctest gives every test. Without it a
+// test would guess, and could write into the source tree: it stops instead.
+inline std::filesystem::path TreeFromEnvironment(const char* name) {
+  const char* dir = std::getenv(name);
+  if (dir == nullptr || *dir == '\0') {
+    std::fprintf(stderr,
+                 "%s is not set: run this test through ctest (ctest --test-dir build -R ...), "
+                 "which sets LVT_SOURCE_DIR and LVT_BINARY_DIR\n",
+                 name);
+    std::exit(2);
+  }
+  return dir;
 }
-
-inline std::filesystem::path SourceDir() {
-  const char* dir = std::getenv("LVT_SOURCE_DIR");
-  return dir ? std::filesystem::path(dir) : std::filesystem::path(".");
-}
+inline std::filesystem::path BinaryDir() { return TreeFromEnvironment("LVT_BINARY_DIR"); }
+inline std::filesystem::path SourceDir() { return TreeFromEnvironment("LVT_SOURCE_DIR"); }
 
 // A fresh folder under the build tree, removed with the object.
 class ScratchDir {
@@ -244,20 +253,40 @@ inline std::optional<double> MetricValue(const std::string& scrape, const std::s
 }
 
 // A datagram socket standing in for systemd's NOTIFY_SOCKET.
+// A datagram socket standing in for systemd's notify socket. A unix socket path holds at
+// most 107 bytes (sockaddr_un::sun_path), and a clone deep in the file system would exceed
+// that with any path under its build tree, so the socket lives in a fresh short folder under
+// /tmp; a path that still does not fit is refused (bound() false, error() says why), never cut.
 class NotifySocket {
  public:
-  explicit NotifySocket(const std::filesystem::path& path) : path_(path) {
-    fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  NotifySocket() {
+    char pattern[] = "/tmp/lvt-notify-XXXXXX";
+    if (mkdtemp(pattern) == nullptr) {
+      error_ = std::string("mkdtemp: ") + std::strerror(errno);
+      return;
+    }
+    dir_ = pattern;
+    path_ = dir_ / "notify.sock";
     sockaddr_un address{};
+    if (path_.string().size() >= sizeof(address.sun_path)) {
+      error_ = "socket path " + path_.string() + " is longer than a unix socket path can be";
+      return;
+    }
+    fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     address.sun_family = AF_UNIX;
-    std::snprintf(address.sun_path, sizeof(address.sun_path), "%s", path.c_str());
+    std::memcpy(address.sun_path, path_.c_str(), path_.string().size() + 1);
     bound_ = bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof(address)) == 0;
+    if (!bound_) error_ = "bind " + path_.string() + ": " + std::strerror(errno);
   }
   ~NotifySocket() {
-    close(fd_);
-    unlink(path_.c_str());
+    if (fd_ >= 0) close(fd_);
+    std::error_code ec;
+    if (!dir_.empty()) std::filesystem::remove_all(dir_, ec);
   }
+  NotifySocket(const NotifySocket&) = delete;
+  NotifySocket& operator=(const NotifySocket&) = delete;
   bool bound() const { return bound_; }
+  const std::string& error() const { return error_; }
   const std::filesystem::path& path() const { return path_; }
 
   // Collects datagrams until one contains `needle` or `timeout` passes.
@@ -285,7 +314,9 @@ class NotifySocket {
 
  private:
   std::vector<Clock::time_point> arrivals_;
+  std::filesystem::path dir_;
   std::filesystem::path path_;
+  std::string error_;
   int fd_ = -1;
   bool bound_ = false;
   std::vector<std::string> messages_;

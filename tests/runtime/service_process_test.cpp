@@ -166,8 +166,8 @@ TEST(ServiceProcess, MetricsEndpointServesRuntimeAndServiceCounters) {
 TEST(ServiceProcess, NotifiesReadyWatchdogAndStopping) {
   ScratchDir dir("svc-notify");
   const auto config = dir.Write("lab.toml", Lab(Unit(1), kServices));
-  NotifySocket socket(dir.path() / "notify.sock");
-  ASSERT_TRUE(socket.bound());
+  NotifySocket socket;
+  ASSERT_TRUE(socket.bound()) << socket.error();
   Child child({FixtureService(), "--config", config.string()},
               {{"NOTIFY_SOCKET", socket.path().string()}, {"WATCHDOG_USEC", "200000"}},
               {"WATCHDOG_PID"});
@@ -197,8 +197,8 @@ TEST(ServiceProcess, WatchdogStopsWhileTheMainLoopHangs) {
   ScratchDir dir("svc-watchdog");
   const auto config =
       dir.Write("lab.toml", Lab(Unit(1), "[services.fixture]\ntick_ms = 10\nhang_ms = 1500\n"));
-  NotifySocket socket(dir.path() / "notify.sock");
-  ASSERT_TRUE(socket.bound());
+  NotifySocket socket;
+  ASSERT_TRUE(socket.bound()) << socket.error();
   // WatchdogSec = 100 ms: pings every 50 ms while alive.
   Child child({FixtureService(), "--config", config.string()},
               {{"NOTIFY_SOCKET", socket.path().string()}, {"WATCHDOG_USEC", "100000"}},
