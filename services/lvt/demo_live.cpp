@@ -235,8 +235,11 @@ class LiveScore {
     for (const auto& [id, t] : truth.pulse_ns) pulse_to_instant_[{id, t}] = truth.t_ns;
     truths_[truth.t_ns] = std::move(truth);
   }
-  // Estimated solutions arrive keyed by the tracker's seq; true ones by their own seq.
-  void AddEstimated(std::uint64_t seq, SolvedInstant s) {
+  // Estimated solutions are keyed by the instant they solve (Markers3D.t_ns, which the
+  // instant's RigidBodyPose samples carry too), not by the tracker's seq: a restarted
+  // tracker counts from 1 again, and keying by seq let its solutions overwrite the earlier
+  // ones. An instant solved twice keeps the later solution.
+  void AddEstimated(std::int64_t instant_ns, SolvedInstant s) {
     // Running 3D error for the live status line (the report recomputes it over the same
     // frames as the true calibration's solution).
     for (const auto& [id, position] : s.markers) {
@@ -248,24 +251,24 @@ class LiveScore {
         ++running_error_n_;
       }
     }
-    estimated_[seq] = std::move(s);
+    estimated_[instant_ns] = std::move(s);
   }
   double running_error_mean_mm() const {
     return running_error_n_ > 0 ? running_error_sum_mm_ / running_error_n_ : std::nan("");
   }
-  void AddEstimatedBody(std::uint64_t seq,
+  void AddEstimatedBody(std::int64_t instant_ns,
                         const std::string& name,
                         geometry::RigidTransform pose,
                         std::vector<int> markers) {
-    pending_bodies_[seq][name] = {pose, std::move(markers)};
+    pending_bodies_[instant_ns][name] = {pose, std::move(markers)};
   }
   void AddTrue(SolvedInstant s) { true_.push_back(std::move(s)); }
 
   json Report(const std::vector<int>& units) {
     // Instant of each solution: from its markers' pulse times.
     std::map<std::int64_t, const SolvedInstant*> est_at, true_at;
-    for (auto& [seq, s] : estimated_) {
-      if (auto b = pending_bodies_.find(seq); b != pending_bodies_.end()) {
+    for (auto& [instant_ns, s] : estimated_) {
+      if (auto b = pending_bodies_.find(instant_ns); b != pending_bodies_.end()) {
         for (auto& [name, pose] : b->second) {
           s.bodies[name] = pose.first;
           s.body_markers[name] = pose.second;
@@ -468,8 +471,8 @@ class LiveScore {
   std::map<std::string, std::pair<std::vector<int>, std::vector<Eigen::Vector3d>>> bodies_;
   std::map<std::int64_t, TruthInstant> truths_;
   std::map<PulseKey, std::int64_t> pulse_to_instant_;
-  std::map<std::uint64_t, SolvedInstant> estimated_;
-  std::map<std::uint64_t,
+  std::map<std::int64_t, SolvedInstant> estimated_;  // by Markers3D.t_ns
+  std::map<std::int64_t,
            std::map<std::string, std::pair<geometry::RigidTransform, std::vector<int>>>>
       pending_bodies_;
   std::vector<SolvedInstant> true_;
@@ -833,14 +836,14 @@ int RunLiveDemo(const LiveDemoOptions& options) {
           }
         }
       }
-      score.AddEstimated(s.data.seq, std::move(solved));
+      score.AddEstimated(s.data.t_ns, std::move(solved));
     }
     for (const auto& s : pose_reader.Take(512)) {
       if (!s.valid() || !s.data.valid) continue;
       std::vector<int> ids;
       for (auto id : dds::ViewSequence(s.data.marker_ids)) ids.push_back(id);
       score.AddEstimatedBody(
-          s.data.seq,
+          s.data.t_ns,
           std::string(dds::GetString(s.data.body_name)),
           FromRowMajor(s.data.global_from_body_rotation, s.data.global_from_body_translation_m),
           std::move(ids));

@@ -17,3 +17,14 @@ add_dependencies(test_integration_live lvt lvt-labsim lvt-camera-gateway lvt-mir
 # Real-time runs of seven processes: alone, so that `ctest -j2` on a 2-core machine does not
 # starve them of CPU while they are judged.
 set_tests_properties(integration/live PROPERTIES RUN_SERIAL TRUE)
+
+# Restarts and stops seen downstream (issue 11): each service SIGKILLed under `lvt up` and
+# read again, a gateway SIGSTOPped, the demo with a tracker restart (domains 104-106, metrics
+# ports 19500-19599). Real time as well: alone.
+lvt_add_test(NAME integration/restart
+  SOURCES restart_test.cpp
+  LIBS lvt::dds nlohmann_json::nlohmann_json
+  TIMEOUT 1200)
+target_include_directories(test_integration_restart PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
+add_dependencies(test_integration_restart lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker)
+set_tests_properties(integration/restart PROPERTIES RUN_SERIAL TRUE)
