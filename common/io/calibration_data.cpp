@@ -1,5 +1,6 @@
 #include "io/calibration_data.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -8,6 +9,8 @@
 #include <set>
 #include <sstream>
 #include <system_error>
+#include <tuple>
+#include <vector>
 
 #include "io/text_fields.h"
 
@@ -48,6 +51,80 @@ constexpr std::string_view kLvtHeader =
     "u_su,v_su,u_std_su,v_std_su,intensity,samples";
 constexpr std::string_view kMetadataHeader = "key,value";
 
+// The documented ranges of the fields (docs/calibration-data.md "Ranges"). They are wide
+// enough for any real rig and narrow enough that a value outside is a mistake: a coordinate
+// of 1e308 or an image point off the detector must never become a calibration.
+constexpr std::int64_t kMaxUnitId = 65535;  // as [[unit]] id in the lab config
+constexpr std::int64_t kMaxMarkerId = 127;  // SELSPOT II LED channels 0..127
+constexpr double kMaxRawSu = 4095.0;        // 12-bit detector coordinates
+constexpr double kMaxStdSu = 4096.0;        // a spread can not exceed the detector
+constexpr double kMaxIntensity = 15.0;      // 4-bit intensity
+constexpr std::int64_t kMaxSamples = 1'000'000'000;
+constexpr std::int64_t kMaxCountsPerRev = 1'000'000'000;
+constexpr double kMaxFrameRateHz = 10000.0;  // SELSPOT II: 10 kHz with one LED
+constexpr double kMaxStructureCoordinateM = 10.0;
+constexpr double kMaxDistanceM = 100.0;  // plotter distances, structure distances
+constexpr double kMaxPlotterTargetM = 10.0;
+constexpr std::int64_t kMaxDistanceIndex = 99;
+constexpr std::int64_t kMaxPlotterNode = 50;  // 51 x 51 grid (4.2.1)
+constexpr std::int64_t kPlotterGridNodes = 51;
+constexpr std::int64_t kMaxPlacement = 9999;
+constexpr std::int64_t kMaxRevolutions = 100;  // table steps and encoder counts, either way
+constexpr std::size_t kMaxTextLength = 255;
+
+std::string Quoted(std::string_view text) {
+  std::string out = "'";
+  out.append(text.substr(0, 40));
+  if (text.size() > 40) out += "...";
+  return out + "'";
+}
+
+// A text field: printable (the whole file is already clean UTF-8), bounded.
+std::string TextProblemOf(std::string_view text, bool required) {
+  if (required && text.empty()) return "must not be empty";
+  if (text.size() > kMaxTextLength) return "is longer than 255 bytes";
+  return {};
+}
+
+// Known metadata keys, for "did you mean" on a misspelt one.
+constexpr std::string_view kMetadataKeys[] = {"format",
+                                              "format_version",
+                                              "lab_name",
+                                              "generator",
+                                              "seed",
+                                              "table_steps_per_rev",
+                                              "frames_per_observation",
+                                              "structure_reference",
+                                              "plotter_grid_nodes"};
+
+std::size_t EditDistance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string Suggestion(std::string_view key) {
+  std::string_view best;
+  std::size_t best_distance = 4;  // only close misspellings
+  for (std::string_view known : kMetadataKeys) {
+    const std::size_t d = EditDistance(key, known);
+    if (d < best_distance) {
+      best = known;
+      best_distance = d;
+    }
+  }
+  return best.empty() ? std::string() : " (did you mean '" + std::string(best) + "'?)";
+}
+
 // Angles are written beside the integer positions they come from; a mismatch larger than
 // rounding means a file was assembled from inconsistent sources.
 bool AngleMatches(double angle_rad, std::int64_t count, std::int64_t counts_per_rev) {
@@ -75,7 +152,64 @@ class Parser {
     return IoStatus::Error(std::string(source_), line, column, std::move(message));
   }
 
+  // Field `index` of a row as an integer in lo..hi, or an error naming the field.
+  IoStatus IntIn(const FieldReader& fields,
+                 int index,
+                 int line_no,
+                 std::string_view name,
+                 std::int64_t lo,
+                 std::int64_t hi,
+                 std::int64_t& value) const {
+    if (!fields.Int(index, value) || value < lo || value > hi) {
+      return Fail(line_no,
+                  fields.Column(index),
+                  std::string(name) + " must be an integer in " + std::to_string(lo) + ".." +
+                      std::to_string(hi) + ", got " + Quoted(fields.Text(index)));
+    }
+    return IoStatus::Ok();
+  }
+  template <typename Int>
+  IoStatus IntIn(const FieldReader& fields,
+                 int index,
+                 int line_no,
+                 std::string_view name,
+                 std::int64_t lo,
+                 std::int64_t hi,
+                 Int& value) const {
+    std::int64_t wide = 0;
+    IoStatus status = IntIn(fields, index, line_no, name, lo, hi, wide);
+    value = static_cast<Int>(wide);
+    return status;
+  }
+  // Field `index` as a finite number in [lo, hi] (or (lo, hi] with lo_open).
+  IoStatus DoubleIn(const FieldReader& fields,
+                    int index,
+                    int line_no,
+                    std::string_view name,
+                    double lo,
+                    double hi,
+                    bool lo_open,
+                    double& value) const {
+    const bool ok =
+        fields.Double(index, value) && (lo_open ? value > lo : value >= lo) && value <= hi;
+    if (!ok) {
+      std::string range = lo_open ? "(" : "[";
+      AppendDouble(range, lo);
+      range += ", ";
+      AppendDouble(range, hi);
+      range += "]";
+      return Fail(line_no,
+                  fields.Column(index),
+                  std::string(name) + " must be a number in " + range + ", got " +
+                      Quoted(fields.Text(index)));
+    }
+    return IoStatus::Ok();
+  }
+
   IoStatus ParseAll(CalibrationData& data) {
+    if (const TextProblem bad = FindTextProblem(text_); !bad.clean()) {
+      return Fail(bad.line, bad.column, bad.problem + ": the file must be UTF-8 text");
+    }
     Section section = Section::kNone;
     bool expect_header = false;
     std::set<std::string> seen_sections;
@@ -217,6 +351,7 @@ class Parser {
     auto bad = [&](const std::string& what) {
       return Fail(line_no, value_column, "metadata '" + key + "': " + what);
     };
+    if (const std::string why = TextProblemOf(value, false); !why.empty()) return bad(why);
     if (key == "format") {
       if (value != kFormatName) return bad("must be " + std::string(kFormatName));
       have_format = true;
@@ -241,19 +376,33 @@ class Parser {
       }
       meta.seed = seed;
     } else if (key == "table_steps_per_rev") {
-      if (!ParseInt(value, meta.table_steps_per_rev) || meta.table_steps_per_rev <= 0) {
-        return bad("must be a positive integer");
+      if (!ParseInt(value, meta.table_steps_per_rev) || meta.table_steps_per_rev < 1 ||
+          meta.table_steps_per_rev > kMaxCountsPerRev) {
+        return bad("must be an integer in 1.." + std::to_string(kMaxCountsPerRev));
       }
     } else if (key == "frames_per_observation") {
       std::int64_t frames = 0;
-      if (!ParseInt(value, frames) || frames < 0 || frames > 1000000000) {
-        return bad("must be a non-negative integer");
+      if (!ParseInt(value, frames) || frames < 0 || frames > kMaxSamples) {
+        return bad("must be an integer in 0.." + std::to_string(kMaxSamples));
       }
       meta.frames_per_observation = static_cast<int>(frames);
     } else if (key == "structure_reference") {
       meta.structure_reference = std::string(value);
-    } else {
+    } else if (key == "plotter_grid_nodes") {
+      // Kept verbatim, but it must describe the one grid the internal correction table has.
+      std::int64_t nodes = 0;
+      if (!ParseInt(value, nodes) || nodes != kPlotterGridNodes) {
+        return bad("must be 51 (the 51 x 51 grid of 4.2.1)");
+      }
       meta.extra[key] = std::string(value);
+    } else if (key.rfind("x_", 0) == 0) {
+      // A key of another program's, kept verbatim and written back.
+      meta.extra[key] = std::string(value);
+    } else {
+      return Fail(line_no,
+                  1,
+                  "unknown metadata key '" + key + "'" + Suggestion(key) +
+                      "; keys of other programs must begin with x_");
     }
     return IoStatus::Ok();
   }
@@ -262,21 +411,28 @@ class Parser {
     FieldReader fields(line, 4);
     if (!fields.count_ok()) return Fail(line_no, 1, fields.CountMessage());
     UnitInfo unit;
-    std::int64_t id = 0;
-    if (!fields.Int(0, id) || id < 1 || id > 1000000) {
-      return Fail(line_no, fields.Column(0), "unit_id must be an integer >= 1");
-    }
-    unit.unit_id = static_cast<int>(id);
+    IoStatus status = IntIn(fields, 0, line_no, "unit_id", 1, kMaxUnitId, unit.unit_id);
+    if (!status.ok) return status;
     unit.camera = std::string(fields.Text(1));
-    if (!fields.Int(2, unit.encoder_counts_per_rev) || unit.encoder_counts_per_rev <= 0) {
-      return Fail(line_no, fields.Column(2), "encoder_counts_per_rev must be a positive integer");
+    if (const std::string why = TextProblemOf(unit.camera, true); !why.empty()) {
+      return Fail(line_no, fields.Column(1), "camera " + why);
     }
-    if (!fields.Double(3, unit.frame_rate_hz) || unit.frame_rate_hz < 0.0) {
-      return Fail(line_no, fields.Column(3), "frame_rate_hz must be a finite number >= 0");
-    }
+    status = IntIn(fields,
+                   2,
+                   line_no,
+                   "encoder_counts_per_rev",
+                   1,
+                   kMaxCountsPerRev,
+                   unit.encoder_counts_per_rev);
+    if (!status.ok) return status;
+    status = DoubleIn(
+        fields, 3, line_no, "frame_rate_hz", 0.0, kMaxFrameRateHz, true, unit.frame_rate_hz);
+    if (!status.ok) return status;
     for (const UnitInfo& other : units) {
       if (other.unit_id == unit.unit_id) {
-        return Fail(line_no, fields.Column(0), "unit_id " + std::to_string(id) + " appears twice");
+        return Fail(line_no,
+                    fields.Column(0),
+                    "unit_id " + std::to_string(unit.unit_id) + " appears twice");
       }
     }
     units.push_back(unit);
@@ -289,20 +445,25 @@ class Parser {
     FieldReader fields(line, 4);
     if (!fields.count_ok()) return Fail(line_no, 1, fields.CountMessage());
     StructureMarker marker;
-    std::int64_t id = 0;
-    if (!fields.Int(0, id) || id < 1 || id > 1000000) {
-      return Fail(line_no, fields.Column(0), "marker_id must be an integer >= 1");
-    }
-    marker.marker_id = static_cast<int>(id);
+    IoStatus status = IntIn(fields, 0, line_no, "marker_id", 0, kMaxMarkerId, marker.marker_id);
+    if (!status.ok) return status;
+    constexpr std::string_view kAxis[3] = {"x_m", "y_m", "z_m"};
     for (int k = 0; k < 3; ++k) {
-      if (!fields.Double(1 + k, marker.position_m[k])) {
-        return Fail(line_no, fields.Column(1 + k), "marker coordinate must be a finite number");
-      }
+      status = DoubleIn(fields,
+                        1 + k,
+                        line_no,
+                        kAxis[k],
+                        -kMaxStructureCoordinateM,
+                        kMaxStructureCoordinateM,
+                        false,
+                        marker.position_m[k]);
+      if (!status.ok) return status;
     }
     for (const StructureMarker& other : markers) {
       if (other.marker_id == marker.marker_id) {
-        return Fail(
-            line_no, fields.Column(0), "marker_id " + std::to_string(id) + " appears twice");
+        return Fail(line_no,
+                    fields.Column(0),
+                    "marker_id " + std::to_string(marker.marker_id) + " appears twice");
       }
     }
     markers.push_back(marker);
@@ -315,21 +476,28 @@ class Parser {
     FieldReader fields(line, 4);
     if (!fields.count_ok()) return Fail(line_no, 1, fields.CountMessage());
     StructureDistance row;
-    for (int k = 0; k < 2; ++k) {
-      std::int64_t id = 0;
-      if (!fields.Int(k, id) || id < 1 || id > 1000000) {
-        return Fail(line_no, fields.Column(k), "marker id must be an integer >= 1");
-      }
-      (k == 0 ? row.marker_a : row.marker_b) = static_cast<int>(id);
-    }
+    IoStatus status = IntIn(fields, 0, line_no, "marker_a", 0, kMaxMarkerId, row.marker_a);
+    if (!status.ok) return status;
+    status = IntIn(fields, 1, line_no, "marker_b", 0, kMaxMarkerId, row.marker_b);
+    if (!status.ok) return status;
     if (row.marker_a == row.marker_b) {
       return Fail(line_no, fields.Column(1), "marker_b must differ from marker_a");
     }
-    if (!fields.Double(2, row.distance_m) || !(row.distance_m > 0.0)) {
-      return Fail(line_no, fields.Column(2), "distance_m must be a finite number > 0");
-    }
-    if (!fields.Double(3, row.std_m) || row.std_m < 0.0) {
-      return Fail(line_no, fields.Column(3), "std_m must be a finite number >= 0");
+    status = DoubleIn(fields, 2, line_no, "distance_m", 0.0, kMaxDistanceM, true, row.distance_m);
+    if (!status.ok) return status;
+    // A measurement whose error is a tenth of what it measures measures nothing.
+    status = DoubleIn(fields, 3, line_no, "std_m", 0.0, 0.1 * row.distance_m, false, row.std_m);
+    if (!status.ok) return status;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const bool same = (rows[i].marker_a == row.marker_a && rows[i].marker_b == row.marker_b) ||
+                        (rows[i].marker_a == row.marker_b && rows[i].marker_b == row.marker_a);
+      if (same) {
+        return Fail(line_no,
+                    fields.Column(0),
+                    "the distance between markers " + std::to_string(row.marker_a) + " and " +
+                        std::to_string(row.marker_b) + " is already given on line " +
+                        std::to_string(line_of_distance_[i]));
+      }
     }
     rows.push_back(row);
     line_of_distance_.push_back(line_no);
@@ -344,25 +512,22 @@ class Parser {
                             Eigen::Vector2d& std_su,
                             double& intensity,
                             int& samples) const {
+    constexpr std::string_view kImage[2] = {"u_su", "v_su"};
+    constexpr std::string_view kStd[2] = {"u_std_su", "v_std_su"};
     for (int k = 0; k < 2; ++k) {
-      if (!fields.Double(first + k, image_su[k])) {
-        return Fail(line_no, fields.Column(first + k), "image coordinate must be a finite number");
-      }
+      IoStatus status =
+          DoubleIn(fields, first + k, line_no, kImage[k], 0.0, kMaxRawSu, false, image_su[k]);
+      if (!status.ok) return status;
     }
     for (int k = 0; k < 2; ++k) {
-      if (!fields.Double(first + 2 + k, std_su[k]) || std_su[k] < 0.0) {
-        return Fail(line_no, fields.Column(first + 2 + k), "std must be a finite number >= 0");
-      }
+      IoStatus status =
+          DoubleIn(fields, first + 2 + k, line_no, kStd[k], 0.0, kMaxStdSu, false, std_su[k]);
+      if (!status.ok) return status;
     }
-    if (!fields.Double(first + 4, intensity) || intensity < 0.0 || intensity > 15.0) {
-      return Fail(line_no, fields.Column(first + 4), "intensity must be in 0..15");
-    }
-    std::int64_t count = 0;
-    if (!fields.Int(first + 5, count) || count < 1 || count > 1000000000) {
-      return Fail(line_no, fields.Column(first + 5), "samples must be an integer >= 1");
-    }
-    samples = static_cast<int>(count);
-    return IoStatus::Ok();
+    IoStatus status =
+        DoubleIn(fields, first + 4, line_no, "intensity", 0.0, kMaxIntensity, false, intensity);
+    if (!status.ok) return status;
+    return IntIn(fields, first + 5, line_no, "samples", 1, kMaxSamples, samples);
   }
 
   IoStatus ParsePlotterRow(std::string_view line,
@@ -371,34 +536,42 @@ class Parser {
     FieldReader fields(line, 13);
     if (!fields.count_ok()) return Fail(line_no, 1, fields.CountMessage());
     PlotterObservation row;
-    std::int64_t value = 0;
-    if (!fields.Int(0, value) || value < 1 || value > 1000000) {
-      return Fail(line_no, fields.Column(0), "unit_id must be an integer >= 1");
-    }
-    row.unit_id = static_cast<int>(value);
-    if (!fields.Int(1, value) || value < 0 || value > 1000) {
-      return Fail(line_no, fields.Column(1), "distance_index must be an integer in 0..1000");
-    }
-    row.distance_index = static_cast<int>(value);
-    if (!fields.Double(2, row.nominal_distance_m) || row.nominal_distance_m <= 0.0) {
-      return Fail(line_no, fields.Column(2), "nominal_distance_m must be a number > 0");
-    }
-    if (!fields.Int(3, value) || value < 0 || value > 100000) {
-      return Fail(line_no, fields.Column(3), "node_i must be an integer >= 0");
-    }
-    row.node_i = static_cast<int>(value);
-    if (!fields.Int(4, value) || value < 0 || value > 100000) {
-      return Fail(line_no, fields.Column(4), "node_j must be an integer >= 0");
-    }
-    row.node_j = static_cast<int>(value);
+    IoStatus status = IntIn(fields, 0, line_no, "unit_id", 1, kMaxUnitId, row.unit_id);
+    if (!status.ok) return status;
+    status = IntIn(fields, 1, line_no, "distance_index", 0, kMaxDistanceIndex, row.distance_index);
+    if (!status.ok) return status;
+    status = DoubleIn(
+        fields, 2, line_no, "nominal_distance_m", 0.0, kMaxDistanceM, true, row.nominal_distance_m);
+    if (!status.ok) return status;
+    status = IntIn(fields, 3, line_no, "node_i", 0, kMaxPlotterNode, row.node_i);
+    if (!status.ok) return status;
+    status = IntIn(fields, 4, line_no, "node_j", 0, kMaxPlotterNode, row.node_j);
+    if (!status.ok) return status;
+    constexpr std::string_view kTarget[2] = {"target_x_m", "target_y_m"};
     for (int k = 0; k < 2; ++k) {
-      if (!fields.Double(5 + k, row.target_m[k])) {
-        return Fail(line_no, fields.Column(5 + k), "target coordinate must be a finite number");
-      }
+      status = DoubleIn(fields,
+                        5 + k,
+                        line_no,
+                        kTarget[k],
+                        -kMaxPlotterTargetM,
+                        kMaxPlotterTargetM,
+                        false,
+                        row.target_m[k]);
+      if (!status.ok) return status;
     }
-    IoStatus status = ParseMeasurement(
+    status = ParseMeasurement(
         fields, 7, line_no, row.image_su, row.image_std_su, row.intensity, row.sample_count);
     if (!status.ok) return status;
+    // One averaged observation per unit, plotter distance and node.
+    const auto key = std::make_tuple(row.unit_id, row.distance_index, row.node_i, row.node_j);
+    if (const auto [it, inserted] = plotter_rows_.emplace(key, line_no); !inserted) {
+      return Fail(line_no,
+                  1,
+                  "unit " + std::to_string(row.unit_id) + ", distance " +
+                      std::to_string(row.distance_index) + ", node (" + std::to_string(row.node_i) +
+                      ", " + std::to_string(row.node_j) + ") is already observed on line " +
+                      std::to_string(it->second));
+    }
     rows.push_back(row);
     line_of_plotter_.push_back(line_no);
     return IoStatus::Ok();
@@ -408,34 +581,41 @@ class Parser {
     FieldReader fields(line, 13);
     if (!fields.count_ok()) return Fail(line_no, 1, fields.CountMessage());
     LvtObservation row;
-    std::int64_t value = 0;
-    if (!fields.Int(0, value) || value < 1 || value > 1000000) {
-      return Fail(line_no, fields.Column(0), "unit_id must be an integer >= 1");
-    }
-    row.unit_id = static_cast<int>(value);
-    if (!fields.Int(1, value) || value < 0 || value > 1000000) {
-      return Fail(line_no, fields.Column(1), "placement must be an integer >= 0");
-    }
-    row.placement = static_cast<int>(value);
-    if (!fields.Int(2, row.table_step)) {
-      return Fail(line_no, fields.Column(2), "table_step must be an integer");
-    }
-    if (!fields.Double(3, row.table_angle_rad)) {
-      return Fail(line_no, fields.Column(3), "table_angle_rad must be a finite number");
-    }
-    if (!fields.Int(4, row.encoder_count)) {
-      return Fail(line_no, fields.Column(4), "encoder_count must be an integer");
-    }
-    if (!fields.Double(5, row.mirror_angle_rad)) {
-      return Fail(line_no, fields.Column(5), "mirror_angle_rad must be a finite number");
-    }
-    if (!fields.Int(6, value) || value < 1 || value > 1000000) {
-      return Fail(line_no, fields.Column(6), "marker_id must be an integer >= 1");
-    }
-    row.marker_id = static_cast<int>(value);
-    IoStatus status = ParseMeasurement(
+    IoStatus status = IntIn(fields, 0, line_no, "unit_id", 1, kMaxUnitId, row.unit_id);
+    if (!status.ok) return status;
+    status = IntIn(fields, 1, line_no, "placement", 0, kMaxPlacement, row.placement);
+    if (!status.ok) return status;
+    // Positions within a hundred turns either way; the angles are checked against them
+    // (Validate), which bounds the angles too.
+    const std::int64_t max_steps = kMaxRevolutions * kMaxCountsPerRev;
+    status = IntIn(fields, 2, line_no, "table_step", -max_steps, max_steps, row.table_step);
+    if (!status.ok) return status;
+    const double max_angle = 2.0 * std::numbers::pi * static_cast<double>(kMaxRevolutions);
+    status = DoubleIn(
+        fields, 3, line_no, "table_angle_rad", -max_angle, max_angle, false, row.table_angle_rad);
+    if (!status.ok) return status;
+    status = IntIn(fields, 4, line_no, "encoder_count", -max_steps, max_steps, row.encoder_count);
+    if (!status.ok) return status;
+    status = DoubleIn(
+        fields, 5, line_no, "mirror_angle_rad", -max_angle, max_angle, false, row.mirror_angle_rad);
+    if (!status.ok) return status;
+    status = IntIn(fields, 6, line_no, "marker_id", 0, kMaxMarkerId, row.marker_id);
+    if (!status.ok) return status;
+    status = ParseMeasurement(
         fields, 7, line_no, row.image_su, row.image_std_su, row.intensity, row.sample_count);
     if (!status.ok) return status;
+    // One averaged observation per unit, placement, table step, mirror count and marker.
+    const auto key = std::make_tuple(
+        row.unit_id, row.placement, row.table_step, row.encoder_count, row.marker_id);
+    if (const auto [it, inserted] = lvt_rows_.emplace(key, line_no); !inserted) {
+      return Fail(
+          line_no,
+          1,
+          "unit " + std::to_string(row.unit_id) + ", placement " + std::to_string(row.placement) +
+              ", table step " + std::to_string(row.table_step) + ", encoder count " +
+              std::to_string(row.encoder_count) + ", marker " + std::to_string(row.marker_id) +
+              " is already observed on line " + std::to_string(it->second));
+    }
     rows.push_back(row);
     line_of_lvt_.push_back(line_no);
     return IoStatus::Ok();
@@ -487,6 +667,8 @@ class Parser {
   std::vector<int> line_of_plotter_;
   std::vector<int> line_of_lvt_;
   std::vector<int> line_of_distance_;
+  std::map<std::tuple<int, int, int, int>, int> plotter_rows_;  // key -> line
+  std::map<std::tuple<int, int, std::int64_t, std::int64_t, int>, int> lvt_rows_;
 };
 
 void AppendMeasurement(std::string& out,

@@ -22,7 +22,12 @@ CsvColumnsResult ParseCsvColumns(std::string_view text,
   CsvColumnsResult out;
   const std::string file(source_name);
   std::vector<int> index;  // field index of each wanted column
+  std::size_t header_fields = 0;
   bool have_header = false;
+  if (const TextProblem bad = FindTextProblem(text); !bad.clean()) {
+    out.status = IoStatus::Error(file, bad.line, bad.column, bad.problem + ": not a text file");
+    return out;
+  }
   int line_no = 0;
   std::size_t pos = 0;
   while (pos <= text.size()) {
@@ -49,6 +54,7 @@ CsvColumnsResult ParseCsvColumns(std::string_view text,
     }
     if (!have_header) {
       have_header = true;
+      header_fields = f.size();
       for (const std::string& w : wanted) {
         int found = -1;
         for (std::size_t i = 0; i < f.size(); ++i) {
@@ -67,6 +73,16 @@ CsvColumnsResult ParseCsvColumns(std::string_view text,
         index.push_back(found);
       }
     } else {
+      // A row with more fields than the header has a value without a column: a shifted or
+      // merged row, whose other values may be in the wrong columns too.
+      if (f.size() > header_fields) {
+        out.status = IoStatus::Error(file,
+                                     line_no,
+                                     0,
+                                     "row has " + std::to_string(f.size()) +
+                                         " fields, the header " + std::to_string(header_fields));
+        return out;
+      }
       std::vector<double> row;
       row.reserve(wanted.size());
       for (std::size_t k = 0; k < index.size(); ++k) {

@@ -38,6 +38,17 @@ class FieldReader {
   int expected_;
 };
 
+// Where a text file is not clean UTF-8 text: a NUL byte, a control character other than tab,
+// CR and LF, or a byte sequence that is not UTF-8. Line and column are 1-based (the column
+// counts bytes); `problem` is empty when the text is clean.
+struct TextProblem {
+  int line = 0;
+  int column = 0;
+  std::string problem;
+  bool clean() const { return problem.empty(); }
+};
+TextProblem FindTextProblem(std::string_view text);
+
 IoStatus ReadWholeFile(const std::filesystem::path& path, std::string& text);
 // Writes to a temporary beside the target and renames, so a reader never sees half a file.
 IoStatus WriteWholeFile(const std::filesystem::path& path, const std::string& text);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <numbers>
@@ -41,16 +42,18 @@ CalibrationData RandomData(std::mt19937_64& rng) {
   // Some data sets carry measured distances, some do not (the section is optional).
   const int distances = static_cast<int>(rng() % 3) * 4;
   for (int k = 0; k < distances; ++k) {
-    const int a = 1 + static_cast<int>(rng() % 16);
-    data.structure_distances.push_back({a, a % 16 + 1, 0.01 + positive(rng), 1e-4 * positive(rng)});
+    // Distinct pairs (the reader refuses a pair given twice), std within a tenth of it.
+    const double d = 0.01 + positive(rng);
+    data.structure_distances.push_back({k + 1, k + 2, d, 3e-3 * d * positive(rng) / 30.0});
   }
   for (int k = 0; k < 50; ++k) {
     PlotterObservation row;
     row.unit_id = 1 + static_cast<int>(rng() % static_cast<unsigned>(units));
-    row.distance_index = static_cast<int>(rng() % 2);
+    // Distinct (distance, node) per row: the reader refuses a node observed twice.
+    row.distance_index = k % 2;
     row.nominal_distance_m = 1.0 + positive(rng);
-    row.node_i = static_cast<int>(rng() % 51);
-    row.node_j = static_cast<int>(rng() % 51);
+    row.node_i = k % 51;
+    row.node_j = (7 * k + static_cast<int>(rng() % 3)) % 51;
     row.target_m = {any(rng) * 1e-4, any(rng) * 1e-4};
     row.image_su = {su(rng), su(rng)};
     row.image_std_su = {positive(rng), positive(rng)};
@@ -61,12 +64,12 @@ CalibrationData RandomData(std::mt19937_64& rng) {
   for (int k = 0; k < 50; ++k) {
     LvtObservation row;
     row.unit_id = 1 + static_cast<int>(rng() % static_cast<unsigned>(units));
-    row.placement = static_cast<int>(rng() % 5);
+    row.placement = k / 16;  // with marker k % 16: no row twice
     row.table_step = static_cast<std::int64_t>(rng() % 36000) - 18000;
     row.table_angle_rad = kTwoPi * static_cast<double>(row.table_step) / 36000.0;
     row.encoder_count = static_cast<std::int64_t>(rng() % 655360) - 327680;
     row.mirror_angle_rad = kTwoPi * static_cast<double>(row.encoder_count) / 655360.0;
-    row.marker_id = 1 + static_cast<int>(rng() % 16);
+    row.marker_id = 1 + k % 16;
     row.image_su = {su(rng), su(rng)};
     row.image_std_su = {positive(rng), positive(rng)};
     row.intensity = intensity(rng);
@@ -179,6 +182,135 @@ TEST(CalibrationData, ErrorsNameFileLineAndColumn) {
   EXPECT_TRUE(read.data.lvt.empty());  // nothing half-read is handed out
 }
 
+// The first data row of `section` in `text`: its 1-based line and the offset of each field.
+struct RowAt {
+  int line = 0;
+  std::vector<std::size_t> field_offsets;
+  std::size_t end = 0;
+};
+RowAt FirstRow(const std::string& text, const std::string& section) {
+  const std::size_t header = text.find('\n', text.find("[" + section + "]\n")) + 1;
+  const std::size_t row = text.find('\n', header) + 1;
+  RowAt at;
+  at.line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + row, '\n'));
+  at.end = text.find('\n', row);
+  at.field_offsets.push_back(row);
+  for (std::size_t i = row; i < at.end; ++i)
+    if (text[i] == ',') at.field_offsets.push_back(i + 1);
+  return at;
+}
+std::string WithField(const std::string& text, const RowAt& row, int field, const std::string& v) {
+  const std::size_t from = row.field_offsets[field];
+  const std::size_t to = field + 1 < static_cast<int>(row.field_offsets.size())
+                             ? row.field_offsets[field + 1] - 1
+                             : row.end;
+  return text.substr(0, from) + v + text.substr(to);
+}
+
+// Values outside a field's documented range (docs/calibration-data.md) are refused at their
+// line and column with the field named. Each of these was accepted at 40abead and became a
+// calibration (one plotter u_su of 1e308 gave d = -1.07e305 SU).
+TEST(CalibrationData, RefusesValuesOutsideTheirDocumentedRanges) {
+  std::mt19937_64 rng(17);
+  CalibrationData base = RandomData(rng);
+  const std::string good = FormatCalibrationData(base);
+  ASSERT_TRUE(ParseCalibrationData(good, "g.csv").usable());
+  struct Case {
+    const char* section;
+    int field;
+    const char* value;
+    const char* named;  // the field the message must name
+  };
+  const Case cases[] = {
+      {"plotter", 7, "1e308", "u_su"},
+      {"plotter", 7, "-1e308", "u_su"},
+      {"plotter", 7, "99999", "u_su"},
+      {"plotter", 8, "-50", "v_su"},
+      {"plotter", 9, "1e300", "u_std_su"},
+      {"plotter", 5, "1e308", "target_x_m"},
+      {"plotter", 2, "1e308", "nominal_distance_m"},
+      {"plotter", 3, "51", "node_i"},
+      {"plotter", 4, "-1", "node_j"},
+      {"plotter", 11, "16", "intensity"},
+      {"plotter", 12, "0", "samples"},
+      {"lvt", 7, "1e300", "u_su"},
+      {"lvt", 8, "4095.5", "v_su"},
+      {"lvt", 6, "128", "marker_id"},
+      {"lvt", 0, "99999999", "unit_id"},
+      {"units", 3, "0", "frame_rate_hz"},
+      {"units", 3, "1e308", "frame_rate_hz"},
+      {"units", 2, "0", "encoder_counts_per_rev"},
+      {"units", 1, "", "camera"},
+      {"structure", 1, "1e308", "x_m"},
+      {"structure", 0, "200", "marker_id"},
+  };
+  int refused = 0;
+  for (const Case& c : cases) {
+    const RowAt row = FirstRow(good, c.section);
+    const std::string bad = WithField(good, row, c.field, c.value);
+    const CalibrationDataResult r = ParseCalibrationData(bad, "bad.csv");
+    if (r.usable()) {
+      ADD_FAILURE() << "[" << c.section << "] " << c.named << " = " << c.value << " accepted";
+      continue;
+    }
+    ++refused;
+    EXPECT_EQ(r.status.line, row.line) << r.status.ToString();
+    EXPECT_EQ(
+        r.status.column,
+        static_cast<int>(row.field_offsets[c.field] - bad.rfind('\n', row.field_offsets[c.field])))
+        << r.status.ToString();
+    EXPECT_EQ(r.status.message.rfind(c.named, 0), 0u) << r.status.ToString();
+    if (*c.value != '\0') {
+      EXPECT_NE(r.status.message.find(std::string("got '") + c.value), std::string::npos)
+          << r.status.ToString();
+    }
+  }
+  EXPECT_EQ(refused, static_cast<int>(std::size(cases)));
+}
+
+// A plotter node or an [lvt] observation given twice, a misspelt metadata key and text that
+// is not UTF-8 are refused at their line, naming what is wrong.
+TEST(CalibrationData, RefusesDuplicatesMisspeltKeysAndBinaryText) {
+  std::mt19937_64 rng(19);
+  const std::string good = FormatCalibrationData(RandomData(rng));
+  const auto refused = [](const std::string& text, int line, const std::string& message) {
+    const CalibrationDataResult r = ParseCalibrationData(text, "x.csv");
+    ASSERT_FALSE(r.usable()) << message;
+    EXPECT_EQ(r.status.line, line) << r.status.ToString();
+    EXPECT_NE(r.status.message.find(message), std::string::npos) << r.status.ToString();
+  };
+  for (const char* section : {"plotter", "lvt"}) {
+    const RowAt row = FirstRow(good, section);
+    const std::string copy = good.substr(row.field_offsets[0], row.end + 1 - row.field_offsets[0]);
+    std::string twice = good;
+    twice.insert(row.end + 1, copy);
+    refused(twice, row.line + 1, "is already observed on line " + std::to_string(row.line));
+  }
+  {
+    std::string misspelt = good;
+    const std::size_t at = misspelt.find("table_steps_per_rev");
+    misspelt.replace(at, 19, "table_stepw_per_rev");
+    const int line = 1 + static_cast<int>(std::count(good.begin(), good.begin() + at, '\n'));
+    refused(misspelt, line, "unknown metadata key 'table_stepw_per_rev' (did you mean");
+    std::string extension = good;
+    extension.insert(at, "x_rig_serial,A-17\n");
+    const CalibrationDataResult kept = ParseCalibrationData(extension, "x.csv");
+    ASSERT_TRUE(kept.usable()) << kept.status.ToString();
+    EXPECT_EQ(kept.data.metadata.extra.at("x_rig_serial"), "A-17");
+  }
+  const std::size_t lab = good.find("lab_name,") + 9;
+  const int lab_line = 1 + static_cast<int>(std::count(good.begin(), good.begin() + lab, '\n'));
+  for (const std::string& garbage :
+       {std::string(1, '\0'), std::string("\xff\xfe"), std::string("\xc3"), std::string("\x01")}) {
+    std::string binary = good;
+    binary.insert(lab, garbage);
+    refused(binary, lab_line, "the file must be UTF-8 text");
+  }
+  std::string utf8 = good;
+  utf8.insert(lab, "Labor f\xc3\xbcr Bewegung ");  // proper UTF-8 is welcome
+  EXPECT_TRUE(ParseCalibrationData(utf8, "x.csv").usable());
+}
+
 TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
   std::mt19937_64 rng(13);
   CalibrationData base = RandomData(rng);
@@ -225,8 +357,10 @@ TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
   const std::pair<const char*, const char*> bad_distances[] = {
       {"1,17,0.6,0.0001\n", "marker id not declared in [structure]"},
       {"1,1,0.6,0.0001\n", "marker_b must differ from marker_a"},
-      {"1,5,-0.6,0.0001\n", "distance_m must be a finite number > 0"},
-      {"1,5,0.6,-1\n", "std_m must be a finite number >= 0"},
+      {"1,5,-0.6,0.0001\n", "distance_m must be a number in (0, 100]"},
+      {"1,5,0.6,-1\n", "std_m must be a number in [0, 0.06]"},
+      {"1,5,1e308,0.0001\n", "distance_m must be a number in (0, 100]"},
+      {"1,5,0.6,1e308\n", "std_m must be a number in [0, 0.06]"},
       {"1,5,0.6\n", ""}};
   for (const auto& [row, message] : bad_distances) {
     const CalibrationDataResult r = with_distance(row);

@@ -270,6 +270,13 @@ TEST(Csv, ErrorsNameFileLineColumnAndName) {
   r = lvt::io::ParseCsvColumns("# only a comment\n", "c.csv", {"x"});
   EXPECT_FALSE(r.usable());
   EXPECT_FALSE(lvt::io::ReadCsvColumns("/nonexistent/c.csv", {"x"}).usable());
+  // More fields than the header (accepted at 40abead): a value without a column.
+  r = lvt::io::ParseCsvColumns("x,y\n1,2\n1,2,3\n", "c.csv", {"x", "y"});
+  ASSERT_FALSE(r.usable());
+  EXPECT_EQ(r.status.ToString(), "c.csv:3: row has 3 fields, the header 2");
+  r = lvt::io::ParseCsvColumns(std::string("x,y\n1,2\0\n", 9), "c.csv", {"x", "y"});
+  ASSERT_FALSE(r.usable());
+  EXPECT_EQ(r.status.ToString(), "c.csv:2:4: NUL byte: not a text file");
 }
 
 }  // namespace
