@@ -227,6 +227,7 @@ RawFrameLogReader::Result RawFrameLogReader::Next(RawFrame& frame, IoStatus& err
   std::string text;
   if (!NextLine(text)) return Result::kEnd;
   error = ParseRawFrameLine(text, source_name_, line_, frame);
+  frame.source_line = line_;
   return error.ok ? Result::kFrame : Result::kBadLine;
 }
 

@@ -55,6 +55,9 @@ struct RawFrame {
   // a file), so a consumer can tell a restarted camera (frame_seq from 0 again) from a frame
   // counter going backwards.
   std::uint64_t source_id = 0;
+  // Not on the wire: the 1-based line of a log file the frame was read from (0 from the
+  // wire), so a refusal of a replayed frame can name the line.
+  int source_line = 0;
 };
 
 struct RawFrameLogHeader {

@@ -53,9 +53,15 @@ class CameraDriver {
   virtual std::uint64_t input_deadline_misses() const { return 0; }
 
   // Cumulative count of input the driver itself could not turn into a frame (a malformed
-  // log line, a corrupt packet); each is also in last_error().
+  // log line, a corrupt packet).
   virtual std::uint64_t bad_input() const { return 0; }
-  virtual std::string last_error() const { return {}; }
+  // One message per bad input since the last call ("file:line: what is wrong"), oldest
+  // first, for the gateway to log; a driver keeps at most a bounded number between calls.
+  virtual std::vector<std::string> TakeBadInputMessages() { return {}; }
+
+  // Where a frame came from, for a log line about it ("file.jsonl:17" for a replayed frame);
+  // empty for live input, which its frame_seq names.
+  virtual std::string Origin(const io::RawFrame& /*frame*/) const { return {}; }
 
   // One line for the log and ServiceStatus: "labsim (CameraRaw unit 1)", "replay file.jsonl".
   virtual std::string Describe() const = 0;

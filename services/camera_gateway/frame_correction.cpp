@@ -45,6 +45,8 @@ std::string_view ToString(InputReject reason) {
       return "sample_time_outside_exposure";
     case InputReject::kFrameSeqNotIncreasing:
       return "frame_seq_not_increasing";
+    case InputReject::kFrameSeqJump:
+      return "frame_seq_jump";
   }
   return "unknown";
 }
@@ -110,6 +112,13 @@ InputCheck InputChecker::Check(const io::RawFrame& frame) {
     return reject(
         InputReject::kFrameSeqNotIncreasing,
         "frame_seq " + std::to_string(frame.frame_seq) + " after " + std::to_string(last_seq_));
+  }
+  if (have_last_ && frame.source_id == last_source_ &&
+      frame.frame_seq - last_seq_ > kMaxFrameSeqGap) {
+    return reject(InputReject::kFrameSeqJump,
+                  "frame_seq " + std::to_string(frame.frame_seq) + " after " +
+                      std::to_string(last_seq_) + ": more than " + std::to_string(kMaxFrameSeqGap) +
+                      " frames lost at once is a corrupt counter");
   }
   if (have_last_ && frame.source_id == last_source_)
     frames_missing_ += frame.frame_seq - last_seq_ - 1;

@@ -69,8 +69,12 @@ enum class InputReject : int {
   kSampleTimeNotIncreasing,  // marker sample times not strictly increasing (pulse order)
   kSampleTimeOutsideExposure,
   kFrameSeqNotIncreasing,  // frame_seq equal to or below the last accepted one of its source
+  kFrameSeqJump,           // frame_seq more than kMaxFrameSeqGap past the last accepted one
 };
-inline constexpr int kInputRejectCount = 11;
+inline constexpr int kInputRejectCount = 12;
+// A gap in frame_seq larger than this (about 58 days of frames at 200 Hz) is a corrupt
+// counter, not lost frames: accepting it would make every later frame "not increasing".
+inline constexpr std::uint64_t kMaxFrameSeqGap = 1'000'000'000;
 // Metric label: "wrong_unit", "too_many_markers", ... (snake case of the name).
 std::string_view ToString(InputReject reason);
 

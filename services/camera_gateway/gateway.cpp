@@ -278,8 +278,11 @@ bool Gateway::WaitForReader(std::chrono::nanoseconds timeout) const {
 }
 
 void Gateway::LogLimited(const std::string& kind, const std::string& text) {
-  // At most one line per kind per 5 s, with the count of the ones suppressed since, so a
-  // flood of bad input cannot flood the journal (the metrics count every one).
+  // The first kLogBurst lines of each kind are all logged, so each bad line of a damaged
+  // replay file or each refused frame of a short fault is named; after that at most one line
+  // per kind per 5 s, with the count of the ones suppressed since, so a flood of bad input
+  // cannot flood the journal (the metrics count every one).
+  constexpr std::uint64_t kLogBurst = 100;
   const auto now = std::chrono::steady_clock::now();
   LogState* state = nullptr;
   for (auto& [k, s] : log_states_) {
@@ -290,7 +293,7 @@ void Gateway::LogLimited(const std::string& kind, const std::string& text) {
     state = &log_states_.back().second;
     state->last = now - std::chrono::seconds(10);
   }
-  if (now - state->last < std::chrono::seconds(5)) {
+  if (state->logged >= kLogBurst && now - state->last < std::chrono::seconds(5)) {
     ++state->suppressed;
     return;
   }
@@ -301,6 +304,7 @@ void Gateway::LogLimited(const std::string& kind, const std::string& text) {
   }
   state->suppressed = 0;
   state->last = now;
+  ++state->logged;
 }
 
 void Gateway::TakeCalibrations() {
@@ -365,9 +369,9 @@ void Gateway::Step(std::chrono::nanoseconds timeout) {
   if (const std::uint64_t bad = driver_->bad_input(); bad > driver_bad_input_seen_) {
     metrics_->bad_input_driver->Increment(static_cast<double>(bad - driver_bad_input_seen_));
     driver_bad_input_seen_ = bad;
-    LogLimited("driver",
-               "unit " + std::to_string(unit_id_) +
-                   ": bad input from the driver: " + driver_->last_error());
+  }
+  for (const std::string& message : driver_->TakeBadInputMessages()) {
+    LogLimited("driver", "unit " + std::to_string(unit_id_) + ": bad input: " + message);
   }
   if (const std::uint64_t missing = checker_.frames_missing(); missing > missing_seen_) {
     metrics_->frames_missing->Increment(static_cast<double>(missing - missing_seen_));
@@ -388,8 +392,11 @@ void Gateway::HandleFrame(io::RawFrame& frame) {
   if (!check.ok()) {
     ++counters_.frames_rejected;
     metrics_->bad_input[static_cast<std::size_t>(check.reason)]->Increment();
+    // A replayed frame is named by its line in the file, a live one by its frame_seq.
+    const std::string origin = driver_->Origin(frame);
+    const std::string where = origin.empty() ? std::string() : origin + ": ";
     LogLimited(std::string(ToString(check.reason)),
-               "unit " + std::to_string(unit_id_) + ": input frame_seq " +
+               "unit " + std::to_string(unit_id_) + ": " + where + "input frame_seq " +
                    std::to_string(frame.frame_seq) + " refused (" +
                    std::string(ToString(check.reason)) + "): " + check.detail);
     return;

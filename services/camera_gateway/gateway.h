@@ -155,6 +155,7 @@ class Gateway {
   std::string reported_message_;
   // Rate limit of repeated warnings: per kind, the count and the time of the last line.
   struct LogState {
+    std::uint64_t logged = 0;
     std::uint64_t suppressed = 0;
     std::chrono::steady_clock::time_point last{};
   };

@@ -40,9 +40,10 @@ int main(int argc, char** argv) {
 
     std::unique_ptr<CameraDriver> driver;
     if (config.driver == DriverKind::kReplay) {
-      auto replay = std::make_unique<ReplayDriver>(
-          config.replay_file,
-          ReplayOptions{.unit_id = unit.id, .realtime = config.replay_realtime});
+      ReplayOptions replay_options{.unit_id = unit.id, .realtime = config.replay_realtime};
+      for (const lvt::runtime::UnitConfig& u : ctx.lab().units)
+        replay_options.lab_unit_ids.push_back(u.id);
+      auto replay = std::make_unique<ReplayDriver>(config.replay_file, replay_options);
       if (!replay->open_status().ok) {
         ctx.log().error(
             "services.{}.replay_file: {}", ctx.name(), replay->open_status().ToString());

@@ -9,8 +9,27 @@ ReplayDriver::ReplayDriver(const std::filesystem::path& path, ReplayOptions opti
     : path_(path), options_(options), reader_(path) {
   if (!reader_.open_status().ok) {
     end_ = true;
-    last_error_ = reader_.open_status().ToString();
+    Report(reader_.open_status().ToString());
   }
+}
+
+void ReplayDriver::Report(std::string message) {
+  if (messages_.size() < kMaxQueuedMessages) {
+    messages_.push_back(std::move(message));
+  } else {
+    ++messages_dropped_;
+  }
+}
+
+std::vector<std::string> ReplayDriver::TakeBadInputMessages() {
+  std::vector<std::string> out;
+  out.swap(messages_);
+  if (messages_dropped_ > 0) {
+    out.push_back(std::to_string(messages_dropped_) + " more bad lines in " + path_.string() +
+                  " not listed");
+    messages_dropped_ = 0;
+  }
+  return out;
 }
 
 std::string ReplayDriver::Describe() const {
@@ -28,9 +47,16 @@ bool ReplayDriver::Fill() {
         break;
       case io::RawFrameLogReader::Result::kBadLine:
         ++bad_lines_;
-        last_error_ = error.ToString();
+        Report(error.ToString());
         break;
-      case io::RawFrameLogReader::Result::kFrame:
+      case io::RawFrameLogReader::Result::kFrame: {
+        const auto& units = options_.lab_unit_ids;
+        if (!units.empty() && std::find(units.begin(), units.end(), frame.unit_id) == units.end()) {
+          ++bad_lines_;
+          Report(path_.string() + ":" + std::to_string(frame.source_line) + ": unit_id " +
+                 std::to_string(frame.unit_id) + " is not a [[unit]] of the lab config");
+          break;
+        }
         if (frame.unit_id != options_.unit_id) {
           ++other_units_;
           break;
@@ -38,6 +64,7 @@ bool ReplayDriver::Fill() {
         frame.source_id = 0;  // one file, one source
         pending_ = std::move(frame);
         break;
+      }
     }
   }
   return pending_.has_value();

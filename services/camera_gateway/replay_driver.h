@@ -1,7 +1,8 @@
 // ReplayDriver: raw frames from a raw-frame log (io/raw_frame_log.h), at the original timing
 // or as fast as possible. Frames keep their recorded timestamps (a replay is the recording,
-// not a new measurement); frames of other units in the log are skipped; a malformed line
-// is counted, kept in last_error() and skipped, so one bad line loses one frame.
+// not a new measurement); frames of the lab's other units in the log are skipped; a
+// malformed line, or a frame of a unit the lab does not have, is counted, reported with its
+// file and line (TakeBadInputMessages) and skipped, so one bad line loses one frame.
 #pragma once
 
 #include <chrono>
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "camera_driver.h"
 #include "io/raw_frame_log.h"
@@ -22,6 +24,9 @@ struct ReplayOptions {
   // gateway takes them, up to max_batch per Poll.
   bool realtime = true;
   std::size_t max_batch = 64;
+  // The lab config's unit ids: a frame of a unit outside them is bad input, not another
+  // unit's frame. Empty: every unit is taken to exist.
+  std::vector<int> lab_unit_ids;
 };
 
 class ReplayDriver : public CameraDriver {
@@ -34,8 +39,11 @@ class ReplayDriver : public CameraDriver {
   std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<io::RawFrame>& frames) override;
   bool finished() const override { return end_ && !pending_; }
   std::uint64_t bad_input() const override { return bad_lines_; }
-  std::string last_error() const override { return last_error_; }
+  std::vector<std::string> TakeBadInputMessages() override;
   std::string Describe() const override;
+  std::string Origin(const io::RawFrame& frame) const override {
+    return path_.string() + ":" + std::to_string(frame.source_line);
+  }
 
   std::uint64_t frames_other_units() const { return other_units_; }
   std::uint64_t frames_delivered() const { return delivered_; }
@@ -55,7 +63,11 @@ class ReplayDriver : public CameraDriver {
   std::uint64_t bad_lines_ = 0;
   std::uint64_t other_units_ = 0;
   std::uint64_t delivered_ = 0;
-  std::string last_error_;
+  // Messages not yet taken, at most kMaxQueuedMessages; the rest are only counted.
+  static constexpr std::size_t kMaxQueuedMessages = 1000;
+  std::vector<std::string> messages_;
+  std::uint64_t messages_dropped_ = 0;
+  void Report(std::string message);
 };
 
 }  // namespace lvt::camera_gateway

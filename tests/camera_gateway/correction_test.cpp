@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "frame_correction.h"
@@ -256,6 +257,11 @@ TEST(InputChecker, EveryRejectReasonAndNothingElseLost) {
   expect_reject(f, InputReject::kSampleTimeOutsideExposure, "markers[3].t_sample_ns");
   expect_reject(GoodFrame(10), InputReject::kFrameSeqNotIncreasing, "frame_seq 10 after 10");
   expect_reject(GoodFrame(3), InputReject::kFrameSeqNotIncreasing, "frame_seq 3 after 10");
+  // A corrupt counter (2^64 - 1; accepted at 40abead, after which every later frame was
+  // refused as "not increasing") is refused itself.
+  expect_reject(GoodFrame(std::numeric_limits<std::uint64_t>::max()),
+                InputReject::kFrameSeqJump,
+                "frame_seq 18446744073709551615 after 10");
   // None of the refused frames moved the reference: 11 follows 10 without a gap.
   EXPECT_TRUE(checker.Check(GoodFrame(11)).ok());
   EXPECT_EQ(checker.frames_missing(), 0u);
@@ -296,6 +302,41 @@ std::string WriteLog(const std::string& name, const std::vector<std::string>& li
   return path;
 }
 
+// Every bad line of a damaged replay file is reported with its own file and line (at 40abead
+// only the last of a batch was kept), and a frame of a unit the lab does not have is bad
+// input, not another unit's frame.
+TEST(ReplayDriver, ReportsEveryBadLineWithItsLine) {
+  io::RawFrame stranger = GoodFrame(5);
+  stranger.unit_id = 9;
+  io::RawFrame neighbour = GoodFrame(6);
+  neighbour.unit_id = 2;
+  std::vector<std::string> lines = {io::FormatRawFrameLogHeader({1, "test"})};
+  for (int k = 0; k < 14; ++k) {
+    lines.push_back(k % 2 == 0 ? "{\"unit_id\":1,\"frame_seq\":" + std::to_string(k) + ","
+                               : "not json at all " + std::to_string(k));
+  }
+  lines.push_back(io::FormatRawFrameLine(stranger));
+  lines.push_back(io::FormatRawFrameLine(neighbour));
+  lines.push_back(io::FormatRawFrameLine(GoodFrame(7)));
+  const std::string path = WriteLog("replay_damaged.jsonl", lines);
+  ReplayDriver driver(path, {.unit_id = 1, .realtime = false, .lab_unit_ids = {1, 2}});
+  std::vector<io::RawFrame> frames;
+  while (!driver.finished()) driver.Poll(std::chrono::milliseconds(10), frames);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0].frame_seq, 7u);
+  EXPECT_EQ(frames[0].source_line, 18);
+  EXPECT_EQ(driver.Origin(frames[0]), path + ":18");
+  EXPECT_EQ(driver.frames_other_units(), 1u);  // unit 2's frame: skipped, not bad
+  EXPECT_EQ(driver.bad_input(), 15u);
+  const std::vector<std::string> messages = driver.TakeBadInputMessages();
+  ASSERT_EQ(messages.size(), 15u);
+  for (int k = 0; k < 14; ++k) {
+    EXPECT_EQ(messages[k].rfind(path + ":" + std::to_string(k + 2) + ":", 0), 0u) << messages[k];
+  }
+  EXPECT_EQ(messages[14], path + ":16: unit_id 9 is not a [[unit]] of the lab config");
+  EXPECT_TRUE(driver.TakeBadInputMessages().empty());  // each reported once
+}
+
 TEST(ReplayDriver, DeliversItsUnitSkipsOthersAndCountsBadLines) {
   io::RawFrame other = GoodFrame(1);
   other.unit_id = 2;
@@ -320,8 +361,9 @@ TEST(ReplayDriver, DeliversItsUnitSkipsOthersAndCountsBadLines) {
   EXPECT_EQ(frames[2].markers.size(), 4u);
   EXPECT_EQ(driver.frames_other_units(), 1u);
   EXPECT_EQ(driver.bad_input(), 1u);
-  EXPECT_NE(driver.last_error().find("replay_fast.jsonl:4"), std::string::npos)
-      << driver.last_error();
+  const std::vector<std::string> messages = driver.TakeBadInputMessages();
+  ASSERT_EQ(messages.size(), 1u);
+  EXPECT_NE(messages[0].find("replay_fast.jsonl:4"), std::string::npos) << messages[0];
 }
 
 TEST(ReplayDriver, OriginalTimingWaitsOutTheRecordedGaps) {

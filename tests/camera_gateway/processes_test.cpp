@@ -340,12 +340,17 @@ TEST(CameraGatewayProcesses, ReplaysALogAndRecordsItsInput) {
     log += io::FormatRawFrameLine(f) + "\n";
     if (k == 10) log += "{\"unit_id\":1,\"frame_seq\":\n";  // a corrupt line: skipped
     if (k == 30) log += io::FormatRawFrameLine(ReplayFrame(2, k)) + "\n";  // another unit
+    if (k == 40) log += io::FormatRawFrameLine(ReplayFrame(7, k)) + "\n";  // not in the lab
   }
   dir.Write("replay.jsonl", log);
-  const std::string unit =
-      "[[unit]]\nid = 1\ncamera = \"selspot-1\"\nframe_rate_hz = 200.0\nencoder_rate_hz = 1000.0\n"
-      "[unit.mirror_drive]\nmax_speed_rad_s = 12.566\nmax_accel_rad_s2 = 25.0\n"
-      "soft_limit_min_rad = -3.1\nsoft_limit_max_rad = 3.1\nencoder_counts_per_rev = 655360\n";
+  std::string unit;
+  for (const char* id : {"1", "2"}) {
+    unit +=
+        std::string("[[unit]]\nid = ") + id + "\ncamera = \"selspot-" + id +
+        "\"\nframe_rate_hz = 200.0\nencoder_rate_hz = 1000.0\n"
+        "[unit.mirror_drive]\nmax_speed_rad_s = 12.566\nmax_accel_rad_s2 = 25.0\n"
+        "soft_limit_min_rad = -3.1\nsoft_limit_max_rad = 3.1\nencoder_counts_per_rev = 655360\n";
+  }
   const auto config = dir.Write(
       "lab.toml",
       "[lab]\nname = \"replay\"\ndds_domain = " + std::to_string(kReplayDomain) + "\n" + unit +
@@ -383,11 +388,19 @@ TEST(CameraGatewayProcesses, ReplaysALogAndRecordsItsInput) {
   }
   ASSERT_TRUE(status.has_value()) << "the gateway did not finish its replay: " << gateway.output();
   EXPECT_EQ(ExitCode(*status), 0) << gateway.output();
-  EXPECT_NE(gateway.output().find("replay finished: 99 frames published, 1 refused, 1 bad lines"),
+  EXPECT_NE(gateway.output().find("replay finished: 99 frames published, 1 refused, 2 bad lines"),
             std::string::npos)
       << gateway.output();
-  EXPECT_NE(gateway.output().find("replay.jsonl:13"), std::string::npos)
+  // Each bad or refused line named by its own file and line.
+  EXPECT_NE(gateway.output().find("replay.jsonl:13: not a JSON object"), std::string::npos)
       << "the corrupt line, named";
+  EXPECT_NE(gateway.output().find("replay.jsonl:23: input frame_seq 20 refused "
+                                  "(coordinate_out_of_range)"),
+            std::string::npos)
+      << gateway.output();
+  EXPECT_NE(gateway.output().find("replay.jsonl:45: unit_id 7 is not a [[unit]] of the lab config"),
+            std::string::npos)
+      << gateway.output();
   ASSERT_EQ(frames.size(), 99u);
   std::size_t k = 0;
   for (std::uint64_t seq = 0; seq < 100; ++seq) {
