@@ -392,6 +392,9 @@ void ParseUnits(Checker& check, const toml::table& root, LabConfig& lab) {
   }
 }
 
+// SELSPOT II LED channels (idl/lvt/types.idl MAX_MARKERS): no lab has more markers.
+constexpr std::size_t kMaxMarkersPerLab = 128;
+
 void ParseBodies(Checker& check, const toml::table& root, LabConfig& lab) {
   const toml::array* bodies =
       check.Array(root, "", "body", false, "an array of tables ([[body]])", 1);
@@ -418,8 +421,20 @@ void ParseBodies(Checker& check, const toml::table& root, LabConfig& lab) {
       }
     }
     bool markers_ok = true;
-    if (const toml::array* ids =
-            check.Array(*table, prefix, "marker_ids", true, "an array of marker ids", line)) {
+    const toml::array* ids =
+        check.Array(*table, prefix, "marker_ids", true, "an array of marker ids", line);
+    // SELSPOT II addresses at most 128 LEDs (idl/lvt/types.idl MAX_MARKERS): a longer list
+    // is refused at once, before any of its elements is looked at, so the check costs the
+    // same however long the list is.
+    if (ids != nullptr && ids->size() > kMaxMarkersPerLab) {
+      check.Error(prefix + ".marker_ids",
+                  "has " + std::to_string(ids->size()) + " ids; a lab has at most " +
+                      std::to_string(kMaxMarkersPerLab) + " markers (SELSPOT II channels 0..127)",
+                  LineOf(*ids));
+      ids = nullptr;
+      markers_ok = false;
+    }
+    if (ids != nullptr) {
       for (std::size_t k = 0; k < ids->size(); ++k) {
         const std::string path = prefix + ".marker_ids[" + std::to_string(k) + "]";
         // SELSPOT II samples at most 128 LEDs; their addresses on the wire are 0..127
@@ -438,8 +453,16 @@ void ParseBodies(Checker& check, const toml::table& root, LabConfig& lab) {
     } else {
       markers_ok = false;
     }
-    if (const toml::array* points = check.Array(
-            *table, prefix, "markers_m", true, "an array of [x, y, z] in metres", line)) {
+    const toml::array* points =
+        check.Array(*table, prefix, "markers_m", true, "an array of [x, y, z] in metres", line);
+    if (points != nullptr && points->size() > kMaxMarkersPerLab) {
+      check.Error(prefix + ".markers_m",
+                  "has " + std::to_string(points->size()) + " points; a lab has at most " +
+                      std::to_string(kMaxMarkersPerLab) + " markers",
+                  LineOf(*points));
+      points = nullptr;
+    }
+    if (points != nullptr) {
       for (std::size_t k = 0; k < points->size(); ++k) {
         const std::string path = prefix + ".markers_m[" + std::to_string(k) + "]";
         const toml::array* xyz = (*points)[k].as_array();
@@ -470,13 +493,19 @@ void ParseBodies(Checker& check, const toml::table& root, LabConfig& lab) {
       markers_ok = false;
     }
     if (markers_ok) {
-      // A 6-DOF pose needs three non-collinear markers (thesis appendix B).
-      double best_area_m2 = 0.0;
+      // A 6-DOF pose needs three non-collinear markers (thesis appendix B). In linear time:
+      // b farthest from the first marker a, c farthest from the line ab. Every triangle of the
+      // set fits in the strip of half-width dist(c, ab) around ab and has no side longer than
+      // 2 |ab|, so its area is at most 4 x area(a, b, c): this triangle stands for the set.
       const auto& p = body.markers_m;
-      for (std::size_t a = 0; a < p.size(); ++a)
-        for (std::size_t b = a + 1; b < p.size(); ++b)
-          for (std::size_t c = b + 1; c < p.size(); ++c)
-            best_area_m2 = std::max(best_area_m2, (p[b] - p[a]).cross(p[c] - p[a]).norm());
+      double best_area_m2 = 0.0;
+      if (p.size() >= 3) {
+        std::size_t b = 0;
+        for (std::size_t k = 1; k < p.size(); ++k)
+          if ((p[k] - p[0]).squaredNorm() > (p[b] - p[0]).squaredNorm()) b = k;
+        for (std::size_t k = 1; k < p.size(); ++k)
+          best_area_m2 = std::max(best_area_m2, (p[b] - p[0]).cross(p[k] - p[0]).norm());
+      }
       if (p.size() < 3 || best_area_m2 < 1e-8) {
         check.Error(prefix + ".markers_m",
                     "a rigid body needs at least three markers not on one line",

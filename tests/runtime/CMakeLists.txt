@@ -23,3 +23,6 @@ if(LVT_SANITIZE)
     target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
   endforeach()
 endif()
+
+# build/bin/bench_config: lab config validation time (issue 11).
+lvt_add_benchmark(NAME config SOURCES bench_config.cpp LIBS lvt::runtime)

@@ -355,6 +355,41 @@ TEST(LabConfig, StructuralErrors) {
   EXPECT_EQ(Parse(Render(many)).errors.size(), 2u);
 }
 
+// A [[body]] with 10000 marker ids hung lvt-tracker and lvt-camera-gateway for over 20 s at
+// 40abead (a cubic collinearity check, one error per repeated id): a list longer than the
+// lab's 128 markers is refused at once, with one error that says so.
+TEST(LabConfig, OverLongMarkerListsAreRefusedAtOnce) {
+  std::vector<Section> sections = LabSections({DefaultUnit(1)});
+  std::string ids = "[", points = "[";
+  for (int k = 0; k < 10000; ++k) {
+    ids += (k ? ", " : "") + std::to_string(k % 128);
+    points += std::string(k ? ", " : "") + "[" + std::to_string(k * 1e-3) + ", 0, 0]";
+  }
+  sections.back().keys = {
+      {"name", "\"long\""}, {"marker_ids", ids + "]"}, {"markers_m", points + "]"}};
+  const ConfigResult r = Parse(Render(sections));
+  ASSERT_FALSE(r.usable());
+  ASSERT_EQ(r.errors.size(), 2u) << AllErrors(r);
+  EXPECT_EQ(r.errors[0].key_path, "body[0].marker_ids");
+  EXPECT_NE(r.errors[0].message.find("has 10000 ids; a lab has at most 128 markers"),
+            std::string::npos)
+      << AllErrors(r);
+  EXPECT_EQ(r.errors[1].key_path, "body[0].markers_m");
+  // At the limit the check still refuses markers on one line, in linear time.
+  ids = "[";
+  points = "[";
+  for (int k = 0; k < 128; ++k) {
+    ids += (k ? ", " : "") + std::to_string(k);
+    points += std::string(k ? ", " : "") + "[" + std::to_string(k * 1e-2) + ", 0, 0]";
+  }
+  sections.back().keys = {
+      {"name", "\"line\""}, {"marker_ids", ids + "]"}, {"markers_m", points + "]"}};
+  const ConfigResult line = Parse(Render(sections));
+  ASSERT_FALSE(line.usable());
+  EXPECT_TRUE(HasErrorAt(line, "body[0].markers_m")) << AllErrors(line);
+  EXPECT_NE(AllErrors(line).find("three markers not on one line"), std::string::npos);
+}
+
 TEST(LabConfig, SimSectionIsNeverValidated) {
   const std::string text = Render(LabSections({DefaultUnit(1)})) +
                            "[sim]\nanything = \"goes\"\nframe_rate_hz = \"fast\"\n"
