@@ -2,6 +2,8 @@
 // toml_access.h) because its headers are heavy to compile.
 #include "runtime/lab_config.h"
 
+#include <arpa/inet.h>
+
 #include <Eigen/Geometry>  // cross product
 #include <algorithm>
 #include <cmath>
@@ -212,21 +214,32 @@ class Checker {
     return std::nullopt;
   }
 
+  // A number in its documented range (docs/configuration.md): (lo, hi] when lo_open,
+  // else [lo, hi].
   std::optional<double> Number(const toml::table& table,
                                const std::string& prefix,
                                std::string_view key,
                                bool required,
                                int table_line,
-                               bool positive) {
-    const std::string expected = positive ? "a positive number" : "a finite number";
+                               double lo,
+                               double hi,
+                               bool lo_open) {
+    const std::string expected =
+        "a number in " + std::string(lo_open ? "(" : "[") + Short(lo) + ", " + Short(hi) + "]";
     const toml::node* node = Find(table, prefix, key, required, expected, table_line);
     if (node == nullptr) return std::nullopt;
     const std::optional<double> value = AsNumber(*node);
-    if (!value || !std::isfinite(*value) || (positive && !(*value > 0.0))) {
+    if (!value || !std::isfinite(*value) || (lo_open ? !(*value > lo) : !(*value >= lo)) ||
+        !(*value <= hi)) {
       Error(Path(prefix, key), "expected " + expected + ", got " + Describe(*node), LineOf(*node));
       return std::nullopt;
     }
     return value;
+  }
+  static std::string Short(double v) {
+    std::ostringstream out;
+    out << v;
+    return out.str();
   }
 
   std::optional<bool> Bool(const toml::table& table,
@@ -318,14 +331,18 @@ void ParseMirrorDrive(Checker& check,
                   "soft_limit_min_rad",
                   "soft_limit_max_rad",
                   "encoder_counts_per_rev"});
-  if (auto v = check.Number(*table, path, "max_speed_rad_s", true, line, true)) {
+  // Ranges: a direct-drive mirror servo (thesis 6.1.1: Dynaserv DM1015B, ~4.5 rad/s peak in
+  // the sprint) is far inside them; a value outside is a typo or a unit mistake.
+  if (auto v = check.Number(*table, path, "max_speed_rad_s", true, line, 0.0, 1000.0, true)) {
     drive.max_speed_rad_s = *v;
   }
-  if (auto v = check.Number(*table, path, "max_accel_rad_s2", true, line, true)) {
+  if (auto v = check.Number(*table, path, "max_accel_rad_s2", true, line, 0.0, 1e5, true)) {
     drive.max_accel_rad_s2 = *v;
   }
-  const auto min_rad = check.Number(*table, path, "soft_limit_min_rad", true, line, false);
-  const auto max_rad = check.Number(*table, path, "soft_limit_max_rad", true, line, false);
+  const auto min_rad =
+      check.Number(*table, path, "soft_limit_min_rad", true, line, -100.0, 100.0, false);
+  const auto max_rad =
+      check.Number(*table, path, "soft_limit_max_rad", true, line, -100.0, 100.0, false);
   if (min_rad && max_rad) {
     if (!(*min_rad < *max_rad)) {
       check.Error(path + ".soft_limit_max_rad",
@@ -375,10 +392,11 @@ void ParseUnits(Checker& check, const toml::table& root, LabConfig& lab) {
       }
     }
     if (auto camera = check.String(*table, prefix, "camera", true, line)) unit.camera = *camera;
-    if (auto v = check.Number(*table, prefix, "frame_rate_hz", true, line, true)) {
+    // SELSPOT II: up to 10 kHz with one LED; a 1 MHz encoder is far beyond any servo loop.
+    if (auto v = check.Number(*table, prefix, "frame_rate_hz", true, line, 0.0, 10000.0, true)) {
       unit.frame_rate_hz = *v;
     }
-    if (auto v = check.Number(*table, prefix, "encoder_rate_hz", true, line, true)) {
+    if (auto v = check.Number(*table, prefix, "encoder_rate_hz", true, line, 0.1, 1e6, false)) {
       unit.encoder_rate_hz = *v;
     }
     if (auto p = check.String(*table, prefix, "internal_calibration", false, line)) {
@@ -546,7 +564,18 @@ void ParseServices(Checker& check, const toml::table& root, LabConfig& lab) {
       }
     }
     if (auto address = check.String(*table, prefix, "metrics_address", false, line)) {
-      section.metrics_address = *address;
+      // A numeric IPv4 or IPv6 address to bind (no name lookup at start).
+      in6_addr parsed6{};
+      in_addr parsed4{};
+      if (inet_pton(AF_INET, address->c_str(), &parsed4) != 1 &&
+          inet_pton(AF_INET6, address->c_str(), &parsed6) != 1) {
+        check.Error(prefix + ".metrics_address",
+                    "expected a numeric IPv4 or IPv6 address (e.g. \"127.0.0.1\"), got \"" +
+                        *address + "\"",
+                    LineOf(*table->get("metrics_address")));
+      } else {
+        section.metrics_address = *address;
+      }
     }
     if (auto port = check.Int(*table, prefix, "metrics_port", false, line, 0, 65535)) {
       section.metrics_port = static_cast<int>(*port);

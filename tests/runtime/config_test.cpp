@@ -163,6 +163,7 @@ TEST(LabConfig, HashIsFnv1a64OfTheBytes) {
 TEST(LabConfig, RandomValidLabsRoundTrip) {
   std::mt19937 rng(2026);
   std::uniform_real_distribution<double> rate(1.0, 5000.0);
+  std::uniform_real_distribution<double> speed(0.1, 1000.0);
   std::uniform_real_distribution<double> limit(0.1, 3.1);
   for (int trial = 0; trial < 200; ++trial) {
     const int count = 1 + static_cast<int>(rng() % 6);
@@ -174,7 +175,7 @@ TEST(LabConfig, RandomValidLabsRoundTrip) {
       units.push_back({ids[static_cast<std::size_t>(i)],
                        rate(rng),
                        rate(rng),
-                       rate(rng),
+                       speed(rng),
                        rate(rng),
                        -limit(rng),
                        limit(rng),
@@ -248,15 +249,25 @@ TEST(LabConfig, WrongTypesAndRangesNameKeyAndValue) {
       {1,
        "frame_rate_hz",
        "\"fast\"",
-       "lab.toml: unit[0].frame_rate_hz: expected a positive number, got \"fast\""},
+       "lab.toml: unit[0].frame_rate_hz: expected a number in (0, 10000], got \"fast\""},
       {3,
        "frame_rate_hz",
        "-200.0",
-       "lab.toml: unit[1].frame_rate_hz: expected a positive number, got -200.0"},
+       "lab.toml: unit[1].frame_rate_hz: expected a number in (0, 10000], got -200.0"},
+      // The review's values (accepted at 40abead; the tracker then logged an incompatible
+      // QoS for the 1e-300 Hz deadline).
+      {3,
+       "frame_rate_hz",
+       "1e308",
+       "lab.toml: unit[1].frame_rate_hz: expected a number in (0, 10000], got 1e+308"},
+      {1,
+       "encoder_rate_hz",
+       "1e-300",
+       "lab.toml: unit[0].encoder_rate_hz: expected a number in [0.1, 1e+06], got 1e-300"},
       {1,
        "encoder_rate_hz",
        "0",
-       "lab.toml: unit[0].encoder_rate_hz: expected a positive number, got 0"},
+       "lab.toml: unit[0].encoder_rate_hz: expected a number in [0.1, 1e+06], got 0"},
       {1, "id", "0", "lab.toml: unit[0].id: expected an integer in [1, 65535], got 0"},
       {1, "id", "1.5", "lab.toml: unit[0].id: expected an integer in [1, 65535], got 1.5"},
       {1, "camera", "3", "lab.toml: unit[0].camera: expected a non-empty string, got 3"},
@@ -268,7 +279,8 @@ TEST(LabConfig, WrongTypesAndRangesNameKeyAndValue) {
       {2,
        "max_speed_rad_s",
        "\"12\"",
-       "lab.toml: unit[0].mirror_drive.max_speed_rad_s: expected a positive number, got \"12\""},
+       "lab.toml: unit[0].mirror_drive.max_speed_rad_s: expected a number in (0, 1000], got "
+       "\"12\""},
       {4,
        "soft_limit_max_rad",
        "-3.5",
@@ -407,12 +419,19 @@ TEST(LabConfig, ServiceSectionsAndKeys) {
   const std::string base = Render(LabSections({DefaultUnit(1), DefaultUnit(4)}));
   const ConfigResult bad = Parse(base +
                                  "[services.tracker]\nlog_level = \"loud\"\nmetrics_port = 70000\n"
-                                 "restart = \"sometimes\"\nper_unit = \"yes\"\nargs = [1]\n");
+                                 "restart = \"sometimes\"\nper_unit = \"yes\"\nargs = [1]\n"
+                                 "metrics_address = \"999.1.1.1\"\n");
   EXPECT_TRUE(HasErrorAt(bad, "services.tracker.log_level")) << AllErrors(bad);
   EXPECT_TRUE(HasErrorAt(bad, "services.tracker.metrics_port")) << AllErrors(bad);
   EXPECT_TRUE(HasErrorAt(bad, "services.tracker.restart")) << AllErrors(bad);
   EXPECT_TRUE(HasErrorAt(bad, "services.tracker.per_unit")) << AllErrors(bad);
   EXPECT_TRUE(HasErrorAt(bad, "services.tracker.args[0]")) << AllErrors(bad);
+  EXPECT_TRUE(HasErrorAt(bad, "services.tracker.metrics_address")) << AllErrors(bad);
+  for (const char* address : {"127.0.0.1", "0.0.0.0", "::1"}) {
+    const ConfigResult ok =
+        Parse(base + "[services.tracker]\nmetrics_address = \"" + address + "\"\n");
+    EXPECT_TRUE(ok.usable()) << address << ": " << AllErrors(ok);
+  }
   const ConfigResult both = Parse(base + "[services.x]\nper_unit = true\ninstances = 2\n");
   EXPECT_TRUE(HasErrorAt(both, "services.x.instances")) << AllErrors(both);
 
