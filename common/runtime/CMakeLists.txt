@@ -7,6 +7,7 @@ lvt_add_library(NAME runtime
     metrics.cpp
     service.cpp
     shutdown.cpp
+    subprocess.cpp
     supervisor.cpp
     systemd_notify.cpp
   PUBLIC_LIBS

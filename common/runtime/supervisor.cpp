@@ -15,6 +15,8 @@
 #include <ctime>
 #include <set>
 
+#include "runtime/subprocess.h"
+
 namespace lvt::runtime {
 
 namespace {
@@ -148,8 +150,7 @@ enum class ChildState { kRunning, kWaitingRestart, kExited, kGaveUp };
 struct Child {
   const ProcessSpec* spec = nullptr;
   ChildState state = ChildState::kExited;
-  pid_t pid = -1;
-  int output_fd = -1;
+  Subprocess process;
   std::string partial_line;
   Clock::time_point started;
   Clock::time_point restart_at;
@@ -171,7 +172,7 @@ class Supervisor {
   void Say(const std::string& text);
   void WriteAll(const std::string& text);
   void Start(Child& child);
-  void ReadOutput(Child& child, bool until_eof);
+  void ReadOutput(Child& child);
   void EmitLine(const Child& child, std::string_view line);
   void Reap();
   void OnExit(Child& child, int wait_status);
@@ -185,7 +186,6 @@ class Supervisor {
   bool killed_ = false;
   Clock::time_point kill_at_;
   int signal_fd_ = -1;
-  pid_t self_ = 0;
 };
 
 void Supervisor::WriteAll(const std::string& text) {
@@ -214,104 +214,57 @@ void Supervisor::EmitLine(const Child& child, std::string_view line) {
   WriteAll(out);
 }
 
-void Supervisor::ReadOutput(Child& child, bool until_eof) {
-  char buffer[4096];
-  while (child.output_fd >= 0) {
-    const ssize_t n = read(child.output_fd, buffer, sizeof(buffer));
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0 && errno == EAGAIN && !until_eof) return;
-    if (n <= 0) {
-      if (!child.partial_line.empty()) EmitLine(child, child.partial_line);
-      child.partial_line.clear();
-      close(child.output_fd);
-      child.output_fd = -1;
-      return;
-    }
-    child.partial_line.append(buffer, static_cast<std::size_t>(n));
-    std::size_t start = 0;
-    for (std::size_t nl; (nl = child.partial_line.find('\n', start)) != std::string::npos;
-         start = nl + 1) {
-      EmitLine(child, std::string_view(child.partial_line).substr(start, nl - start));
-    }
-    child.partial_line.erase(0, start);
-    // A child that never ends a line must not grow this buffer without bound.
-    if (child.partial_line.size() > 64 * 1024) {
-      EmitLine(child, child.partial_line);
-      child.partial_line.clear();
-    }
+void Supervisor::ReadOutput(Child& child) {
+  if (child.process.output_fd() < 0) return;
+  const bool open = child.process.Pump(std::chrono::milliseconds(0));
+  child.partial_line += child.process.TakeOutput();
+  std::size_t start = 0;
+  for (std::size_t nl; (nl = child.partial_line.find('\n', start)) != std::string::npos;
+       start = nl + 1) {
+    EmitLine(child, std::string_view(child.partial_line).substr(start, nl - start));
+  }
+  child.partial_line.erase(0, start);
+  // A child that never ends a line must not grow this buffer without bound; at EOF the
+  // last unterminated line is emitted too.
+  if (child.partial_line.size() > 64 * 1024 || (!open && !child.partial_line.empty())) {
+    EmitLine(child, child.partial_line);
+    child.partial_line.clear();
   }
 }
 
 void Supervisor::Start(Child& child) {
   const ProcessSpec& spec = *child.spec;
-  int pipe_fds[2];
-  if (pipe2(pipe_fds, O_CLOEXEC) != 0) {
-    Say("cannot start " + spec.tag() + ": pipe: " + std::strerror(errno));
+  std::vector<std::string> argv = {spec.executable};
+  argv.insert(argv.end(), spec.args.begin(), spec.args.end());
+  SubprocessOptions options;
+  options.output = SubprocessOptions::Output::kPipe;
+  // Own process group, so SIGTERM/SIGKILL to the group reaches anything the service
+  // spawns, and a terminal's Ctrl-C reaches only `lvt up`, which then stops the children in
+  // order. If `lvt up` dies without stopping them (SIGKILL), the kernel sends SIGTERM.
+  options.own_process_group = true;
+  options.terminate_with_parent = true;
+  child.process = Subprocess(argv, options);
+  child.partial_line.clear();
+  if (!child.process.started()) {
+    Say("cannot start " + spec.tag() + ": " + child.process.error());
     child.state = ChildState::kGaveUp;
     return;
   }
-  const int null_fd = open("/dev/null", O_RDONLY | O_CLOEXEC);
-  // Everything the child needs is prepared before fork(): after it only async-signal-safe
-  // calls are allowed.
-  std::vector<char*> argv;
-  argv.push_back(const_cast<char*>(spec.executable.c_str()));
-  for (const std::string& arg : spec.args) argv.push_back(const_cast<char*>(arg.c_str()));
-  argv.push_back(nullptr);
-  sigset_t no_signals;
-  sigemptyset(&no_signals);
-
-  const pid_t pid = fork();
-  if (pid == 0) {
-    // Own process group, so SIGTERM/SIGKILL to -pid reaches anything the service spawns, and
-    // a terminal's Ctrl-C reaches only `lvt up`, which then stops the children in order.
-    setpgid(0, 0);
-    // If `lvt up` dies without stopping us (SIGKILL), the kernel sends SIGTERM; the check
-    // after it closes the race where the parent died before the prctl.
-    prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (getppid() != self_) _exit(127);
-    dup2(pipe_fds[1], STDOUT_FILENO);
-    dup2(pipe_fds[1], STDERR_FILENO);
-    if (null_fd >= 0) dup2(null_fd, STDIN_FILENO);
-    // The supervisor blocks these for its signalfd; a blocked mask survives exec.
-    struct sigaction default_action {};
-    default_action.sa_handler = SIG_DFL;
-    for (const int s : {SIGTERM, SIGINT, SIGHUP, SIGCHLD, SIGPIPE}) {
-      sigaction(s, &default_action, nullptr);
-    }
-    sigprocmask(SIG_SETMASK, &no_signals, nullptr);
-    execv(argv[0], argv.data());
-    const char message[] = "[lvt-up] exec failed\n";
-    [[maybe_unused]] const ssize_t n = write(STDERR_FILENO, message, sizeof(message) - 1);
-    _exit(127);
-  }
-  close(pipe_fds[1]);
-  if (null_fd >= 0) close(null_fd);
-  if (pid < 0) {
-    close(pipe_fds[0]);
-    Say("cannot start " + spec.tag() + ": fork: " + std::strerror(errno));
-    child.state = ChildState::kGaveUp;
-    return;
-  }
-  setpgid(pid, pid);  // also in the parent, so a kill(-pid) right after fork cannot miss
-  fcntl(pipe_fds[0], F_SETFL, O_NONBLOCK);
-  child.pid = pid;
-  child.output_fd = pipe_fds[0];
   child.state = ChildState::kRunning;
   child.started = Clock::now();
-  Say("started " + spec.tag() + " (pid " + std::to_string(pid) + "): " + spec.executable);
+  Say("started " + spec.tag() + " (pid " + std::to_string(child.process.pid()) +
+      "): " + spec.executable);
 }
 
 void Supervisor::OnExit(Child& child, int wait_status) {
-  ReadOutput(child, /*until_eof=*/false);
-  if (child.output_fd >= 0) {
-    // Grandchildren may still hold the pipe; do not wait for them.
-    close(child.output_fd);
-    child.output_fd = -1;
-  }
+  ReadOutput(child);
+  if (!child.partial_line.empty()) EmitLine(child, child.partial_line);
+  child.partial_line.clear();
+  // Grandchildren may still hold the pipe; do not wait for them.
+  child.process.CloseOutput();
   // Anything the service left behind in its process group goes with it.
-  kill(-child.pid, SIGKILL);
-  const std::string tag = child.spec->tag() + " (pid " + std::to_string(child.pid) + ")";
-  child.pid = -1;
+  child.process.Reaped(wait_status);
+  const std::string tag = child.spec->tag() + " (pid " + std::to_string(child.process.pid()) + ")";
   std::string how;
   bool failed = true;
   int code = -1;
@@ -364,7 +317,7 @@ void Supervisor::Reap() {
     const pid_t pid = waitpid(-1, &status, WNOHANG);
     if (pid <= 0) return;
     for (Child& child : children_) {
-      if (child.pid == pid) {
+      if (child.process.running() && child.process.pid() == pid) {
         OnExit(child, status);
         break;
       }
@@ -374,9 +327,7 @@ void Supervisor::Reap() {
 }
 
 void Supervisor::KillAll(int signal_number) {
-  for (const Child& child : children_) {
-    if (child.pid > 0) kill(-child.pid, signal_number);
-  }
+  for (const Child& child : children_) child.process.Signal(signal_number);
 }
 
 void Supervisor::BeginStop(const char* why) {
@@ -406,7 +357,6 @@ bool Supervisor::AnyAlive() const {
 }
 
 int Supervisor::Run() {
-  self_ = getpid();
   // Orphans of our children become ours and are reaped, instead of escaping to init.
   prctl(PR_SET_CHILD_SUBREAPER, 1);
   sigset_t signals;
@@ -446,8 +396,8 @@ int Supervisor::Run() {
     fds.push_back({signal_fd_, POLLIN, 0});
     owners.push_back(nullptr);
     for (Child& child : children_) {
-      if (child.output_fd >= 0) {
-        fds.push_back({child.output_fd, POLLIN, 0});
+      if (child.process.output_fd() >= 0) {
+        fds.push_back({child.process.output_fd(), POLLIN, 0});
         owners.push_back(&child);
       }
     }
@@ -459,7 +409,7 @@ int Supervisor::Run() {
       BeginStop("internal error");
     }
     for (std::size_t i = 1; i < fds.size(); ++i) {
-      if (fds[i].revents != 0) ReadOutput(*owners[i], /*until_eof=*/false);
+      if (fds[i].revents != 0) ReadOutput(*owners[i]);
     }
     if (fds[0].revents & POLLIN) {
       signalfd_siginfo info{};

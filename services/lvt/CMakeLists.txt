@@ -10,7 +10,6 @@ add_executable(lvt
   cmd_triangulate.cpp
   cmd_demo.cpp
   demo_live.cpp
-  child_process.cpp
 )
 target_link_libraries(lvt PRIVATE CLI11::CLI11 Threads::Threads)
 target_link_libraries(lvt PRIVATE lvt::runtime)  # cmd_up

@@ -19,7 +19,6 @@
 #include <thread>
 
 #include "calibration/mirror_model.h"
-#include "child_process.h"
 #include "dds/entities.h"
 #include "dds/profile.h"
 #include "dds/sample_util.h"
@@ -30,6 +29,7 @@
 #include "photogrammetry/rigid_body.h"
 #include "runtime/lab_config.h"
 #include "runtime/service.h"
+#include "runtime/subprocess.h"
 #include "sim/lab.h"
 #include "sim/spec_toml.h"
 #include "tracker_core.h"
@@ -40,6 +40,14 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+
+// A child's stdout and stderr appended to `log` (the demo's per-step log files).
+runtime::SubprocessOptions AppendingTo(const fs::path& log) {
+  runtime::SubprocessOptions options;
+  options.output = runtime::SubprocessOptions::Output::kAppendToFile;
+  options.output_file = log;
+  return options;
+}
 using Clock = std::chrono::steady_clock;
 constexpr double kPi = std::numbers::pi;
 constexpr double kDegPerRad = 180.0 / kPi;
@@ -110,7 +118,7 @@ bool WriteRunConfig(const runtime::LabConfig& lab,
     root.insert_or_assign("services", toml::table{});
     services = root["services"].as_table();
   }
-  const fs::path bin_dir = fs::path(SelfExecutable()).parent_path();
+  const fs::path bin_dir = runtime::SelfExecutable().parent_path();
   int offset = 0;
   for (auto& [name, node] : *services) {
     toml::table* section = node.as_table();
@@ -538,7 +546,7 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   const fs::path logs = work / "logs";
   fs::create_directories(calib_dir);
   fs::create_directories(logs);
-  const std::string self = SelfExecutable();
+  const std::string self = runtime::SelfExecutable().string();
   std::cout << "lvt demo --scenario " << options.scenario << ": run folder " << work.string()
             << std::endl;
 
@@ -561,11 +569,13 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     std::string command = "lvt";
     for (const std::string& a : step) command += " " + a;
     std::cout << "[calibrate] " << command << std::endl;
-    std::string error;
-    const int code = RunChild(self, step, (logs / "calibration.log").string(), error);
+    std::vector<std::string> argv = {self};
+    argv.insert(argv.end(), step.begin(), step.end());
+    runtime::Subprocess child(argv, AppendingTo(logs / "calibration.log"));
+    const int code = child.started() ? child.WaitToEnd() : -1;
     if (code != 0) {
       return Fail("`" + command + "` failed (exit " + std::to_string(code) + ")" +
-                  (error.empty() ? "" : ": " + error) + "; see " +
+                  (child.error().empty() ? "" : ": " + child.error()) + "; see " +
                   (logs / "calibration.log").string());
     }
   }
@@ -682,9 +692,8 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     if (std::find(not_built.begin(), not_built.end(), s) == not_built.end()) std::cout << s << " ";
   }
   std::cout << "), logs in " << logs.string() << std::endl;
-  const pid_t up =
-      StartChild(self, {"up", run_config.string()}, (logs / "lvt-up.log").string(), error);
-  if (up < 0) return Fail("lvt up: " + error);
+  runtime::Subprocess up({self, "up", run_config.string()}, AppendingTo(logs / "lvt-up.log"));
+  if (!up.started()) return Fail("lvt up: " + up.error());
 
   // Scored: `duration_s` of lab time from one second after every unit's rays are first in
   // triangulated points (the services start in any order, and the mirrors need a moment to
@@ -865,7 +874,7 @@ int RunLiveDemo(const LiveDemoOptions& options) {
     }
   }
   std::cout << "[live] stopping the services" << std::endl;
-  const int up_code = StopChild(up, std::chrono::milliseconds(5000));
+  const int up_code = up.Stop(std::chrono::milliseconds(5000));
   for (const tracker::Solution& solution : true_tracker.Flush())
     score.AddTrue(FromSolution(solution));
 

@@ -12,7 +12,6 @@
 // started, by PID. docs/benchmarks.md has the command and a measured table.
 #include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -45,8 +44,6 @@
 #include "io/unit_calibration.h"
 #include "synthetic.h"
 #include "tracker_core.h"
-
-extern char** environ;
 
 namespace {
 
@@ -145,53 +142,35 @@ extern "C" void OnSignal(int signal) {
 }
 
 // A child process whose stdout and stderr go to a log file (not a pipe: a pipe nobody drains
-// while the benchmark is busy publishing would block the child and distort its timing).
+// while the benchmark is busy publishing would block the child and distort its timing),
+// registered so that an interrupted run still ends it.
 class Process {
  public:
-  Process(const std::vector<std::string>& argv, const std::filesystem::path& log) : log_(log) {
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(
-        &actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-    std::vector<char*> args;
-    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    if (posix_spawn(&pid_, args[0], &actions, nullptr, args.data(), environ) != 0) pid_ = -1;
-    if (pid_ > 0) Register(pid_, true);
-    posix_spawn_file_actions_destroy(&actions);
+  Process(const std::vector<std::string>& argv, const std::filesystem::path& log)
+      : child_(argv, LogFile(log)) {
+    if (child_.started()) Register(child_.pid(), true);
   }
   ~Process() { Stop(SIGKILL, 2s); }
   Process(const Process&) = delete;
   Process& operator=(const Process&) = delete;
 
-  bool started() const { return pid_ > 0; }
-  std::string output() const { return ReadText(log_); }
+  bool started() const { return child_.started(); }
+  std::string output() { return child_.output(); }
 
-  // Exit status once it ended within `timeout`.
+  // Exit code once it ended within `timeout`.
   std::optional<int> Wait(std::chrono::milliseconds timeout) {
-    if (pid_ <= 0) return status_;
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    for (;;) {
-      int status = 0;
-      const pid_t r = waitpid(pid_, &status, WNOHANG);
-      if (r == pid_ || r < 0) {
-        Register(pid_, false);
-        pid_ = -1;
-        status_ = status;
-        return status_;
-      }
-      if (std::chrono::steady_clock::now() >= deadline) return std::nullopt;
-      std::this_thread::sleep_for(10ms);
-    }
+    const pid_t pid = child_.pid();
+    const std::optional<int> code = child_.Wait(timeout);
+    if (code && pid > 0) Register(pid, false);
+    return code;
   }
 
   // `signal`, then SIGKILL if it has not ended after `grace`.
   std::optional<int> Stop(int signal, std::chrono::milliseconds grace) {
-    if (pid_ <= 0) return status_;
-    kill(pid_, signal);
-    if (auto s = Wait(grace)) return s;
-    kill(pid_, SIGKILL);
+    if (!child_.running()) return Wait(0ms);
+    child_.Signal(signal);
+    if (auto code = Wait(grace)) return code;
+    child_.Signal(SIGKILL);
     return Wait(5s);
   }
 
@@ -209,9 +188,14 @@ class Process {
   }
 
  private:
-  std::filesystem::path log_;
-  pid_t pid_ = -1;
-  std::optional<int> status_;
+  static lvt::runtime::SubprocessOptions LogFile(const std::filesystem::path& log) {
+    lvt::runtime::SubprocessOptions options;
+    options.output = lvt::runtime::SubprocessOptions::Output::kAppendToFile;
+    options.output_file = log;
+    options.truncate_output_file = true;
+    return options;
+  }
+  lvt::runtime::Subprocess child_;
 };
 
 // A scratch folder, removed at the end unless --keep.

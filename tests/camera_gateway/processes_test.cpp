@@ -304,8 +304,8 @@ TEST(CameraGatewayProcesses, FramesMatchRawAndCalibrationAndLabsimDeathIsADeadli
   const auto exit2 = gateway2.Wait(milliseconds(10000));
   ASSERT_TRUE(exit1.has_value());
   ASSERT_TRUE(exit2.has_value());
-  EXPECT_EQ(ExitCode(*exit1), 0) << gateway1.output();
-  EXPECT_EQ(ExitCode(*exit2), 0) << gateway2.output();
+  EXPECT_EQ(*exit1, 0) << gateway1.output();
+  EXPECT_EQ(*exit2, 0) << gateway2.output();
   EXPECT_NE(gateway2.output().find("running uncorrected"), std::string::npos) << gateway2.output();
 }
 
@@ -387,7 +387,7 @@ TEST(CameraGatewayProcesses, ReplaysALogAndRecordsItsInput) {
     if (status && frames.size() >= 99) break;
   }
   ASSERT_TRUE(status.has_value()) << "the gateway did not finish its replay: " << gateway.output();
-  EXPECT_EQ(ExitCode(*status), 0) << gateway.output();
+  EXPECT_EQ(*status, 0) << gateway.output();
   EXPECT_NE(gateway.output().find("replay finished: 99 frames published, 1 refused, 2 bad lines"),
             std::string::npos)
       << gateway.output();
@@ -448,7 +448,7 @@ TEST(CameraGatewayProcesses, BrokenCalibrationFileOrKeyIsRefusedWithExit78) {
                  "1"});
     const auto status = child.Wait(milliseconds(20000));
     EXPECT_TRUE(status.has_value());
-    return std::make_pair(status ? ExitCode(*status) : -1, child.output());
+    return std::make_pair(status ? *status : -1, child.output());
   };
   const auto [code, output] = run("");
   EXPECT_EQ(code, 78) << output;

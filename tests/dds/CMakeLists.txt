@@ -7,10 +7,10 @@ lvt_set_warnings(lvt_dds_fixture)
 
 lvt_add_test(NAME dds/unit SOURCES dds_unit_test.cpp LIBS lvt::dds TIMEOUT 60)
 
-lvt_add_test(NAME dds/processes SOURCES dds_process_test.cpp LIBS lvt::dds TIMEOUT 120 REAL_TIME)
+lvt_add_test(NAME dds/processes SOURCES dds_process_test.cpp LIBS lvt::runtime TIMEOUT 120 REAL_TIME)
 add_dependencies(test_dds_processes lvt_dds_fixture)
 
-lvt_add_test(NAME dds/lvt_status SOURCES lvt_status_test.cpp LIBS lvt::dds TIMEOUT 90)
+lvt_add_test(NAME dds/lvt_status SOURCES lvt_status_test.cpp LIBS lvt::runtime TIMEOUT 90)
 add_dependencies(test_dds_lvt_status lvt_dds_fixture lvt)
 
 # build/bin/bench_dds: per-sample costs of the layer (CDR codec, local write + take).

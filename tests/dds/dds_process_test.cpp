@@ -21,7 +21,7 @@ namespace lvt::dds {
 namespace {
 
 using namespace std::chrono_literals;
-using test::ChildProcess;
+using runtime::Subprocess;
 using test::FixturePath;
 
 std::string DomainArg(int d) { return "domain=" + std::to_string(d); }
@@ -38,15 +38,15 @@ TEST(DdsProcesses, KeyedCameraFramesArriveCompleteAndInOrder) {
   QosOptions lossless;
   lossless.keep_all = true;
   Reader<lvt_CameraFrame> raw_reader(participant, topic, lossless);
-  ChildProcess writer({FixturePath(),
-                       "frames",
-                       DomainArg(kDomain),
-                       "units=1,2,3",
-                       "count=" + std::to_string(kCount),
-                       "rate_hz=100",
-                       "linger_s=0"});
+  Subprocess writer({FixturePath(),
+                     "frames",
+                     DomainArg(kDomain),
+                     "units=1,2,3",
+                     "count=" + std::to_string(kCount),
+                     "rate_hz=100",
+                     "linger_s=0"});
   ASSERT_TRUE(writer.started());
-  ASSERT_TRUE(writer.WaitForLine("MATCHED", 20s)) << writer.ReadAll(1s);
+  ASSERT_TRUE(writer.WaitForLine("MATCHED", 20s)) << writer.output();
 
   std::map<int32_t, std::vector<uint64_t>> seqs;
   std::map<int32_t, dds_instance_handle_t> instance;
@@ -110,7 +110,7 @@ TEST(DdsProcesses, KeyedCameraFramesArriveCompleteAndInOrder) {
   EXPECT_TRUE(writer.WaitForLine("DONE", 20s));
   auto status = writer.Wait(10s);
   ASSERT_TRUE(status.has_value());
-  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
+  EXPECT_TRUE(*status == 0);
 }
 
 TEST(DdsProcesses, DeadlineMissReportedWithinTwoPeriodsAndCounted) {
@@ -136,14 +136,14 @@ TEST(DdsProcesses, DeadlineMissReportedWithinTwoPeriodsAndCounted) {
     }
   };
   Reader<lvt_CameraFrame> reader(participant, topic, q, events);
-  ChildProcess writer({FixturePath(),
-                       "frames",
-                       DomainArg(kDomain),
-                       "units=4",
-                       "count=" + std::to_string(kFrames),
-                       "rate_hz=5",
-                       "linger_s=5"});
-  ASSERT_TRUE(writer.WaitForLine("MATCHED", 20s)) << writer.ReadAll(1s);
+  Subprocess writer({FixturePath(),
+                     "frames",
+                     DomainArg(kDomain),
+                     "units=4",
+                     "count=" + std::to_string(kFrames),
+                     "rate_hz=5",
+                     "linger_s=5"});
+  ASSERT_TRUE(writer.WaitForLine("MATCHED", 20s)) << writer.output();
 
   // Read until the writer says it stopped; remember when the last frame was written.
   int64_t last_source_ns = 0;
@@ -181,9 +181,9 @@ TEST(DdsProcesses, DeadlineMissReportedWithinTwoPeriodsAndCounted) {
 
 TEST(DdsProcesses, TransientLocalCalibrationReachesLateReader) {
   constexpr int kDomain = 12;
-  ChildProcess writer(
+  Subprocess writer(
       {FixturePath(), "calibration", DomainArg(kDomain), "unit=2", "version=7", "linger_s=30"});
-  ASSERT_TRUE(writer.WaitForLine("WRITTEN", 20s)) << writer.ReadAll(1s);
+  ASSERT_TRUE(writer.WaitForLine("WRITTEN", 20s)) << writer.output();
   // Only now does the reader exist.
   Participant participant(kDomain);
   Topic<lvt_UnitCalibration> topic(participant);
@@ -212,7 +212,7 @@ TEST(DdsProcesses, TransientLocalCalibrationReachesLateReader) {
   writer.Signal(SIGTERM);
   auto status = writer.Wait(10s);
   ASSERT_TRUE(status.has_value());
-  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
+  EXPECT_TRUE(*status == 0);
 }
 
 TEST(DdsProcesses, SigkilledWriterSeenLostWithinLease) {
@@ -231,9 +231,9 @@ TEST(DdsProcesses, SigkilledWriterSeenLostWithinLease) {
     }
   };
   Reader<lvt_MirrorState> reader(participant, topic, QosOptions{}, events);
-  ChildProcess writer(
+  Subprocess writer(
       {FixturePath(), "alive", DomainArg(kDomain), "unit=3", "lease_s=0.5", "rate_hz=50"});
-  ASSERT_TRUE(writer.WaitForLine("WRITING", 20s)) << writer.ReadAll(1s);
+  ASSERT_TRUE(writer.WaitForLine("WRITING", 20s)) << writer.output();
   ASSERT_TRUE(reader.WaitForData(20s));
   ASSERT_GT(reader.Take().size(), 0u);
   EXPECT_EQ(counters->liveliness_lost.load(), 0u);

@@ -15,8 +15,8 @@ namespace lvt::dds {
 namespace {
 
 using namespace std::chrono_literals;
+using runtime::Subprocess;
 using test::BinaryDir;
-using test::ChildProcess;
 using test::FixturePath;
 
 constexpr int kDomain = 15;
@@ -37,33 +37,32 @@ std::string RowOf(const std::string& output, const std::string& service, int ins
 std::string RunStatus(const std::vector<std::string>& extra, int* exit_code = nullptr) {
   std::vector<std::string> argv{BinaryDir() + "/bin/lvt", "status"};
   argv.insert(argv.end(), extra.begin(), extra.end());
-  ChildProcess status(argv);
+  Subprocess status(argv, test::StdoutOnly());
   EXPECT_TRUE(status.started());
-  const std::string out = status.ReadAll(30s);
-  auto code = status.Wait(10s);
+  const auto code = status.Wait(30s);
   EXPECT_TRUE(code.has_value());
-  if (exit_code && code) *exit_code = WIFEXITED(*code) ? WEXITSTATUS(*code) : -1;
-  return out;
+  if (exit_code && code) *exit_code = *code;
+  return status.output();
 }
 
 TEST(LvtStatus, ShowsServicesAndLosesAKilledOneWithinItsLease) {
   const std::string domain = "domain=" + std::to_string(kDomain);
-  ChildProcess gateway({FixturePath(),
-                        "status",
-                        domain,
-                        "service=camera-gateway",
-                        "instance=1",
-                        "lease_s=1.0",
-                        "rate_hz=5"});
-  ChildProcess tracker({FixturePath(),
-                        "status",
-                        domain,
-                        "service=tracker",
-                        "instance=0",
-                        "lease_s=1.0",
-                        "rate_hz=5"});
-  ASSERT_TRUE(gateway.WaitForLine("PUBLISHING", 20s)) << gateway.ReadAll(1s);
-  ASSERT_TRUE(tracker.WaitForLine("PUBLISHING", 20s)) << tracker.ReadAll(1s);
+  Subprocess gateway({FixturePath(),
+                      "status",
+                      domain,
+                      "service=camera-gateway",
+                      "instance=1",
+                      "lease_s=1.0",
+                      "rate_hz=5"});
+  Subprocess tracker({FixturePath(),
+                      "status",
+                      domain,
+                      "service=tracker",
+                      "instance=0",
+                      "lease_s=1.0",
+                      "rate_hz=5"});
+  ASSERT_TRUE(gateway.WaitForLine("PUBLISHING", 20s)) << gateway.output();
+  ASSERT_TRUE(tracker.WaitForLine("PUBLISHING", 20s)) << tracker.output();
 
   // A monitor in this process watches the kill as it happens.
   Participant participant(kDomain);
@@ -122,7 +121,7 @@ TEST(LvtStatus, ShowsServicesAndLosesAKilledOneWithinItsLease) {
   tracker.Signal(SIGTERM);
   auto status = tracker.Wait(10s);
   ASSERT_TRUE(status.has_value());
-  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
+  EXPECT_TRUE(*status == 0);
 }
 
 TEST(LvtStatus, BadConfigNamesTheKey) {
@@ -131,12 +130,11 @@ TEST(LvtStatus, BadConfigNamesTheKey) {
     std::ofstream config(config_path);
     config << "[lab]\ndds_domain = \"fifteen\"\n";
   }
-  ChildProcess status({BinaryDir() + "/bin/lvt", "status", "--config", config_path, "--wait", "0"},
-                      /*merge_stderr=*/true);
-  const std::string out = status.ReadAll(10s);
-  auto rc = status.Wait(10s);
+  Subprocess status({BinaryDir() + "/bin/lvt", "status", "--config", config_path, "--wait", "0"});
+  const auto rc = status.Wait(10s);
   ASSERT_TRUE(rc.has_value());
-  EXPECT_TRUE(WIFEXITED(*rc) && WEXITSTATUS(*rc) != 0);
+  const std::string out = status.output();
+  EXPECT_TRUE(*rc != 0);
   EXPECT_NE(out.find("[lab] dds_domain"), std::string::npos) << out;
   EXPECT_NE(out.find(config_path), std::string::npos) << out;
 }

@@ -10,7 +10,7 @@ add_dependencies(test_integration_demo_static lvt)
 # metrics ports 19100-19499). Each case calibrates the virtual lab first.
 lvt_add_test(NAME integration/live
   SOURCES live_test.cpp
-  LIBS lvt::dds nlohmann_json::nlohmann_json
+  LIBS lvt::runtime nlohmann_json::nlohmann_json
   TIMEOUT 900)
 target_include_directories(test_integration_live PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
 add_dependencies(test_integration_live lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker)
@@ -23,7 +23,7 @@ set_tests_properties(integration/live PROPERTIES RUN_SERIAL TRUE)
 # ports 19500-19599). Real time as well: alone.
 lvt_add_test(NAME integration/restart
   SOURCES restart_test.cpp
-  LIBS lvt::dds nlohmann_json::nlohmann_json
+  LIBS lvt::runtime nlohmann_json::nlohmann_json
   TIMEOUT 1200)
 target_include_directories(test_integration_restart PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
 add_dependencies(test_integration_restart lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker)

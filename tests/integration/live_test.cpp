@@ -67,7 +67,7 @@ json RunDemo(const std::vector<std::string>& args, const fs::path& dir) {
     ADD_FAILURE() << "lvt demo did not finish in 6 min; log in " << (dir / "demo.log");
     return nullptr;
   }
-  EXPECT_EQ(lvt::test::ExitCode(*status), 0) << demo.output();
+  EXPECT_EQ(*status, 0) << demo.output();
   std::ifstream in(dir / "report.json");
   if (!in) {
     ADD_FAILURE() << "no report; log:\n" << demo.output();

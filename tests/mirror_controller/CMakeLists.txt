@@ -10,7 +10,7 @@ if(TARGET mirror_controller_core)
     PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim)
 endif()
 if(TARGET lvt-mirror-controller AND TARGET lvt-labsim)
-  lvt_add_test(NAME mirror_controller/service SOURCES service_test.cpp LIBS lvt::dds TIMEOUT 120
+  lvt_add_test(NAME mirror_controller/service SOURCES service_test.cpp LIBS lvt::runtime TIMEOUT 120
     REAL_TIME)
   target_include_directories(test_mirror_controller_service
     PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)

@@ -234,7 +234,7 @@ TEST(MirrorControllerService, GotoHoldAndRefusalOverDds) {
   const auto l_status = labsim.Wait(milliseconds(10000));
   ASSERT_TRUE(c_status.has_value());
   ASSERT_TRUE(l_status.has_value());
-  EXPECT_EQ(ExitCode(*c_status), 0) << controller.output();
+  EXPECT_EQ(*c_status, 0) << controller.output();
 }
 
 // A bad [services.mirror_controller] key is refused at start (exit 78) naming the key.
@@ -254,7 +254,7 @@ TEST(MirrorControllerService, BadKeysAreRefusedNamingThem) {
                     std::to_string(kDomain + 1)});
   const auto status = controller.Wait(milliseconds(15000));
   ASSERT_TRUE(status.has_value());
-  EXPECT_EQ(ExitCode(*status), 78) << controller.output();
+  EXPECT_EQ(*status, 78) << controller.output();
   EXPECT_NE(controller.output().find("services.mirror_controller.track_gain_per_s"),
             std::string::npos)
       << controller.output();

@@ -9,11 +9,11 @@ endif()
 lvt_add_test(NAME runtime/config SOURCES config_test.cpp LIBS lvt::runtime TIMEOUT 60)
 lvt_add_test(NAME runtime/core SOURCES core_test.cpp LIBS lvt::runtime TIMEOUT 60)
 
-lvt_add_test(NAME runtime/service_process SOURCES service_process_test.cpp LIBS lvt::dds TIMEOUT 120
+lvt_add_test(NAME runtime/service_process SOURCES service_process_test.cpp LIBS lvt::runtime TIMEOUT 120
   REAL_TIME)
 add_dependencies(test_runtime_service_process lvt-fixture-service lvt-fixture-unit)
 
-lvt_add_test(NAME runtime/launcher SOURCES launcher_test.cpp LIBS lvt::dds TIMEOUT 180 REAL_TIME)
+lvt_add_test(NAME runtime/launcher SOURCES launcher_test.cpp LIBS lvt::runtime TIMEOUT 180 REAL_TIME)
 add_dependencies(test_runtime_launcher lvt lvt-fixture-service lvt-fixture-unit)
 
 # GCC 12 reports a false -Wmaybe-uninitialized inside <regex> when built with sanitizers.

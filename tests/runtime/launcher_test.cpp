@@ -110,7 +110,7 @@ TEST(Launcher, StartsRestartsAndStopsEveryService) {
   up.Signal(SIGTERM);
   const auto status = up.Wait(milliseconds(20000));
   ASSERT_TRUE(status.has_value()) << up.output();
-  EXPECT_EQ(ExitCode(*status), 0) << up.output();
+  EXPECT_EQ(*status, 0) << up.output();
   EXPECT_NE(up.output().find("[lvt-up] all services stopped"), std::string::npos) << up.output();
   for (const std::string tag : {"alpha@1", "alpha@2", "beta@0"}) {
     EXPECT_TRUE(std::regex_search(
@@ -199,7 +199,7 @@ TEST(Launcher, ServiceStatusShowsTheServicesAndAKilledOneGoneWithinItsLease) {
   up.Signal(SIGTERM);
   const auto status = up.Wait(milliseconds(20000));
   ASSERT_TRUE(status.has_value());
-  EXPECT_EQ(ExitCode(*status), 0) << up.output();
+  EXPECT_EQ(*status, 0) << up.output();
   EXPECT_TRUE(ProcessesMentioning(config.string()).empty());
 }
 
@@ -226,9 +226,9 @@ TEST(Launcher, RefusesABadConfigWithoutStartingAnything) {
   Child up({Lvt(), "up", config.string()});
   const auto status = up.Wait(milliseconds(20000));
   ASSERT_TRUE(status.has_value());
-  EXPECT_EQ(ExitCode(*status), 78);
+  EXPECT_EQ(*status, 78);
   EXPECT_NE(up.output().find(config.string() +
-                             ": unit[0].frame_rate_hz: expected a positive number, got \"fast\""),
+                             ": unit[0].frame_rate_hz: expected a number in (0, 10000], got \"fast\""),
             std::string::npos)
       << up.output();
   EXPECT_EQ(up.output().find("started"), std::string::npos);
@@ -238,7 +238,7 @@ TEST(Launcher, RefusesABadConfigWithoutStartingAnything) {
   Child up2({Lvt(), "up", no_exe.string()});
   const auto status2 = up2.Wait(milliseconds(20000));
   ASSERT_TRUE(status2.has_value());
-  EXPECT_EQ(ExitCode(*status2), 78);
+  EXPECT_EQ(*status2, 78);
   EXPECT_NE(up2.output().find("services.gamma.command: no executable \"no-such-program\""),
             std::string::npos)
       << up2.output();
@@ -256,7 +256,7 @@ TEST(Launcher, GivesUpOnAServiceThatKeepsFailingAndSparesRefusedConfigs) {
   Child up({Lvt(), "up", config.string(), "--max-restarts", "2", "--restart-delay-ms", "10"});
   const auto status = up.Wait(milliseconds(30000));
   ASSERT_TRUE(status.has_value()) << up.output();
-  EXPECT_EQ(ExitCode(*status), 1) << up.output();
+  EXPECT_EQ(*status, 1) << up.output();
   const std::string& out = up.output();
   EXPECT_NE(out.find("exited with code 2; restarting in 10 ms (restart 1)"), std::string::npos)
       << out;
@@ -279,7 +279,7 @@ TEST(Launcher, DryRunPrintsEveryCommand) {
   Child up({Lvt(), "up", config.string(), "--dry-run", "--only", "alpha", "--log-level", "debug"});
   const auto status = up.Wait(milliseconds(20000));
   ASSERT_TRUE(status.has_value());
-  EXPECT_EQ(ExitCode(*status), 0) << up.output();
+  EXPECT_EQ(*status, 0) << up.output();
   const std::string expected = "alpha@1: " + (BinaryDir() / "bin" / "lvt-fixture-unit").string() +
                                " --config " + config.string() +
                                " --name alpha --instance 1 --log-level debug\n";

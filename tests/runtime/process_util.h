@@ -28,6 +28,8 @@
 #include <thread>
 #include <vector>
 
+#include "runtime/subprocess.h"
+
 namespace lvt::test {
 
 using Clock = std::chrono::steady_clock;
@@ -71,139 +73,17 @@ class ScratchDir {
   std::filesystem::path path_;
 };
 
-// An environment value replaced, in the child, by the device:inode of its stderr.
-inline const std::string kStderrJournalStream = "<stderr device:inode>";
+// A child process with its output captured: the project's one subprocess helper
+// (runtime/subprocess.h). Wait() returns the exit code (128 + signal when killed).
+using Child = runtime::Subprocess;
 
-// A child process with stdout+stderr captured through a pipe.
-class Child {
- public:
-  Child(const std::vector<std::string>& argv,
-        const std::map<std::string, std::string>& env = {},
-        const std::vector<std::string>& unset_env = {}) {
-    int fds[2];
-    if (pipe2(fds, O_CLOEXEC) != 0) return;
-    std::vector<char*> args;
-    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(fds[1], STDOUT_FILENO);
-      dup2(fds[1], STDERR_FILENO);
-      for (const auto& [k, v] : env) {
-        if (v == kStderrJournalStream) {
-          // What systemd sets when stderr is connected to the journal: "device:inode".
-          struct stat info {};
-          fstat(STDERR_FILENO, &info);
-          const std::string value = std::to_string(info.st_dev) + ":" + std::to_string(info.st_ino);
-          setenv(k.c_str(), value.c_str(), 1);
-        } else {
-          setenv(k.c_str(), v.c_str(), 1);
-        }
-      }
-      for (const auto& k : unset_env) unsetenv(k.c_str());
-      execv(args[0], args.data());
-      _exit(127);
-    }
-    close(fds[1]);
-    fd_ = fds[0];
-    fcntl(fd_, F_SETFL, O_NONBLOCK);
-  }
-  ~Child() {
-    if (pid_ > 0 && !exited_) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    if (fd_ >= 0) close(fd_);
-  }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-
-  pid_t pid() const { return pid_; }
-  const std::string& output() const { return output_; }
-
-  // Reads what is available within `timeout`; returns false at EOF.
-  bool Pump(std::chrono::milliseconds timeout) {
-    if (fd_ < 0) return false;
-    pollfd p{fd_, POLLIN, 0};
-    if (poll(&p, 1, static_cast<int>(timeout.count())) <= 0) return true;
-    char buffer[4096];
-    for (;;) {
-      const ssize_t n = read(fd_, buffer, sizeof(buffer));
-      if (n > 0) {
-        output_.append(buffer, static_cast<std::size_t>(n));
-        continue;
-      }
-      if (n == 0) {
-        close(fd_);
-        fd_ = -1;
-        return false;
-      }
-      return true;
-    }
-  }
-
-  // Waits until the output matches `pattern` (searched from `from`); returns the match.
-  std::optional<std::smatch> WaitForOutput(const std::regex& pattern,
-                                           std::chrono::milliseconds timeout,
-                                           std::size_t from = 0) {
-    const auto deadline = Clock::now() + timeout;
-    for (;;) {
-      std::smatch match;
-      if (from <= output_.size() &&
-          std::regex_search(output_.cbegin() + static_cast<std::ptrdiff_t>(from),
-                            output_.cend(),
-                            match,
-                            pattern)) {
-        return match;
-      }
-      if (Clock::now() >= deadline) return std::nullopt;
-      if (!Pump(std::chrono::milliseconds(20)) && fd_ < 0) {
-        // EOF: one last search happened above on the full output.
-        std::smatch last;
-        if (from <= output_.size() &&
-            std::regex_search(output_.cbegin() + static_cast<std::ptrdiff_t>(from),
-                              output_.cend(),
-                              last,
-                              pattern)) {
-          return last;
-        }
-        if (exited_ || Clock::now() >= deadline) return std::nullopt;
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      }
-    }
-  }
-
-  // The wait status, or nullopt if the child is still running after `timeout`.
-  std::optional<int> Wait(std::chrono::milliseconds timeout) {
-    if (exited_) return status_;
-    const auto deadline = Clock::now() + timeout;
-    for (;;) {
-      int status = 0;
-      const pid_t r = waitpid(pid_, &status, WNOHANG);
-      if (r == pid_) {
-        exited_ = true;
-        status_ = status;
-        while (Pump(std::chrono::milliseconds(50))) {
-        }
-        return status_;
-      }
-      if (Clock::now() >= deadline) return std::nullopt;
-      Pump(std::chrono::milliseconds(10));
-    }
-  }
-
-  void Signal(int signal_number) const { kill(pid_, signal_number); }
-
- private:
-  pid_t pid_ = -1;
-  int fd_ = -1;
-  std::string output_;
-  bool exited_ = false;
-  int status_ = 0;
-};
-
-inline int ExitCode(int wait_status) {
-  return WIFEXITED(wait_status) ? WEXITSTATUS(wait_status) : 128 + WTERMSIG(wait_status);
+// Options for a Child whose environment differs from the test's.
+inline runtime::SubprocessOptions WithEnvironment(std::map<std::string, std::string> set,
+                                                  std::vector<std::string> unset = {}) {
+  runtime::SubprocessOptions options;
+  options.set_env = std::move(set);
+  options.unset_env = std::move(unset);
+  return options;
 }
 
 // HTTP/1.0 GET over a loopback socket; returns the whole response (headers and body).

@@ -36,7 +36,7 @@ std::pair<int, std::string> RunToEnd(const std::vector<std::string>& argv) {
   Child child(argv);
   const auto status = child.Wait(milliseconds(20000));
   EXPECT_TRUE(status.has_value()) << "did not exit: " << argv[0];
-  return {status ? ExitCode(*status) : -1, child.output()};
+  return {status ? *status : -1, child.output()};
 }
 
 TEST(ServiceProcess, MissingKeyIsRefusedNamingFileAndKey) {
@@ -58,7 +58,7 @@ TEST(ServiceProcess, WrongTypeIsRefusedNamingTheValue) {
       RunToEnd({FixtureUnit(), "--config", config.string(), "--instance", "2"});
   EXPECT_EQ(code, 78) << output;
   EXPECT_NE(output.find(config.string() +
-                        ": unit[0].frame_rate_hz: expected a positive number, got \"fast\""),
+                        ": unit[0].frame_rate_hz: expected a number in (0, 10000], got \"fast\""),
             std::string::npos)
       << output;
 }
@@ -160,7 +160,7 @@ TEST(ServiceProcess, MetricsEndpointServesRuntimeAndServiceCounters) {
   child.Signal(SIGTERM);
   const auto status = child.Wait(milliseconds(20000));
   ASSERT_TRUE(status.has_value());
-  EXPECT_EQ(ExitCode(*status), 0) << child.output();
+  EXPECT_EQ(*status, 0) << child.output();
 }
 
 TEST(ServiceProcess, NotifiesReadyWatchdogAndStopping) {
@@ -168,16 +168,17 @@ TEST(ServiceProcess, NotifiesReadyWatchdogAndStopping) {
   const auto config = dir.Write("lab.toml", Lab(Unit(1), kServices));
   NotifySocket socket;
   ASSERT_TRUE(socket.bound()) << socket.error();
-  Child child({FixtureService(), "--config", config.string()},
-              {{"NOTIFY_SOCKET", socket.path().string()}, {"WATCHDOG_USEC", "200000"}},
-              {"WATCHDOG_PID"});
+  Child child(
+      {FixtureService(), "--config", config.string()},
+      WithEnvironment({{"NOTIFY_SOCKET", socket.path().string()}, {"WATCHDOG_USEC", "200000"}},
+                      {"WATCHDOG_PID"}));
   ASSERT_TRUE(socket.WaitFor("READY=1", milliseconds(20000))) << child.output();
   ASSERT_TRUE(socket.WaitFor("WATCHDOG=1", milliseconds(20000))) << child.output();
   child.Signal(SIGTERM);
   ASSERT_TRUE(socket.WaitFor("STOPPING=1", milliseconds(20000))) << child.output();
   const auto status = child.Wait(milliseconds(20000));
   ASSERT_TRUE(status.has_value());
-  EXPECT_EQ(ExitCode(*status), 0);
+  EXPECT_EQ(*status, 0);
   // READY comes before STOPPING, and READY carries the running status text.
   std::size_t ready = 0;
   std::size_t stopping = 0;
@@ -200,9 +201,10 @@ TEST(ServiceProcess, WatchdogStopsWhileTheMainLoopHangs) {
   NotifySocket socket;
   ASSERT_TRUE(socket.bound()) << socket.error();
   // WatchdogSec = 100 ms: pings every 50 ms while alive.
-  Child child({FixtureService(), "--config", config.string()},
-              {{"NOTIFY_SOCKET", socket.path().string()}, {"WATCHDOG_USEC", "100000"}},
-              {"WATCHDOG_PID"});
+  Child child(
+      {FixtureService(), "--config", config.string()},
+      WithEnvironment({{"NOTIFY_SOCKET", socket.path().string()}, {"WATCHDOG_USEC", "100000"}},
+                      {"WATCHDOG_PID"}));
   // Read the socket while waiting, so each datagram's arrival time is its send time.
   const auto deadline = Clock::now() + milliseconds(20000);
   while (child.output().find("hang over") == std::string::npos && Clock::now() < deadline) {
@@ -249,7 +251,7 @@ TEST(ServiceProcess, SigtermAndSigintStopWithinOneSecond) {
     child.Signal(signal_number);
     const auto status = child.Wait(milliseconds(1000));
     ASSERT_TRUE(status.has_value()) << "still running 1 s after " << strsignal(signal_number);
-    EXPECT_EQ(ExitCode(*status), 0) << child.output();
+    EXPECT_EQ(*status, 0) << child.output();
     std::printf("stopped %lld ms after %s\n",
                 static_cast<long long>(
                     std::chrono::duration_cast<milliseconds>(Clock::now() - sent).count()),
@@ -272,11 +274,12 @@ TEST(ServiceProcess, JournalFormatWhenStderrIsTheJournalStream) {
   ScratchDir dir("svc-journal");
   const auto config =
       dir.Write("lab.toml", Lab(Unit(1), "[services.fixture]\ntick_ms = 5\nexit_after_ms = 20\n"));
-  Child child({FixtureService(), "--config", config.string()},
-              {{"JOURNAL_STREAM", kStderrJournalStream}});
+  runtime::SubprocessOptions journal;
+  journal.journal_stream = true;
+  Child child({FixtureService(), "--config", config.string()}, journal);
   const auto status = child.Wait(milliseconds(20000));
   ASSERT_TRUE(status.has_value());
-  EXPECT_EQ(ExitCode(*status), 0) << child.output();
+  EXPECT_EQ(*status, 0) << child.output();
   // Every line carries a syslog priority and no timestamp of its own.
   std::istringstream lines(child.output());
   std::string line;

@@ -392,7 +392,7 @@ TEST(TrackerService, TracksUnitsComingAndGoingAndTakesNewCalibrations) {
   tracker.Signal(SIGTERM);
   const auto status = tracker.Wait(10s);
   ASSERT_TRUE(status.has_value());
-  EXPECT_EQ(test::ExitCode(*status), 0) << tracker.output();
+  EXPECT_EQ(*status, 0) << tracker.output();
   std::printf("%s\n",
               tracker.output()
                   .substr(tracker.output().size() > 3000 ? tracker.output().size() - 3000 : 0)
