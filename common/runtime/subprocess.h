@@ -28,7 +28,7 @@ struct SubprocessOptions {
   // kPipe: stderr into the pipe too (false: stderr stays the parent's, e.g. to parse a
   // command's stdout alone).
   bool capture_stderr = true;
-  std::filesystem::path output_file;  // kAppendToFile
+  std::filesystem::path output_file = {};  // kAppendToFile
   bool truncate_output_file = false;  // kAppendToFile: start the file empty
   // Own process group (setpgid): Signal() then reaches everything the child spawns, and a
   // terminal's Ctrl-C reaches only the parent.
@@ -36,8 +36,8 @@ struct SubprocessOptions {
   // SIGTERM to the child when the parent dies without stopping it (PR_SET_PDEATHSIG).
   bool terminate_with_parent = false;
   // Environment changes on top of the parent's environment.
-  std::map<std::string, std::string> set_env;
-  std::vector<std::string> unset_env;
+  std::map<std::string, std::string> set_env = {};
+  std::vector<std::string> unset_env = {};
   // JOURNAL_STREAM=<device>:<inode> of the child's stderr, as systemd sets it when stderr is
   // connected to the journal (services then log in the journal's format).
   bool journal_stream = false;

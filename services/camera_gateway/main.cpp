@@ -40,7 +40,9 @@ int main(int argc, char** argv) {
 
     std::unique_ptr<CameraDriver> driver;
     if (config.driver == DriverKind::kReplay) {
-      ReplayOptions replay_options{.unit_id = unit.id, .realtime = config.replay_realtime};
+      ReplayOptions replay_options;
+      replay_options.unit_id = unit.id;
+      replay_options.realtime = config.replay_realtime;
       for (const lvt::runtime::UnitConfig& u : ctx.lab().units)
         replay_options.lab_unit_ids.push_back(u.id);
       auto replay = std::make_unique<ReplayDriver>(config.replay_file, replay_options);

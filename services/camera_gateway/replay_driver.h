@@ -26,7 +26,7 @@ struct ReplayOptions {
   std::size_t max_batch = 64;
   // The lab config's unit ids: a frame of a unit outside them is bad input, not another
   // unit's frame. Empty: every unit is taken to exist.
-  std::vector<int> lab_unit_ids;
+  std::vector<int> lab_unit_ids = {};
 };
 
 class ReplayDriver : public CameraDriver {

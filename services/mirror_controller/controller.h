@@ -237,6 +237,24 @@ class MirrorController {
     std::int64_t t_ns = 0;
     int markers = 0;  // tracked markers in the centroid
   };
+  // What one control step asks of the drive: a velocity, the angle it steers to (reported as
+  // target_angle_rad) and whether in_position is judged by settling there (HOLD, GOTO).
+  struct Steering {
+    double wanted_rad_s = 0.0;
+    double target_rad = 0.0;
+    bool settle_check = false;
+  };
+  // TRACK, SEARCH and the FAULT of stale frames (docs/mirror-controller.md, modes).
+  Steering SteerToMarkers();
+  Steering Search(const Target3D& target3d, double ff_rate);
+  // The view at an encoder angle (eqs 5.17-5.22, with the calibration): the virtual camera,
+  // the mirror's rotation axis and the viewing direction, all global. Empty without one.
+  struct View {
+    photogrammetry::CameraPose pose;
+    Eigen::Vector3d axis = Eigen::Vector3d::UnitY();  // unit
+    Eigen::Vector3d look = Eigen::Vector3d::UnitZ();  // the principal axis, unit
+  };
+  std::optional<View> ViewAt(double encoder_angle_rad) const;
   double AngleAt(std::int64_t t_ns) const;  // encoder angle interpolated from the history
   double CountsToRad(std::int64_t count) const;
   bool FramesStale() const;

@@ -227,9 +227,10 @@ TEST(Launcher, RefusesABadConfigWithoutStartingAnything) {
   const auto status = up.Wait(milliseconds(20000));
   ASSERT_TRUE(status.has_value());
   EXPECT_EQ(*status, 78);
-  EXPECT_NE(up.output().find(config.string() +
-                             ": unit[0].frame_rate_hz: expected a number in (0, 10000], got \"fast\""),
-            std::string::npos)
+  EXPECT_NE(
+      up.output().find(config.string() +
+                       ": unit[0].frame_rate_hz: expected a number in (0, 10000], got \"fast\""),
+      std::string::npos)
       << up.output();
   EXPECT_EQ(up.output().find("started"), std::string::npos);
 
