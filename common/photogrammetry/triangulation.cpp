@@ -24,53 +24,109 @@ Eigen::Vector3d DepthDirection(const RayObservation& r) {
   return r.pose.M.transpose() * Eigen::Vector3d(r.normalized.x(), r.normalized.y(), 1.0);
 }
 
-double PerpendicularDistance(const RayObservation& r, const Eigen::Vector3d& x) {
-  const Eigen::Vector3d d = DepthDirection(r).normalized();
-  const Eigen::Vector3d e = x - r.pose.x_oc;
-  return (e - d * d.dot(e)).norm();
-}
+// Eq. 2.27 for every pair of the input's rays, computed once: leave-one-out re-tests subsets.
+class PairTable {
+ public:
+  PairTable(const std::vector<RayObservation>& rays, const std::vector<int>& valid)
+      : n_(static_cast<int>(rays.size())), pairs_(static_cast<size_t>(n_ * (n_ - 1) / 2)) {
+    for (size_t a = 0; a < valid.size(); ++a) {
+      for (size_t b = a + 1; b < valid.size(); ++b) {
+        pairs_[Index(valid[a], valid[b])] = TriangulateTwoRay(rays[valid[a]], rays[valid[b]]);
+      }
+    }
+  }
+  const TwoRayResult& At(int i, int j) const { return pairs_[Index(i, j)]; }
+
+ private:
+  size_t Index(int i, int j) const {  // upper triangle, row by row
+    const int a = std::min(i, j), b = std::max(i, j);
+    return static_cast<size_t>(a * (2 * n_ - a - 1) / 2 + (b - a - 1));
+  }
+  int n_;
+  std::vector<TwoRayResult> pairs_;
+};
 
 struct Fit {
   Eigen::Vector3d x = Eigen::Vector3d::Zero();
-  double max_normalized = 0.0;  // largest 2 * perpendicular distance / range over rays
-  double max_distance_m = 0.0;
+  // The largest TRACK-normalised skew (eq. 2.27 skew over the pair's mean range) over pairs of
+  // the subset: the gate, and what Triangulate reports as skew_normalized.
+  double max_normalized = 0.0;
+  double max_skew_m = 0.0;  // the largest eq. 2.27 skew over the same pairs
   double mean_range_m = 0.0;
   bool determined = false;
   bool in_front = true;
 };
 
+// The point: the least squares of squared *angles* d_i / r_i, weighted by w_i
+// (docs/photogrammetry.md, "Weights"): an image error sigma_i moves ray i by sigma_i r_i at the
+// point, so on distances ray i carries the weight w_i / r_i^2, w_i = 1 / sigma_i^2 up to a
+// common factor. The consistency test: the worst pair, independent of the weights.
 Fit FitSubset(const std::vector<RayObservation>& rays,
               const std::vector<int>& subset,
+              const PairTable& pairs,
               const TriangulationOptions& options) {
   std::vector<RayObservation> chosen;
   chosen.reserve(subset.size());
   for (int i : subset) chosen.push_back(rays[i]);
   Fit fit;
   if (chosen.size() == 2) {
-    // The two-ray form gives the skew of eq. 2.27 directly.
-    const TwoRayResult t = TriangulateTwoRay(chosen[0], chosen[1]);
+    // Two rays: the weighted least squares on distances lies on the common perpendicular of
+    // eq. 2.27, between its feet x_o1, x_o2, where W_1 d_1 = W_2 d_2 and d_1 + d_2 = skew:
+    // x = x_o1 + W_2 / (W_1 + W_2) (x_o2 - x_o1). The ranges are those of the feet (they
+    // differ from the point's by (d/r)^2, below 1e-5 relative inside any skew gate).
+    const TwoRayResult& t = pairs.At(subset[0], subset[1]);
     fit.determined = t.determined;
-    fit.x = t.midpoint;
     if (!t.determined) return fit;
+    const double r1 = (t.x_o1 - chosen[0].pose.x_oc).squaredNorm();
+    const double r2 = (t.x_o2 - chosen[1].pose.x_oc).squaredNorm();
     fit.in_front = t.z_c1 > 0.0 && t.z_c2 > 0.0;
+    if (!(r1 > 0.0 && r2 > 0.0)) {
+      fit.x = t.midpoint;  // a foot at a projection centre: reported behind the camera
+      fit.in_front = false;
+    } else {
+      const double w1 = chosen[0].weight / r1;
+      const double w2 = chosen[1].weight / r2;
+      fit.x = t.x_o1 + (w2 / (w1 + w2)) * (t.x_o2 - t.x_o1);
+    }
   } else {
-    const LinearResult l = TriangulateLinear(chosen, options.metric);
-    fit.determined = l.determined;
-    fit.x = l.x_o;
-    if (!l.determined) return fit;
+    // Iterate once on range: a first solve with weights w_i gives the ranges, the second uses
+    // w_i / r_i^2. The first point is within ~skew of the second, so its ranges are right to
+    // ~skew/range (1e-3 inside the gate): a further pass would change the weights by as much.
+    const LinearResult first = TriangulateLinear(chosen, options.metric);
+    fit.determined = first.determined;
+    fit.x = first.x_o;
+    if (!first.determined) return fit;
+    bool ranges_ok = true;
+    for (RayObservation& r : chosen) {
+      const double range_sq = (first.x_o - r.pose.x_oc).squaredNorm();
+      ranges_ok = ranges_ok && range_sq > 0.0;
+      r.weight /= range_sq;
+    }
+    if (ranges_ok) {
+      const LinearResult second = TriangulateLinear(chosen, options.metric);
+      fit.determined = second.determined;
+      fit.x = second.x_o;
+      if (!second.determined) return fit;
+    } else {
+      fit.in_front = false;  // the point is at a projection centre
+    }
   }
   double range_sum = 0.0;
   for (const RayObservation& r : chosen) {
     const double z_c = (r.pose.M * (fit.x - r.pose.x_oc)).z();
     if (!(z_c > 0.0)) fit.in_front = false;
-    const double range = (fit.x - r.pose.x_oc).norm();
-    range_sum += range;
-    const double dist = PerpendicularDistance(r, fit.x);
-    fit.max_distance_m = std::max(fit.max_distance_m, dist);
-    // Twice the distance: for two rays that is the skew of eq. 2.27 over the range.
-    if (range > 0.0) fit.max_normalized = std::max(fit.max_normalized, 2.0 * dist / range);
+    range_sum += (fit.x - r.pose.x_oc).norm();
   }
   fit.mean_range_m = range_sum / static_cast<double>(chosen.size());
+  // Pairs too near parallel for eq. 2.27 are skipped (the subset passed LargestPairAngle).
+  for (size_t a = 0; a < subset.size(); ++a) {
+    for (size_t b = a + 1; b < subset.size(); ++b) {
+      const TwoRayResult& t = pairs.At(subset[a], subset[b]);
+      if (!t.determined) continue;
+      fit.max_normalized = std::max(fit.max_normalized, t.skew_over_mean_range);
+      fit.max_skew_m = std::max(fit.max_skew_m, t.skew_m);
+    }
+  }
   return fit;
 }
 
@@ -132,7 +188,7 @@ TwoRayResult TriangulateTwoRay(const RayObservation& a, const RayObservation& b)
   out.skew_m = (out.x_o1 - out.x_o2).norm();
   const double mean_range =
       0.5 * ((out.x_o1 - a.pose.x_oc).norm() + (out.x_o2 - b.pose.x_oc).norm());
-  out.skew_normalized = mean_range > 0.0 ? out.skew_m / mean_range : 0.0;
+  out.skew_over_mean_range = mean_range > 0.0 ? out.skew_m / mean_range : 0.0;
   out.determined = out.midpoint.allFinite();
   return out;
 }
@@ -193,10 +249,12 @@ TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
     out.rays_used = subset;
     return out;
   }
-  Fit fit = FitSubset(rays, subset, options);
+  const PairTable pairs(rays, subset);
+  Fit fit = FitSubset(rays, subset, pairs, options);
   bool dropped = false;
-  // Leave-one-out (section 3.2): a reflection moves one ray off the others. Drop the ray
-  // whose removal leaves the most consistent set, while three or more remain.
+  // Leave-one-out (section 3.2): a reflection moves one ray off the others. While the set
+  // has three or more rays, drop the one whose removal leaves the most consistent set (so it
+  // may end with two).
   while (options.leave_one_out && fit.determined &&
          fit.max_normalized > options.max_skew_normalized && subset.size() >= 3) {
     Fit best_fit;
@@ -205,7 +263,7 @@ TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
       std::vector<int> trial = subset;
       trial.erase(trial.begin() + static_cast<long>(k));
       if (LargestPairAngle(rays, trial) < options.min_ray_angle_rad) continue;
-      const Fit f = FitSubset(rays, trial, options);
+      const Fit f = FitSubset(rays, trial, pairs, options);
       if (!f.determined) continue;
       if (best_k < 0 || f.max_normalized < best_fit.max_normalized) {
         best_fit = f;
@@ -226,9 +284,9 @@ TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
   }
   out.x_o = fit.x;
   out.mean_range_m = fit.mean_range_m;
-  // For two rays 2 * (distance of the midpoint to either ray) is the eq. 2.27 skew.
-  out.skew_m = 2.0 * fit.max_distance_m;
-  out.skew_normalized = fit.mean_range_m > 0.0 ? out.skew_m / fit.mean_range_m : 0.0;
+  out.skew_m = fit.max_skew_m;
+  // The gated quantity itself, so that a refused point never reports a value under the gate.
+  out.skew_normalized = fit.max_normalized;
   if (!fit.in_front) {
     out.status = PointStatus::kBehindCamera;
   } else if (fit.max_normalized > options.max_skew_normalized) {

@@ -11,12 +11,13 @@
 //   algebraic identity with the two-camera form that section 2.2.2 states. RowMetric::kThesis
 //   keeps the rows exactly as printed in eq. 2.21.
 // - TriangulateTwoRay: the two-camera form 2.25-2.27: solve for the depths z_c1, z_c2, giving
-//   the two closest points x_o1, x_o2, their mean and the skew-ray error |x_o1 - x_o2|,
-//   normalised by the mean marker range as TRACK did (a dimensionless angle; times the
-//   principal distance d it is in SU, comparable near and far from the cameras).
-// - Triangulate: the tracker's entry point. Validates input, weights, triangulates, checks
-//   the skew and with three or more rays removes, by leave-one-out, a ray a reflection
-//   corrupted (section 3.2: a reflection shifts the detected centroid).
+//   the two closest points x_o1, x_o2, their mean and the skew-ray error |x_o1 - x_o2|, also
+//   normalised by the mean marker range as TRACK did.
+// - Triangulate: the tracker's entry point. Validates input, weights each ray by its image
+//   error (the distance of a ray at range r from the point is r times its image error, so on
+//   distances a ray's weight is w / r^2), triangulates, checks the skew and with three or more
+//   rays removes, by leave-one-out, a ray a reflection corrupted (section 3.2: a reflection
+//   shifts the detected centroid).
 #pragma once
 
 #include <Eigen/Dense>
@@ -51,7 +52,13 @@ std::string_view ToString(PointStatus status);
 
 struct TriangulatedPoint {
   Eigen::Vector3d x_o = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-  double skew_m = std::numeric_limits<double>::quiet_NaN();  // see Triangulate
+  // The eq. 2.27 skew-ray error |x_o1 - x_o2| of the two rays used; with more, the largest
+  // over pairs of used rays.
+  double skew_m = std::numeric_limits<double>::quiet_NaN();
+  // TRACK's normalised skew (2.2.2): the eq. 2.27 skew over the mean of the two ranges (to
+  // the feet of the common perpendicular), ~radians, times d in SU; with more than two rays
+  // the largest over pairs of used rays. The quantity the gate tests
+  // (TriangulationOptions::max_skew_normalized). It does not depend on the weights.
   double skew_normalized = std::numeric_limits<double>::quiet_NaN();
   double mean_range_m = std::numeric_limits<double>::quiet_NaN();
   std::vector<int> rays_used;      // indices into the input
@@ -70,8 +77,8 @@ struct TwoRayResult {
   double z_c1 = 0.0;  // camera depths of eq. 2.27
   double z_c2 = 0.0;
   double skew_m = 0.0;
-  double skew_normalized = 0.0;  // skew_m / mean of the two ranges |x_oi - x_oci|
-  bool determined = false;       // false when the rays are (nearly) parallel or input bad
+  double skew_over_mean_range = 0.0;  // skew_m / mean of the ranges |x_oi - x_oci| (TRACK)
+  bool determined = false;            // false when the rays are (nearly) parallel or input bad
 };
 
 // Eqs 2.25-2.27.
@@ -88,10 +95,9 @@ LinearResult TriangulateLinear(const std::vector<RayObservation>& rays,
                                RowMetric metric = RowMetric::kOrthonormal);
 
 struct TriangulationOptions {
-  // Accept when every ray passes within half this normalised distance of the point (2 x
-  // perpendicular distance / range, ~radians: for two rays it is the normalised skew). 1.5e-3 is
-  // ~11 SU at SELSPOT's d ~ 7600 SU, several times the 0.7-2.5 SU residuals of section 4.2.1 after
-  // correction.
+  // Accept when skew_normalized (the worst pair's skew over its mean range, ~radians) is at most
+  // this. 1.5e-3 is ~11 SU at SELSPOT's d ~ 7600 SU, several times the 0.7-2.5 SU residuals of
+  // section 4.2.1 after correction.
   double max_skew_normalized = 1.5e-3;
   // Rays whose directions are within this angle of parallel cannot fix depth.
   double min_ray_angle_rad = 1e-3;
@@ -99,9 +105,11 @@ struct TriangulationOptions {
   RowMetric metric = RowMetric::kOrthonormal;
 };
 
-// The tracker's point estimate. For two rays skew_m is the eq. 2.27 skew-ray error; for
-// more it is twice the largest perpendicular distance from the point to a used ray (the two-
-// ray value when n = 2), and skew_normalized divides it by the mean range.
+// The tracker's point estimate: the least squares of the rays' angular misses d_i / r_i (d_i
+// the distance from the point to ray i, r_i its range), weighted by RayObservation::weight:
+// for two rays the point on the common perpendicular where w_1 d_1 / r_1^2 = w_2 d_2 / r_2^2;
+// for more, TriangulateLinear with weights w_i / r_i^2, the ranges from a first solve with
+// weights w_i. Gate, leave-one-out and skew_normalized use the pairs' normalised skews.
 TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
                               const TriangulationOptions& options = {});
 

@@ -220,7 +220,7 @@ LVT_REGISTER_COMMAND(triangulate, [](CLI::App& app) {
   app.add_option("--output", *out, "POINTS.csv: frame,marker,x,y,z,skew,n_rays")->required();
   app.add_option("--max-skew",
                  options->max_skew_normalized,
-                 "largest accepted normalised skew (skew / mean range)")
+                 "largest accepted normalised skew: skew / mean range of the worst pair of rays")
       ->capture_default_str();
   app.add_flag("--no-leave-one-out", *no_loo, "do not drop a bad ray when three or more agree");
   return [=] {

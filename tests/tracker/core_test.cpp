@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "geometry/rotation.h"
@@ -369,6 +370,49 @@ TEST(TrackerCore, LeaveOneOutRejectsTheReflectedRay) {
   ASSERT_EQ(flagged.size(), 1u);
   EXPECT_EQ(flagged[0].markers[5].quality, kPointHighSkew);
   EXPECT_EQ(flagged[0].stats.markers_high_skew, 1);
+}
+
+TEST(TrackerCore, ReportedSkewIsTheGatedQuantity) {
+  // Issue 10, item 4: a marker flagged POINT_HIGH_SKEW must report a skew above the gate and an
+  // accepted one a skew at or below it (the gate once tested 2 d_i / r_i for the worst ray and
+  // the report gave skew / mean range). Markers about 1 m from unit 1 and 3 m from unit 2,
+  // both mirrors aimed at them, unit 2's images shifted by 0-60 SU in v.
+  auto units = TwoUnits();
+  const Eigen::Vector3d centre(0.3, 1.0, 1.0);
+  for (SyntheticUnit& u : units) u.mirror.angle0_rad = testing::AimAngle(u.model, centre);
+  std::vector<Eigen::Vector3d> points;
+  for (int k = 0; k < 24; ++k)
+    points.push_back(centre + Eigen::Vector3d(0.008 * k - 0.1, 0.1 - 0.008 * k, 0.01 * (k % 5)));
+  TrackerCore core = MakeCore(units);
+  int flagged = 0, accepted = 0, inconsistent = 0;
+  for (int shift = 0; shift <= 60; shift += 4) {
+    const std::uint64_t seq = static_cast<std::uint64_t>(1 + shift);
+    const std::int64_t start = static_cast<std::int64_t>(shift) * kFramePeriodNs;
+    for (const SyntheticUnit& u : units) {
+      core.AddMirrorSamples(u.unit_id, EncoderSamples(u, start - 10'000'000, start + 10'000'000));
+      FrameInput f = MakeFrame(u, seq, start, Ids(24), points);
+      if (u.unit_id == 2)
+        for (MarkerObservation& m : f.markers) m.normalized.y() += shift / 7600.0;
+      core.AddFrame(f);
+    }
+    for (const Solution& s : core.Poll(start + 4'000'000)) {
+      for (const MarkerSolution& m : s.markers) {
+        const bool over = m.skew_normalized > core.options().max_skew_normalized;
+        if (m.quality == kPointHighSkew) {
+          ++flagged;
+          if (!over) ++inconsistent;
+        } else {
+          ++accepted;
+          if (over) ++inconsistent;
+        }
+      }
+    }
+  }
+  std::printf(
+      "accepted %d, flagged %d, inconsistent with the gate %d\n", accepted, flagged, inconsistent);
+  EXPECT_GT(flagged, 50);
+  EXPECT_GT(accepted, 50);
+  EXPECT_EQ(inconsistent, 0);
 }
 
 BodyDefinition Wand() {
