@@ -309,6 +309,8 @@ std::string_view ToString(DirectPoseStatus status) {
       return "not converged";
     case DirectPoseStatus::kResidualTooLarge:
       return "residual too large";
+    case DirectPoseStatus::kIllConditioned:
+      return "markers nearly colinear";
   }
   return "unknown";
 }
@@ -364,6 +366,14 @@ DirectPoseResult SolveDirectPose(const std::vector<CameraPose>& cameras,
   }
   if (warm_start && (!warm_start->rotation.allFinite() || !warm_start->translation.allFinite())) {
     out.status = DirectPoseStatus::kInvalidInput;
+    return out;
+  }
+  std::vector<Eigen::Vector3d> observed_markers;
+  for (const auto& [marker, cams] : cameras_of_marker)
+    observed_markers.push_back(body_markers[marker]);
+  out.marker_conditioning = AnalyseMarkers(observed_markers).conditioning;
+  if (!(out.marker_conditioning >= options.min_marker_conditioning)) {
+    out.status = DirectPoseStatus::kIllConditioned;
     return out;
   }
 
@@ -436,6 +446,7 @@ DirectPoseResult SolveDirectPose(const std::vector<CameraPose>& cameras,
   const Matrix6d cov = options.image_noise_normalized * options.image_noise_normalized *
                        eig.eigenvectors() * eig.eigenvalues().cwiseInverse().asDiagonal() *
                        eig.eigenvectors().transpose();
+  out.covariance = cov;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> rot_eig(cov.topLeftCorner<3, 3>());
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> tr_eig(cov.bottomRightCorner<3, 3>());
   out.rotation_std_rad = std::sqrt(std::max(0.0, rot_eig.eigenvalues()(2)));

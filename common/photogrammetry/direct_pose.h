@@ -19,6 +19,10 @@
 // group - and the search stops at the first fit whose residual is consistent with the
 // stated image noise.
 //
+// Marker geometry: a body whose observed markers are (nearly) colinear cannot turn about
+// their line in any camera's view, whatever the data; it is refused as kIllConditioned
+// (rigid_body.h, MarkerConditioning) before any solve.
+//
 // Determination: the pose is reported `kNotDetermined` when the predicted standard
 // deviation sigma^2 (J^T W J)^-1 of the rotation or of the body origin, for the stated image
 // noise, exceeds the options' limits. This is what happens in appendix B's case 2: with no
@@ -56,6 +60,9 @@ struct DirectPoseOptions {
   // the limit sits between, a factor ~2 from each.
   double max_rotation_std_rad = 0.01;    // ~0.57 degrees
   double max_translation_std_m = 0.005;  // 5 mm at the body origin
+  // The distinct markers observed are refused below this conditioning (rigid_body.h; the same
+  // default as RigidBodyOptions::min_conditioning). Two markers are always colinear.
+  double min_marker_conditioning = 1e-2;
   // A fit whose RMS image residual exceeds this many times the stated noise is a wrong
   // minimum or bad data (a reflection, a mislabelled marker), not a pose.
   double max_residual_factor = 5.0;
@@ -71,6 +78,7 @@ enum class DirectPoseStatus {
   kInvalidInput,        // no usable observation, or bad cameras/markers
   kNotConverged,        // LM did not reach a minimum (or every start failed)
   kResidualTooLarge,    // best fit leaves residuals far above the stated image noise
+  kIllConditioned,      // the observed markers are (nearly) colinear: see min_marker_conditioning
 };
 std::string_view ToString(DirectPoseStatus status);
 
@@ -79,9 +87,16 @@ struct DirectPoseResult {
   double rms_residual_normalized = std::numeric_limits<double>::quiet_NaN();
   double rotation_std_rad = std::numeric_limits<double>::infinity();
   double translation_std_m = std::numeric_limits<double>::infinity();
-  int n_observations = 0;    // used
-  int n_rejected = 0;        // dropped: bad index, non-finite, behind camera, weight <= 0
-  int n_shared_markers = 0;  // markers seen by two or more cameras
+  // Predicted covariance sigma^2 (J^T W J)^-1 of (w, t) for the stated image noise, where
+  // R_estimated = Exp([w]x) R and r_estimated = r + t (global frame, rotation about the body
+  // origin); the two std's above are the square roots of its blocks' largest eigenvalues.
+  // NaN unless the solve reached the determination test.
+  Eigen::Matrix<double, 6, 6> covariance =
+      Eigen::Matrix<double, 6, 6>::Constant(std::numeric_limits<double>::quiet_NaN());
+  double marker_conditioning = 0.0;  // of the distinct markers observed (rigid_body.h)
+  int n_observations = 0;            // used
+  int n_rejected = 0;                // dropped: bad index, non-finite, behind camera, weight <= 0
+  int n_shared_markers = 0;          // markers seen by two or more cameras
   int iterations = 0;
   bool linear_start_used = false;
   DirectPoseStatus status = DirectPoseStatus::kInvalidInput;

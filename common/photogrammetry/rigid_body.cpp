@@ -22,14 +22,44 @@ struct Centred {
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();  // n * A of eq. 2.38
 };
 
+Eigen::Matrix3d CentredScatter(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& a : points) mean += a;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& a : points) scatter += (a - mean) * (a - mean).transpose();
+  return scatter;
+}
+
+// From the eigenvalues l1 <= l2 <= l3 of the centred scatter S (see rigid_body.h).
+MarkerConditioning ConditioningOfScatter(const Eigen::Matrix3d& scatter) {
+  MarkerConditioning out;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  const Eigen::Vector3d l = eig.eigenvalues().cwiseMax(0.0);
+  // tr(S) I - S has the eigenvectors of S and eigenvalues l2 + l3 >= l1 + l3 >= l1 + l2.
+  const double weakest = l(0) + l(1);
+  const double strongest = l(1) + l(2);
+  if (!(strongest > 0.0)) return out;
+  out.conditioning = std::sqrt(weakest / strongest);
+  if (weakest > 0.0) {
+    const Eigen::Vector3d inverse(1.0 / (l(1) + l(2)), 1.0 / (l(0) + l(2)), 1.0 / weakest);
+    out.rotation_covariance_per_m2 =
+        eig.eigenvectors() * inverse.asDiagonal() * eig.eigenvectors().transpose();
+  }
+  return out;
+}
+
 // Shared validation: the three solvers must refuse the same inputs the same way.
 RigidBodyStatus Prepare(const std::vector<Eigen::Vector3d>& body,
                         const std::vector<Eigen::Vector3d>& global,
-                        Centred* c) {
+                        const RigidBodyOptions& options,
+                        Centred* c,
+                        RigidBodyResult* out) {
   if (body.size() != global.size()) return RigidBodyStatus::kInvalidInput;
   for (size_t i = 0; i < body.size(); ++i) {
     if (!body[i].allFinite() || !global[i].allFinite()) return RigidBodyStatus::kInvalidInput;
   }
+  if (!(options.min_conditioning >= 0.0)) return RigidBodyStatus::kInvalidInput;
   if (body.size() < 3) return RigidBodyStatus::kTooFewPoints;
   const double n = static_cast<double>(body.size());
   for (size_t i = 0; i < body.size(); ++i) {
@@ -43,12 +73,13 @@ RigidBodyStatus Prepare(const std::vector<Eigen::Vector3d>& body,
     scatter += c->a.back() * c->a.back().transpose();
   }
   c->spread_m = std::sqrt(scatter.trace() / n);
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
-  // Colinear markers leave two eigenvalues ~0; the middle one measures the width across the
-  // line. 1e-12 relative is ~1e-6 of the body size.
-  if (!(c->spread_m > 0.0) || eig.eigenvalues()(1) <= 1e-12 * eig.eigenvalues()(2)) {
+  out->markers = ConditioningOfScatter(scatter);
+  // Colinear to rounding (which leaves a conditioning of ~1e-8) or coincident markers: no
+  // rotation about their line at all. Nearly colinear ones: only as well as their width allows.
+  if (!(c->spread_m > 0.0) || out->markers.conditioning <= 1e-7) {
     return RigidBodyStatus::kDegenerate;
   }
+  if (out->markers.conditioning < options.min_conditioning) return RigidBodyStatus::kIllConditioned;
   return RigidBodyStatus::kOk;
 }
 
@@ -110,8 +141,18 @@ std::string_view ToString(RigidBodyStatus status) {
       return "degenerate marker geometry";
     case RigidBodyStatus::kNotConverged:
       return "not converged";
+    case RigidBodyStatus::kIllConditioned:
+      return "markers nearly colinear";
   }
   return "unknown";
+}
+
+MarkerConditioning AnalyseMarkers(const std::vector<Eigen::Vector3d>& body_points) {
+  for (const Eigen::Vector3d& a : body_points) {
+    if (!a.allFinite()) return {};
+  }
+  if (body_points.size() < 2) return {};
+  return ConditioningOfScatter(CentredScatter(body_points));
 }
 
 Eigen::Matrix3d ProperRotationNearest(const Eigen::Matrix3d& a) {
@@ -123,10 +164,11 @@ Eigen::Matrix3d ProperRotationNearest(const Eigen::Matrix3d& a) {
 }
 
 RigidBodyResult SolveSchut(const std::vector<Eigen::Vector3d>& body_points,
-                           const std::vector<Eigen::Vector3d>& global_points) {
+                           const std::vector<Eigen::Vector3d>& global_points,
+                           const RigidBodyOptions& options) {
   RigidBodyResult out;
   Centred c;
-  out.status = Prepare(body_points, global_points, &c);
+  out.status = Prepare(body_points, global_points, options, &c, &out);
   if (out.status != RigidBodyStatus::kOk) return out;
   // First with d fixed. |k| = tan(angle/2) > 1 means beyond 90 degrees: then fix the
   // largest of a, b, c, whose size stays >= 1/sqrt(3) of the quaternion near 180 degrees.
@@ -161,10 +203,11 @@ RigidBodyResult SolveSchut(const std::vector<Eigen::Vector3d>& body_points,
 }
 
 RigidBodyResult SolveVeldpaus(const std::vector<Eigen::Vector3d>& body_points,
-                              const std::vector<Eigen::Vector3d>& global_points) {
+                              const std::vector<Eigen::Vector3d>& global_points,
+                              const RigidBodyOptions& options) {
   RigidBodyResult out;
   Centred c;
-  out.status = Prepare(body_points, global_points, &c);
+  out.status = Prepare(body_points, global_points, options, &c, &out);
   if (out.status != RigidBodyStatus::kOk) return out;
   const double n = static_cast<double>(c.a.size());
   Eigen::Matrix3d g = CrossCovariance(c) / n;  // eq. 2.36
@@ -196,10 +239,11 @@ RigidBodyResult SolveVeldpaus(const std::vector<Eigen::Vector3d>& body_points,
 }
 
 RigidBodyResult SolveKabsch(const std::vector<Eigen::Vector3d>& body_points,
-                            const std::vector<Eigen::Vector3d>& global_points) {
+                            const std::vector<Eigen::Vector3d>& global_points,
+                            const RigidBodyOptions& options) {
   RigidBodyResult out;
   Centred c;
-  out.status = Prepare(body_points, global_points, &c);
+  out.status = Prepare(body_points, global_points, options, &c, &out);
   if (out.status != RigidBodyStatus::kOk) return out;
   Finish(c, ProperRotationNearest(CrossCovariance(c)), &out);
   return out;

@@ -558,9 +558,13 @@ void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
     dp.max_translation_std_m = options_.max_translation_std_m;
     const photogrammetry::DirectPoseResult pose =
         photogrammetry::SolveDirectPose(cameras, body.markers_m, obs, warm_start_[b], dp);
+    // A refused point fit keeps its reason beside the direct pose's: "point fit: markers nearly
+    // colinear; direct pose: not determined" says what a user can change (markers, cameras).
+    auto add_reason = [&out](const std::string& why) {
+      out.reason = out.reason.empty() ? why : out.reason + "; " + why;
+    };
     if (!pose.usable()) {
-      out.reason =
-          std::string("direct pose: ") + std::string(photogrammetry::ToString(pose.status));
+      add_reason(std::string("direct pose: ") + std::string(photogrammetry::ToString(pose.status)));
       solution.bodies.push_back(std::move(out));
       continue;
     }
@@ -573,7 +577,7 @@ void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
     }
     const double rms = std::sqrt(sq / static_cast<double>(obs.size()));
     if (rms > options_.max_direct_rms_m) {
-      out.reason = "direct pose residual above max_direct_rms_m";
+      add_reason("direct pose residual above max_direct_rms_m");
       solution.bodies.push_back(std::move(out));
       continue;
     }

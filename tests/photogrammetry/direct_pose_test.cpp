@@ -21,6 +21,7 @@ namespace {
 
 using geometry::RigidTransform;
 using testing::kSelspotPrincipalDistanceSu;
+using Vector6 = Eigen::Matrix<double, 6, 1>;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
@@ -42,8 +43,14 @@ struct CaseStats {
   double d6_max_rot = 0.0;
 };
 
-CaseStats RunCase(const std::set<int>& removed_markers, std::uint64_t seed) {
-  const std::vector<CameraPose> cams = testing::AppendixBCameras();
+// `through_mirrors`: each camera replaced by a virtual camera seeing the same rays through a
+// mirror (one image axis flipped, det M = -1, eq. 5.21).
+CaseStats RunCase(const std::set<int>& removed_markers,
+                  std::uint64_t seed,
+                  bool through_mirrors = false) {
+  std::vector<CameraPose> cams = testing::AppendixBCameras();
+  if (through_mirrors)
+    for (CameraPose& c : cams) c.M.row(1) = -c.M.row(1);
   std::vector<Eigen::Vector3d> body(testing::TableB1().begin(), testing::TableB1().end());
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, 0.7 / kSelspotPrincipalDistanceSu);  // B.2 data
@@ -141,6 +148,14 @@ TEST(AppendixB, Case1AllTwelveMarkers) {
   EXPECT_LT(s.d6_max_rot, 1.0 * kDeg);
 }
 
+TEST(AppendixB, Case1ThroughMirrors) {
+  const CaseStats s = RunCase({}, 1, true);
+  EXPECT_EQ(s.schut_ok, s.frames);
+  EXPECT_EQ(s.d6_ok, s.frames);
+  EXPECT_LE(s.d6_rot_sq, s.schut_rot_sq);
+  EXPECT_LT(s.d6_max_rot, 1.0 * kDeg);
+}
+
 TEST(AppendixB, Case2CentreFacetRemoved) {
   const CaseStats s = RunCase({5, 6, 7, 8}, 2);
   EXPECT_GT(s.no_shared, 20);                  // periods near zero rotation
@@ -187,10 +202,12 @@ std::vector<Eigen::Vector3d> RandomBody(std::mt19937_64& rng, int n, bool planar
   return body;
 }
 
-std::vector<CameraPose> Cameras(std::mt19937_64& rng, int n) {
+// `mirrored` cameras are virtual cameras seen through a mirror (det M = -1, eq. 5.21), as every
+// camera of an LVT unit is.
+std::vector<CameraPose> Cameras(std::mt19937_64& rng, int n, bool mirrored = false) {
   std::vector<CameraPose> cams;
   for (int i = 0; i < n; ++i)
-    cams.push_back(testing::LookAtCamera(rng, Eigen::Vector3d::Zero(), 3.0));
+    cams.push_back(testing::LookAtCamera(rng, Eigen::Vector3d::Zero(), 3.0, mirrored));
   return cams;
 }
 
@@ -213,7 +230,8 @@ std::vector<PoseObservation> ObserveAll(const std::vector<CameraPose>& cams,
 TEST(DirectPose, RecoversRandomPosesExactlyFromTheLinearStart) {
   std::mt19937_64 rng(1990);
   for (int t = 0; t < 1000; ++t) {
-    const std::vector<CameraPose> cams = Cameras(rng, 2 + t % 3);
+    // Every other case through mirrors (det M = -1), as an LVT unit's virtual cameras are.
+    const std::vector<CameraPose> cams = Cameras(rng, 2 + t % 3, t % 2 == 1);
     const std::vector<Eigen::Vector3d> body = RandomBody(rng, 4 + t % 6, false);
     const RigidTransform truth = RandomPose(rng, std::numbers::pi);
     const DirectPoseResult r = SolveDirectPose(
@@ -234,7 +252,8 @@ TEST(DirectPose, OneCameraColdStartFindsTheGlobalMinimum) {
   const int trials = 150;
   std::map<int, int> by_status;
   for (int t = 0; t < trials; ++t) {
-    const std::vector<CameraPose> cams = {testing::LookAtCamera(rng, Eigen::Vector3d::Zero(), 1.5)};
+    const std::vector<CameraPose> cams = {
+        testing::LookAtCamera(rng, Eigen::Vector3d::Zero(), 1.5, t % 2 == 1)};
     const std::vector<Eigen::Vector3d> body = RandomBody(rng, 6, false);
     const RigidTransform truth = RandomPose(rng, std::numbers::pi);
     DirectPoseOptions options;
@@ -280,7 +299,7 @@ TEST(DirectPose, CorruptedObservationGivesResidualTooLarge) {
 TEST(DirectPose, ThreeStepAloneIsExactWithoutNoise) {
   std::mt19937_64 rng(1991);
   for (int t = 0; t < 500; ++t) {
-    const std::vector<CameraPose> cams = Cameras(rng, 2);
+    const std::vector<CameraPose> cams = Cameras(rng, 2, t % 2 == 1);
     const std::vector<Eigen::Vector3d> body = RandomBody(rng, 6, false);
     const RigidTransform truth = RandomPose(rng, std::numbers::pi);
     const auto three = DirectPoseThreeStep(cams, body, ObserveAll(cams, body, truth, 0.0, rng));
@@ -317,13 +336,19 @@ TEST(DirectPose, CoplanarMarkersSolveFromAWarmStart) {
   }
 }
 
-TEST(DirectPose, NoiseLevelMatchesPrediction) {
+TEST(DirectPose, ErrorsAreChiSquareOnThePredictedCovariance) {
+  // The pose error (w, t), R = Exp([w]x) R_true, r = r_true + t, against the reported
+  // covariance: to first order e^T C^-1 e is chi-square with 6 degrees of freedom, and each
+  // of the six components over its predicted standard deviation is a unit normal. Half the
+  // cases through mirrors (det M = -1).
   std::mt19937_64 rng(1993);
   const double sigma = 1.0 / kSelspotPrincipalDistanceSu;
-  double rot_sq = 0.0, predicted_sq = 0.0;
-  const int trials = 500;
+  double chi2_sum = 0.0, residual_sq = 0.0, worst_rot_ratio = 0.0;
+  Vector6 z_sq = Vector6::Zero();
+  int chi2_over_p999 = 0;
+  const int trials = 1000;
   for (int t = 0; t < trials; ++t) {
-    const std::vector<CameraPose> cams = Cameras(rng, 2);
+    const std::vector<CameraPose> cams = Cameras(rng, 2, t % 2 == 1);
     const std::vector<Eigen::Vector3d> body = RandomBody(rng, 8, false);
     const RigidTransform truth = RandomPose(rng, std::numbers::pi);
     DirectPoseOptions options;
@@ -331,14 +356,75 @@ TEST(DirectPose, NoiseLevelMatchesPrediction) {
     const DirectPoseResult r = SolveDirectPose(
         cams, body, ObserveAll(cams, body, truth, sigma, rng), std::nullopt, options);
     ASSERT_TRUE(r.usable()) << t;
-    const double e = geometry::RotationAngleBetween(r.global_from_body.rotation, truth.rotation);
-    rot_sq += e * e;
-    predicted_sq += r.rotation_std_rad * r.rotation_std_rad;
-    ASSERT_NEAR(r.rms_residual_normalized, sigma, 0.5 * sigma);
+    ASSERT_TRUE(r.covariance.allFinite()) << t;
+    Vector6 e;
+    e.head<3>() =
+        geometry::VectorFromRotation(r.global_from_body.rotation * truth.rotation.transpose());
+    e.tail<3>() = r.global_from_body.translation - truth.translation;
+    const double chi2 = e.dot(r.covariance.ldlt().solve(e));
+    chi2_sum += chi2;
+    if (chi2 > 22.46) ++chi2_over_p999;  // chi-square(6) quantile 0.999
+    z_sq += e.cwiseAbs2().cwiseQuotient(r.covariance.diagonal());
+    residual_sq += r.rms_residual_normalized * r.rms_residual_normalized;
+    // The reported worst-axis std is the square root of the largest eigenvalue of the block.
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> rot(r.covariance.topLeftCorner<3, 3>());
+    worst_rot_ratio = std::max(
+        worst_rot_ratio, std::abs(std::sqrt(rot.eigenvalues()(2)) / r.rotation_std_rad - 1.0));
   }
-  // The worst-axis predicted std bounds the RMS angle error (which sums three axes) loosely.
-  EXPECT_LT(std::sqrt(rot_sq / trials), 2.0 * std::sqrt(predicted_sq / trials));
-  EXPECT_GT(std::sqrt(rot_sq / trials), 0.2 * std::sqrt(predicted_sq / trials));
+  const double mean_chi2 = chi2_sum / trials;
+  const Vector6 z_var = z_sq / trials;
+  std::printf(
+      "mean chi-square %.3f (6), above the 0.999 quantile %d of %d; per-component "
+      "variance of e / std: %.2f %.2f %.2f %.2f %.2f %.2f; rms residual / sigma %.3f\n",
+      mean_chi2,
+      chi2_over_p999,
+      trials,
+      z_var(0),
+      z_var(1),
+      z_var(2),
+      z_var(3),
+      z_var(4),
+      z_var(5),
+      std::sqrt(residual_sq / trials) / sigma);
+  // The mean of 1000 chi-square(6) draws has a standard deviation of sqrt(12 / 1000) = 0.11.
+  EXPECT_NEAR(mean_chi2, 6.0, 0.45);
+  EXPECT_LE(chi2_over_p999, 6);  // 1 expected; P(> 6) ~ 6e-4 for a true covariance
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(z_var(k), 1.0, 0.2) << k;  // sd of each: 0.045
+  EXPECT_LT(worst_rot_ratio, 1e-9);
+  // 2 cameras x 8 markers x 2 coordinates = 32 residuals, 6 parameters: rms^2 = sigma^2 26/32.
+  EXPECT_NEAR(std::sqrt(residual_sq / trials) / sigma, std::sqrt(26.0 / 32.0), 0.02);
+}
+
+TEST(DirectPose, NearlyColinearMarkersAreRefusedWithTheReason) {
+  // Issue 10, item 8: the rotation about the markers' line does not change any image, so no
+  // camera can fix it. Refused before any solve, named, for any stated noise.
+  std::mt19937_64 rng(1998);
+  for (int t = 0; t < 40; ++t) {
+    const std::vector<CameraPose> cams = Cameras(rng, 2, t % 2 == 1);
+    const double width = t % 4 == 0 ? 1e-6 : 1e-3 * (t % 4);  // 1e-6 .. 3e-3 of 0.3 m
+    const std::vector<Eigen::Vector3d> body = {
+        {0.0, 0.0, 0.0}, {0.1, 0.0, 0.0}, {0.2, 0.3 * width, 0.0}, {0.3, 0.0, 0.3 * width}};
+    const RigidTransform truth = RandomPose(rng, std::numbers::pi);
+    const DirectPoseResult r =
+        SolveDirectPose(cams, body, ObserveAll(cams, body, truth, 0.0, rng), truth, NoiseFree());
+    ASSERT_EQ(r.status, DirectPoseStatus::kIllConditioned) << t;
+    ASSERT_EQ(ToString(r.status), "markers nearly colinear");
+    ASSERT_LT(r.marker_conditioning, DirectPoseOptions{}.min_marker_conditioning);
+  }
+  // Two markers are colinear whatever the cameras see.
+  const std::vector<CameraPose> cams = Cameras(rng, 3);
+  const std::vector<Eigen::Vector3d> pair = {{0.0, 0.0, 0.0}, {0.1, 0.05, 0.0}};
+  const RigidTransform pose = RandomPose(rng, 1.0);
+  EXPECT_EQ(
+      SolveDirectPose(cams, pair, ObserveAll(cams, pair, pose, 0.0, rng), pose, NoiseFree()).status,
+      DirectPoseStatus::kIllConditioned);
+  // The same body 10 % wide is solved exactly.
+  const std::vector<Eigen::Vector3d> wide = {
+      {0.0, 0.0, 0.0}, {0.1, 0.0, 0.0}, {0.2, 0.03, 0.0}, {0.3, 0.0, 0.03}};
+  const DirectPoseResult ok = SolveDirectPose(
+      cams, wide, ObserveAll(cams, wide, pose, 0.0, rng), std::nullopt, NoiseFree());
+  EXPECT_EQ(ok.status, DirectPoseStatus::kOk);
+  EXPECT_LT(geometry::RotationAngleBetween(ok.global_from_body.rotation, pose.rotation), 1e-8);
 }
 
 TEST(DirectPose, OneCameraSixPairsAndNotDetermined) {

@@ -154,13 +154,15 @@ std::vector<BodyScene> BodyScenes(int n_markers) {
 }
 
 template <RigidBodyResult (*Solve)(const std::vector<Eigen::Vector3d>&,
-                                   const std::vector<Eigen::Vector3d>&)>
+                                   const std::vector<Eigen::Vector3d>&,
+                                   const RigidBodyOptions&)>
 void BM_RigidBody(benchmark::State& state) {
   const auto scenes = BodyScenes(static_cast<int>(state.range(0)));
+  const RigidBodyOptions options;
   size_t i = 0;
   for (auto _ : state) {
     const auto& s = scenes[i++ % kScenes];
-    benchmark::DoNotOptimize(Solve(s.body, s.global));
+    benchmark::DoNotOptimize(Solve(s.body, s.global, options));
   }
 }
 BENCHMARK(BM_RigidBody<SolveSchut>)->Name("BM_RigidBodySchut")->Arg(4)->Arg(12);

@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <numbers>
 #include <random>
+#include <string>
 
 #include "geometry/rotation.h"
 #include "scene.h"
@@ -23,7 +25,9 @@ struct Named {
 };
 const std::vector<Named>& Solvers() {
   static const std::vector<Named> s = {
-      {"schut", SolveSchut}, {"veldpaus", SolveVeldpaus}, {"kabsch", SolveKabsch}};
+      {"schut", [](const auto& a, const auto& p) { return SolveSchut(a, p); }},
+      {"veldpaus", [](const auto& a, const auto& p) { return SolveVeldpaus(a, p); }},
+      {"kabsch", [](const auto& a, const auto& p) { return SolveKabsch(a, p); }}};
   return s;
 }
 
@@ -92,14 +96,16 @@ TEST(RigidBody, SchutAvoidsItsSingularityNear180Degrees) {
 }
 
 TEST(RigidBody, NoiseGivesTheExpectedErrorLevel) {
-  // sigma = 0.5 mm per coordinate on markers spread ~0.1 m: rotation error ~ sigma/(spread
-  // sqrt(n)) and translation ~ sigma/sqrt(n). The three solvers agree to a fraction of that.
+  // sigma = 0.5 mm per coordinate on 8 markers spread ~0.1 m. To first order the rotation error
+  // w (R = R_true Exp([w]x)) has covariance sigma^2 (tr(S) I - S)^-1 (rigid_body.h) and the
+  // centroid sigma^2 / n I, so w^T C^-1 w and n |dc|^2 / sigma^2 are chi-square with 3 degrees
+  // of freedom; the sum of squared residuals over sigma^2 is chi-square with 3n - 6.
   std::mt19937_64 rng(41);
   const double sigma = 5e-4;
   std::normal_distribution<double> noise(0.0, sigma);
   for (const Named& s : Solvers()) {
-    double rot_sq = 0.0, tr_sq = 0.0, rms_sum = 0.0;
-    const int trials = 1000;
+    double rot_chi2 = 0.0, centroid_chi2 = 0.0, residual_chi2 = 0.0, rot_sq = 0.0;
+    const int trials = 2000;
     const int n = 8;
     for (int t = 0; t < trials; ++t) {
       const std::vector<Eigen::Vector3d> body = RandomBody(rng, n, false);
@@ -109,28 +115,99 @@ TEST(RigidBody, NoiseGivesTheExpectedErrorLevel) {
         global.push_back(truth.Apply(a) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
       const RigidBodyResult r = s.solve(body, global);
       ASSERT_TRUE(r.usable());
-      const double rot =
-          geometry::RotationAngleBetween(r.global_from_body.rotation, truth.rotation);
-      rot_sq += rot * rot;
-      // Error of the body centroid, the quantity with sigma/sqrt(n) behaviour.
+      const Eigen::Vector3d w =
+          geometry::VectorFromRotation(truth.rotation.transpose() * r.global_from_body.rotation);
+      rot_chi2 += w.dot(r.markers.rotation_covariance_per_m2.inverse() * w) / (sigma * sigma);
+      rot_sq += w.squaredNorm();
       Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
       for (const auto& a : body) centroid += a / n;
-      tr_sq += (r.global_from_body.Apply(centroid) - truth.Apply(centroid)).squaredNorm();
-      rms_sum += r.rms_residual_m;
+      centroid_chi2 += n *
+                       (r.global_from_body.Apply(centroid) - truth.Apply(centroid)).squaredNorm() /
+                       (sigma * sigma);
+      residual_chi2 += n * r.rms_residual_m * r.rms_residual_m / (sigma * sigma);
     }
-    const double rot_rms = std::sqrt(rot_sq / trials);
-    const double centroid_rms = std::sqrt(tr_sq / trials);
-    EXPECT_LT(centroid_rms, 1.3 * sigma * std::sqrt(3.0 / n)) << s.name;
-    EXPECT_GT(centroid_rms, 0.7 * sigma * std::sqrt(3.0 / n)) << s.name;
-    EXPECT_LT(rot_rms, 0.05) << s.name;  // ~1e-2 rad for this spread; a bound, not a fit
-    // RMS residual of n points with 6 dof fitted: sigma * sqrt(3 - 6/n) per point.
-    EXPECT_NEAR(rms_sum / trials, sigma * std::sqrt(3.0 - 6.0 / n), 0.15 * sigma) << s.name;
+    std::printf(
+        "%s: rms rotation error %.5f rad; mean chi-square rotation %.3f (3), centroid "
+        "%.3f (3), residuals %.2f (%d)\n",
+        s.name,
+        std::sqrt(rot_sq / trials),
+        rot_chi2 / trials,
+        centroid_chi2 / trials,
+        residual_chi2 / trials,
+        3 * n - 6);
+    // Means of 2000 chi-square(3) draws: standard deviation sqrt(6 / 2000) = 0.055; of
+    // chi-square(18): sqrt(36 / 2000) = 0.13. Windows of about 4 of those.
+    EXPECT_NEAR(centroid_chi2 / trials, 3.0, 0.25) << s.name;
+    if (std::string(s.name) == "schut") {
+      // Schut's linear equations (2.41) are not the least squares of the point residuals:
+      // measured 4.13, a rotation variance 1.38 times the optimum, and residuals 19.1.
+      EXPECT_NEAR(rot_chi2 / trials, 4.13, 0.3) << s.name;
+      EXPECT_NEAR(residual_chi2 / trials, 19.1, 0.55) << s.name;
+    } else {
+      EXPECT_NEAR(rot_chi2 / trials, 3.0, 0.25) << s.name;
+      EXPECT_NEAR(residual_chi2 / trials, 3.0 * n - 6.0, 0.55) << s.name;
+    }
   }
+}
+
+TEST(RigidBody, NearlyColinearMarkersAreRefusedWithTheReason) {
+  // Issue 10, item 8: markers along a 0.3 m line, two of them off it by `width` times its
+  // length. Conditioning is 3/sqrt(5) x width here; below 1e-2 the rotation about the line is
+  // not determined at any realistic marker precision, and every solver must say so.
+  const RigidTransform pose{geometry::RotationFromVector(Eigen::Vector3d(0.3, 0.2, -0.5)),
+                            Eigen::Vector3d(1.0, 2.0, 3.0)};
+  for (const Named& s : Solvers()) {
+    double conditioning_at_1e6 = 0.0;
+    for (double width : {1e-6, 1e-5, 1e-4, 1e-3, 5e-3, 1e-2, 0.1}) {
+      const std::vector<Eigen::Vector3d> body = {
+          {0.0, 0.0, 0.0}, {0.1, 0.0, 0.0}, {0.2, 0.3 * width, 0.0}, {0.3, 0.0, 0.3 * width}};
+      std::vector<Eigen::Vector3d> global;
+      for (const auto& a : body) global.push_back(pose.Apply(a));
+      const RigidBodyResult r = s.solve(body, global);
+      EXPECT_NEAR(r.markers.conditioning, AnalyseMarkers(body).conditioning, 1e-12);
+      if (width == 1e-6) conditioning_at_1e6 = r.markers.conditioning;
+      if (width <= 5e-3) {
+        EXPECT_EQ(r.status, RigidBodyStatus::kIllConditioned) << s.name << " width " << width;
+        EXPECT_FALSE(r.usable());
+        EXPECT_LT(r.markers.conditioning, RigidBodyOptions{}.min_conditioning);
+        EXPECT_EQ(ToString(r.status), "markers nearly colinear");
+      } else {
+        EXPECT_TRUE(r.usable()) << s.name << " width " << width;
+        EXPECT_LT(geometry::RotationAngleBetween(r.global_from_body.rotation, pose.rotation), 1e-9);
+      }
+      // A caller may accept a thinner body; the result then says how thin.
+      RigidBodyOptions lenient;
+      lenient.min_conditioning = 1e-5;
+      EXPECT_EQ(SolveKabsch(body, global, lenient).usable(), width >= 1e-5) << width;
+    }
+    // Conditioning is proportional to the width.
+    EXPECT_NEAR(conditioning_at_1e6 / 1e-6, 3.0 / std::sqrt(5.0), 1e-6) << s.name;
+  }
+  // Three points 0.16 m long, the middle one 1 mm off their line: conditioning 7e-3.
+  const std::vector<Eigen::Vector3d> three = {
+      {0.0, 0.0, 0.0}, {0.08, 0.001, 0.0}, {0.16, 0.0, 0.0}};
+  EXPECT_EQ(SolveKabsch(three, three).status, RigidBodyStatus::kIllConditioned);
+}
+
+TEST(RigidBody, ConditioningOfKnownShapes) {
+  // Regular solid: 1; regular polygon: 1/sqrt(2); colinear: 0 (see MarkerConditioning).
+  const double s = 0.1;
+  EXPECT_NEAR(
+      AnalyseMarkers({{s, s, s}, {s, -s, -s}, {-s, s, -s}, {-s, -s, s}}).conditioning, 1.0, 1e-12);
+  EXPECT_NEAR(AnalyseMarkers({{s, 0, 0}, {0, s, 0}, {-s, 0, 0}, {0, -s, 0}}).conditioning,
+              std::sqrt(0.5),
+              1e-12);
+  EXPECT_EQ(AnalyseMarkers({{0, 0, 0}, {s, 0, 0}, {2 * s, 0, 0}}).conditioning, 0.0);
+  // Covariance of the square about its normal (z): sum of squared radii = 4 s^2.
+  const MarkerConditioning square = AnalyseMarkers({{s, 0, 0}, {0, s, 0}, {-s, 0, 0}, {0, -s, 0}});
+  EXPECT_NEAR(square.rotation_covariance_per_m2(2, 2), 1.0 / (4 * s * s), 1e-9);
+  EXPECT_NEAR(square.rotation_covariance_per_m2(0, 0), 1.0 / (2 * s * s), 1e-9);
 }
 
 TEST(RigidBody, SolversAgreeUnderNoise) {
   std::mt19937_64 rng(42);
   std::normal_distribution<double> noise(0.0, 2e-4);
+  int thin = 0;
   for (int t = 0; t < 1000; ++t) {
     const std::vector<Eigen::Vector3d> body = RandomBody(rng, 4 + t % 9, t % 3 == 0);
     const RigidTransform truth = RandomPose(rng, t + 1);
@@ -139,7 +216,14 @@ TEST(RigidBody, SolversAgreeUnderNoise) {
       global.push_back(truth.Apply(a) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
     const RigidBodyResult k = SolveKabsch(body, global);
     const RigidBodyResult v = SolveVeldpaus(body, global);
-    ASSERT_TRUE(k.usable() && v.usable());
+    if (AnalyseMarkers(body).conditioning < RigidBodyOptions{}.min_conditioning) {
+      // A random planar set can be nearly colinear (one case here, conditioning 3.4e-3).
+      ASSERT_EQ(k.status, RigidBodyStatus::kIllConditioned) << t;
+      ASSERT_EQ(v.status, RigidBodyStatus::kIllConditioned) << t;
+      ++thin;
+      continue;
+    }
+    ASSERT_TRUE(k.usable() && v.usable()) << t;
     // Veldpaus and Kabsch solve the same least-squares problem.
     ASSERT_LT(
         geometry::RotationAngleBetween(k.global_from_body.rotation, v.global_from_body.rotation),
@@ -147,6 +231,7 @@ TEST(RigidBody, SolversAgreeUnderNoise) {
         << t;
     ASSERT_LE(k.rms_residual_m, SolveSchut(body, global).rms_residual_m + 1e-12);
   }
+  EXPECT_LE(thin, 3);
 }
 
 TEST(RigidBody, BadInputIsFlagged) {

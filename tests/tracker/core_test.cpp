@@ -474,6 +474,33 @@ TEST(TrackerCore, BodyFromPointsAndFromRays) {
   EXPECT_FALSE(none[0].bodies[0].reason.empty());
 }
 
+TEST(TrackerCore, NearlyColinearBodyIsInvalidWithTheReason) {
+  // Issue 10, item 8: a "stick" whose four markers are within 0.5 mm of a 0.3 m line fixes
+  // no rotation about that line (conditioning ~3e-3). Neither route may publish a pose.
+  const auto units = TwoUnits();
+  BodyDefinition stick;
+  stick.name = "stick";
+  stick.marker_ids = {20, 21, 22, 23};
+  stick.markers_m = {{0.0, 0.0, 0.0}, {0.1, 0.0005, 0.0}, {0.2, 0.0, 0.0005}, {0.3, 0.0, 0.0}};
+  const geometry::RigidTransform pose = WandPose();
+  std::vector<Eigen::Vector3d> global;
+  for (const Eigen::Vector3d& a : stick.markers_m) global.push_back(pose.Apply(a));
+  TrackerCore core = MakeCore(units, {}, {stick});
+  for (const SyntheticUnit& u : units) {
+    core.AddMirrorSamples(u.unit_id, EncoderSamples(u, -10'000'000, 30'000'000));
+    core.AddFrame(MakeFrame(u, 1, 0, stick.marker_ids, global));
+  }
+  const std::vector<Solution> out = core.Poll(2'000'000);
+  ASSERT_EQ(out.size(), 1u);
+  ASSERT_EQ(out[0].markers.size(), 4u);
+  ASSERT_EQ(out[0].bodies.size(), 1u);
+  const BodySolution& b = out[0].bodies[0];
+  std::printf("stick: valid %d, reason \"%s\"\n", b.valid ? 1 : 0, b.reason.c_str());
+  EXPECT_FALSE(b.valid);
+  EXPECT_NE(b.reason.find("point fit: markers nearly colinear"), std::string::npos) << b.reason;
+  EXPECT_NE(b.reason.find("direct pose: markers nearly colinear"), std::string::npos) << b.reason;
+}
+
 TEST(TrackerCore, BadInputIsCountedNeverFatal) {
   const auto units = TwoUnits();
   const auto points = CloudPoints(8);
