@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "geometry/rotation.h"
@@ -371,6 +372,49 @@ TEST(TrackerCore, LeaveOneOutRejectsTheReflectedRay) {
   EXPECT_EQ(flagged[0].stats.markers_high_skew, 1);
 }
 
+TEST(TrackerCore, ReportedSkewIsTheGatedQuantity) {
+  // Issue 10, item 4: a marker flagged POINT_HIGH_SKEW must report a skew above the gate and an
+  // accepted one a skew at or below it (the gate once tested 2 d_i / r_i for the worst ray and
+  // the report gave skew / mean range). Markers about 1 m from unit 1 and 3 m from unit 2,
+  // both mirrors aimed at them, unit 2's images shifted by 0-60 SU in v.
+  auto units = TwoUnits();
+  const Eigen::Vector3d centre(0.3, 1.0, 1.0);
+  for (SyntheticUnit& u : units) u.mirror.angle0_rad = testing::AimAngle(u.model, centre);
+  std::vector<Eigen::Vector3d> points;
+  for (int k = 0; k < 24; ++k)
+    points.push_back(centre + Eigen::Vector3d(0.008 * k - 0.1, 0.1 - 0.008 * k, 0.01 * (k % 5)));
+  TrackerCore core = MakeCore(units);
+  int flagged = 0, accepted = 0, inconsistent = 0;
+  for (int shift = 0; shift <= 60; shift += 4) {
+    const std::uint64_t seq = static_cast<std::uint64_t>(1 + shift);
+    const std::int64_t start = static_cast<std::int64_t>(shift) * kFramePeriodNs;
+    for (const SyntheticUnit& u : units) {
+      core.AddMirrorSamples(u.unit_id, EncoderSamples(u, start - 10'000'000, start + 10'000'000));
+      FrameInput f = MakeFrame(u, seq, start, Ids(24), points);
+      if (u.unit_id == 2)
+        for (MarkerObservation& m : f.markers) m.normalized.y() += shift / 7600.0;
+      core.AddFrame(f);
+    }
+    for (const Solution& s : core.Poll(start + 4'000'000)) {
+      for (const MarkerSolution& m : s.markers) {
+        const bool over = m.skew_normalized > core.options().max_skew_normalized;
+        if (m.quality == kPointHighSkew) {
+          ++flagged;
+          if (!over) ++inconsistent;
+        } else {
+          ++accepted;
+          if (over) ++inconsistent;
+        }
+      }
+    }
+  }
+  std::printf(
+      "accepted %d, flagged %d, inconsistent with the gate %d\n", accepted, flagged, inconsistent);
+  EXPECT_GT(flagged, 50);
+  EXPECT_GT(accepted, 50);
+  EXPECT_EQ(inconsistent, 0);
+}
+
 BodyDefinition Wand() {
   BodyDefinition b;
   b.name = "wand";
@@ -428,6 +472,33 @@ TEST(TrackerCore, BodyFromPointsAndFromRays) {
   ASSERT_EQ(none.size(), 1u);
   EXPECT_FALSE(none[0].bodies[0].valid);
   EXPECT_FALSE(none[0].bodies[0].reason.empty());
+}
+
+TEST(TrackerCore, NearlyColinearBodyIsInvalidWithTheReason) {
+  // Issue 10, item 8: a "stick" whose four markers are within 0.5 mm of a 0.3 m line fixes
+  // no rotation about that line (conditioning ~3e-3). Neither route may publish a pose.
+  const auto units = TwoUnits();
+  BodyDefinition stick;
+  stick.name = "stick";
+  stick.marker_ids = {20, 21, 22, 23};
+  stick.markers_m = {{0.0, 0.0, 0.0}, {0.1, 0.0005, 0.0}, {0.2, 0.0, 0.0005}, {0.3, 0.0, 0.0}};
+  const geometry::RigidTransform pose = WandPose();
+  std::vector<Eigen::Vector3d> global;
+  for (const Eigen::Vector3d& a : stick.markers_m) global.push_back(pose.Apply(a));
+  TrackerCore core = MakeCore(units, {}, {stick});
+  for (const SyntheticUnit& u : units) {
+    core.AddMirrorSamples(u.unit_id, EncoderSamples(u, -10'000'000, 30'000'000));
+    core.AddFrame(MakeFrame(u, 1, 0, stick.marker_ids, global));
+  }
+  const std::vector<Solution> out = core.Poll(2'000'000);
+  ASSERT_EQ(out.size(), 1u);
+  ASSERT_EQ(out[0].markers.size(), 4u);
+  ASSERT_EQ(out[0].bodies.size(), 1u);
+  const BodySolution& b = out[0].bodies[0];
+  std::printf("stick: valid %d, reason \"%s\"\n", b.valid ? 1 : 0, b.reason.c_str());
+  EXPECT_FALSE(b.valid);
+  EXPECT_NE(b.reason.find("point fit: markers nearly colinear"), std::string::npos) << b.reason;
+  EXPECT_NE(b.reason.find("direct pose: markers nearly colinear"), std::string::npos) << b.reason;
 }
 
 TEST(TrackerCore, BadInputIsCountedNeverFatal) {
