@@ -12,6 +12,7 @@ lvt_add_library(NAME runtime
     systemd_notify.cpp
   PUBLIC_LIBS
     lvt::dds
+    lvt::photogrammetry
     Eigen3::Eigen
     spdlog::spdlog
     prometheus-cpp::pull

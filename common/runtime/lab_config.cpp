@@ -14,6 +14,7 @@
 #include <set>
 #include <sstream>
 
+#include "photogrammetry/rigid_body.h"
 #include "runtime/toml_access.h"
 
 namespace lvt::runtime {
@@ -511,23 +512,17 @@ void ParseBodies(Checker& check, const toml::table& root, LabConfig& lab) {
       markers_ok = false;
     }
     if (markers_ok) {
-      // A 6-DOF pose needs three non-collinear markers (thesis appendix B). In linear time:
-      // b farthest from the first marker a, c farthest from the line ab. Every triangle of the
-      // set fits in the strip of half-width dist(c, ab) around ab and has no side longer than
-      // 2 |ab|, so its area is at most 4 x area(a, b, c): this triangle stands for the set.
-      const auto& p = body.markers_m;
-      double best_area_m2 = 0.0;
-      if (p.size() >= 3) {
-        std::size_t b = 0;
-        for (std::size_t k = 1; k < p.size(); ++k)
-          if ((p[k] - p[0]).squaredNorm() > (p[b] - p[0]).squaredNorm()) b = k;
-        for (std::size_t k = 1; k < p.size(); ++k)
-          best_area_m2 = std::max(best_area_m2, (p[b] - p[0]).cross(p[k] - p[0]).norm());
-      }
-      if (p.size() < 3 || best_area_m2 < 1e-8) {
-        check.Error(prefix + ".markers_m",
-                    "a rigid body needs at least three markers not on one line",
-                    line);
+      // A 6-DOF pose needs three markers not on one line (thesis appendix B), and the tracker
+      // refuses every pose of a nearly colinear set (photogrammetry::AnalyseMarkers, the
+      // same measure and limit): such a body is refused here, once, instead of per instant.
+      const photogrammetry::MarkerConditioning shape =
+          photogrammetry::AnalyseMarkers(body.markers_m);
+      const double needed = photogrammetry::RigidBodyOptions{}.min_conditioning;
+      if (body.markers_m.size() < 3 || !(shape.conditioning >= needed)) {
+        std::ostringstream why;
+        why << "a rigid body needs at least three markers not on one line (conditioning "
+            << shape.conditioning << ", at least " << needed << " needed)";
+        check.Error(prefix + ".markers_m", why.str(), line);
       }
     }
     lab.bodies.push_back(std::move(body));
