@@ -27,7 +27,7 @@ struct UnitCalibrationData {
   std::int64_t t_created_ns = 0;  // lab clock, ns
   std::string internal_calibration_file;
   std::string lvt_calibration_file;
-  std::string source_digest;  // FNV-1a 64 hex of the two files (runtime::ConfigHash); may be empty
+  std::string source_digest;  // FNV-1a 64 hex of the two files (config::ConfigHash); may be empty
   io::InternalCalibrationFile internal;
   io::LvtUnitCalibrationFile lvt;
 };

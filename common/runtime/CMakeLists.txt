@@ -2,7 +2,6 @@
 # line, logging, metrics, systemd notify, shutdown) and the process supervisor of `lvt up`.
 lvt_add_library(NAME runtime
   SOURCES
-    lab_config.cpp
     logging.cpp
     metrics.cpp
     service.cpp
@@ -12,7 +11,7 @@ lvt_add_library(NAME runtime
     systemd_notify.cpp
   PUBLIC_LIBS
     lvt::dds
-    lvt::photogrammetry
+    lvt::config
     Eigen3::Eigen
     spdlog::spdlog
     prometheus-cpp::pull

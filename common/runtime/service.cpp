@@ -88,7 +88,7 @@ struct ServiceContext::Metrics {
   std::map<std::pair<std::string, std::string>, LogState> dds_log;
 };
 
-ServiceContext::ServiceContext(ShutdownToken& shutdown, LabConfig lab)
+ServiceContext::ServiceContext(ShutdownToken& shutdown, config::LabConfig lab)
     : shutdown_(shutdown), lab_(std::move(lab)) {}
 
 ServiceContext::~ServiceContext() { StopBackground(); }
@@ -339,18 +339,18 @@ int RunService(int argc,
     instance = 0;
   }
 
-  ConfigResult loaded = LoadLabConfig(config_path);
+  config::ConfigResult loaded = config::LoadLabConfig(config_path);
   if (!loaded.usable()) {
-    for (const ConfigError& error : loaded.errors)
+    for (const config::ConfigError& error : loaded.errors)
       logger->critical("config error: {}", error.ToString());
     logger->critical("refusing to start: {} error(s) in {}", loaded.errors.size(), config_path);
     return kExitConfig;
   }
-  if (auto error = CheckInstance(*loaded.config, name, instance, info.per_unit)) {
+  if (auto error = config::CheckInstance(*loaded.config, name, instance, info.per_unit)) {
     logger->critical("config error: {}", error->ToString());
     return kExitConfig;
   }
-  const ServiceSection* section = loaded.config->FindService(name);
+  const config::ServiceSection* section = loaded.config->FindService(name);
   std::string bad_level;
   const auto level = ChooseLogLevel(
       log_level_option, section ? section->log_level : std::optional<std::string>{}, &bad_level);
@@ -379,7 +379,7 @@ int RunService(int argc,
   ctx->status_.host = HostName();
   ctx->status_.pid = static_cast<int>(getpid());
   ctx->status_.t_started_ns = LabClockNs();
-  const LabConfig& lab = ctx->lab_;
+  const config::LabConfig& lab = ctx->lab_;
 
   // DDS profile: an operator's CYCLONEDDS_URI wins, else the lab's profile, else the
   // project's loopback profile (dds::ChooseProfile). The lab's profile is also exported, so

@@ -30,8 +30,8 @@
 #include <thread>
 #include <vector>
 
+#include "config/lab_config.h"
 #include "dds/events.h"
-#include "runtime/lab_config.h"
 #include "runtime/shutdown.h"
 
 namespace CLI {
@@ -101,11 +101,11 @@ class ServiceContext {
 
   const std::string& name() const { return name_; }
   int instance() const { return instance_; }
-  const LabConfig& lab() const { return lab_; }
+  const config::LabConfig& lab() const { return lab_; }
   // The unit this instance serves; nullptr for services that are not per unit.
-  const UnitConfig* unit() const { return unit_; }
+  const config::UnitConfig* unit() const { return unit_; }
   // [services.<name>]; nullptr when the file has no such section (all defaults).
-  const ServiceSection* section() const { return lab_.FindService(name_); }
+  const config::ServiceSection* section() const { return lab_.FindService(name_); }
   // The DDS domain: --domain if given, else lab.dds_domain.
   int dds_domain() const { return dds_domain_; }
 
@@ -153,7 +153,7 @@ class ServiceContext {
                         const ServiceInfo&,
                         const std::function<void(CLI::App&)>&,
                         const std::function<int(ServiceContext&)>&);
-  ServiceContext(ShutdownToken& shutdown, LabConfig lab);
+  ServiceContext(ShutdownToken& shutdown, config::LabConfig lab);
   void Report();
   void LogDdsEvent(const std::string& topic, const dds::Event& event);
   void StatusLoop();
@@ -162,10 +162,10 @@ class ServiceContext {
 
   struct Metrics;
   ShutdownToken& shutdown_;
-  LabConfig lab_;
+  config::LabConfig lab_;
   std::string name_;
   int instance_ = 0;
-  const UnitConfig* unit_ = nullptr;
+  const config::UnitConfig* unit_ = nullptr;
   int dds_domain_ = 0;
   std::shared_ptr<spdlog::logger> logger_;
   std::unique_ptr<MetricsServer> metrics_server_;

@@ -29,7 +29,7 @@ struct SubprocessOptions {
   // command's stdout alone).
   bool capture_stderr = true;
   std::filesystem::path output_file = {};  // kAppendToFile
-  bool truncate_output_file = false;  // kAppendToFile: start the file empty
+  bool truncate_output_file = false;       // kAppendToFile: start the file empty
   // Own process group (setpgid): Signal() then reaches everything the child spawns, and a
   // terminal's Ctrl-C reaches only the parent.
   bool own_process_group = false;

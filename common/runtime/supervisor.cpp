@@ -50,7 +50,7 @@ std::string Swap(std::string text, char from, char to) {
 
 }  // namespace
 
-LaunchPlan PlanLaunch(const LabConfig& lab, const LaunchOverrides& overrides) {
+LaunchPlan PlanLaunch(const config::LabConfig& lab, const LaunchOverrides& overrides) {
   LaunchPlan plan;
   const std::string file = lab.path.string();
   std::error_code ec;
@@ -105,7 +105,7 @@ LaunchPlan PlanLaunch(const LabConfig& lab, const LaunchOverrides& overrides) {
     }
     std::vector<int> instances;
     if (section.per_unit) {
-      for (const UnitConfig& unit : lab.units) instances.push_back(unit.id);
+      for (const config::UnitConfig& unit : lab.units) instances.push_back(unit.id);
       if (instances.empty()) {
         plan.errors.push_back({file,
                                "services." + name + ".per_unit",
@@ -281,11 +281,11 @@ void Supervisor::OnExit(Child& child, int wait_status) {
     Say("stopped " + tag + ": " + how);
     return;
   }
-  const RestartPolicy policy = child.spec->restart;
+  const config::RestartPolicy policy = child.spec->restart;
   // 78 (EX_CONFIG) is a refused configuration: restarting cannot help, as with systemd's
   // RestartPreventExitStatus=78 in our units.
-  const bool restart = code != 78 && (policy == RestartPolicy::kAlways ||
-                                      (policy == RestartPolicy::kOnFailure && failed));
+  const bool restart = code != 78 && (policy == config::RestartPolicy::kAlways ||
+                                      (policy == config::RestartPolicy::kOnFailure && failed));
   if (!restart) {
     child.state = ChildState::kExited;
     Say(tag + " " + how +

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "runtime/lab_config.h"
+#include "config/lab_config.h"
 
 namespace lvt::runtime {
 
@@ -21,7 +21,7 @@ struct ProcessSpec {
   int instance = 0;
   std::string executable;         // absolute path
   std::vector<std::string> args;  // argv[1..]
-  RestartPolicy restart = RestartPolicy::kOnFailure;
+  config::RestartPolicy restart = config::RestartPolicy::kOnFailure;
 
   std::string tag() const { return service + "@" + std::to_string(instance); }
 };
@@ -35,7 +35,7 @@ struct LaunchOverrides {
 
 struct LaunchPlan {
   std::vector<ProcessSpec> processes;
-  std::vector<ConfigError> errors;
+  std::vector<config::ConfigError> errors;
   bool usable() const { return errors.empty() && !processes.empty(); }
 };
 
@@ -44,7 +44,7 @@ struct LaunchPlan {
 // `instances` of them numbered 0..N-1. The executable is `command` (a path relative to the
 // config file, or a name looked up in bin_dir then PATH), else the first of X, lvt-X, and the
 // same with '-' and '_' swapped, found in bin_dir then PATH.
-LaunchPlan PlanLaunch(const LabConfig& lab, const LaunchOverrides& overrides);
+LaunchPlan PlanLaunch(const config::LabConfig& lab, const LaunchOverrides& overrides);
 
 struct SupervisorOptions {
   std::chrono::milliseconds grace{5000};              // SIGTERM -> SIGKILL

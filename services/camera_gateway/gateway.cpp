@@ -35,11 +35,11 @@ std::int64_t SteadyNs() {
 
 }  // namespace
 
-std::vector<runtime::ConfigError> ReadGatewayConfig(const runtime::LabConfig& lab,
-                                                    const std::string& service,
-                                                    GatewayConfig& config) {
-  runtime::ServiceKeys keys(lab, service);
-  std::vector<runtime::ConfigError> errors;
+std::vector<config::ConfigError> ReadGatewayConfig(const config::LabConfig& lab,
+                                                   const std::string& service,
+                                                   GatewayConfig& config) {
+  config::ServiceKeys keys(lab, service);
+  std::vector<config::ConfigError> errors;
   const auto key_path = [&](const char* key) { return "services." + service + "." + key; };
   const std::string driver = keys.String("driver", "labsim");
   if (driver == "labsim") {
@@ -81,7 +81,7 @@ std::vector<runtime::ConfigError> ReadGatewayConfig(const runtime::LabConfig& la
   return errors;
 }
 
-InitialCorrection LoadInitialCorrection(const runtime::UnitConfig& unit,
+InitialCorrection LoadInitialCorrection(const config::UnitConfig& unit,
                                         double nominal_principal_distance_su) {
   InitialCorrection out;
   out.correction = UnitCorrection::Uncorrected(nominal_principal_distance_su);
@@ -216,7 +216,7 @@ struct Gateway::Metrics {
 
 namespace {
 
-dds::QosOptions FrameQos(const runtime::UnitConfig& unit) {
+dds::QosOptions FrameQos(const config::UnitConfig& unit) {
   dds::QosOptions qos;
   qos.rate_hz = unit.frame_rate_hz;  // DEADLINE 1.5 frame periods (dds.md)
   return qos;
@@ -229,7 +229,7 @@ dds::EventOptions Events(const GatewayEnvironment& env, const std::string& topic
 }  // namespace
 
 Gateway::Gateway(const dds::Participant& participant,
-                 const runtime::UnitConfig& unit,
+                 const config::UnitConfig& unit,
                  GatewayConfig config,
                  UnitCorrection initial,
                  std::unique_ptr<CameraDriver> driver,

@@ -15,11 +15,11 @@
 #include <vector>
 
 #include "camera_driver.h"
+#include "config/lab_config.h"
 #include "dds/entities.h"
 #include "dds/topics.h"
 #include "frame_correction.h"
 #include "io/raw_frame_log.h"
-#include "runtime/lab_config.h"
 #include "staleness.h"
 
 namespace prometheus {
@@ -51,10 +51,10 @@ struct GatewayConfig {
   double nominal_principal_distance_su = kNominalPrincipalDistanceSu;
 };
 
-// Reads the keys with runtime::ServiceKeys; every problem is returned, naming the key.
-std::vector<runtime::ConfigError> ReadGatewayConfig(const runtime::LabConfig& lab,
-                                                    const std::string& service,
-                                                    GatewayConfig& config);
+// Reads the keys with config::ServiceKeys; every problem is returned, naming the key.
+std::vector<config::ConfigError> ReadGatewayConfig(const config::LabConfig& lab,
+                                                   const std::string& service,
+                                                   GatewayConfig& config);
 
 // What the runtime gives the gateway (ServiceContext in the process, plain objects in tests).
 struct GatewayEnvironment {
@@ -76,7 +76,7 @@ struct InitialCorrection {
   std::string note;   // why uncorrected, for the DEGRADED message
   std::string error;  // non-empty: refuse to start
 };
-InitialCorrection LoadInitialCorrection(const runtime::UnitConfig& unit,
+InitialCorrection LoadInitialCorrection(const config::UnitConfig& unit,
                                         double nominal_principal_distance_su);
 
 // The correction from a received UnitCalibration, or an error naming the field.
@@ -98,7 +98,7 @@ struct GatewayCounters {
 class Gateway {
  public:
   Gateway(const dds::Participant& participant,
-          const runtime::UnitConfig& unit,
+          const config::UnitConfig& unit,
           GatewayConfig config,
           UnitCorrection initial,
           std::unique_ptr<CameraDriver> driver,

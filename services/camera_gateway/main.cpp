@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
     const auto errors = ReadGatewayConfig(ctx.lab(), ctx.name(), config);
     for (const auto& e : errors) ctx.log().error("{}", e.ToString());
     if (!errors.empty()) return lvt::runtime::kExitConfig;
-    const lvt::runtime::UnitConfig& unit = *ctx.unit();
+    const lvt::config::UnitConfig& unit = *ctx.unit();
 
     InitialCorrection initial = LoadInitialCorrection(unit, config.nominal_principal_distance_su);
     if (!initial.error.empty()) {
@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
       ReplayOptions replay_options;
       replay_options.unit_id = unit.id;
       replay_options.realtime = config.replay_realtime;
-      for (const lvt::runtime::UnitConfig& u : ctx.lab().units)
+      for (const lvt::config::UnitConfig& u : ctx.lab().units)
         replay_options.lab_unit_ids.push_back(u.id);
       auto replay = std::make_unique<ReplayDriver>(config.replay_file, replay_options);
       if (!replay->open_status().ok) {

@@ -34,6 +34,7 @@
 #include "calibration/lvt_problem_builder.h"
 #include "calibration/mirror_model.h"
 #include "command_registry.h"
+#include "config/lab_config.h"
 #include "demo_live.h"
 #include "demo_stats.h"
 #include "geometry/rigid_transform.h"
@@ -42,7 +43,6 @@
 #include "photogrammetry/lut_correction.h"
 #include "photogrammetry/rigid_body.h"
 #include "photogrammetry/triangulation.h"
-#include "runtime/lab_config.h"
 #include "sim/calibration_run.h"
 #include "sim/lab.h"
 #include "sim/spec_toml.h"
@@ -145,12 +145,12 @@ int RunDemo(DemoOptions options) {
 
   // 1. The lab: the runtime's view (what every service reads) and the [sim] truth.
   std::cout << "[1/4] lab config " << options.lab << std::endl;
-  const lvt::runtime::ConfigResult config = lvt::runtime::LoadLabConfig(options.lab);
+  const lvt::config::ConfigResult config = lvt::config::LoadLabConfig(options.lab);
   if (!config.usable()) {
     std::cerr << "lvt demo: " << config.ErrorText() << "\n";
     return 2;
   }
-  const lvt::runtime::LabConfig& lab_config = *config.config;
+  const lvt::config::LabConfig& lab_config = *config.config;
   toml::table root;
   try {
     root = toml::parse_file(options.lab);
@@ -172,7 +172,7 @@ int RunDemo(DemoOptions options) {
     std::cerr << "lvt demo: " << options.lab << ": the lab has no static positions\n";
     return 2;
   }
-  const lvt::runtime::BodyConfig* structure_body = nullptr;
+  const lvt::config::BodyConfig* structure_body = nullptr;
   for (const auto& b : lab_config.bodies) {
     if (b.name == "structure") structure_body = &b;
   }
@@ -201,7 +201,7 @@ int RunDemo(DemoOptions options) {
 
   std::map<int, MeasuredUnit> units;
   for (int id : lab.unit_ids()) {
-    const lvt::runtime::UnitConfig* uc = lab_config.FindUnit(id);
+    const lvt::config::UnitConfig* uc = lab_config.FindUnit(id);
     if (uc == nullptr) {
       std::cerr << "lvt demo: unit " << id << " of [sim] is not a [[unit]] of the lab\n";
       return 2;

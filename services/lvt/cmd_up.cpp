@@ -7,7 +7,7 @@
 #include <iostream>
 
 #include "command_registry.h"
-#include "runtime/lab_config.h"
+#include "config/lab_config.h"
 #include "runtime/service.h"
 #include "runtime/supervisor.h"
 
@@ -59,7 +59,7 @@ LVT_REGISTER_COMMAND(up, [](CLI::App& app) {
   app.add_flag("--dry-run", options->dry_run, "print the command of every process and exit");
   return [options] {
     namespace rt = lvt::runtime;
-    const rt::ConfigResult loaded = rt::LoadLabConfig(options->config);
+    const lvt::config::ConfigResult loaded = lvt::config::LoadLabConfig(options->config);
     if (!loaded.usable()) {
       std::cerr << loaded.ErrorText() << "\nlvt up: refusing to start: the lab config has errors\n";
       return rt::kExitConfig;
@@ -72,7 +72,8 @@ LVT_REGISTER_COMMAND(up, [](CLI::App& app) {
     overrides.only = options->only;
     const rt::LaunchPlan plan = rt::PlanLaunch(*loaded.config, overrides);
     if (!plan.usable()) {
-      for (const rt::ConfigError& error : plan.errors) std::cerr << error.ToString() << "\n";
+      for (const lvt::config::ConfigError& error : plan.errors)
+        std::cerr << error.ToString() << "\n";
       std::cerr << "lvt up: refusing to start\n";
       return rt::kExitConfig;
     }

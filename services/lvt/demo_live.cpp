@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "calibration/mirror_model.h"
+#include "config/lab_config.h"
 #include "dds/entities.h"
 #include "dds/profile.h"
 #include "dds/sample_util.h"
@@ -27,7 +28,6 @@
 #include "geometry/rotation.h"
 #include "io/calibration_truth.h"
 #include "photogrammetry/rigid_body.h"
-#include "runtime/lab_config.h"
 #include "runtime/service.h"
 #include "runtime/subprocess.h"
 #include "sim/lab.h"
@@ -87,7 +87,7 @@ std::string UnitFile(const fs::path& dir, int unit_id, const char* kind) {
 // The run's lab config: the given lab with every unit pointed at this run's calibration,
 // the live services enabled, the scenario chosen, and (for parallel runs) its own domain and
 // metrics ports. Everything else, [sim] included, is the lab as given.
-bool WriteRunConfig(const runtime::LabConfig& lab,
+bool WriteRunConfig(const config::LabConfig& lab,
                     toml::table root,
                     const LiveDemoOptions& options,
                     const fs::path& calib_dir,
@@ -527,12 +527,12 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   const auto elapsed = [&] {
     return Fixed(std::chrono::duration<double>(Clock::now() - t_start).count(), 1) + " s";
   };
-  const runtime::ConfigResult config = runtime::LoadLabConfig(options.lab);
+  const config::ConfigResult config = config::LoadLabConfig(options.lab);
   if (!config.usable()) {
     std::cerr << "lvt demo: " << config.ErrorText() << "\n";
     return 2;
   }
-  const runtime::LabConfig& lab = *config.config;
+  const config::LabConfig& lab = *config.config;
   toml::table root;
   try {
     root = toml::parse_file(options.lab);
@@ -562,7 +562,7 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   steps.push_back({"calib", "internal", "--input", data, "--output-dir", calib_dir.string()});
   std::vector<std::string> lvt_step = {
       "calib", "lvt", "--input", data, "--output-dir", calib_dir.string(), "--internal"};
-  for (const runtime::UnitConfig& u : lab.units)
+  for (const config::UnitConfig& u : lab.units)
     lvt_step.push_back(UnitFile(calib_dir, u.id, "internal"));
   steps.push_back(lvt_step);
   for (const auto& step : steps) {
@@ -588,7 +588,7 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   std::string error;
   if (!WriteRunConfig(lab, root, options, calib_dir, run_config, not_built, error))
     return Fail(error);
-  const runtime::ConfigResult run_lab = runtime::LoadLabConfig(run_config);
+  const config::ConfigResult run_lab = config::LoadLabConfig(run_config);
   if (!run_lab.usable()) return Fail(run_lab.ErrorText());
   const int domain = run_lab.config->dds_domain;
 
@@ -602,10 +602,10 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   const io::CalibrationTruthResult truth_file = io::ReadCalibrationTruth(data + ".truth.json");
   if (!truth_file.status.ok) return Fail(truth_file.status.ToString());
   const io::CalibrationTruth& truth = truth_file.truth;
-  const runtime::BodyConfig* structure = nullptr;
+  const config::BodyConfig* structure = nullptr;
   std::map<std::string, std::pair<std::vector<int>, std::vector<Eigen::Vector3d>>> body_models;
   std::vector<tracker::BodyDefinition> bodies;
-  for (const runtime::BodyConfig& b : lab.bodies) {
+  for (const config::BodyConfig& b : lab.bodies) {
     if (b.name == "structure") structure = &b;
     body_models[b.name] = {b.marker_ids, b.markers_m};
     bodies.push_back({b.name, b.marker_ids, b.markers_m});
@@ -635,7 +635,7 @@ int RunLiveDemo(const LiveDemoOptions& options) {
 
   // The same solver settings as the tracker service ([services.tracker]); only the
   // calibration differs.
-  std::vector<runtime::ConfigError> tracker_errors;
+  std::vector<config::ConfigError> tracker_errors;
   const tracker::TrackerServiceOptions tracker_options =
       tracker::LoadTrackerServiceOptions(*run_lab.config, tracker_errors);
   if (!tracker_errors.empty()) return Fail(tracker_errors.front().ToString());

@@ -29,12 +29,12 @@ bool UsableStatus(lvt_MarkerStatus status) {
 
 }  // namespace
 
-void ReadServiceConfig(const runtime::LabConfig& lab,
-                       const runtime::UnitConfig& unit,
+void ReadServiceConfig(const config::LabConfig& lab,
+                       const config::UnitConfig& unit,
                        const std::string& service_name,
                        ServiceConfig& out,
                        std::vector<std::string>& errors) {
-  runtime::ServiceKeys keys(lab, service_name);
+  config::ServiceKeys keys(lab, service_name);
   const std::string prefix = lab.path.string() + ": services." + service_name + ".";
   out.unit_id = unit.id;
   out.encoder_rate_hz = unit.encoder_rate_hz;

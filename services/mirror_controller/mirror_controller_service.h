@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "config/lab_config.h"
 #include "controller.h"
 #include "dds/entities.h"
 #include "dds/topics.h"
-#include "runtime/lab_config.h"
 #include "runtime/service.h"
 
 namespace lvt::mirror_controller {
@@ -34,8 +34,8 @@ struct ServiceConfig {
 // Reads [services.mirror_controller] and the unit's [[unit]] into `out`. Errors (wrong type,
 // out of range, unknown start_mode) are appended to `errors` naming file and key; a missing or
 // unreadable calibration file is not an error (no feed-forward, said in calibration_note).
-void ReadServiceConfig(const runtime::LabConfig& lab,
-                       const runtime::UnitConfig& unit,
+void ReadServiceConfig(const config::LabConfig& lab,
+                       const config::UnitConfig& unit,
                        const std::string& service_name,
                        ServiceConfig& out,
                        std::vector<std::string>& errors);

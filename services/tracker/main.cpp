@@ -10,7 +10,7 @@ int main(int argc, char** argv) {
   info.name = "tracker";
   info.description = "groups camera frames across units, triangulates markers, solves rigid bodies";
   return lvt::runtime::RunService(argc, argv, info, [](lvt::runtime::ServiceContext& ctx) {
-    std::vector<lvt::runtime::ConfigError> errors;
+    std::vector<lvt::config::ConfigError> errors;
     const lvt::tracker::TrackerServiceOptions options =
         lvt::tracker::LoadTrackerServiceOptions(ctx.lab(), errors);
     if (!errors.empty()) {

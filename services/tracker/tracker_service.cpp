@@ -19,24 +19,23 @@ constexpr std::int64_t kLoggedStaleSpellNs = 100'000'000;  // 20 periods at 200 
 std::int64_t NsFromMs(double ms) { return static_cast<std::int64_t>(std::llround(ms * 1e6)); }
 double MsFromNs(std::int64_t ns) { return static_cast<double>(ns) * 1e-6; }
 
-double MaxFrameRate(const runtime::LabConfig& lab) {
+double MaxFrameRate(const config::LabConfig& lab) {
   double rate = 0.0;
-  for (const runtime::UnitConfig& u : lab.units) rate = std::max(rate, u.frame_rate_hz);
+  for (const config::UnitConfig& u : lab.units) rate = std::max(rate, u.frame_rate_hz);
   return rate;
 }
 
-double MinFrameRate(const runtime::LabConfig& lab) {
+double MinFrameRate(const config::LabConfig& lab) {
   double rate = 0.0;
-  for (const runtime::UnitConfig& u : lab.units)
+  for (const config::UnitConfig& u : lab.units)
     if (u.frame_rate_hz > 0.0)
       rate = rate == 0.0 ? u.frame_rate_hz : std::min(rate, u.frame_rate_hz);
   return rate;
 }
 
-std::vector<BodyDefinition> Bodies(const runtime::LabConfig& lab) {
+std::vector<BodyDefinition> Bodies(const config::LabConfig& lab) {
   std::vector<BodyDefinition> out;
-  for (const runtime::BodyConfig& b : lab.bodies)
-    out.push_back({b.name, b.marker_ids, b.markers_m});
+  for (const config::BodyConfig& b : lab.bodies) out.push_back({b.name, b.marker_ids, b.markers_m});
   return out;
 }
 
@@ -48,10 +47,10 @@ double Percentile(std::vector<double> v, double q) {
 
 }  // namespace
 
-TrackerServiceOptions LoadTrackerServiceOptions(const runtime::LabConfig& lab,
-                                                std::vector<runtime::ConfigError>& errors) {
+TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
+                                                std::vector<config::ConfigError>& errors) {
   TrackerServiceOptions o;
-  runtime::ServiceKeys keys(lab, "tracker");
+  config::ServiceKeys keys(lab, "tracker");
   TrackerOptions& c = o.core;
   const std::string grouping = keys.String("grouping", "exposure_time");
   if (grouping == "exposure_time") {
@@ -190,7 +189,7 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
                            .Name("lvt_tracker_unit_stale_events_total")
                            .Help("times a unit turned stale")
                            .Register(registry);
-  for (const runtime::UnitConfig& u : ctx.lab().units) {
+  for (const config::UnitConfig& u : ctx.lab().units) {
     UnitLink link;
     link.config = &u;
     link.period_ns = u.frame_rate_hz > 0.0
@@ -250,7 +249,7 @@ void TrackerService::CountBad(const std::string& reason, const std::string& deta
 int TrackerService::LoadCalibrationFiles() {
   int loaded = 0;
   for (auto& [id, unit] : units_) {
-    const runtime::UnitConfig& u = *unit.config;
+    const config::UnitConfig& u = *unit.config;
     if (u.internal_calibration.empty() && u.lvt_calibration.empty()) {
       ctx_.log().warn(
           "unit {}: no calibration files in the lab config; waiting for UnitCalibration", id);

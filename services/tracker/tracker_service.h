@@ -18,9 +18,9 @@
 #include <string>
 #include <vector>
 
+#include "config/lab_config.h"
 #include "dds/entities.h"
 #include "dds/topics.h"
-#include "runtime/lab_config.h"
 #include "runtime/service.h"
 #include "tracker_core.h"
 
@@ -37,8 +37,8 @@ struct TrackerServiceOptions {
 
 // [services.tracker] keys (docs/tracker.md lists them); problems are appended to `errors`,
 // each naming the file and key.
-TrackerServiceOptions LoadTrackerServiceOptions(const runtime::LabConfig& lab,
-                                                std::vector<runtime::ConfigError>& errors);
+TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
+                                                std::vector<config::ConfigError>& errors);
 
 class TrackerService {
  public:
@@ -59,7 +59,7 @@ class TrackerService {
 
  private:
   struct UnitLink {
-    const runtime::UnitConfig* config = nullptr;
+    const config::UnitConfig* config = nullptr;
     std::int64_t period_ns = 0;
     std::int64_t last_frame_rx_ns = 0;  // lab clock when its newest frame was taken
     bool has_frames = false;

@@ -134,7 +134,7 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
   env.log = logger.get();
   env.on_state = [&](bool degraded, const std::string& m) { states.emplace_back(degraded, m); };
 
-  runtime::UnitConfig unit;
+  config::UnitConfig unit;
   unit.id = 1;
   unit.frame_rate_hz = 200.0;
   GatewayConfig config;
@@ -339,7 +339,7 @@ TEST(GatewayConfig, KeysAreReadAndErrorsNameTheKey) {
         "max_accel_rad_s2 = 1.0\nsoft_limit_min_rad = -1.0\nsoft_limit_max_rad = 1.0\n"
         "encoder_counts_per_rev = 100\n[services.camera_gateway]\n" +
         section;
-    runtime::ConfigResult r = runtime::ParseLabConfig(text, "lab.toml", "/tmp");
+    config::ConfigResult r = config::ParseLabConfig(text, "lab.toml", "/tmp");
     EXPECT_TRUE(r.usable()) << r.ErrorText();
     GatewayConfig config;
     std::string errors;

@@ -14,13 +14,13 @@
 #include <regex>
 
 #include "../runtime/process_util.h"
+#include "config/lab_config.h"
 #include "dds/entities.h"
 #include "dds/sample_util.h"
 #include "dds/service_status.h"
 #include "dds/topics.h"
 #include "io/raw_frame_log.h"
 #include "io/unit_calibration.h"
-#include "runtime/lab_config.h"
 #include "runtime/supervisor.h"
 #include "sim/calibration_run.h"
 #include "sim/lab.h"
@@ -470,8 +470,8 @@ TEST(CameraGatewayProcesses, LvtUpFindsTheGatewayForTheDeployedSection) {
   if (const std::size_t pos = lab.find(disabled); pos != std::string::npos) {
     lab.replace(pos, disabled.size(), "[services.camera_gateway]\nenabled = true");
   }
-  const runtime::ConfigResult config =
-      runtime::ParseLabConfig(lab, "virtual-lab-2.toml", SourceDir() / "deploy/labs");
+  const config::ConfigResult config =
+      config::ParseLabConfig(lab, "virtual-lab-2.toml", SourceDir() / "deploy/labs");
   ASSERT_TRUE(config.usable()) << config.ErrorText();
   runtime::LaunchOverrides overrides;
   overrides.bin_dir = BinaryDir() / "bin";

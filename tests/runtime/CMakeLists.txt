@@ -6,7 +6,7 @@ if(NOT TARGET lvt-fixture-service)
   add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../fixtures ${CMAKE_BINARY_DIR}/tests/fixtures)
 endif()
 
-lvt_add_test(NAME runtime/config SOURCES config_test.cpp LIBS lvt::runtime TIMEOUT 60)
+lvt_add_test(NAME runtime/launch_plan SOURCES launch_plan_test.cpp LIBS lvt::runtime TIMEOUT 60)
 lvt_add_test(NAME runtime/core SOURCES core_test.cpp LIBS lvt::runtime TIMEOUT 60)
 
 lvt_add_test(NAME runtime/service_process SOURCES service_process_test.cpp LIBS lvt::runtime TIMEOUT 120
@@ -18,11 +18,8 @@ add_dependencies(test_runtime_launcher lvt lvt-fixture-service lvt-fixture-unit)
 
 # GCC 12 reports a false -Wmaybe-uninitialized inside <regex> when built with sanitizers.
 if(LVT_SANITIZE)
-  foreach(target test_runtime_config test_runtime_core test_runtime_service_process
+  foreach(target test_runtime_launch_plan test_runtime_core test_runtime_service_process
                  test_runtime_launcher)
     target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
   endforeach()
 endif()
-
-# build/bin/bench_config: lab config validation time (issue 11).
-lvt_add_benchmark(NAME config SOURCES bench_config.cpp LIBS lvt::runtime)

@@ -15,8 +15,8 @@
 #include <numbers>
 #include <sstream>
 
+#include "config/lab_config.h"
 #include "geometry/rotation.h"
-#include "runtime/lab_config.h"
 #include "sim/lab.h"
 #include "sim/spec_toml.h"
 #include "tracker_core.h"
@@ -67,7 +67,7 @@ class TrackerVirtualLab : public ::testing::TestWithParam<LabCase> {};
 
 TEST_P(TrackerVirtualLab, WalkerWithTrueCalibration) {
   const std::filesystem::path lab_file = LabFile(GetParam().file);
-  const runtime::ConfigResult config = runtime::LoadLabConfig(lab_file);
+  const config::ConfigResult config = config::LoadLabConfig(lab_file);
   ASSERT_TRUE(config.usable()) << config.ErrorText();
   std::ifstream in(lab_file);
   std::stringstream text;
@@ -78,7 +78,7 @@ TEST_P(TrackerVirtualLab, WalkerWithTrueCalibration) {
   sim::Lab lab(spec.spec);
 
   std::vector<BodyDefinition> bodies;
-  for (const runtime::BodyConfig& b : config.config->bodies)
+  for (const config::BodyConfig& b : config.config->bodies)
     bodies.push_back({b.name, b.marker_ids, b.markers_m});
   TrackerCore core({}, bodies);
   std::map<int, const sim::UnitSpec*> unit_specs;

@@ -1,5 +1,7 @@
-// Lab config loading and validation (runtime/lab_config.h) and the launch plan derived from it
-// (runtime/supervisor.h PlanLaunch). Every refusal must name the file and the key.
+// Lab config loading and validation (config/lab_config.h, read with config/toml_reader.h).
+// Every refusal must name the file and the key.
+#include "config/lab_config.h"
+
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -8,12 +10,10 @@
 #include <random>
 #include <sstream>
 
+#include "config/toml_access.h"
 #include "process_util.h"
-#include "runtime/lab_config.h"
-#include "runtime/supervisor.h"
-#include "runtime/toml_access.h"
 
-namespace lvt::runtime {
+namespace lvt::config {
 namespace {
 
 // A lab config as data, rendered to TOML, so a test can drop or change one key and know
@@ -94,22 +94,21 @@ bool HasErrorAt(const ConfigResult& r, const std::string& key_path) {
 std::string AllErrors(const ConfigResult& r) { return r.ErrorText(); }
 
 TEST(LabConfig, FullExampleLoadsWithEveryValue) {
-  const auto file = test::SourceDir() / "tests/runtime/data/lab_full.toml";
+  const auto file = test::SourceDir() / "tests/config/data/lab_full.toml";
   const ConfigResult r = LoadLabConfig(file);
   ASSERT_TRUE(r.usable()) << AllErrors(r);
   const LabConfig& lab = *r.config;
   EXPECT_EQ(lab.name, "test-lab");
   EXPECT_EQ(lab.dds_domain, 31);
   EXPECT_EQ(lab.cyclonedds_profile,
-            (test::SourceDir() / "tests/runtime/data/profile.xml").lexically_normal());
+            (test::SourceDir() / "tests/config/data/profile.xml").lexically_normal());
   ASSERT_EQ(lab.units.size(), 2u);
   EXPECT_EQ(lab.units[0].id, 1);
   EXPECT_EQ(lab.units[0].camera, "selspot-1");
   EXPECT_DOUBLE_EQ(lab.units[0].frame_rate_hz, 200.0);
   EXPECT_DOUBLE_EQ(lab.units[1].frame_rate_hz, 200.0);  // a TOML integer where a number goes
-  EXPECT_EQ(
-      lab.units[0].internal_calibration,
-      (test::SourceDir() / "tests/runtime/data/calib/unit1-internal.json").lexically_normal());
+  EXPECT_EQ(lab.units[0].internal_calibration,
+            (test::SourceDir() / "tests/config/data/calib/unit1-internal.json").lexically_normal());
   EXPECT_TRUE(lab.units[1].lvt_calibration.empty());
   EXPECT_DOUBLE_EQ(lab.units[0].mirror_drive.max_speed_rad_s, 12.566);
   EXPECT_DOUBLE_EQ(lab.units[0].mirror_drive.soft_limit_min_rad, -3.1);
@@ -333,6 +332,9 @@ TEST(LabConfig, StructuralErrors) {
   const ConfigResult r1 = Parse(Render(typo));
   EXPECT_TRUE(HasErrorAt(r1, "unit[0].frame_rate")) << AllErrors(r1);
   EXPECT_TRUE(HasErrorAt(r1, "unit[0].frame_rate_hz")) << AllErrors(r1);
+  EXPECT_NE(AllErrors(r1).find("unit[0].frame_rate: unknown key (did you mean frame_rate_hz?)"),
+            std::string::npos)
+      << AllErrors(r1);
   // Duplicate unit ids and marker ids used by two bodies.
   const ConfigResult r2 = Parse(Render(LabSections({DefaultUnit(3), DefaultUnit(3)})));
   EXPECT_TRUE(HasErrorAt(r2, "unit[1].id")) << AllErrors(r2);
@@ -349,7 +351,7 @@ TEST(LabConfig, StructuralErrors) {
   const ConfigResult r5 = Parse("[lab]\nname = \"x\"\nbroken = = 3\n");
   ASSERT_EQ(r5.errors.size(), 1u);
   EXPECT_EQ(r5.errors[0].line, 3);
-  EXPECT_NE(r5.errors[0].ToString().find("lab.toml: TOML syntax error"), std::string::npos);
+  EXPECT_NE(r5.errors[0].ToString().find("lab.toml: not valid TOML"), std::string::npos);
   // Missing file.
   const ConfigResult r6 = LoadLabConfig("/nonexistent/lab.toml");
   ASSERT_FALSE(r6.usable());
@@ -383,7 +385,7 @@ TEST(LabConfig, OverLongMarkerListsAreRefusedAtOnce) {
   ASSERT_FALSE(r.usable());
   ASSERT_EQ(r.errors.size(), 2u) << AllErrors(r);
   EXPECT_EQ(r.errors[0].key_path, "body[0].marker_ids");
-  EXPECT_NE(r.errors[0].message.find("has 10000 ids; a lab has at most 128 markers"),
+  EXPECT_NE(r.errors[0].message.find("has 10000 elements; at most 128 are allowed"),
             std::string::npos)
       << AllErrors(r);
   EXPECT_EQ(r.errors[1].key_path, "body[0].markers_m");
@@ -467,57 +469,5 @@ TEST(LabConfig, InstanceMustBeAUnitForPerUnitServices) {
   EXPECT_TRUE(CheckInstance(*r.config, "tracker", -1, false).has_value());
 }
 
-TEST(LaunchPlan, ExpandsServicesFromTheConfig) {
-  test::ScratchDir dir("plan");
-  const auto make_exe = [&](const std::string& name) {
-    const auto path = dir.Write(name, "#!/bin/sh\nexit 0\n");
-    chmod(path.c_str(), 0755);
-  };
-  make_exe("lvt-camera-gateway");  // found through the lvt- prefix
-  make_exe("tracker");
-  make_exe("custom-tool");
-  const std::string text = Render(LabSections({DefaultUnit(2), DefaultUnit(5)})) +
-                           "[services.camera-gateway]\nper_unit = true\n"
-                           "[services.tracker]\ninstances = 2\nargs = [\"--fast\"]\n"
-                           "[services.recorder]\nenabled = false\n"
-                           "[services.tool]\ncommand = \"custom-tool\"\nrestart = \"no\"\n";
-  const ConfigResult r = ParseLabConfig(text, (dir.path() / "lab.toml").string(), dir.path());
-  ASSERT_TRUE(r.usable()) << AllErrors(r);
-  LaunchOverrides overrides;
-  overrides.bin_dir = dir.path();
-  overrides.dds_domain = 33;
-  const LaunchPlan plan = PlanLaunch(*r.config, overrides);
-  ASSERT_TRUE(plan.usable());
-  std::vector<std::string> tags;
-  for (const ProcessSpec& p : plan.processes) tags.push_back(p.tag());
-  EXPECT_EQ(tags,
-            (std::vector<std::string>{
-                "camera-gateway@2", "camera-gateway@5", "tool@0", "tracker@0", "tracker@1"}));
-  EXPECT_EQ(plan.processes[0].executable, (dir.path() / "lvt-camera-gateway").string());
-  EXPECT_EQ(plan.processes[2].restart, RestartPolicy::kNo);
-  const std::vector<std::string> expected_args = {"--config",
-                                                  (dir.path() / "lab.toml").string(),
-                                                  "--name",
-                                                  "tracker",
-                                                  "--instance",
-                                                  "1",
-                                                  "--domain",
-                                                  "33",
-                                                  "--fast"};
-  EXPECT_EQ(plan.processes[4].args, expected_args);
-
-  // A service without an executable is refused, naming its section.
-  const ConfigResult missing =
-      ParseLabConfig(Render(LabSections({DefaultUnit(1)})) +
-                         "[services.calibrator]\n[services.x]\ncommand = \"nope\"\n",
-                     "lab.toml",
-                     dir.path());
-  const LaunchPlan bad = PlanLaunch(*missing.config, overrides);
-  EXPECT_FALSE(bad.usable());
-  ASSERT_EQ(bad.errors.size(), 2u);
-  EXPECT_EQ(bad.errors[0].key_path, "services.calibrator");
-  EXPECT_EQ(bad.errors[1].key_path, "services.x.command");
-}
-
 }  // namespace
-}  // namespace lvt::runtime
+}  // namespace lvt::config

@@ -1,6 +1,6 @@
 // Lab config validation cost (issue 11: "config checks must be linear in the config's size,
 // and a list past MAX_MARKERS is refused at once"). build/bin/bench_config prints the time of
-// runtime::ParseLabConfig for: the shipped 4-unit virtual lab; the largest lab the limits
+// config::ParseLabConfig for: the shipped 4-unit virtual lab; the largest lab the limits
 // allow (16 units, 32 bodies sharing the 128 SELSPOT channels; and one body of all 128); and
 // a [[body]] with 10000 marker ids, which took over 20 s at 40abead and is now refused.
 #include <benchmark/benchmark.h>
@@ -11,7 +11,7 @@
 #include <sstream>
 #include <string>
 
-#include "runtime/lab_config.h"
+#include "config/lab_config.h"
 
 namespace {
 
@@ -51,7 +51,7 @@ void Validate(benchmark::State& state,
               bool expect_usable,
               const std::string& folder = "/tmp") {
   for (auto _ : state) {
-    const lvt::runtime::ConfigResult r = lvt::runtime::ParseLabConfig(text, "bench.toml", folder);
+    const lvt::config::ConfigResult r = lvt::config::ParseLabConfig(text, "bench.toml", folder);
     if (r.usable() != expect_usable) {
       state.SkipWithError(("unexpected result: " + r.ErrorText()).c_str());
       return;

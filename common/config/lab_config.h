@@ -4,13 +4,16 @@
 // reported with the file, the key path and (where known) the line, so a service refuses a bad
 // config with a message an operator can act on, instead of running on a default it guessed.
 //
-// The [sim] section is the virtual lab's physical truth. No measuring code may read it, so it
-// is kept as an opaque table (runtime/toml_access.h) and is never validated here.
+// Every section is read with config::TableReader (config/toml_reader.h): ranges checked, every
+// error with file, key path and line, unknown keys refused. The [sim] section is the virtual
+// lab's physical truth; no measuring code may read it, so it is kept as an opaque table
+// (config/toml_access.h) that only the virtual lab reads and checks (sim/spec_toml.h).
 #pragma once
 
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <initializer_list>
 #include <map>
 #include <memory>
 #include <optional>
@@ -18,21 +21,14 @@
 #include <string_view>
 #include <vector>
 
-namespace lvt::runtime {
+#include "config/config_error.h"
 
-// Holds a toml::table; defined in runtime/toml_access.h so that only code which really needs
+namespace lvt::config {
+
+// Holds a toml::table; defined in config/toml_access.h so that only code which really needs
 // raw TOML (the virtual lab's [sim], service-specific keys) pays for the toml++ headers.
 struct OpaqueTomlTable;
-
-struct ConfigError {
-  std::string file;      // as given (e.g. "lab.toml" or "/etc/lvt/lab.toml")
-  std::string key_path;  // e.g. "unit[0].frame_rate_hz"; empty for file-level problems
-  std::string message;   // e.g. "expected a number in (0, 10000], got \"fast\""
-  int line = 0;          // 1-based line in the file, 0 when unknown
-
-  // "lab.toml: unit[0].frame_rate_hz: expected a number in (0, 10000], got "fast" (line 12)"
-  std::string ToString() const;
-};
+class TableReader;
 
 // Mirror servo limits of one unit (thesis 6.1.4: the tracking law is velocity and
 // acceleration limited; soft limits keep the mirror off its mechanical stops).
@@ -129,11 +125,17 @@ std::optional<ConfigError> CheckInstance(const LabConfig& lab,
                                          bool per_unit);
 
 // Typed access to a service's own keys in [services.<name>]. Missing keys give `fallback`;
-// a key of the wrong type or out of range is recorded in `errors` (naming file and key) and
-// `fallback` is returned, so a service collects every problem before refusing to start.
+// a key of the wrong type or out of range is recorded in `errors` (naming file, key and line)
+// and `fallback` is returned, so a service collects every problem before refusing to start.
+// Once the service has read all its keys, RejectUnknownKeys() refuses every other key of the
+// section (the runtime's own keys, ServiceSection's, count as known): a typo in a key name
+// is refused at start instead of silently leaving the default.
 class ServiceKeys {
  public:
   ServiceKeys(const LabConfig& lab, std::string_view service);
+  ~ServiceKeys();
+  ServiceKeys(const ServiceKeys&) = delete;
+  ServiceKeys& operator=(const ServiceKeys&) = delete;
 
   std::int64_t Int(std::string_view key,
                    std::int64_t fallback,
@@ -142,15 +144,25 @@ class ServiceKeys {
   double Number(std::string_view key, double fallback, double min_value, double max_value);
   bool Bool(std::string_view key, bool fallback);
   std::string String(std::string_view key, const std::string& fallback);
+  // A string that must be one of `choices`.
+  std::string OneOf(std::string_view key,
+                    const std::string& fallback,
+                    std::initializer_list<std::string_view> choices);
   bool Has(std::string_view key) const;
+  // Keys the service handles itself (read through the raw table) count as known.
+  void Known(std::initializer_list<std::string_view> keys);
+  void RejectUnknownKeys();
+  // An error at `key` (e.g. a check across two keys).
+  void Error(std::string_view key, std::string message);
 
   const std::vector<ConfigError>& errors() const { return errors_; }
 
  private:
-  const LabConfig& lab_;
-  std::string service_;
-  const ServiceSection* section_;
   std::vector<ConfigError> errors_;
+  std::unique_ptr<TableReader> reader_;
 };
 
-}  // namespace lvt::runtime
+// The keys of [services.<name>] that the runtime and `lvt up` read (ServiceSection).
+const std::vector<std::string>& RuntimeServiceKeys();
+
+}  // namespace lvt::config
