@@ -94,7 +94,8 @@ std::string Describe(const toml::node& node) {
 
 std::string NearestWord(std::string_view word, const std::vector<std::string>& candidates) {
   std::string best;
-  std::size_t best_distance = std::max<std::size_t>(2, word.size() / 4) + 1;
+  // Close enough to be a misspelling: a third of the word (a forgotten unit suffix, _hz).
+  std::size_t best_distance = std::max<std::size_t>(2, word.size() / 3) + 1;
   for (const std::string& c : candidates) {
     const std::size_t d = EditDistance(word, c);
     if (d < best_distance) {
