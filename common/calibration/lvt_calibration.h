@@ -56,6 +56,11 @@ struct LvtUnitSetup {
   int unit_id = 0;
   // Only to express residuals in SU (u' * d).
   double principal_distance_su = 1.0;
+  // Standard deviation of one recorded encoder reading about the true mirror angle, beyond
+  // the periodic error the model carries (repeatability, the rounding of the count). The
+  // observations of one unit at one placement, table angle and encoder reading share it.
+  // 0: the readings are taken as exact.
+  double encoder_sigma_rad = 0.0;
 };
 
 // The rotary table's axis in the structure frame: a marker m at table angle t is at
@@ -70,6 +75,7 @@ struct StructureDistance {
   int marker_a = 0;  // indices into LvtProblem::structure_markers
   int marker_b = 0;
   double distance_m = 0.0;
+  double std_m = 0.0;  // of the measurement; 0: taken as exact
 };
 
 struct LvtProblem {

@@ -19,23 +19,39 @@ namespace lvt::calibration::testing {
 inline constexpr double kPi = 3.14159265358979323846;
 inline double Deg(double d) { return d * kPi / 180.0; }
 
+// The two forms in which an encoder's periodic error can be stated (docs/mirror-model.md,
+// "Encoder periodic error: two forms"), with psi the shaft angle from the encoder's zero:
+enum class EncoderErrorForm {
+  kReadingError,     // reading = psi + A sin(k psi + phase): what the encoder shows
+  kAngleCorrection,  // psi = reading + A sin(k reading + phase): what to add to a reading
+};
+
 struct PhysicalUnit {
   photogrammetry::CameraPose camera;                          // real camera, x_c = M (x - x_oc)
   Eigen::Vector3d axis_direction = Eigen::Vector3d::UnitY();  // unit, right-hand positive
   Eigen::Vector3d mirror_origin = Eigen::Vector3d::Zero();    // axis meets mirror surface
   Eigen::Vector3d normal_at_zero = Eigen::Vector3d::UnitZ();  // physical angle 0
-  // physical angle = encoder + encoder_offset + harmonic_amplitude sin(k encoder + phase)
+  // physical angle = psi + encoder_offset, psi from the reading by `harmonic_form`.
   double encoder_offset_rad = 0.0;
+  EncoderErrorForm harmonic_form = EncoderErrorForm::kAngleCorrection;
   double harmonic_amplitude_rad = 0.0;
   int harmonic_cycles = 1;
   double harmonic_phase_rad = 0.0;
   double principal_distance_su = 3000.0;
 };
 
+// The physical mirror angle at an encoder reading.
 inline double PhysicalAngle(const PhysicalUnit& u, double encoder_rad) {
-  return encoder_rad + u.encoder_offset_rad +
-         u.harmonic_amplitude_rad *
-             std::sin(u.harmonic_cycles * encoder_rad + u.harmonic_phase_rad);
+  const auto periodic = [&](double x) {
+    return u.harmonic_amplitude_rad * std::sin(u.harmonic_cycles * x + u.harmonic_phase_rad);
+  };
+  double psi = encoder_rad + periodic(encoder_rad);
+  if (u.harmonic_form == EncoderErrorForm::kReadingError) {
+    // Solve reading = psi + periodic(psi): a contraction by k A (~1e-4), exact in a few steps.
+    psi = encoder_rad;
+    for (int i = 0; i < 8; ++i) psi = encoder_rad - periodic(psi);
+  }
+  return psi + u.encoder_offset_rad;
 }
 
 // The mirror normal after the drive turned the mirror by `angle_rad` about its axis.
