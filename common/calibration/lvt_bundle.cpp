@@ -411,8 +411,17 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   ceres::Solver::Summary summary;
   ceres::Solve(so, &cp, &summary);
   outcome.iterations = static_cast<int>(summary.iterations.size());
-  outcome.solved = summary.IsSolutionUsable() && std::isfinite(summary.final_cost);
-  if (!outcome.solved) return outcome;
+  // Only a converged solve is a minimum: NO_CONVERGENCE (the iteration limit) is "usable" to
+  // Ceres, but its parameters can be millimetres from the minimum and the covariance below
+  // would be computed away from it.
+  outcome.solved =
+      summary.termination_type == ceres::CONVERGENCE && std::isfinite(summary.final_cost);
+  if (!outcome.solved) {
+    std::ostringstream why;
+    why << ceres::TerminationTypeToString(summary.termination_type) << ": " << summary.message;
+    outcome.solver_report = why.str();
+    return outcome;
+  }
 
   // The solved models.
   for (int u = 0; u < num_units; ++u) {
@@ -505,6 +514,7 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   double cost = 0.0;
   if (!cp.Evaluate(eo, &cost, nullptr, nullptr, &crs)) {
     outcome.solved = false;
+    outcome.solver_report = "the Jacobian could not be evaluated at the solution";
     return outcome;
   }
   const int n_params = crs.num_cols;

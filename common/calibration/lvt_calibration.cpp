@@ -373,7 +373,7 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
   result.iterations = bundle.iterations;
   if (!bundle.solved) {
     result.verdict = LvtVerdict::kRejected;
-    result.reason = "bundle adjustment did not converge";
+    result.reason = "bundle adjustment did not converge (" + bundle.solver_report + ")";
     return result;
   }
   if (!bundle.full_rank) {

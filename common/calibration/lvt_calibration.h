@@ -224,7 +224,8 @@ namespace internal {
 // Stage 2 (lvt_bundle.cpp, the Ceres translation unit). Fills the models, placements,
 // residual statistics, covariance and rank diagnosis of `result` from the start.
 struct BundleOutcome {
-  bool solved = false;
+  bool solved = false;        // Ceres reported CONVERGENCE
+  std::string solver_report;  // why not, when not
   bool full_rank = true;
   std::string rank_report;  // which parameters span the null space, when not full rank
   int iterations = 0;

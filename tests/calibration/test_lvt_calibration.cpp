@@ -1,7 +1,9 @@
 // LVT calibration (thesis 5.3, 6.2) on simulated labs made by physical reflection.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cstdio>
+#include <string>
 
 #include "calibration/lvt_calibration.h"
 #include "lvt_scenario.h"
@@ -174,6 +176,38 @@ TEST(LvtCalibration, ReportsSkewAndResidualsInSu) {
   // 0.5 SU at d = 7600 SU and ~4 m range: rays miss each other by a fraction of a millimetre.
   EXPECT_LT(r.skew.mean_m, 1e-3);
   EXPECT_GT(r.skew.mean_m, 0.0);
+}
+
+// Issue 10 item 2: only a converged bundle adjustment is usable. Stopped after a few
+// iterations the parameters are millimetres from the minimum and the covariance is computed
+// away from it: rejected, with the solver's own reason.
+TEST(LvtCalibration, BundleThatDidNotConvergeIsRejectedWithTheReason) {
+  testing::ScenarioOptions so;
+  const testing::LvtScenario sc = testing::MakeLvtScenario(1000, so);
+  LvtOptions options;
+  options.image_sigma_su = so.noise_su;
+  const LvtCalibrationResult converged = CalibrateLvt(sc.problem, options);
+  ASSERT_TRUE(converged.usable()) << converged.reason;
+  EXPECT_LT(converged.iterations, options.max_iterations);
+  for (int iterations : {2, 3}) {
+    options.max_iterations = iterations;
+    const LvtCalibrationResult r = CalibrateLvt(sc.problem, options);
+    double x_om_error = 0.0;  // of the model a usable result would carry
+    if (r.usable()) {
+      for (size_t u = 0; u < sc.truth.size(); ++u) {
+        x_om_error = std::max(
+            x_om_error, testing::UnitError(sc.truth[u], r.units[u].model).segment<3>(9).norm());
+      }
+    }
+    std::printf("max %d iterations: verdict %s, worst x_om error %.2f mm, reason: %s\n",
+                iterations,
+                ToString(r.verdict),
+                x_om_error * 1e3,
+                r.reason.c_str());
+    EXPECT_FALSE(r.usable()) << iterations << " iterations";
+    EXPECT_NE(r.reason.find("did not converge"), std::string::npos) << r.reason;
+    EXPECT_NE(r.reason.find("iteration"), std::string::npos) << r.reason;
+  }
 }
 
 }  // namespace
