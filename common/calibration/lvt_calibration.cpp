@@ -34,6 +34,12 @@ Eigen::Matrix3d MirrorReflection(double gamma_rad, double theta_rad) {
   return m.transpose() * ReflectionMatrix() * m;
 }
 
+std::vector<bool> ObservedPlacements(const LvtProblem& problem) {
+  std::vector<bool> observed(problem.num_placements, false);
+  for (const LvtObservation& o : problem.observations) observed[o.placement] = true;
+  return observed;
+}
+
 struct Group {
   int placement = 0;
   double encoder = 0.0;
@@ -148,6 +154,14 @@ LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& o
   out.units.resize(num_units);
   out.ms_angle_rad.assign(num_units, 0.0);
   out.axis_conditioning.assign(num_units, 0.0);
+  // Placements without observations (ids need not be contiguous) are simply not part of the
+  // problem; the reference placement must be, as it defines the global frame.
+  const std::vector<bool> observed = ObservedPlacements(problem);
+  if (!observed[problem.reference_placement]) {
+    out.reason = "reference placement " + std::to_string(problem.reference_placement) +
+                 " has no observations: it defines the global frame";
+    return out;
+  }
 
   // Per unit: mirror frame in each placement's structure frame (M_om^(p), x_om^(p)).
   std::vector<std::map<int, std::pair<Eigen::Matrix3d, Eigen::Vector3d>>> local(num_units);
@@ -291,7 +305,7 @@ LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& o
     }
   }
   for (int p = 0; p < problem.num_placements; ++p) {
-    if (!placement_known[p]) problems << "placement " << p << " is not determined; ";
+    if (observed[p] && !placement_known[p]) problems << "placement " << p << " is not determined; ";
   }
   out.reason = problems.str();
   out.ok = out.reason.empty();
@@ -319,6 +333,13 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
   const int num_units = static_cast<int>(problem.units.size());
   result.num_observations = static_cast<int>(problem.observations.size());
   result.units.resize(num_units);
+  result.placement_observed = ObservedPlacements(problem);
+  for (int p = 0; p < problem.num_placements; ++p) {
+    if (!result.placement_observed[p]) {
+      result.warnings.push_back("placement " + std::to_string(p) +
+                                " has no observations: left out, its pose is not determined");
+    }
+  }
 
   // Which optional parameters the data can carry.
   for (int u = 0; u < num_units; ++u) {

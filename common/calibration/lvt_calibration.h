@@ -178,6 +178,10 @@ struct StructureRefinement {
 struct LvtCalibrationResult {
   std::vector<LvtUnitResult> units;
   std::vector<geometry::RigidTransform> global_from_placement;  // per placement
+  // Per placement: whether it has observations. Placement ids need not be contiguous: one
+  // without observations (a gap in the numbering, or all its rows refused) is left out of the
+  // solve with a warning, and its pose above is the identity, not an estimate.
+  std::vector<bool> placement_observed;
   StructureRefinement structure;
   double closed_form_rms_su = 0.0;
   double rms_su = 0.0;
@@ -200,7 +204,7 @@ std::string ValidateLvtProblem(const LvtProblem& problem);
 // Stage 1 alone (exposed for tests and diagnostics).
 struct LvtClosedFormResult {
   std::vector<UnitModel> units;
-  std::vector<geometry::RigidTransform> global_from_placement;
+  std::vector<geometry::RigidTransform> global_from_placement;  // identity where not observed
   std::vector<double> ms_angle_rad;
   std::vector<double> axis_conditioning;
   bool ok = false;

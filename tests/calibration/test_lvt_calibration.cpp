@@ -210,5 +210,63 @@ TEST(LvtCalibration, BundleThatDidNotConvergeIsRejectedWithTheReason) {
   }
 }
 
+// Issue 10 item 5: placement ids with a gap ({0, 1, 3, 4, 5}, or a placement whose rows were
+// all refused) are solved as the compact problem would be; the gap is reported, not a failure.
+TEST(LvtCalibration, PlacementIdsNeedNotBeContiguous) {
+  testing::ScenarioOptions so;
+  so.num_placements = 6;
+  const testing::LvtScenario sc = testing::MakeLvtScenario(31, so);
+  LvtProblem gap = sc.problem;
+  LvtProblem compact = sc.problem;
+  gap.observations.clear();
+  compact.observations.clear();
+  compact.num_placements = 5;
+  for (const LvtObservation& o : sc.problem.observations) {
+    if (o.placement == 2) continue;
+    gap.observations.push_back(o);
+    LvtObservation c = o;
+    if (c.placement > 2) --c.placement;
+    compact.observations.push_back(c);
+  }
+  LvtOptions options;
+  options.image_sigma_su = so.noise_su;
+  const LvtCalibrationResult rc = CalibrateLvt(compact, options);
+  ASSERT_TRUE(rc.usable()) << rc.reason;
+  const LvtCalibrationResult rg = CalibrateLvt(gap, options);
+  std::printf("placements {0,1,3,4,5}: verdict %s, reason: %s\n",
+              ToString(rg.verdict),
+              rg.reason.empty() ? "-" : rg.reason.c_str());
+  ASSERT_TRUE(rg.usable()) << rg.reason;
+  EXPECT_EQ(rg.verdict, rc.verdict);
+  ASSERT_EQ(rg.global_from_placement.size(), 6u);
+  ASSERT_EQ(rg.placement_observed.size(), 6u);
+  EXPECT_FALSE(rg.placement_observed[2]);
+  double worst = 0.0;
+  for (int p = 0; p < 6; ++p) {
+    if (p == 2) continue;
+    EXPECT_TRUE(rg.placement_observed[p]);
+    const geometry::RigidTransform& a = rg.global_from_placement[p];
+    const geometry::RigidTransform& b = rc.global_from_placement[p > 2 ? p - 1 : p];
+    worst =
+        std::max({worst, (a.rotation - b.rotation).norm(), (a.translation - b.translation).norm()});
+  }
+  for (size_t u = 0; u < rc.units.size(); ++u) {
+    worst = std::max(worst, testing::UnitError(rc.units[u].model, rg.units[u].model).norm());
+    worst = std::max(
+        worst,
+        (rc.units[u].covariance - rg.units[u].covariance).norm() / rc.units[u].covariance.norm());
+  }
+  EXPECT_LT(worst, 1e-9);
+  bool warned = false;
+  for (const std::string& w : rg.warnings) warned |= w.find("placement 2") != std::string::npos;
+  EXPECT_TRUE(warned);
+  // The reference placement must have been seen: it defines the global frame.
+  LvtProblem no_reference = gap;
+  no_reference.reference_placement = 2;
+  const LvtCalibrationResult rn = CalibrateLvt(no_reference, options);
+  EXPECT_FALSE(rn.usable());
+  EXPECT_NE(rn.reason.find("reference placement 2"), std::string::npos) << rn.reason;
+}
+
 }  // namespace
 }  // namespace lvt::calibration
