@@ -34,6 +34,23 @@ Eigen::Matrix3d MirrorReflection(double gamma_rad, double theta_rad) {
   return m.transpose() * ReflectionMatrix() * m;
 }
 
+// The shortest arc of the circle holding every angle: 2 pi less the widest gap between
+// neighbours. Readings of an absolute encoder (0 .. 2 pi) or in (-pi, pi] that straddle the
+// wrap point would otherwise read, as last minus first, as nearly a full turn.
+double SpanOnCircle(const std::set<double>& angles) {
+  if (angles.size() < 2) return 0.0;
+  constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
+  std::vector<double> a;
+  for (double x : angles) {
+    const double r = std::fmod(x, kTwoPi);
+    a.push_back(r < 0.0 ? r + kTwoPi : r);
+  }
+  std::sort(a.begin(), a.end());
+  double widest_gap = a.front() + kTwoPi - a.back();
+  for (size_t i = 1; i < a.size(); ++i) widest_gap = std::max(widest_gap, a[i] - a[i - 1]);
+  return kTwoPi - widest_gap;
+}
+
 std::vector<bool> ObservedPlacements(const LvtProblem& problem) {
   std::vector<bool> observed(problem.num_placements, false);
   for (const LvtObservation& o : problem.observations) observed[o.placement] = true;
@@ -353,7 +370,7 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
       }
     }
     ur.num_mirror_angles = static_cast<int>(angles.size());
-    ur.encoder_span_rad = angles.empty() ? 0.0 : *angles.rbegin() - *angles.begin();
+    ur.encoder_span_rad = SpanOnCircle(angles);
     ur.gamma_estimated = options.estimate_gamma;
     ur.harmonic_estimated = options.harmonic == HarmonicMode::kOn ||
                             (options.harmonic == HarmonicMode::kAuto &&

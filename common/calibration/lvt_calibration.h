@@ -145,7 +145,7 @@ struct LvtUnitResult {
       Eigen::Matrix<double, kUnitParameterCount, kUnitParameterCount>::Zero();
   bool gamma_estimated = false;
   bool harmonic_estimated = false;
-  double encoder_span_rad = 0.0;
+  double encoder_span_rad = 0.0;  // shortest arc of the circle holding every reading
   double rms_su = 0.0;
   int num_observations = 0;
   int num_outliers = 0;

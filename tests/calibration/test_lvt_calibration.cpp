@@ -268,5 +268,50 @@ TEST(LvtCalibration, PlacementIdsNeedNotBeContiguous) {
   EXPECT_NE(rn.reason.find("reference placement 2"), std::string::npos) << rn.reason;
 }
 
+// Issue 10 item 10: the span of the mirror angles is measured on the circle. An absolute
+// encoder reporting 0 .. 655359, or angles reported in (-pi, pi] around pi, must not turn a
+// span of ~40 deg into ~357 deg (and so switch on the harmonic without a warning).
+TEST(LvtCalibration, EncoderSpanIsMeasuredOnTheCircle) {
+  testing::ScenarioOptions so;
+  const testing::LvtScenario base = testing::MakeLvtScenario(51, so);
+  LvtOptions options;
+  options.image_sigma_su = so.noise_su;
+  const LvtCalibrationResult rb = CalibrateLvt(base.problem, options);
+  ASSERT_TRUE(rb.usable()) << rb.reason;
+  for (const auto& [readout, centre] :
+       {std::pair{testing::EncoderReadout::kAbsolute, 0.0},
+        std::pair{testing::EncoderReadout::kSigned, testing::kPi}}) {
+    testing::ScenarioOptions wrapped = so;
+    wrapped.readout = readout;
+    wrapped.encoder_reading_centre_rad = centre;
+    const testing::LvtScenario sc = testing::MakeLvtScenario(51, wrapped);
+    const LvtCalibrationResult r = CalibrateLvt(sc.problem, options);
+    ASSERT_TRUE(r.usable()) << r.reason;
+    for (size_t u = 0; u < r.units.size(); ++u) {
+      std::printf(
+          "readout %d: unit %zu span %.2f deg (continuous readings: %.2f deg), "
+          "harmonic %s\n",
+          static_cast<int>(readout),
+          u,
+          r.units[u].encoder_span_rad / Deg(1.0),
+          rb.units[u].encoder_span_rad / Deg(1.0),
+          r.units[u].harmonic_estimated ? "estimated" : "not estimated");
+      EXPECT_NEAR(r.units[u].encoder_span_rad, rb.units[u].encoder_span_rad, 1e-9);
+      EXPECT_LT(r.units[u].encoder_span_rad, Deg(90.0));
+      EXPECT_FALSE(r.units[u].harmonic_estimated);
+      // The same physics, so the same solution. The positions and gamma do not depend on the
+      // encoder zero (the rotations do: the zero's gauge turns them by M_Theta(gamma, pi)).
+      const auto e = testing::UnitError(sc.truth[u], r.units[u].model);
+      const auto eb = testing::UnitError(base.truth[u], rb.units[u].model);
+      for (int i : {3, 4, 5, 9, 10, 11, 12}) {
+        EXPECT_NEAR(e(i), eb(i), 1e-3 * std::sqrt(rb.units[u].covariance(i, i)))
+            << UnitParameterName(i);
+      }
+    }
+    EXPECT_NEAR(r.rms_su, rb.rms_su, 1e-8);
+    EXPECT_EQ(r.warnings.size(), rb.warnings.size());
+  }
+}
+
 }  // namespace
 }  // namespace lvt::calibration
