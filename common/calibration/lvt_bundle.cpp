@@ -8,8 +8,11 @@
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <sstream>
+#include <tuple>
+#include <utility>
 
 #include "calibration/lvt_calibration.h"
 
@@ -42,6 +45,7 @@ void ApplyTurn(const T& c, const T& s, bool transposed, const T* v, T* out) {
 }
 
 // Image residual (SU) of one marker observation, eq. 5.20 with the unit's parameters:
+//   theta = encoder model (mirror_model.h) + the error of this encoder reading,
 //   x_c = M_cm^-1 M_Theta^-1 R M_Theta M_om (x_o - x_om) + x_cm,  x_o = R_p x_s + t_p,
 //   x_s = c + Rot(a, table angle) (m - c)  (marker m about the table axis a through c).
 // Rotations are left perturbations of the start so that they stay well away from the
@@ -73,6 +77,7 @@ struct LvtResidual {
                   const T* x_om,
                   const T* gamma,
                   const T* harmonic,
+                  const T* reading_error,
                   const T* w_p,
                   const T* t_p,
                   const T* marker,
@@ -100,7 +105,10 @@ struct LvtResidual {
     T xm[3];
     ceres::AngleAxisRotatePoint(w_om, m0d, xm);  // reference mirror coordinates
     const double k_enc = cycles * encoder;
-    const T theta = T(encoder) + harmonic[0] * std::cos(k_enc) + harmonic[1] * std::sin(k_enc);
+    // The encoder model (mirror_model.h) plus this reading's own error (zero and held constant
+    // for a unit whose readings are taken as exact).
+    const T theta = T(encoder) + harmonic[0] * std::cos(k_enc) + harmonic[1] * std::sin(k_enc) +
+                    reading_error[0];
     const T cg = cos(gamma[0]);
     const T sg = sin(gamma[0]);
     const T ct = cos(theta);
@@ -146,10 +154,9 @@ struct LvtResidual {
 class StructureGaugeCost : public ceres::CostFunction {
  public:
   StructureGaugeCost(const Eigen::MatrixXd& c,
-                     const Eigen::VectorXd& target,
                      const std::vector<Eigen::Vector3d>& nominal,
                      double w)
-      : c_(c), target_(target), nominal_(nominal), w_(w) {
+      : c_(c), nominal_(nominal), w_(w) {
     set_num_residuals(static_cast<int>(c.cols()));
     for (size_t i = 0; i < nominal.size(); ++i) mutable_parameter_block_sizes()->push_back(3);
   }
@@ -158,7 +165,7 @@ class StructureGaugeCost : public ceres::CostFunction {
                 double** jacobians) const override {
     const int k = static_cast<int>(c_.cols());
     Eigen::Map<Eigen::VectorXd> r(residuals, k);
-    r = -w_ * target_;
+    r.setZero();
     for (size_t i = 0; i < nominal_.size(); ++i) {
       const Eigen::Vector3d dm = Eigen::Map<const Eigen::Vector3d>(parameters[i]) - nominal_[i];
       r += w_ * c_.middleRows<3>(3 * static_cast<int>(i)).transpose() * dm;
@@ -172,8 +179,69 @@ class StructureGaugeCost : public ceres::CostFunction {
 
  private:
   Eigen::MatrixXd c_;
-  Eigen::VectorXd target_;
   std::vector<Eigen::Vector3d> nominal_;
+  double w_;
+};
+
+// The scale from measured distances: w (sum of |m_a - m_b| - sum of the measured distances),
+// with the exact distances of the current markers. (A constraint linearised once at the
+// nominal geometry misses by the second-order term, change^2 / distance per distance: with the
+// 3 mm of an as-built structure, 0.1-0.2 mm in the sum.) The camera data are invariant under
+// a scaling of the whole world about the markers' centroid, which also keeps the six rigid
+// gauge rows satisfied, so the minimum meets this row exactly whatever w; only the
+// covariance weighs it, by the measurements' error.
+class DistanceSumCost : public ceres::CostFunction {
+ public:
+  // `pairs` index the parameter blocks (distinct markers), one block per marker.
+  DistanceSumCost(std::vector<std::pair<int, int>> pairs, int num_blocks, double target_m, double w)
+      : pairs_(std::move(pairs)), num_blocks_(num_blocks), target_m_(target_m), w_(w) {
+    set_num_residuals(1);
+    for (int i = 0; i < num_blocks; ++i) mutable_parameter_block_sizes()->push_back(3);
+  }
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override {
+    if (jacobians != nullptr) {
+      for (int i = 0; i < num_blocks_; ++i) {
+        if (jacobians[i] != nullptr) Eigen::Map<Eigen::RowVector3d>(jacobians[i]).setZero();
+      }
+    }
+    double sum = 0.0;
+    for (const auto& [a, b] : pairs_) {
+      const Eigen::Vector3d ab = Eigen::Map<const Eigen::Vector3d>(parameters[b]) -
+                                 Eigen::Map<const Eigen::Vector3d>(parameters[a]);
+      const double d = ab.norm();
+      sum += d;
+      if (jacobians == nullptr || !(d > 0.0)) continue;
+      const Eigen::RowVector3d u = ab.transpose() / d;
+      if (jacobians[b] != nullptr) Eigen::Map<Eigen::RowVector3d>(jacobians[b]) += w_ * u;
+      if (jacobians[a] != nullptr) Eigen::Map<Eigen::RowVector3d>(jacobians[a]) -= w_ * u;
+    }
+    residuals[0] = w_ * (sum - target_m_);
+    return true;
+  }
+
+ private:
+  std::vector<std::pair<int, int>> pairs_;
+  int num_blocks_;
+  double target_m_;
+  double w_;
+};
+
+// The error of one encoder reading as an observation of zero with the reading's standard
+// deviation, weighted against the image residuals: w = sigma_image / sigma_reading (SU per rad).
+class ReadingErrorPrior : public ceres::SizedCostFunction<1, 1> {
+ public:
+  explicit ReadingErrorPrior(double w) : w_(w) {}
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override {
+    residuals[0] = w_ * parameters[0][0];
+    if (jacobians != nullptr && jacobians[0] != nullptr) jacobians[0][0] = w_;
+    return true;
+  }
+
+ private:
   double w_;
 };
 
@@ -229,6 +297,7 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   BundleOutcome outcome;
   const int num_units = static_cast<int>(problem.units.size());
   const int num_placements = problem.num_placements;
+  const int num_obs = static_cast<int>(problem.observations.size());
   std::vector<UnitBlocks> ub(num_units);
   std::vector<PlacementBlocks> pb(num_placements);
   for (int u = 0; u < num_units; ++u) {
@@ -265,6 +334,27 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   // The axis only acts through different table angles.
   const bool refine_axis = refine && table_angles.size() >= 2;
 
+  // Encoder readings with an error (LvtUnitSetup::encoder_sigma_rad > 0): one unknown per
+  // reading, shared by the observations of one unit at one placement, table angle and encoder
+  // angle, with its standard deviation as a prior. The image residuals of one reading are
+  // correlated through it: at 7600 SU a 2 arcsec reading error moves all 16 markers by about
+  // 0.1 SU together, which at 0.1 SU of image noise doubles the parameters' errors. Units whose
+  // readings are exact share one zero, held constant.
+  std::map<std::tuple<int, int, double, double>, int> reading_index;
+  std::vector<int> reading_of(num_obs, -1);
+  std::vector<int> reading_unit;
+  for (int i = 0; i < num_obs; ++i) {
+    const LvtObservation& o = problem.observations[i];
+    if (!(problem.units[o.unit].encoder_sigma_rad > 0.0)) continue;
+    const auto key = std::make_tuple(o.unit, o.placement, o.table_angle_rad, o.encoder_angle_rad);
+    const auto [it, added] = reading_index.emplace(key, static_cast<int>(reading_unit.size()));
+    if (added) reading_unit.push_back(o.unit);
+    reading_of[i] = it->second;
+  }
+  const int num_readings = static_cast<int>(reading_unit.size());
+  std::vector<double> reading_error(num_readings, 0.0);  // not resized below: Ceres keeps pointers
+  std::vector<double> exact_reading(num_units, 0.0);
+
   // One loss object serves every residual: the problem must not delete it once per block.
   ceres::Problem::Options po;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -272,8 +362,12 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   std::unique_ptr<ceres::LossFunction> loss_holder(new ceres::CauchyLoss(options.robust_scale_su));
   ceres::LossFunction* loss = loss_holder.get();
   const int cycles = options.harmonic_cycles_per_rev;
-  for (const LvtObservation& o : problem.observations) {
-    auto* cost = new ceres::AutoDiffCostFunction<LvtResidual, 2, 3, 3, 3, 3, 1, 2, 3, 3, 3, 4>(
+  // Residual blocks in the order of the covariance's rows: images, reading priors, gauge,
+  // distances.
+  std::vector<ceres::ResidualBlockId> image_blocks;
+  for (int i = 0; i < num_obs; ++i) {
+    const LvtObservation& o = problem.observations[i];
+    auto* cost = new ceres::AutoDiffCostFunction<LvtResidual, 2, 3, 3, 3, 3, 1, 2, 1, 3, 3, 3, 4>(
         new LvtResidual(start.global_from_placement[o.placement].rotation,
                         o.table_angle_rad,
                         start.units[o.unit].M_cm,
@@ -284,19 +378,29 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
                         problem.units[o.unit].principal_distance_su));
     UnitBlocks& b = ub[o.unit];
     PlacementBlocks& q = pb[o.placement];
-    cp.AddResidualBlock(cost,
-                        loss,
-                        b.w_cm,
-                        b.x_cm,
-                        b.w_om,
-                        b.x_om,
-                        b.gamma,
-                        b.harmonic,
-                        q.w,
-                        q.t,
-                        mb[o.marker].m,
-                        axis);
+    double* reading = reading_of[i] >= 0 ? &reading_error[reading_of[i]] : &exact_reading[o.unit];
+    image_blocks.push_back(cp.AddResidualBlock(cost,
+                                               loss,
+                                               b.w_cm,
+                                               b.x_cm,
+                                               b.w_om,
+                                               b.x_om,
+                                               b.gamma,
+                                               b.harmonic,
+                                               reading,
+                                               q.w,
+                                               q.t,
+                                               mb[o.marker].m,
+                                               axis));
   }
+  for (int u = 0; u < num_units; ++u) {
+    if (cp.HasParameterBlock(&exact_reading[u])) cp.SetParameterBlockConstant(&exact_reading[u]);
+  }
+  std::vector<ceres::ResidualBlockId> constraint_blocks;
+  ceres::ResidualBlockId distance_block = nullptr;
+  // Standard deviation of the sum of the measured distances (the scale's measurement).
+  double distance_sum_sigma_m = 0.0;
+  constexpr double kConstraintWeight = 1e5;  // SU per metre: 1 SU per 10 micrometres
   if (refine) {
     std::vector<Eigen::Vector3d> nominal;
     std::vector<double*> blocks;
@@ -304,20 +408,12 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
       nominal.push_back(problem.structure_markers[k]);
       blocks.push_back(mb[k].m);
     }
-    // Measured distances, when given, replace the nominal size as the scale: the sum of the
-    // distances (linearised at the given geometry; the second-order term is (mm / m)^2) must
-    // equal the sum measured. Distances are invariant under rigid motions, so that row is
-    // orthogonal to the six rigid ones.
-    std::vector<int> position(num_markers, -1);
-    for (size_t i = 0; i < refined_markers.size(); ++i)
-      position[refined_markers[i]] = static_cast<int>(i);
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(3 * static_cast<int>(nominal.size()));
-    double mismatch = 0.0;
+    // Measured distances, when given, replace the nominal size as the scale: the refined
+    // markers' distances must sum to the sum measured (DistanceSumCost). Distances are
+    // invariant under rigid motions, so that row is independent of the six rigid ones.
     bool use_distances = !problem.structure_distances.empty();
     for (const StructureDistance& d : problem.structure_distances) {
-      const int a = position[d.marker_a];
-      const int b = position[d.marker_b];
-      if (a < 0 || b < 0) {
+      if (marker_seen[d.marker_a] == 0 || marker_seen[d.marker_b] == 0) {
         // A marker never seen is not refined and cannot carry the scale: say so, and keep the
         // nominal size.
         use_distances = false;
@@ -326,23 +422,36 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
             "nominal size");
         break;
       }
-      const Eigen::Vector3d ab = nominal[b] - nominal[a];
-      const Eigen::Vector3d u = ab.normalized();
-      g.segment<3>(3 * b) += u;
-      g.segment<3>(3 * a) -= u;
-      mismatch += d.distance_m - ab.norm();
     }
-    Eigen::MatrixXd c = SimilarityMotions(nominal, !use_distances);
-    Eigen::VectorXd target = Eigen::VectorXd::Zero(c.cols());
+    const Eigen::MatrixXd c = SimilarityMotions(nominal, !use_distances);
+    constraint_blocks.push_back(cp.AddResidualBlock(
+        new StructureGaugeCost(c, nominal, kConstraintWeight), nullptr, blocks));
     if (use_distances) {
-      const double norm = g.norm();
-      c.conservativeResize(Eigen::NoChange, c.cols() + 1);
-      c.col(c.cols() - 1) = g / norm;
-      target.conservativeResize(c.cols());
-      target(c.cols() - 1) = mismatch / norm;
+      std::map<int, int> block_of;  // marker -> index into the cost's blocks
+      std::vector<double*> distance_blocks;
+      std::vector<std::pair<int, int>> pairs;
+      double target = 0.0;
+      double variance = 0.0;
+      const auto block = [&](int marker) {
+        const auto [it, added] = block_of.emplace(marker, static_cast<int>(distance_blocks.size()));
+        if (added) distance_blocks.push_back(mb[marker].m);
+        return it->second;
+      };
+      for (const StructureDistance& d : problem.structure_distances) {
+        const int a = block(d.marker_a);
+        const int b = block(d.marker_b);
+        pairs.emplace_back(a, b);
+        target += d.distance_m;
+        variance += d.std_m * d.std_m;
+      }
+      distance_sum_sigma_m = std::sqrt(variance);
+      distance_block = cp.AddResidualBlock(
+          new DistanceSumCost(
+              pairs, static_cast<int>(distance_blocks.size()), target, kConstraintWeight),
+          nullptr,
+          distance_blocks);
       result->structure.scale_from_distances = true;
     }
-    cp.AddResidualBlock(new StructureGaugeCost(c, target, nominal, 1e5), nullptr, blocks);
   } else {
     for (int k : refined_markers) cp.SetParameterBlockConstant(mb[k].m);
   }
@@ -408,20 +517,52 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   so.parameter_tolerance = 1e-12;
   so.gradient_tolerance = 1e-12;
   so.num_threads = std::max(1, options.num_threads);
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &cp, &summary);
-  outcome.iterations = static_cast<int>(summary.iterations.size());
-  // Only a converged solve is a minimum: NO_CONVERGENCE (the iteration limit) is "usable" to
-  // Ceres, but its parameters can be millimetres from the minimum and the covariance below
-  // would be computed away from it.
-  outcome.solved =
-      summary.termination_type == ceres::CONVERGENCE && std::isfinite(summary.final_cost);
-  if (!outcome.solved) {
-    std::ostringstream why;
-    why << ceres::TerminationTypeToString(summary.termination_type) << ": " << summary.message;
-    outcome.solver_report = why.str();
-    return outcome;
+  const auto solve = [&]() {
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &cp, &summary);
+    outcome.iterations += static_cast<int>(summary.iterations.size());
+    // Only a converged solve is a minimum: NO_CONVERGENCE (the iteration limit) is "usable"
+    // to Ceres, but its parameters can be millimetres from the minimum and the covariance
+    // below would be computed away from it.
+    outcome.solved =
+        summary.termination_type == ceres::CONVERGENCE && std::isfinite(summary.final_cost);
+    if (!outcome.solved) {
+      std::ostringstream why;
+      why << ceres::TerminationTypeToString(summary.termination_type) << ": " << summary.message;
+      outcome.solver_report = why.str();
+    }
+    return summary;
+  };
+  // The image noise that weighs the reading priors: given, or from a first solve with the
+  // readings held exact.
+  double sigma_weight = options.image_sigma_su;
+  if (num_readings > 0 && !(sigma_weight > 0.0)) {
+    for (double& e : reading_error) cp.SetParameterBlockConstant(&e);
+    const ceres::Solver::Summary first = solve();
+    if (!outcome.solved) return outcome;
+    const int dof = first.num_residuals_reduced - first.num_effective_parameters_reduced;
+    sigma_weight = std::sqrt(2.0 * first.final_cost / std::max(1, dof));
+    for (double& e : reading_error) cp.SetParameterBlockVariable(&e);
   }
+  std::vector<ceres::ResidualBlockId> prior_blocks;
+  if (num_readings > 0) {
+    sigma_weight = std::max(sigma_weight, 1e-6);  // perfect images: keep the priors
+    for (int r = 0; r < num_readings; ++r) {
+      const double w = sigma_weight / problem.units[reading_unit[r]].encoder_sigma_rad;
+      prior_blocks.push_back(
+          cp.AddResidualBlock(new ReadingErrorPrior(w), nullptr, &reading_error[r]));
+    }
+    // The reading errors touch disjoint residuals: eliminate them first (Schur complement).
+    so.linear_solver_type = ceres::DENSE_SCHUR;
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    std::vector<double*> all;
+    cp.GetParameterBlocks(&all);
+    for (double* block : all) ordering->AddElementToGroup(block, 1);
+    for (double& e : reading_error) ordering->AddElementToGroup(&e, 0);
+    so.linear_solver_ordering = ordering;
+  }
+  solve();
+  if (!outcome.solved) return outcome;
 
   // The solved models.
   for (int u = 0; u < num_units; ++u) {
@@ -506,9 +647,17 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
     result->units[u].rms_su = unit_n[u] > 0 ? std::sqrt(unit_sq[u] / (2.0 * unit_n[u])) : 0.0;
   }
 
-  // Covariance and rank from the Jacobian of the robustified residuals at the solution.
+  // Covariance and rank from the Jacobian of the robustified residuals at the solution, in the
+  // order images, reading priors, gauge rows, distance row.
+  std::vector<double*> eval_blocks = variable_blocks;
+  for (double& e : reading_error) eval_blocks.push_back(&e);
+  std::vector<ceres::ResidualBlockId> rows = image_blocks;
+  rows.insert(rows.end(), prior_blocks.begin(), prior_blocks.end());
+  rows.insert(rows.end(), constraint_blocks.begin(), constraint_blocks.end());
+  if (distance_block != nullptr) rows.push_back(distance_block);
   ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks = variable_blocks;
+  eo.parameter_blocks = eval_blocks;
+  eo.residual_blocks = rows;
   eo.apply_loss_function = true;
   ceres::CRSMatrix crs;
   double cost = 0.0;
@@ -517,23 +666,41 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
     outcome.solver_report = "the Jacobian could not be evaluated at the solution";
     return outcome;
   }
-  const int n_params = crs.num_cols;
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(crs.values.size());
-  for (int r = 0; r < crs.num_rows; ++r) {
-    for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k)
-      trip.emplace_back(r, crs.cols[k], crs.values[k]);
-  }
-  Eigen::SparseMatrix<double> jac(crs.num_rows, n_params);
-  jac.setFromTriplets(trip.begin(), trip.end());
-  const Eigen::MatrixXd jtj = Eigen::MatrixXd(jac.transpose() * jac);
-  Eigen::VectorXd scale = jtj.diagonal().cwiseSqrt();
-  for (int i = 0; i < n_params; ++i) {
-    if (!(scale(i) > 0.0)) scale(i) = 1.0;
-  }
-  const Eigen::MatrixXd scaled =
-      scale.cwiseInverse().asDiagonal() * jtj * scale.cwiseInverse().asDiagonal();
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(scaled);
+  const int n_params = crs.num_cols - num_readings;
+  // Normal matrix J^T S^2 J over the unit, placement and structure columns, with S a weight per
+  // row. The reading columns are eliminated exactly (Schur complement): each reading has its
+  // own rows, so their block is diagonal.
+  const auto normal_matrix = [&](const std::vector<double>& row_weight) {
+    std::vector<Eigen::Triplet<double>> trip;
+    trip.reserve(crs.values.size());
+    for (int r = 0; r < crs.num_rows; ++r) {
+      for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k)
+        trip.emplace_back(r, crs.cols[k], row_weight[r] * crs.values[k]);
+    }
+    Eigen::SparseMatrix<double> jac(crs.num_rows, crs.num_cols);
+    jac.setFromTriplets(trip.begin(), trip.end());
+    const Eigen::MatrixXd full = Eigen::MatrixXd(jac.transpose() * jac);
+    if (num_readings == 0) return full;
+    const Eigen::MatrixXd h_xr = full.topRightCorner(n_params, num_readings);
+    const Eigen::VectorXd h_rr = full.diagonal().tail(num_readings);
+    return Eigen::MatrixXd(full.topLeftCorner(n_params, n_params) -
+                           h_xr * h_rr.cwiseInverse().asDiagonal() * h_xr.transpose());
+  };
+  // Column scaling: the eigenvalues then compare parameters of different units.
+  const auto scaled = [&](const Eigen::MatrixXd& h, Eigen::VectorXd* scale) {
+    *scale = h.diagonal().cwiseSqrt();
+    for (int i = 0; i < n_params; ++i) {
+      if (!((*scale)(i) > 0.0)) (*scale)(i) = 1.0;
+    }
+    return Eigen::MatrixXd(scale->cwiseInverse().asDiagonal() * h *
+                           scale->cwiseInverse().asDiagonal());
+  };
+
+  // Rank, on the residuals as solved (the constraints at their solve weights, so that the
+  // check does not depend on the noise level).
+  Eigen::VectorXd rank_scale;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(
+      scaled(normal_matrix(std::vector<double>(crs.num_rows, 1.0)), &rank_scale));
   const Eigen::VectorXd lambda = eig.eigenvalues();
   const double lambda_max = lambda.maxCoeff();
 
@@ -581,16 +748,32 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
     outcome.rank_report = head.str();
     return outcome;
   }
-  const int dof = crs.num_rows - n_params;
+
+  // Covariance: each row weighted by its own measurement error. Images by the image noise
+  // (given, or from the residuals); the reading priors back to (error / sigma_reading); the
+  // gauge rows like images (their share, (sigma / w)^2 along the gauge, is ~1 micrometre at
+  // 0.1 SU); the distance row by the error of the measured sum, sqrt(sum std_m^2), or, when
+  // the distances are given as exact, like the gauge.
+  const int dof = crs.num_rows - crs.num_cols;
   double sigma2 = options.image_sigma_su * options.image_sigma_su;
   if (!(options.image_sigma_su > 0.0)) {
     sigma2 = dof > 0 ? 2.0 * cost / dof : 0.0;
   }
   result->sigma_su = std::sqrt(sigma2);
-  const Eigen::MatrixXd scaled_inv =
-      eig.eigenvectors() * lambda.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+  if (!(sigma2 > 0.0)) return outcome;  // perfect data: no covariance to report
+  std::vector<double> row_weight(crs.num_rows, 1.0 / result->sigma_su);
+  for (int r = 0; r < num_readings; ++r) row_weight[2 * num_obs + r] = 1.0 / sigma_weight;
+  if (distance_block != nullptr && distance_sum_sigma_m > 0.0) {
+    row_weight.back() = 1.0 / (kConstraintWeight * distance_sum_sigma_m);
+  }
+  Eigen::VectorXd scale;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> information(
+      scaled(normal_matrix(row_weight), &scale));
+  const Eigen::MatrixXd scaled_inv = information.eigenvectors() *
+                                     information.eigenvalues().cwiseInverse().asDiagonal() *
+                                     information.eigenvectors().transpose();
   const Eigen::MatrixXd cov =
-      sigma2 * scale.cwiseInverse().asDiagonal() * scaled_inv * scale.cwiseInverse().asDiagonal();
+      scale.cwiseInverse().asDiagonal() * scaled_inv * scale.cwiseInverse().asDiagonal();
   for (size_t b = 0, c = 0; b < variable_blocks.size(); c += block_sizes[b], ++b) {
     if (block_unit[b] != -2) continue;
     const int i = static_cast<int>(c);

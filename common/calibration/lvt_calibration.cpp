@@ -132,10 +132,17 @@ std::string ValidateLvtProblem(const LvtProblem& problem) {
     if (!(d.distance_m > 0.0) || !std::isfinite(d.distance_m)) {
       return "structure distance: must be a positive length";
     }
+    if (!(d.std_m >= 0.0) || !std::isfinite(d.std_m)) {
+      return "structure distance: its standard deviation must be a finite number >= 0";
+    }
   }
   for (const auto& u : problem.units) {
     if (!(u.principal_distance_su > 0.0) || !std::isfinite(u.principal_distance_su)) {
       return "unit " + std::to_string(u.unit_id) + ": principal distance must be positive";
+    }
+    if (!(u.encoder_sigma_rad >= 0.0) || !std::isfinite(u.encoder_sigma_rad)) {
+      return "unit " + std::to_string(u.unit_id) +
+             ": encoder reading sigma must be a finite number >= 0";
     }
   }
   for (size_t i = 0; i < problem.observations.size(); ++i) {

@@ -43,8 +43,12 @@ LvtProblemBuild BuildLvtProblem(const LvtProblemInput& input,
       out.error = name + ": needs two different markers and a positive length";
       return out;
     }
+    if (!(d.std_m >= 0.0) || !std::isfinite(d.std_m)) {
+      out.error = name + ": its standard deviation must be a finite number >= 0";
+      return out;
+    }
     out.problem.structure_distances.push_back(
-        {marker_index[d.marker_a], marker_index[d.marker_b], d.distance_m});
+        {marker_index[d.marker_a], marker_index[d.marker_b], d.distance_m, d.std_m});
   }
   std::set<int> observed;
   for (const LvtImageRow& r : rows) observed.insert(r.unit_id);
@@ -61,8 +65,19 @@ LvtProblemBuild BuildLvtProblem(const LvtProblemInput& input,
                   ": principal distance and encoder counts per revolution must be positive";
       return out;
     }
+    if (!(u.encoder_repeatability_rad >= 0.0) || !std::isfinite(u.encoder_repeatability_rad)) {
+      out.error = "unit " + std::to_string(u.unit_id) +
+                  ": encoder repeatability must be a finite number >= 0";
+      return out;
+    }
     unit_index[u.unit_id] = static_cast<int>(out.problem.units.size());
-    out.problem.units.push_back({u.unit_id, u.intrinsics.principal_distance_su});
+    LvtUnitSetup setup;
+    setup.unit_id = u.unit_id;
+    setup.principal_distance_su = u.intrinsics.principal_distance_su;
+    // A recorded count is rounded to an integer: uniform error of one count, sigma 1/sqrt(12).
+    const double count_rad = MirrorAngleFromCount(1, u.encoder_counts_per_rev);
+    setup.encoder_sigma_rad = std::hypot(u.encoder_repeatability_rad, count_rad / std::sqrt(12.0));
+    out.problem.units.push_back(setup);
     out.unit_ids.push_back(u.unit_id);
     out.rejected_total[u.unit_id] = 0;
     imaging.push_back(&u);

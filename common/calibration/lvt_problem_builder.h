@@ -35,6 +35,11 @@ struct LvtUnitImaging {
   photogrammetry::CameraIntrinsics intrinsics;
   // The unit's correction table (lvt calib internal); null: no correction (u' = (u - u_p)/d).
   const photogrammetry::InternalCorrectionTable* table = nullptr;
+  // Random error of one recorded reading about the true mirror angle beyond the periodic error
+  // (the encoder's repeatability, reduced by the frames averaged into the reading). The
+  // rounding of the recorded count, 1 count / sqrt(12), is added to it: the problem's
+  // LvtUnitSetup::encoder_sigma_rad.
+  double encoder_repeatability_rad = 0.0;
 };
 
 // A distance measured on the real structure between two markers, by marker id.
@@ -42,6 +47,7 @@ struct MeasuredStructureDistance {
   int marker_a = 0;
   int marker_b = 0;
   double distance_m = 0.0;
+  double std_m = 0.0;  // of the measurement; 0: taken as exact
 };
 
 struct LvtProblemInput {

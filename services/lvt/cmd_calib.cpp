@@ -357,7 +357,7 @@ int RunLvt(const LvtArgs& args) {
   }
   // Measured distances: the file's [structure_distances], then --structure-distance.
   for (const lvt::io::StructureDistance& d : data.structure_distances)
-    input.measured_distances.push_back({d.marker_a, d.marker_b, d.distance_m});
+    input.measured_distances.push_back({d.marker_a, d.marker_b, d.distance_m, d.std_m});
   for (const std::string& text : args.structure_distances) {
     // "A,B,D": the distance D (m) between the markers with ids A and B, measured on the
     // real structure; the measured distances then fix the scale (docs/calibration.md).

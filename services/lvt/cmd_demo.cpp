@@ -243,7 +243,8 @@ int RunDemo(DemoOptions options) {
   for (const lvt::sim::DistanceRecord& d : run.distances) {
     input.measured_distances.push_back({lvt::sim::Lab::kStructureFirstId + d.marker_a - 1,
                                         lvt::sim::Lab::kStructureFirstId + d.marker_b - 1,
-                                        d.distance_m});
+                                        d.distance_m,
+                                        d.std_m});
   }
   std::vector<lvt::calibration::LvtImageRow> rows;
   for (const lvt::sim::LvtRecord& r : run.lvt) {

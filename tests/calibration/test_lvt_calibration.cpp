@@ -13,6 +13,8 @@ namespace {
 
 using testing::Deg;
 
+constexpr double kArcsec = 3.14159265358979323846 / (180.0 * 3600.0);
+
 TEST(LvtCalibration, ClosedFormExactWithoutNoiseAtNominalTilt) {
   for (unsigned seed = 1; seed <= 10; ++seed) {
     testing::ScenarioOptions so;
@@ -311,6 +313,154 @@ TEST(LvtCalibration, EncoderSpanIsMeasuredOnTheCircle) {
     EXPECT_NEAR(r.rms_su, rb.rms_su, 1e-8);
     EXPECT_EQ(r.warnings.size(), rb.warnings.size());
   }
+}
+
+// The truth of a scenario whose real structure differs from the nominal one, expressed in the
+// frame the calibration reports in: the reference placement's structure frame as the nominal
+// markers define it, i.e. the one in which the as-built markers fit the nominal ones best
+// (docs/calibration.md, "Structure refinement and its gauge"). Eigen's Umeyama fit, so the
+// datum is computed independently of the solver.
+std::vector<UnitModel> TruthInReportedFrame(const testing::LvtScenario& sc) {
+  const int n = static_cast<int>(sc.as_built.size());
+  Eigen::Matrix3Xd a(3, n);
+  Eigen::Matrix3Xd nominal(3, n);
+  for (int i = 0; i < n; ++i) {
+    a.col(i) = sc.as_built[i];
+    nominal.col(i) = sc.problem.structure_markers[i];
+  }
+  const Eigen::Matrix4d t = Eigen::umeyama(a, nominal, false);  // nominal ~ T as_built
+  const geometry::RigidTransform& g = sc.problem.global_from_reference_structure;
+  // x_reported = G T G^-1 x_true
+  const Eigen::Matrix3d r = g.rotation * t.topLeftCorner<3, 3>() * g.rotation.transpose();
+  const Eigen::Vector3d shift =
+      g.rotation * t.topRightCorner<3, 1>() + g.translation - r * g.translation;
+  std::vector<UnitModel> out = sc.truth;
+  for (UnitModel& m : out) {
+    m.x_om = r * m.x_om + shift;
+    m.M_om = m.M_om * r.transpose();
+  }
+  return out;
+}
+
+// Issue 10 item 11: the measured distances fix the scale exactly, not through a constraint
+// linearised at the nominal geometry. Perfect images of a structure built 3 mm (per axis) off
+// nominal, on a table 1.5 mrad off level, exact distances: the refined structure must meet
+// them, and the unit parameters must come out exact.
+TEST(LvtCalibration, MeasuredDistancesAreMetExactly) {
+  testing::ScenarioOptions so;
+  so.noise_su = 0.0;
+  so.as_built_error_m = 0.003;
+  so.table_axis_tilt_rad = 0.0015;
+  so.measured_distances = testing::ThesisDiameters();
+  double worst_sum = 0.0;
+  double worst_distance = 0.0;
+  double worst_x_om = 0.0;
+  for (unsigned seed = 61; seed < 64; ++seed) {
+    const testing::LvtScenario sc = testing::MakeLvtScenario(seed, so);
+    LvtOptions options;
+    options.image_sigma_su = 0.1;
+    const LvtCalibrationResult r = CalibrateLvt(sc.problem, options);
+    ASSERT_TRUE(r.usable()) << r.reason;
+    ASSERT_TRUE(r.structure.scale_from_distances);
+    double sum_refined = 0.0;
+    double sum_measured = 0.0;
+    for (const StructureDistance& d : sc.problem.structure_distances) {
+      const double refined =
+          (r.structure.markers_m[d.marker_a] - r.structure.markers_m[d.marker_b]).norm();
+      sum_refined += refined;
+      sum_measured += d.distance_m;
+      worst_distance = std::max(worst_distance, std::abs(refined - d.distance_m));
+    }
+    worst_sum = std::max(worst_sum, std::abs(sum_refined - sum_measured));
+    const std::vector<UnitModel> truth = TruthInReportedFrame(sc);
+    for (size_t u = 0; u < truth.size(); ++u) {
+      worst_x_om =
+          std::max(worst_x_om, testing::UnitError(truth[u], r.units[u].model).segment<3>(9).norm());
+    }
+  }
+  std::printf(
+      "perfect data, as-built 3 mm: refined sum of distances off by %.3g um, worst "
+      "distance %.3g um, worst x_om error %.3g um\n",
+      worst_sum * 1e6,
+      worst_distance * 1e6,
+      worst_x_om * 1e6);
+  // Rounding level (measured: 2e-15, 3e-13 and 6e-10 m; linearised at the nominal geometry
+  // the sum was 192 um long, a distance 31 um, x_om 111 um).
+  EXPECT_LT(worst_sum, 1e-12);
+  EXPECT_LT(worst_distance, 1e-11);
+  EXPECT_LT(worst_x_om, 5e-9);
+}
+
+// Mean over the units of `runs` scenarios of the full 13-parameter chi-square of the unit
+// errors against the reported covariance (13 expected), its standard error, and the bound a
+// right covariance keeps the mean within: 3.5 standard deviations of the mean of that many
+// chi-square(13) values, 3.5 sqrt(26 / units).
+struct ChiSquare {
+  double mean = 0.0;
+  double standard_error = 0.0;
+  int units = 0;
+  double bound() const { return 3.5 * std::sqrt(26.0 / std::max(1, units)); }
+};
+template <typename Configure>
+ChiSquare MeanUnitChiSquare(int runs, unsigned first_seed, Configure configure) {
+  std::vector<double> values;
+  for (int run = 0; run < runs; ++run) {
+    testing::ScenarioOptions so;
+    LvtOptions options;
+    configure(so, options);
+    const testing::LvtScenario sc = testing::MakeLvtScenario(first_seed + run, so);
+    const LvtCalibrationResult r = CalibrateLvt(sc.problem, options);
+    EXPECT_TRUE(r.usable()) << "seed " << first_seed + run << ": " << r.reason;
+    if (!r.usable()) continue;
+    for (size_t u = 0; u < sc.truth.size(); ++u) {
+      values.push_back(testing::UnitChiSquare(testing::UnitError(sc.truth[u], r.units[u].model),
+                                              r.units[u].covariance));
+    }
+  }
+  ChiSquare out;
+  out.units = static_cast<int>(values.size());
+  if (values.empty()) return out;
+  for (double v : values) out.mean += v;
+  out.mean /= static_cast<double>(values.size());
+  double var = 0.0;
+  for (double v : values) var += (v - out.mean) * (v - out.mean);
+  out.standard_error = std::sqrt(var / std::max<size_t>(1, values.size() - 1) / values.size());
+  return out;
+}
+
+// Issue 10 item 12: the reported covariance includes the error of the measured distances (they
+// fix the scale, so their error moves every position) and of the encoder readings. At 0.1 SU
+// both are larger than the image noise's share; the chi-square of the 13 unit parameters
+// must then still have its expected mean of 13.
+TEST(LvtCalibration, CovarianceIncludesTheDistanceError) {
+  const ChiSquare c = MeanUnitChiSquare(12, 71, [](testing::ScenarioOptions& so, LvtOptions& o) {
+    so.noise_su = 0.1;
+    so.measured_distances = testing::ThesisDiameters();
+    so.distance_std_m = 1e-4;
+    o.image_sigma_su = so.noise_su;
+  });
+  std::printf(
+      "0.1 SU, distances +-0.1 mm: mean unit chi-square %.1f +- %.1f over %d units "
+      "(13 expected)\n",
+      c.mean,
+      c.standard_error,
+      c.units);
+  EXPECT_NEAR(c.mean, 13.0, c.bound());
+}
+
+TEST(LvtCalibration, CovarianceIncludesTheEncoderNoise) {
+  const ChiSquare c = MeanUnitChiSquare(12, 81, [](testing::ScenarioOptions& so, LvtOptions& o) {
+    so.noise_su = 0.1;
+    so.encoder_noise_rad = 2.0 * kArcsec;
+    o.image_sigma_su = so.noise_su;
+  });
+  std::printf(
+      "0.1 SU, encoder +-2 arcsec: mean unit chi-square %.1f +- %.1f over %d units "
+      "(13 expected)\n",
+      c.mean,
+      c.standard_error,
+      c.units);
+  EXPECT_NEAR(c.mean, 13.0, c.bound());
 }
 
 }  // namespace

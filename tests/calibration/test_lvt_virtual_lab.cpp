@@ -106,7 +106,7 @@ Trial RunTrial(const sim::LabSpec& spec,
   if (measured_diameters) {
     EXPECT_EQ(run.distances.size(), 8u);
     for (const sim::DistanceRecord& d : run.distances)
-      input.measured_distances.push_back({d.marker_a, d.marker_b, d.distance_m});
+      input.measured_distances.push_back({d.marker_a, d.marker_b, d.distance_m, d.std_m});
   }
   LvtProblemBuild build = BuildLvtProblem(input, rows);
   EXPECT_TRUE(build.usable()) << build.error;
