@@ -4,6 +4,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <map>
 #include <set>
 #include <sstream>
@@ -338,6 +339,20 @@ LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& o
 
 namespace {
 
+// A unit parameter's determination limit (LvtOptions) and the unit it is reported in.
+struct DeterminationLimit {
+  double limit = 0.0;
+  double unit = 1.0;
+  const char* unit_name = "";
+};
+DeterminationLimit LimitOf(int parameter, const LvtOptions& options) {
+  if (parameter < 3 || (parameter >= 6 && parameter < 9))
+    return {options.max_rotation_sigma_rad, 1e-3, "mrad"};
+  if (parameter < 12) return {options.max_position_sigma_m, 1e-3, "mm"};
+  if (parameter == 12) return {options.max_gamma_sigma_rad, 1e-3, "mrad"};
+  return {options.max_harmonic_sigma_rad, 1.0 / 206264.806, "arcsec"};
+}
+
 // Shortest distance between two lines.
 double RayDistance(const photogrammetry::Ray& a, const photogrammetry::Ray& b) {
   const Eigen::Vector3d n = a.direction.cross(b.direction);
@@ -511,6 +526,7 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
           ? static_cast<double>(result.num_outliers) / result.num_observations
           : 0.0;
   std::ostringstream marginal;
+  marginal << std::setprecision(3);
   if (result.rms_su > options.marginal_rms_su) {
     marginal << "RMS image residual " << result.rms_su << " SU above " << options.marginal_rms_su
              << " SU; ";
@@ -518,6 +534,28 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
   if (outlier_fraction > options.max_outlier_fraction) {
     marginal << result.num_outliers << " of " << result.num_observations
              << " observations down-weighted as outliers (reflections?); ";
+  }
+  if (options.image_sigma_su > 0.0 &&
+      result.rms_su > options.max_rms_over_image_sigma * options.image_sigma_su) {
+    marginal << "RMS image residual " << result.rms_su << " SU is "
+             << result.rms_su / options.image_sigma_su << " times the stated image noise "
+             << options.image_sigma_su
+             << " SU: the images carry an error the model does not (centroid bias, distortion, "
+                "structure), so parameters can be off by more than their sigmas; ";
+  }
+  // Determination: each estimated unit parameter's sigma against its limit.
+  for (const LvtUnitResult& ur : result.units) {
+    for (int i = 0; i < kUnitParameterCount; ++i) {
+      if ((i == 12 && !ur.gamma_estimated) || (i >= 13 && !ur.harmonic_estimated)) continue;
+      const DeterminationLimit limit = LimitOf(i, options);
+      const double sigma = std::sqrt(std::max(0.0, ur.covariance(i, i)));
+      if (!(sigma > limit.limit)) continue;
+      marginal << "unit " << ur.unit_id << " " << UnitParameterName(i) << ": sigma "
+               << sigma / limit.unit << " " << limit.unit_name << " above "
+               << limit.limit / limit.unit << " " << limit.unit_name << ", poorly determined"
+               << (i >= 13 ? " (hold the harmonic at zero, or span more mirror angles)" : "")
+               << "; ";
+    }
   }
   result.reason = marginal.str();
   result.verdict = result.reason.empty() ? LvtVerdict::kGood : LvtVerdict::kMarginal;

@@ -121,8 +121,23 @@ struct LvtOptions {
   double marginal_rms_su = 1.5;        // above: marginal
   double max_outlier_fraction = 0.05;  // above: marginal
   double gamma_tolerance_rad = 0.26;   // |gamma - nominal| above: inadmissible (15 deg)
-  // Smallest eigenvalue ratio of the column-scaled normal matrix accepted as full rank.
+  // Smallest eigenvalue ratio of the column-scaled normal matrix accepted as full rank: it
+  // finds parameters the data do not determine at all (condition number above ~1e6).
   double rank_tolerance = 1e-12;
+  // How well the data must determine each unit parameter (one standard deviation, from the
+  // covariance); a parameter above its limit makes the calibration marginal, named. The
+  // thesis aimed at ~10 mm static accuracy over a 7.3 m area: 1 mrad of M_cm or M_om turns a
+  // ray by 7 mm at 7 m, gamma counts twice (the reflection doubles a tilt), x_cm and x_om
+  // move it by as much. A harmonic known no better than a third of the encoder's +-30 arcsec
+  // accuracy (6.1.1) adds about as much error as it removes.
+  double max_rotation_sigma_rad = 1e-3;
+  double max_position_sigma_m = 5e-3;
+  double max_gamma_sigma_rad = 5e-4;
+  double max_harmonic_sigma_rad = 10.0 / 206264.806;
+  // With image_sigma_su given: an RMS residual above this multiple of it means the images
+  // carry an error the model does not (centroid bias 3.3.1, distortion, the structure), which
+  // the covariance cannot show: marginal. (The virtual lab with its centroid bias: 1.77.)
+  double max_rms_over_image_sigma = 1.5;
   int max_iterations = 200;
   int num_threads = 1;
 };
@@ -193,7 +208,9 @@ struct LvtCalibrationResult {
   bool closed_form_ok = false;
   std::string closed_form_reason;
   LvtVerdict verdict = LvtVerdict::kRejected;
-  std::string reason;                 // why rejected or marginal; empty when good
+  // Why rejected or marginal, empty when good; a poorly determined parameter is named with its
+  // sigma and limit ("unit 1 encoder_harmonic_cos: sigma 29.4 arcsec above 10 arcsec ...").
+  std::string reason;
   std::vector<std::string> warnings;  // e.g. harmonic not estimated and why
   bool usable() const { return verdict != LvtVerdict::kRejected; }
 };

@@ -463,5 +463,62 @@ TEST(LvtCalibration, CovarianceIncludesTheEncoderNoise) {
   EXPECT_NEAR(c.mean, 13.0, c.bound());
 }
 
+// Issue 10 item 6: the verdict judges how well each parameter is determined. A harmonic of
+// the encoder error forced on data whose mirror angles span ~40 deg comes out with a sigma
+// about as large as its 30 arcsec amplitude (docs/calibration.md, finding 4): marginal, and
+// named.
+TEST(LvtCalibration, PoorlyDeterminedParameterIsNamedInTheVerdict) {
+  testing::ScenarioOptions so;
+  so.harmonic_amplitude_rad = 30.0 * kArcsec;
+  so.harmonic_cycles = 2;
+  const testing::LvtScenario sc = testing::MakeLvtScenario(41, so);
+  LvtOptions options;
+  options.image_sigma_su = so.noise_su;
+  options.harmonic = HarmonicMode::kOn;
+  options.harmonic_cycles_per_rev = 2;
+  const LvtCalibrationResult r = CalibrateLvt(sc.problem, options);
+  ASSERT_TRUE(r.usable()) << r.reason;
+  double worst_sigma = 0.0;
+  for (const LvtUnitResult& ur : r.units) {
+    worst_sigma =
+        std::max({worst_sigma, std::sqrt(ur.covariance(13, 13)), std::sqrt(ur.covariance(14, 14))});
+  }
+  std::printf("forced harmonic: largest sigma %.1f arcsec (amplitude 30), verdict %s: %s\n",
+              worst_sigma / kArcsec,
+              ToString(r.verdict),
+              r.reason.c_str());
+  EXPECT_GT(worst_sigma, 0.8 * so.harmonic_amplitude_rad);
+  EXPECT_EQ(r.verdict, LvtVerdict::kMarginal);
+  EXPECT_NE(r.reason.find("encoder_harmonic"), std::string::npos) << r.reason;
+  EXPECT_NE(r.reason.find("poorly determined"), std::string::npos) << r.reason;
+  // The same data without the harmonic are well determined.
+  options.harmonic = HarmonicMode::kAuto;
+  const LvtCalibrationResult auto_mode = CalibrateLvt(sc.problem, options);
+  ASSERT_TRUE(auto_mode.usable()) << auto_mode.reason;
+  EXPECT_EQ(auto_mode.verdict, LvtVerdict::kGood) << auto_mode.reason;
+  // Every parameter is judged: with a limit below what these data give, the rotations and
+  // positions are named too.
+  double largest_rotation = 0.0;
+  double largest_position = 0.0;
+  for (const LvtUnitResult& ur : auto_mode.units) {
+    for (int i : {0, 1, 2, 6, 7, 8})
+      largest_rotation = std::max(largest_rotation, std::sqrt(ur.covariance(i, i)));
+    for (int i : {3, 4, 5, 9, 10, 11})
+      largest_position = std::max(largest_position, std::sqrt(ur.covariance(i, i)));
+  }
+  LvtOptions strict = options;
+  strict.max_rotation_sigma_rad = 0.9 * largest_rotation;
+  strict.max_position_sigma_m = 0.9 * largest_position;
+  const LvtCalibrationResult r_strict = CalibrateLvt(sc.problem, strict);
+  EXPECT_EQ(r_strict.verdict, LvtVerdict::kMarginal);
+  EXPECT_NE(r_strict.reason.find(".w"), std::string::npos) << r_strict.reason;
+  EXPECT_NE(r_strict.reason.find("mrad"), std::string::npos) << r_strict.reason;
+  EXPECT_NE(r_strict.reason.find(" mm"), std::string::npos) << r_strict.reason;
+  std::printf("largest sigmas: rotation %.3f mrad, position %.3f mm; with limits 10%% below: %s\n",
+              largest_rotation * 1e3,
+              largest_position * 1e3,
+              r_strict.reason.c_str());
+}
+
 }  // namespace
 }  // namespace lvt::calibration

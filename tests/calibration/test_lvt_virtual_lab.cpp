@@ -67,6 +67,7 @@ struct Trial {
   double structure_error_m = 0.0;      // worst refined marker vs the true emission centre
   double structure_error_sigma = 0.0;  // the same over its reported sigma (worst)
   double structure_scale_error = 0.0;  // refined size / true size - 1 (linearised)
+  double noise_of_mean_su = 0.0;       // the image noise the run measured (see RunTrial)
 };
 
 // One calibration run in the lab and the solve; errors in the estimated global frame, which
@@ -75,8 +76,9 @@ struct Trial {
 // `measured_diameters`: the eight diameters of the two circles (opposite markers) the run
 // measured on the as-built structure, as a lab would with a caliper; they then fix the scale.
 Trial RunTrial(const sim::LabSpec& spec,
-               const LvtOptions& options,
-               bool measured_diameters = false) {
+               const LvtOptions& given_options,
+               bool measured_diameters = false,
+               bool state_image_noise = false) {
   sim::Lab lab(spec);
   sim::CalibrationRunOptions run_options;
   run_options.plotter = false;
@@ -108,9 +110,19 @@ Trial RunTrial(const sim::LabSpec& spec,
     for (const sim::DistanceRecord& d : run.distances)
       input.measured_distances.push_back({d.marker_a, d.marker_b, d.distance_m, d.std_m});
   }
+  // The image noise the run itself measured: the scatter of the frames averaged into each
+  // observation, over their number (per axis, RMS over the observations).
+  double noise_sq = 0.0;
+  for (const sim::LvtRecord& r : run.lvt) {
+    noise_sq += r.image.std_su.squaredNorm() / (2.0 * std::max(1, r.image.samples));
+  }
+  LvtOptions options = given_options;
+  const double noise_su = run.lvt.empty() ? 0.0 : std::sqrt(noise_sq / run.lvt.size());
+  if (state_image_noise) options.image_sigma_su = noise_su;
   LvtProblemBuild build = BuildLvtProblem(input, rows);
   EXPECT_TRUE(build.usable()) << build.error;
   Trial trial;
+  trial.noise_of_mean_su = noise_su;
   trial.result = CalibrateLvt(build.problem, options);
   if (!trial.result.usable()) return trial;
 
@@ -339,6 +351,60 @@ TEST(LvtVirtualLab, MeasuredDiametersFixTheScale) {
             0.25 * std::abs(nominal_size.structure_scale_error));
   // Same data, same fit quality: the scale does not change a single image.
   EXPECT_NEAR(measured.result.rms_su, nominal_size.result.rms_su, 0.01);
+}
+
+// Issue 10 item 6: in the lab as configured (centroid bias 3.3.1, as-built structure, encoder
+// error) M_cm comes out ~3 mrad and x_om ~1 cm off, about ten sigma, yet the fit looks good
+// (0.72 SU, under the 1.5 SU of "marginal"). The run measured its own image noise (the scatter
+// of the averaged frames): stated, the residuals are 1.8 times it, which says that the images
+// carry an error the model does not, and the verdict must say so. The same lab without those
+// effects, its noise stated the same way, stays good.
+TEST(LvtVirtualLab, BiasedLabIsNotRatedGoodWhenItsImageNoiseIsStated) {
+  const sim::LabSpec base = LoadLab();
+  sim::LabSpec biased = base;
+  biased.calibration.frames_per_observation = 30;
+  Misalign(biased, 900);
+  const Trial b = RunTrial(biased, LvtOptions{}, false, true);
+  ASSERT_TRUE(b.result.usable()) << b.result.reason;
+  double rot = 0.0;
+  double pos = 0.0;
+  for (const auto& e : b.errors) {
+    rot = std::max(rot, e.segment<3>(0).norm());
+    pos = std::max(pos, e.segment<3>(9).norm());
+  }
+  std::printf(
+      "biased lab: rms %.3f SU, measured image noise %.3f SU (ratio %.2f), M_cm error "
+      "%.2f mrad, x_om error %.1f mm, verdict %s: %s\n",
+      b.result.rms_su,
+      b.noise_of_mean_su,
+      b.result.rms_su / b.noise_of_mean_su,
+      rot * 1e3,
+      pos * 1e3,
+      ToString(b.result.verdict),
+      b.result.reason.c_str());
+  EXPECT_EQ(b.result.verdict, LvtVerdict::kMarginal);
+  EXPECT_NE(b.result.reason.find("stated image noise"), std::string::npos) << b.result.reason;
+
+  sim::LabSpec clean = base;
+  clean.structure.as_built = "nominal";
+  clean.calibration.frames_per_observation = 30;
+  for (sim::UnitSpec& u : clean.units) {
+    u.encoder.periodic_amplitude_rad = 0.0;
+    u.camera_model.intensity_bias_centre_su = 0.0;
+    u.camera_model.intensity_bias_edge_su = 0.0;
+    u.camera_model.saturation_bias_su = 0.0;
+  }
+  Misalign(clean, 900);
+  LvtOptions off;
+  off.harmonic = HarmonicMode::kOff;
+  const Trial c = RunTrial(clean, off, false, true);
+  ASSERT_TRUE(c.result.usable()) << c.result.reason;
+  std::printf("clean lab: rms %.3f SU, measured image noise %.3f SU (ratio %.2f), verdict %s\n",
+              c.result.rms_su,
+              c.noise_of_mean_su,
+              c.result.rms_su / c.noise_of_mean_su,
+              ToString(c.result.verdict));
+  EXPECT_EQ(c.result.verdict, LvtVerdict::kGood) << c.result.reason;
 }
 
 }  // namespace
