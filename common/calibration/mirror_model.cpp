@@ -34,13 +34,22 @@ Eigen::Vector3d MirrorAxisInMirror(double gamma_rad) {
   return Eigen::Vector3d(0.0, std::cos(gamma_rad), -std::sin(gamma_rad));
 }
 
-void SetEncoderPeriodicError(UnitModel& unit,
-                             double amplitude_rad,
-                             int cycles_per_rev,
-                             double phase_rad) {
+void SetEncoderAngleCorrection(UnitModel& unit,
+                               double amplitude_rad,
+                               int cycles_per_rev,
+                               double phase_rad) {
+  // A sin(k r + phi) = A sin(phi) cos(k r) + A cos(phi) sin(k r).
   unit.encoder_harmonic_cycles = std::max(1, cycles_per_rev);
-  unit.encoder_harmonic_cos_rad = -amplitude_rad * std::sin(phase_rad);
-  unit.encoder_harmonic_sin_rad = -amplitude_rad * std::cos(phase_rad);
+  unit.encoder_harmonic_cos_rad = amplitude_rad * std::sin(phase_rad);
+  unit.encoder_harmonic_sin_rad = amplitude_rad * std::cos(phase_rad);
+}
+
+void SetEncoderReadingError(UnitModel& unit,
+                            double amplitude_rad,
+                            int cycles_per_rev,
+                            double phase_rad) {
+  // theta = r - A sin(k theta + phi) and theta - r = O(A): the correction of amplitude -A.
+  SetEncoderAngleCorrection(unit, -amplitude_rad, cycles_per_rev, phase_rad);
 }
 
 double MirrorAngleFromEncoder(const UnitModel& unit, double encoder_angle_rad) {

@@ -34,8 +34,9 @@ Eigen::Vector3d MirrorAxisInMirror(double gamma_rad);
 // The constant parameters of one camera/mirror unit (5.3): the thesis' twelve plus the tilt
 // gamma of the mirror from its rotation axis (nominally pi/4) and the encoder model
 //   theta = encoder - encoder_zero + c cos(k encoder) + s sin(k encoder),
-// one harmonic (k cycles per revolution) of the encoder's periodic error (6.1.1). The zero is a
-// gauge freedom (MIRROR-MODEL.md "gauge"): a change of it is absorbed exactly by M_cm and M_om.
+// one harmonic (k cycles per revolution) of the encoder's periodic error (6.1.1), held as the
+// correction added to a reading, a function of the reading. The zero is a gauge freedom
+// (MIRROR-MODEL.md "gauge"): a change of it is absorbed exactly by M_cm and M_om.
 struct UnitModel {
   Eigen::Matrix3d M_cm = Eigen::Matrix3d::Identity();  // mirror_from_camera rotation
   Eigen::Vector3d x_cm = Eigen::Vector3d::Zero();      // mirror origin in camera coords (m)
@@ -48,13 +49,24 @@ struct UnitModel {
   double encoder_harmonic_sin_rad = 0.0;
 };
 
-// Sets the model's harmonic for an encoder whose reading has the periodic error
-// reading = theta + A sin(k theta + phi): to first order in A (~1.5e-4 rad for +-30 arcsec),
-// theta = reading - A cos(phi) sin(k reading) - A sin(phi) cos(k reading).
-void SetEncoderPeriodicError(UnitModel& unit,
-                             double amplitude_rad,
-                             int cycles_per_rev,
-                             double phase_rad);
+// An encoder's periodic error is stated in one of two forms of opposite sign
+// (docs/mirror-model.md, "Encoder periodic error: two forms"); each has its own setter, so
+// that a manufacturer's table cannot be entered with the wrong sign (which doubles the error).
+//
+// Reading error: what the encoder shows at the true angle, reading = theta + A sin(k theta +
+// phi) (an accuracy plot of "reading minus true", the virtual lab's sim::EncoderSpec). The
+// model takes its inverse to first order in A: theta = reading - A sin(k reading + phi), off by
+// up to k A^2 / 2 (2e-8 rad for +-30 arcsec at k = 2).
+void SetEncoderReadingError(UnitModel& unit,
+                            double amplitude_rad,
+                            int cycles_per_rev,
+                            double phase_rad);
+// Angle correction: what to add to a reading, theta = reading + A sin(k reading + phi).
+// Exactly the model's form: c = A sin(phi), s = A cos(phi).
+void SetEncoderAngleCorrection(UnitModel& unit,
+                               double amplitude_rad,
+                               int cycles_per_rev,
+                               double phase_rad);
 
 // The mirror angle theta of 5.18 for an encoder reading (the encoder model above).
 double MirrorAngleFromEncoder(const UnitModel& unit, double encoder_angle_rad);

@@ -178,10 +178,10 @@ calibration::UnitModel TrueUnitModel(const io::UnitTruth& t) {
   m.x_om = t.x_om;
   m.gamma_rad = t.gamma_rad;
   m.encoder_zero_rad = 0.0;
-  calibration::SetEncoderPeriodicError(m,
-                                       t.encoder_periodic_amplitude_rad,
-                                       t.encoder_periodic_cycles_per_rev,
-                                       t.encoder_periodic_phase_rad);
+  calibration::SetEncoderReadingError(m,
+                                      t.encoder_periodic_amplitude_rad,
+                                      t.encoder_periodic_cycles_per_rev,
+                                      t.encoder_periodic_phase_rad);
   return m;
 }
 

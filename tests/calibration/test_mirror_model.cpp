@@ -23,23 +23,6 @@ testing::UnitLayout WideLayout() {
   return layout;
 }
 
-// An encoder reading theta + A sin(k theta + phi) gives back theta through the model to second
-// order in A: the harmonic SetEncoderPeriodicError writes is that error's first-order inverse.
-TEST(MirrorModel, EncoderPeriodicErrorIsInvertedToSecondOrder) {
-  const double amplitude = 30.0 / 206264.806;  // +-30 arcsec, 6.1.1
-  for (int cycles : {1, 2, 3}) {
-    UnitModel unit;
-    SetEncoderPeriodicError(unit, amplitude, cycles, 0.7);
-    EXPECT_EQ(unit.encoder_harmonic_cycles, cycles);
-    double worst = 0.0;
-    for (double theta = -3.0; theta <= 3.0; theta += 0.01) {
-      const double reading = theta + amplitude * std::sin(cycles * theta + 0.7);
-      worst = std::max(worst, std::abs(MirrorAngleFromEncoder(unit, reading) - theta));
-    }
-    EXPECT_LT(worst, 2.0 * cycles * amplitude * amplitude) << cycles << " cycles";
-  }
-}
-
 TEST(MirrorModel, MatricesHaveTheirDefiningProperties) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> angle(-3.0, 3.0);
@@ -188,32 +171,81 @@ TEST(MirrorModel, PrintedEquation522IsWrongCorrectedOneIsRight) {
   EXPECT_EQ(printed_wrong, 100);
 }
 
-TEST(MirrorModel, EncoderModelMatchesPhysicalEncoder) {
+// Issue 10 item 7: an encoder's periodic error comes in two forms of opposite sign
+// (docs/mirror-model.md): a reading error, reading = psi + A sin(k psi + phi) (the virtual
+// lab's encoder), or an angle correction, psi = reading + A sin(k reading + phi). Each form,
+// entered through its own setter, gives the mirror angle of a physical encoder of that form
+// (physical_lab.h) to second order in A (the reading error's first-order inverse, at most
+// k A^2 / 2) or exactly (the correction), and the virtual camera is the physical reflection.
+// Entered through the other form's setter, the same table is off by up to 2 A.
+TEST(MirrorModel, EncoderErrorFormsEachHaveTheirSetter) {
+  const double amplitude = Deg(30.0 / 3600.0);  // +-30 arcsec, 6.1.1
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> sym(-1.0, 1.0);
-  for (int trial = 0; trial < 200; ++trial) {
-    testing::PhysicalUnit phys = testing::MakeUnit(rng, testing::UnitLayout{});
-    phys.harmonic_amplitude_rad = Deg(30.0 / 3600.0) * (1.0 + sym(rng));
-    phys.harmonic_cycles = 1 + trial % 3;
-    phys.harmonic_phase_rad = 3.0 * sym(rng);
-    // Reference orientation of the model: the mirror where the encoder reads zero, less the
-    // harmonic (which the model carries separately).
-    UnitModel unit = UnitFromPhysical(phys.camera,
-                                      phys.axis_direction,
-                                      phys.mirror_origin,
-                                      testing::PhysicalNormal(phys, phys.encoder_offset_rad));
-    unit.encoder_harmonic_cycles = phys.harmonic_cycles;
-    unit.encoder_harmonic_sin_rad = phys.harmonic_amplitude_rad * std::cos(phys.harmonic_phase_rad);
-    unit.encoder_harmonic_cos_rad = phys.harmonic_amplitude_rad * std::sin(phys.harmonic_phase_rad);
-    for (int k = 0; k < 10; ++k) {
-      const double enc = 3.0 * sym(rng);
-      const photogrammetry::CameraPose virt = VirtualCamera(unit, enc);
-      const Eigen::Vector3d truth = testing::ReflectAcrossPlane(
-          phys.camera.x_oc,
-          phys.mirror_origin,
-          testing::PhysicalNormal(phys, testing::PhysicalAngle(phys, enc)));
-      EXPECT_LT((virt.x_oc - truth).norm(), 1e-12);
+  for (const testing::EncoderErrorForm form :
+       {testing::EncoderErrorForm::kReadingError, testing::EncoderErrorForm::kAngleCorrection}) {
+    const bool reading_form = form == testing::EncoderErrorForm::kReadingError;
+    double worst_right = 0.0;  // |model - physical| / (k A^2 / 2), or rad for the correction
+    double worst_wrong = 0.0;  // rad
+    double worst_centre = 0.0;
+    for (int trial = 0; trial < 200; ++trial) {
+      testing::PhysicalUnit phys = testing::MakeUnit(rng, testing::UnitLayout{});
+      phys.harmonic_form = form;
+      phys.harmonic_amplitude_rad = amplitude;
+      phys.harmonic_cycles = 1 + trial % 3;
+      phys.harmonic_phase_rad = 3.0 * sym(rng);
+      // Reference orientation of the model: the mirror where the encoder reads zero, less the
+      // periodic error (which the model carries separately).
+      const UnitModel unit =
+          UnitFromPhysical(phys.camera,
+                           phys.axis_direction,
+                           phys.mirror_origin,
+                           testing::PhysicalNormal(phys, phys.encoder_offset_rad));
+      UnitModel right = unit;
+      UnitModel wrong = unit;
+      const int k = phys.harmonic_cycles;
+      const double phi = phys.harmonic_phase_rad;
+      if (reading_form) {
+        SetEncoderReadingError(right, amplitude, k, phi);
+        SetEncoderAngleCorrection(wrong, amplitude, k, phi);
+      } else {
+        SetEncoderAngleCorrection(right, amplitude, k, phi);
+        SetEncoderReadingError(wrong, amplitude, k, phi);
+      }
+      EXPECT_EQ(right.encoder_harmonic_cycles, k);
+      for (int j = 0; j < 20; ++j) {
+        const double reading = 3.0 * sym(rng);
+        const double psi = testing::PhysicalAngle(phys, reading) - phys.encoder_offset_rad;
+        const double error = std::abs(MirrorAngleFromEncoder(right, reading) - psi);
+        worst_right =
+            std::max(worst_right, reading_form ? error / (0.5 * k * amplitude * amplitude) : error);
+        worst_wrong = std::max(worst_wrong, std::abs(MirrorAngleFromEncoder(wrong, reading) - psi));
+        const Eigen::Vector3d truth = testing::ReflectAcrossPlane(
+            phys.camera.x_oc,
+            phys.mirror_origin,
+            testing::PhysicalNormal(phys, testing::PhysicalAngle(phys, reading)));
+        worst_centre = std::max(worst_centre, (VirtualCamera(right, reading).x_oc - truth).norm());
+      }
     }
+    std::printf(
+        "%s: model against physical %.3g %s, virtual centre %.3g m; through the other "
+        "form's setter %.1f arcsec (A = 30)\n",
+        reading_form ? "reading error" : "angle correction",
+        worst_right,
+        reading_form ? "x k A^2 / 2" : "rad",
+        worst_centre,
+        worst_wrong * 206264.806);
+    // Measured: 1.0002 (the bound is reached; the next term is k A smaller) and 5.8e-9 m;
+    // the correction to rounding, 9e-16 rad and 3e-16 m.
+    if (reading_form) {
+      EXPECT_LT(worst_right, 1.001);
+      EXPECT_LT(worst_centre, 1e-8);
+    } else {
+      EXPECT_LT(worst_right, 4e-15);
+      EXPECT_LT(worst_centre, 2e-15);
+    }
+    EXPECT_GT(worst_wrong, 1.95 * amplitude);
+    EXPECT_LT(worst_wrong, 2.0 * amplitude + 1e-9);
   }
 }
 

@@ -39,10 +39,10 @@ calibration::UnitModel TrueModel(const sim::Lab& lab, const sim::UnitSpec& unit)
   m.x_om = p.x_om;
   m.gamma_rad = p.gamma_rad;
   m.encoder_zero_rad = 0.0;
-  calibration::SetEncoderPeriodicError(m,
-                                       unit.encoder.periodic_amplitude_rad,
-                                       unit.encoder.periodic_cycles_per_rev,
-                                       unit.encoder.periodic_phase_rad);
+  calibration::SetEncoderReadingError(m,
+                                      unit.encoder.periodic_amplitude_rad,
+                                      unit.encoder.periodic_cycles_per_rev,
+                                      unit.encoder.periodic_phase_rad);
   return m;
 }
 
