@@ -44,6 +44,7 @@ TEST(LvtCalibration, ConvergesForFiftyRandomMisalignmentsWithConsistentCovarianc
   double sum_sq_normalised = 0.0;
   double worst_rot_rad = 0.0;
   double worst_pos_m = 0.0;
+  std::vector<double> chi_square;  // per unit: e^T C^-1 e over the 13 parameters
   for (int trial = 0; trial < trials; ++trial) {
     testing::ScenarioOptions so;
     const testing::LvtScenario sc = testing::MakeLvtScenario(1000 + trial, so);
@@ -67,23 +68,31 @@ TEST(LvtCalibration, ConvergesForFiftyRandomMisalignmentsWithConsistentCovarianc
         ++components;
         if (std::abs(z) > 3.0) ++beyond_3_sigma;
       }
+      chi_square.push_back(testing::UnitChiSquare(e, ur.covariance));
     }
   }
+  double chi_square_mean = 0.0;
+  for (double v : chi_square) chi_square_mean += v;
+  chi_square_mean /= static_cast<double>(chi_square.size());
   std::printf(
       "LVT 50 trials: usable %d/%d, worst rotation error %.3g mrad, worst position "
-      "error %.3g mm, normalised errors: mean square %.3f, beyond 3 sigma %d of %d\n",
+      "error %.3g mm, unit chi-square (13 parameters) mean %.2f over %zu units, normalised "
+      "errors: mean square %.3f, beyond 3 sigma %d of %d\n",
       usable,
       trials,
       worst_rot_rad * 1e3,
       worst_pos_m * 1e3,
+      chi_square_mean,
+      chi_square.size(),
       sum_sq_normalised / components,
       beyond_3_sigma,
       components);
   EXPECT_EQ(usable, trials);
   // Gaussian: 0.27% beyond 3 sigma; allow up to 1%.
   EXPECT_LE(beyond_3_sigma, components / 100);
-  EXPECT_GT(sum_sq_normalised / components, 0.7);
-  EXPECT_LT(sum_sq_normalised / components, 1.3);
+  // The full chi-square of each unit's 13 parameters: 13 expected, the mean of 100 units
+  // within 3.5 standard deviations, 3.5 sqrt(26 / 100).
+  EXPECT_NEAR(chi_square_mean, 13.0, 3.5 * std::sqrt(26.0 / chi_square.size()));
   EXPECT_LT(worst_rot_rad, 2e-3);
   EXPECT_LT(worst_pos_m, 5e-3);
 }

@@ -197,6 +197,7 @@ TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
   int components = 0;
   int beyond_3_sigma = 0;
   double sum_sq = 0.0;
+  std::vector<double> chi_square;  // per unit: e^T C^-1 e over the 13 parameters
   double worst_rot = 0.0;
   double worst_pos = 0.0;
   double worst_marker_sigma = 0.0;
@@ -225,6 +226,8 @@ TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
     worst_marker_sigma = std::max(worst_marker_sigma, t.structure_error_sigma);
     for (std::size_t u = 0; u < t.errors.size(); ++u) {
       const auto& e = t.errors[u];
+      const Eigen::Matrix<double, 13, 13> c = r.units[u].covariance.topLeftCorner<13, 13>();
+      chi_square.push_back(e.head<13>().dot(c.ldlt().solve(e.head<13>())));
       worst_rot = std::max({worst_rot, e.segment<3>(0).norm(), e.segment<3>(6).norm()});
       worst_pos = std::max({worst_pos, e.segment<3>(3).norm(), e.segment<3>(9).norm()});
       for (int i = 0; i < 13; ++i) {
@@ -245,10 +248,14 @@ TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
       }
     }
   }
+  double chi_square_mean = 0.0;
+  for (double v : chi_square) chi_square_mean += v;
+  chi_square_mean /= std::max<std::size_t>(1, chi_square.size());
   std::printf(
       "virtual lab, %d misalignments: usable %d, good %d, worst rms %.3f SU, worst rotation "
       "error %.3g mrad, worst position error %.3g mm, worst marker error %.2f sigma, "
-      "normalised errors: mean square %.3f, beyond 3 sigma %d of %d\n",
+      "unit chi-square (13 parameters) mean %.2f over %zu units, normalised errors: mean "
+      "square %.3f, beyond 3 sigma %d of %d\n",
       trials,
       usable,
       good,
@@ -256,20 +263,27 @@ TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
       worst_rot * 1e3,
       worst_pos * 1e3,
       worst_marker_sigma,
+      chi_square_mean,
+      chi_square.size(),
       components > 0 ? sum_sq / components : 0.0,
       beyond_3_sigma,
       components);
   EXPECT_EQ(usable, trials);
   EXPECT_EQ(good, trials);
-  EXPECT_LT(worst_rms, 0.8);
-  // Nearly all within 3 sigma (Gaussian: 0.27 %), and the covariance neither far too small
-  // nor far too large.
-  EXPECT_LE(beyond_3_sigma, std::max(1, components / 50));
-  EXPECT_GT(sum_sq / components, 0.3);
-  EXPECT_LT(sum_sq / components, 2.0);
-  EXPECT_LT(worst_marker_sigma, 5.0);
-  EXPECT_LT(worst_rot, 3e-3);
-  EXPECT_LT(worst_pos, 1e-2);
+  EXPECT_LT(worst_rms, 0.5);
+  // The full chi-square of each unit's 13 parameters: 13 expected, and the mean of n units
+  // has a standard deviation of sqrt(26 / n) (0.51 for 100). The lab gives 10.5: its
+  // covariance is ~20 % conservative (not separated; one candidate is the SELSPOT noise,
+  // which varies with intensity while sigma is one RMS). Bounds 3.5 standard deviations out:
+  // below the achieved value (more conservative fails) and above 13 (too small fails).
+  const double spread = 3.5 * std::sqrt(26.0 / std::max<std::size_t>(1, chi_square.size()));
+  EXPECT_GT(chi_square_mean, 10.5 - spread);
+  EXPECT_LT(chi_square_mean, 13.0 + spread);
+  // Nearly all within 3 sigma (Gaussian: 0.27 %).
+  EXPECT_LE(beyond_3_sigma, std::max(1, components / 100));
+  EXPECT_LT(worst_marker_sigma, 4.0);
+  EXPECT_LT(worst_rot, 1.2e-3);
+  EXPECT_LT(worst_pos, 4e-3);
 }
 
 // The lab as configured (as-built structure of table 4.2, encoder periodic error, intensity
