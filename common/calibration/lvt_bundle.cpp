@@ -604,7 +604,8 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
     st.table_axis.point_m = Eigen::Vector3d(axis[2], 0.0, axis[3]);
   }
 
-  // Residuals with the library's own model (a check of the functor as well), in SU.
+  // Residuals with the library's own model (a check of the functor as well), in SU: of the
+  // fit, so with each reading's estimated error.
   const double outlier_su = 5.0 * options.robust_scale_su;
   double inlier_sq = 0.0;
   int inliers = 0;
@@ -613,21 +614,27 @@ BundleOutcome RunLvtBundle(const LvtProblem& problem,
   std::vector<int> unit_n(num_units, 0);
   result->num_outliers = 0;
   for (auto& ur : result->units) ur.num_outliers = 0;
-  for (const LvtObservation& o : problem.observations) {
+  for (int i = 0; i < num_obs; ++i) {
+    const LvtObservation& o = problem.observations[i];
     const Eigen::Vector3d xs0 =
         StructurePointAtTableAngle(problem.structure_markers[o.marker], o.table_angle_rad);
     const Eigen::Vector3d xs =
         StructurePointAtTableAngle(st.markers_m[o.marker], o.table_angle_rad, st.table_axis);
     const double d = problem.units[o.unit].principal_distance_su;
-    const auto residual_su =
-        [&](const UnitModel& m, const geometry::RigidTransform& gp, const Eigen::Vector3d& x) {
-          const photogrammetry::CameraPose virt = VirtualCamera(m, o.encoder_angle_rad);
-          return d * (photogrammetry::ProjectNormalized(virt, gp.Apply(x)) - o.normalized).norm();
-        };
-    const double r =
-        residual_su(result->units[o.unit].model, result->global_from_placement[o.placement], xs);
+    const auto residual_su = [&](const UnitModel& m,
+                                 const geometry::RigidTransform& gp,
+                                 const Eigen::Vector3d& x,
+                                 double reading_error_rad) {
+      const photogrammetry::CameraPose virt = VirtualCameraAtAngle(
+          m, MirrorAngleFromEncoder(m, o.encoder_angle_rad) + reading_error_rad);
+      return d * (photogrammetry::ProjectNormalized(virt, gp.Apply(x)) - o.normalized).norm();
+    };
+    const double r = residual_su(result->units[o.unit].model,
+                                 result->global_from_placement[o.placement],
+                                 xs,
+                                 reading_of[i] >= 0 ? reading_error[reading_of[i]] : 0.0);
     const double r0 =
-        residual_su(start.units[o.unit], start.global_from_placement[o.placement], xs0);
+        residual_su(start.units[o.unit], start.global_from_placement[o.placement], xs0, 0.0);
     start_sq += std::isfinite(r0) ? r0 * r0 : 0.0;
     if (r > outlier_su || !std::isfinite(r)) {
       ++result->num_outliers;

@@ -26,11 +26,14 @@
 //     nominal geometry (no translation, rotation or scale of the markers' best fit to the
 //     nominal markers, docs/calibration.md), so the structure frame stays the frame in which
 //     the nominal markers fit the real ones best, and the nominal size fixes the scale (the
-//     thesis' shortened-baseline minimum, 6.2.2, cannot occur).
-// The result carries the covariance of every unit's parameters, the RMS residual in SU, skew
-// statistics and a verdict; a solution that is inadmissible (camera behind its mirror,
-// negative ranges, implausible tilt) or not determined by the data (rank-deficient Jacobian,
-// e.g. one mirror angle only) is rejected with the reason.
+//     thesis' shortened-baseline minimum, 6.2.2, cannot occur), or the exact sum of measured
+//     distances does. Encoder readings with a stated error get one error unknown each.
+// The result carries the covariance of every unit's parameters (image noise, encoder readings,
+// measured distances), the RMS residual in SU, skew statistics and a verdict; a solution that
+// did not converge, is inadmissible (camera behind its mirror, negative ranges, implausible
+// tilt) or is not determined by the data (rank-deficient Jacobian, e.g. one mirror angle
+// only) is rejected with the reason; one with a parameter poorly determined (its sigma above
+// a stated limit) or a fit worse than the stated image noise is marginal, named.
 #pragma once
 
 #include <Eigen/Core>
@@ -115,7 +118,8 @@ struct LvtOptions {
   double min_harmonic_span_rad = 3.14159265358979323846;
   // Cauchy loss scale in SU (reflections are gross outliers: 5.2, 6.2.1).
   double robust_scale_su = 2.0;
-  // Image noise for the covariance; <= 0 estimates it from the residuals.
+  // Image noise for the covariance; <= 0 estimates it from the residuals. Given, it also
+  // judges the fit (max_rms_over_image_sigma).
   double image_sigma_su = 0.0;
   double max_rms_su = 3.0;             // above: rejected
   double marginal_rms_su = 1.5;        // above: marginal

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "calibration/lvt_calibration.h"
+#include "calibration/lvt_problem_builder.h"
 #include "lvt_scenario.h"
 
 namespace lvt::calibration {
@@ -421,6 +422,8 @@ ChiSquare MeanUnitChiSquare(int runs, unsigned first_seed, Configure configure) 
     const LvtCalibrationResult r = CalibrateLvt(sc.problem, options);
     EXPECT_TRUE(r.usable()) << "seed " << first_seed + run << ": " << r.reason;
     if (!r.usable()) continue;
+    // The errors it models do not count against the fit (image_sigma_su is the image noise).
+    EXPECT_EQ(r.verdict, LvtVerdict::kGood) << "seed " << first_seed + run << ": " << r.reason;
     for (size_t u = 0; u < sc.truth.size(); ++u) {
       values.push_back(testing::UnitChiSquare(testing::UnitError(sc.truth[u], r.units[u].model),
                                               r.units[u].covariance));
@@ -527,6 +530,35 @@ TEST(LvtCalibration, PoorlyDeterminedParameterIsNamedInTheVerdict) {
               largest_rotation * 1e3,
               largest_position * 1e3,
               r_strict.reason.c_str());
+}
+
+// Issue 10 item 12, the builder's share: the distances' std_m and the encoder readings' error
+// (the rounding of the count plus a stated repeatability) reach the problem the solver takes.
+TEST(LvtProblemBuilder, CarriesTheMeasurementErrors) {
+  LvtProblemInput input;
+  input.structure_m = {{1, Eigen::Vector3d(0.0, 0.0, 0.0)}, {5, Eigen::Vector3d(0.6, 0.0, 0.0)}};
+  input.measured_distances = {{1, 5, 0.6001, 1e-4}};
+  LvtUnitImaging imaging;
+  imaging.unit_id = 3;
+  imaging.encoder_counts_per_rev = 655360;
+  imaging.intrinsics.principal_distance_su = 7600.0;
+  imaging.encoder_repeatability_rad = 1.0 * kArcsec;
+  input.units = {imaging};
+  const std::vector<LvtImageRow> rows = {{3, 0, 0, 1000, 1, Eigen::Vector2d(2048.0, 2048.0)},
+                                         {3, 0, 0, 1000, 5, Eigen::Vector2d(2100.0, 2048.0)}};
+  const LvtProblemBuild build = BuildLvtProblem(input, rows);
+  ASSERT_TRUE(build.usable()) << build.error;
+  ASSERT_EQ(build.problem.structure_distances.size(), 1u);
+  EXPECT_EQ(build.problem.structure_distances[0].std_m, 1e-4);
+  ASSERT_EQ(build.problem.units.size(), 1u);
+  const double count_rad = 2.0 * testing::kPi / 655360.0;
+  EXPECT_NEAR(build.problem.units[0].encoder_sigma_rad,
+              std::hypot(1.0 * kArcsec, count_rad / std::sqrt(12.0)),
+              1e-15);
+  input.measured_distances[0].std_m = -1e-4;
+  const LvtProblemBuild bad = BuildLvtProblem(input, rows);
+  EXPECT_FALSE(bad.usable());
+  EXPECT_NE(bad.error.find("standard deviation"), std::string::npos) << bad.error;
 }
 
 }  // namespace
