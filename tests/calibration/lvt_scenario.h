@@ -173,7 +173,8 @@ inline LvtScenario MakeLvtScenario(unsigned seed, const ScenarioOptions& so) {
           const double angle = PhysicalAngle(phys, encoder) + so.encoder_noise_rad * aux_gauss(aux);
           const Eigen::Matrix3d turn = Eigen::AngleAxisd(table, table_axis).toRotationMatrix();
           for (int m = 0; m < static_cast<int>(sc.as_built.size()); ++m) {
-            const Eigen::Vector3d x = sc.truth_placements[p].Apply(turn * sc.as_built[m]);
+            const geometry::RigidTransform& gp = sc.truth_placements[p];
+            const Eigen::Vector3d x = gp.rotation * (turn * sc.as_built[m]) + gp.translation;
             const auto uv = ObserveThroughMirror(phys, angle, x);
             if (!uv) continue;
             LvtObservation o;
