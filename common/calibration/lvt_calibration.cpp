@@ -4,6 +4,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <map>
 #include <set>
 #include <sstream>
@@ -32,6 +33,29 @@ Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& h, double* conditioning) 
 Eigen::Matrix3d MirrorReflection(double gamma_rad, double theta_rad) {
   const Eigen::Matrix3d m = MirrorRotationMatrix(gamma_rad, theta_rad);
   return m.transpose() * ReflectionMatrix() * m;
+}
+
+// The shortest arc of the circle holding every angle: 2 pi less the widest gap between
+// neighbours. Readings of an absolute encoder (0 .. 2 pi) or in (-pi, pi] that straddle the
+// wrap point would otherwise read, as last minus first, as nearly a full turn.
+double SpanOnCircle(const std::set<double>& angles) {
+  if (angles.size() < 2) return 0.0;
+  constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
+  std::vector<double> a;
+  for (double x : angles) {
+    const double r = std::fmod(x, kTwoPi);
+    a.push_back(r < 0.0 ? r + kTwoPi : r);
+  }
+  std::sort(a.begin(), a.end());
+  double widest_gap = a.front() + kTwoPi - a.back();
+  for (size_t i = 1; i < a.size(); ++i) widest_gap = std::max(widest_gap, a[i] - a[i - 1]);
+  return kTwoPi - widest_gap;
+}
+
+std::vector<bool> ObservedPlacements(const LvtProblem& problem) {
+  std::vector<bool> observed(problem.num_placements, false);
+  for (const LvtObservation& o : problem.observations) observed[o.placement] = true;
+  return observed;
 }
 
 struct Group {
@@ -109,10 +133,17 @@ std::string ValidateLvtProblem(const LvtProblem& problem) {
     if (!(d.distance_m > 0.0) || !std::isfinite(d.distance_m)) {
       return "structure distance: must be a positive length";
     }
+    if (!(d.std_m >= 0.0) || !std::isfinite(d.std_m)) {
+      return "structure distance: its standard deviation must be a finite number >= 0";
+    }
   }
   for (const auto& u : problem.units) {
     if (!(u.principal_distance_su > 0.0) || !std::isfinite(u.principal_distance_su)) {
       return "unit " + std::to_string(u.unit_id) + ": principal distance must be positive";
+    }
+    if (!(u.encoder_sigma_rad >= 0.0) || !std::isfinite(u.encoder_sigma_rad)) {
+      return "unit " + std::to_string(u.unit_id) +
+             ": encoder reading sigma must be a finite number >= 0";
     }
   }
   for (size_t i = 0; i < problem.observations.size(); ++i) {
@@ -148,6 +179,14 @@ LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& o
   out.units.resize(num_units);
   out.ms_angle_rad.assign(num_units, 0.0);
   out.axis_conditioning.assign(num_units, 0.0);
+  // Placements without observations (ids need not be contiguous) are simply not part of the
+  // problem; the reference placement must be, as it defines the global frame.
+  const std::vector<bool> observed = ObservedPlacements(problem);
+  if (!observed[problem.reference_placement]) {
+    out.reason = "reference placement " + std::to_string(problem.reference_placement) +
+                 " has no observations: it defines the global frame";
+    return out;
+  }
 
   // Per unit: mirror frame in each placement's structure frame (M_om^(p), x_om^(p)).
   std::vector<std::map<int, std::pair<Eigen::Matrix3d, Eigen::Vector3d>>> local(num_units);
@@ -291,7 +330,7 @@ LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& o
     }
   }
   for (int p = 0; p < problem.num_placements; ++p) {
-    if (!placement_known[p]) problems << "placement " << p << " is not determined; ";
+    if (observed[p] && !placement_known[p]) problems << "placement " << p << " is not determined; ";
   }
   out.reason = problems.str();
   out.ok = out.reason.empty();
@@ -299,6 +338,20 @@ LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& o
 }
 
 namespace {
+
+// A unit parameter's determination limit (LvtOptions) and the unit it is reported in.
+struct DeterminationLimit {
+  double limit = 0.0;
+  double unit = 1.0;
+  const char* unit_name = "";
+};
+DeterminationLimit LimitOf(int parameter, const LvtOptions& options) {
+  if (parameter < 3 || (parameter >= 6 && parameter < 9))
+    return {options.max_rotation_sigma_rad, 1e-3, "mrad"};
+  if (parameter < 12) return {options.max_position_sigma_m, 1e-3, "mm"};
+  if (parameter == 12) return {options.max_gamma_sigma_rad, 1e-3, "mrad"};
+  return {options.max_harmonic_sigma_rad, 1.0 / 206264.806, "arcsec"};
+}
 
 // Shortest distance between two lines.
 double RayDistance(const photogrammetry::Ray& a, const photogrammetry::Ray& b) {
@@ -319,6 +372,13 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
   const int num_units = static_cast<int>(problem.units.size());
   result.num_observations = static_cast<int>(problem.observations.size());
   result.units.resize(num_units);
+  result.placement_observed = ObservedPlacements(problem);
+  for (int p = 0; p < problem.num_placements; ++p) {
+    if (!result.placement_observed[p]) {
+      result.warnings.push_back("placement " + std::to_string(p) +
+                                " has no observations: left out, its pose is not determined");
+    }
+  }
 
   // Which optional parameters the data can carry.
   for (int u = 0; u < num_units; ++u) {
@@ -332,7 +392,7 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
       }
     }
     ur.num_mirror_angles = static_cast<int>(angles.size());
-    ur.encoder_span_rad = angles.empty() ? 0.0 : *angles.rbegin() - *angles.begin();
+    ur.encoder_span_rad = SpanOnCircle(angles);
     ur.gamma_estimated = options.estimate_gamma;
     ur.harmonic_estimated = options.harmonic == HarmonicMode::kOn ||
                             (options.harmonic == HarmonicMode::kAuto &&
@@ -373,7 +433,7 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
   result.iterations = bundle.iterations;
   if (!bundle.solved) {
     result.verdict = LvtVerdict::kRejected;
-    result.reason = "bundle adjustment did not converge";
+    result.reason = "bundle adjustment did not converge (" + bundle.solver_report + ")";
     return result;
   }
   if (!bundle.full_rank) {
@@ -466,6 +526,7 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
           ? static_cast<double>(result.num_outliers) / result.num_observations
           : 0.0;
   std::ostringstream marginal;
+  marginal << std::setprecision(3);
   if (result.rms_su > options.marginal_rms_su) {
     marginal << "RMS image residual " << result.rms_su << " SU above " << options.marginal_rms_su
              << " SU; ";
@@ -473,6 +534,28 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
   if (outlier_fraction > options.max_outlier_fraction) {
     marginal << result.num_outliers << " of " << result.num_observations
              << " observations down-weighted as outliers (reflections?); ";
+  }
+  if (options.image_sigma_su > 0.0 &&
+      result.rms_su > options.max_rms_over_image_sigma * options.image_sigma_su) {
+    marginal << "RMS image residual " << result.rms_su << " SU is "
+             << result.rms_su / options.image_sigma_su << " times the stated image noise "
+             << options.image_sigma_su
+             << " SU: the images carry an error the model does not (centroid bias, distortion, "
+                "structure), so parameters can be off by more than their sigmas; ";
+  }
+  // Determination: each estimated unit parameter's sigma against its limit.
+  for (const LvtUnitResult& ur : result.units) {
+    for (int i = 0; i < kUnitParameterCount; ++i) {
+      if ((i == 12 && !ur.gamma_estimated) || (i >= 13 && !ur.harmonic_estimated)) continue;
+      const DeterminationLimit limit = LimitOf(i, options);
+      const double sigma = std::sqrt(std::max(0.0, ur.covariance(i, i)));
+      if (!(sigma > limit.limit)) continue;
+      marginal << "unit " << ur.unit_id << " " << UnitParameterName(i) << ": sigma "
+               << sigma / limit.unit << " " << limit.unit_name << " above "
+               << limit.limit / limit.unit << " " << limit.unit_name << ", poorly determined"
+               << (i >= 13 ? " (hold the harmonic at zero, or span more mirror angles)" : "")
+               << "; ";
+    }
   }
   result.reason = marginal.str();
   result.verdict = result.reason.empty() ? LvtVerdict::kGood : LvtVerdict::kMarginal;

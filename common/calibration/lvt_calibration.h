@@ -26,11 +26,14 @@
 //     nominal geometry (no translation, rotation or scale of the markers' best fit to the
 //     nominal markers, docs/calibration.md), so the structure frame stays the frame in which
 //     the nominal markers fit the real ones best, and the nominal size fixes the scale (the
-//     thesis' shortened-baseline minimum, 6.2.2, cannot occur).
-// The result carries the covariance of every unit's parameters, the RMS residual in SU, skew
-// statistics and a verdict; a solution that is inadmissible (camera behind its mirror,
-// negative ranges, implausible tilt) or not determined by the data (rank-deficient Jacobian,
-// e.g. one mirror angle only) is rejected with the reason.
+//     thesis' shortened-baseline minimum, 6.2.2, cannot occur), or the exact sum of measured
+//     distances does. Encoder readings with a stated error get one error unknown each.
+// The result carries the covariance of every unit's parameters (image noise, encoder readings,
+// measured distances), the RMS residual in SU, skew statistics and a verdict; a solution that
+// did not converge, is inadmissible (camera behind its mirror, negative ranges, implausible
+// tilt) or is not determined by the data (rank-deficient Jacobian, e.g. one mirror angle
+// only) is rejected with the reason; one with a parameter poorly determined (its sigma above
+// a stated limit) or a fit worse than the stated image noise is marginal, named.
 #pragma once
 
 #include <Eigen/Core>
@@ -56,6 +59,11 @@ struct LvtUnitSetup {
   int unit_id = 0;
   // Only to express residuals in SU (u' * d).
   double principal_distance_su = 1.0;
+  // Standard deviation of one recorded encoder reading about the true mirror angle, beyond
+  // the periodic error the model carries (repeatability, the rounding of the count). The
+  // observations of one unit at one placement, table angle and encoder reading share it.
+  // 0: the readings are taken as exact.
+  double encoder_sigma_rad = 0.0;
 };
 
 // The rotary table's axis in the structure frame: a marker m at table angle t is at
@@ -70,6 +78,7 @@ struct StructureDistance {
   int marker_a = 0;  // indices into LvtProblem::structure_markers
   int marker_b = 0;
   double distance_m = 0.0;
+  double std_m = 0.0;  // of the measurement; 0: taken as exact
 };
 
 struct LvtProblem {
@@ -109,14 +118,30 @@ struct LvtOptions {
   double min_harmonic_span_rad = 3.14159265358979323846;
   // Cauchy loss scale in SU (reflections are gross outliers: 5.2, 6.2.1).
   double robust_scale_su = 2.0;
-  // Image noise for the covariance; <= 0 estimates it from the residuals.
+  // Image noise for the covariance; <= 0 estimates it from the residuals. Given, it also
+  // judges the fit (max_rms_over_image_sigma).
   double image_sigma_su = 0.0;
   double max_rms_su = 3.0;             // above: rejected
   double marginal_rms_su = 1.5;        // above: marginal
   double max_outlier_fraction = 0.05;  // above: marginal
   double gamma_tolerance_rad = 0.26;   // |gamma - nominal| above: inadmissible (15 deg)
-  // Smallest eigenvalue ratio of the column-scaled normal matrix accepted as full rank.
+  // Smallest eigenvalue ratio of the column-scaled normal matrix accepted as full rank: it
+  // finds parameters the data do not determine at all (condition number above ~1e6).
   double rank_tolerance = 1e-12;
+  // How well the data must determine each unit parameter (one standard deviation, from the
+  // covariance); a parameter above its limit makes the calibration marginal, named. The
+  // thesis aimed at ~10 mm static accuracy over a 7.3 m area: 1 mrad of M_cm or M_om turns a
+  // ray by 7 mm at 7 m, gamma counts twice (the reflection doubles a tilt), x_cm and x_om
+  // move it by as much. A harmonic known no better than a third of the encoder's +-30 arcsec
+  // accuracy (6.1.1) adds about as much error as it removes.
+  double max_rotation_sigma_rad = 1e-3;
+  double max_position_sigma_m = 5e-3;
+  double max_gamma_sigma_rad = 5e-4;
+  double max_harmonic_sigma_rad = 10.0 / 206264.806;
+  // With image_sigma_su given: an RMS residual above this multiple of it means the images
+  // carry an error the model does not (centroid bias 3.3.1, distortion, the structure), which
+  // the covariance cannot show: marginal. (The virtual lab with its centroid bias: 1.77.)
+  double max_rms_over_image_sigma = 1.5;
   int max_iterations = 200;
   int num_threads = 1;
 };
@@ -139,7 +164,7 @@ struct LvtUnitResult {
       Eigen::Matrix<double, kUnitParameterCount, kUnitParameterCount>::Zero();
   bool gamma_estimated = false;
   bool harmonic_estimated = false;
-  double encoder_span_rad = 0.0;
+  double encoder_span_rad = 0.0;  // shortest arc of the circle holding every reading
   double rms_su = 0.0;
   int num_observations = 0;
   int num_outliers = 0;
@@ -172,6 +197,10 @@ struct StructureRefinement {
 struct LvtCalibrationResult {
   std::vector<LvtUnitResult> units;
   std::vector<geometry::RigidTransform> global_from_placement;  // per placement
+  // Per placement: whether it has observations. Placement ids need not be contiguous: one
+  // without observations (a gap in the numbering, or all its rows refused) is left out of the
+  // solve with a warning, and its pose above is the identity, not an estimate.
+  std::vector<bool> placement_observed;
   StructureRefinement structure;
   double closed_form_rms_su = 0.0;
   double rms_su = 0.0;
@@ -183,7 +212,9 @@ struct LvtCalibrationResult {
   bool closed_form_ok = false;
   std::string closed_form_reason;
   LvtVerdict verdict = LvtVerdict::kRejected;
-  std::string reason;                 // why rejected or marginal; empty when good
+  // Why rejected or marginal, empty when good; a poorly determined parameter is named with its
+  // sigma and limit ("unit 1 encoder_harmonic_cos: sigma 29.4 arcsec above 10 arcsec ...").
+  std::string reason;
   std::vector<std::string> warnings;  // e.g. harmonic not estimated and why
   bool usable() const { return verdict != LvtVerdict::kRejected; }
 };
@@ -194,7 +225,7 @@ std::string ValidateLvtProblem(const LvtProblem& problem);
 // Stage 1 alone (exposed for tests and diagnostics).
 struct LvtClosedFormResult {
   std::vector<UnitModel> units;
-  std::vector<geometry::RigidTransform> global_from_placement;
+  std::vector<geometry::RigidTransform> global_from_placement;  // identity where not observed
   std::vector<double> ms_angle_rad;
   std::vector<double> axis_conditioning;
   bool ok = false;
@@ -218,7 +249,8 @@ namespace internal {
 // Stage 2 (lvt_bundle.cpp, the Ceres translation unit). Fills the models, placements,
 // residual statistics, covariance and rank diagnosis of `result` from the start.
 struct BundleOutcome {
-  bool solved = false;
+  bool solved = false;        // Ceres reported CONVERGENCE
+  std::string solver_report;  // why not, when not
   bool full_rank = true;
   std::string rank_report;  // which parameters span the null space, when not full rank
   int iterations = 0;

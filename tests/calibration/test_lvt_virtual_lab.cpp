@@ -67,6 +67,7 @@ struct Trial {
   double structure_error_m = 0.0;      // worst refined marker vs the true emission centre
   double structure_error_sigma = 0.0;  // the same over its reported sigma (worst)
   double structure_scale_error = 0.0;  // refined size / true size - 1 (linearised)
+  double noise_of_mean_su = 0.0;       // the image noise the run measured (see RunTrial)
 };
 
 // One calibration run in the lab and the solve; errors in the estimated global frame, which
@@ -75,8 +76,9 @@ struct Trial {
 // `measured_diameters`: the eight diameters of the two circles (opposite markers) the run
 // measured on the as-built structure, as a lab would with a caliper; they then fix the scale.
 Trial RunTrial(const sim::LabSpec& spec,
-               const LvtOptions& options,
-               bool measured_diameters = false) {
+               const LvtOptions& given_options,
+               bool measured_diameters = false,
+               bool state_image_noise = false) {
   sim::Lab lab(spec);
   sim::CalibrationRunOptions run_options;
   run_options.plotter = false;
@@ -106,11 +108,21 @@ Trial RunTrial(const sim::LabSpec& spec,
   if (measured_diameters) {
     EXPECT_EQ(run.distances.size(), 8u);
     for (const sim::DistanceRecord& d : run.distances)
-      input.measured_distances.push_back({d.marker_a, d.marker_b, d.distance_m});
+      input.measured_distances.push_back({d.marker_a, d.marker_b, d.distance_m, d.std_m});
   }
+  // The image noise the run itself measured: the scatter of the frames averaged into each
+  // observation, over their number (per axis, RMS over the observations).
+  double noise_sq = 0.0;
+  for (const sim::LvtRecord& r : run.lvt) {
+    noise_sq += r.image.std_su.squaredNorm() / (2.0 * std::max(1, r.image.samples));
+  }
+  LvtOptions options = given_options;
+  const double noise_su = run.lvt.empty() ? 0.0 : std::sqrt(noise_sq / run.lvt.size());
+  if (state_image_noise) options.image_sigma_su = noise_su;
   LvtProblemBuild build = BuildLvtProblem(input, rows);
   EXPECT_TRUE(build.usable()) << build.error;
   Trial trial;
+  trial.noise_of_mean_su = noise_su;
   trial.result = CalibrateLvt(build.problem, options);
   if (!trial.result.usable()) return trial;
 
@@ -185,6 +197,7 @@ TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
   int components = 0;
   int beyond_3_sigma = 0;
   double sum_sq = 0.0;
+  std::vector<double> chi_square;  // per unit: e^T C^-1 e over the 13 parameters
   double worst_rot = 0.0;
   double worst_pos = 0.0;
   double worst_marker_sigma = 0.0;
@@ -213,6 +226,8 @@ TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
     worst_marker_sigma = std::max(worst_marker_sigma, t.structure_error_sigma);
     for (std::size_t u = 0; u < t.errors.size(); ++u) {
       const auto& e = t.errors[u];
+      const Eigen::Matrix<double, 13, 13> c = r.units[u].covariance.topLeftCorner<13, 13>();
+      chi_square.push_back(e.head<13>().dot(c.ldlt().solve(e.head<13>())));
       worst_rot = std::max({worst_rot, e.segment<3>(0).norm(), e.segment<3>(6).norm()});
       worst_pos = std::max({worst_pos, e.segment<3>(3).norm(), e.segment<3>(9).norm()});
       for (int i = 0; i < 13; ++i) {
@@ -233,10 +248,14 @@ TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
       }
     }
   }
+  double chi_square_mean = 0.0;
+  for (double v : chi_square) chi_square_mean += v;
+  chi_square_mean /= std::max<std::size_t>(1, chi_square.size());
   std::printf(
       "virtual lab, %d misalignments: usable %d, good %d, worst rms %.3f SU, worst rotation "
       "error %.3g mrad, worst position error %.3g mm, worst marker error %.2f sigma, "
-      "normalised errors: mean square %.3f, beyond 3 sigma %d of %d\n",
+      "unit chi-square (13 parameters) mean %.2f over %zu units, normalised errors: mean "
+      "square %.3f, beyond 3 sigma %d of %d\n",
       trials,
       usable,
       good,
@@ -244,20 +263,27 @@ TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
       worst_rot * 1e3,
       worst_pos * 1e3,
       worst_marker_sigma,
+      chi_square_mean,
+      chi_square.size(),
       components > 0 ? sum_sq / components : 0.0,
       beyond_3_sigma,
       components);
   EXPECT_EQ(usable, trials);
   EXPECT_EQ(good, trials);
-  EXPECT_LT(worst_rms, 0.8);
-  // Nearly all within 3 sigma (Gaussian: 0.27 %), and the covariance neither far too small
-  // nor far too large.
-  EXPECT_LE(beyond_3_sigma, std::max(1, components / 50));
-  EXPECT_GT(sum_sq / components, 0.3);
-  EXPECT_LT(sum_sq / components, 2.0);
-  EXPECT_LT(worst_marker_sigma, 5.0);
-  EXPECT_LT(worst_rot, 3e-3);
-  EXPECT_LT(worst_pos, 1e-2);
+  EXPECT_LT(worst_rms, 0.5);
+  // The full chi-square of each unit's 13 parameters: 13 expected, and the mean of n units
+  // has a standard deviation of sqrt(26 / n) (0.51 for 100). The lab gives 10.5: its
+  // covariance is ~20 % conservative (not separated; one candidate is the SELSPOT noise,
+  // which varies with intensity while sigma is one RMS). Bounds 3.5 standard deviations out:
+  // below the achieved value (more conservative fails) and above 13 (too small fails).
+  const double spread = 3.5 * std::sqrt(26.0 / std::max<std::size_t>(1, chi_square.size()));
+  EXPECT_GT(chi_square_mean, 10.5 - spread);
+  EXPECT_LT(chi_square_mean, 13.0 + spread);
+  // Nearly all within 3 sigma (Gaussian: 0.27 %).
+  EXPECT_LE(beyond_3_sigma, std::max(1, components / 100));
+  EXPECT_LT(worst_marker_sigma, 4.0);
+  EXPECT_LT(worst_rot, 1.2e-3);
+  EXPECT_LT(worst_pos, 4e-3);
 }
 
 // The lab as configured (as-built structure of table 4.2, encoder periodic error, intensity
@@ -339,6 +365,60 @@ TEST(LvtVirtualLab, MeasuredDiametersFixTheScale) {
             0.25 * std::abs(nominal_size.structure_scale_error));
   // Same data, same fit quality: the scale does not change a single image.
   EXPECT_NEAR(measured.result.rms_su, nominal_size.result.rms_su, 0.01);
+}
+
+// Issue 10 item 6: in the lab as configured (centroid bias 3.3.1, as-built structure, encoder
+// error) M_cm comes out ~3 mrad and x_om ~1 cm off, about ten sigma, yet the fit looks good
+// (0.72 SU, under the 1.5 SU of "marginal"). The run measured its own image noise (the scatter
+// of the averaged frames): stated, the residuals are 1.8 times it, which says that the images
+// carry an error the model does not, and the verdict must say so. The same lab without those
+// effects, its noise stated the same way, stays good.
+TEST(LvtVirtualLab, BiasedLabIsNotRatedGoodWhenItsImageNoiseIsStated) {
+  const sim::LabSpec base = LoadLab();
+  sim::LabSpec biased = base;
+  biased.calibration.frames_per_observation = 30;
+  Misalign(biased, 900);
+  const Trial b = RunTrial(biased, LvtOptions{}, false, true);
+  ASSERT_TRUE(b.result.usable()) << b.result.reason;
+  double rot = 0.0;
+  double pos = 0.0;
+  for (const auto& e : b.errors) {
+    rot = std::max(rot, e.segment<3>(0).norm());
+    pos = std::max(pos, e.segment<3>(9).norm());
+  }
+  std::printf(
+      "biased lab: rms %.3f SU, measured image noise %.3f SU (ratio %.2f), M_cm error "
+      "%.2f mrad, x_om error %.1f mm, verdict %s: %s\n",
+      b.result.rms_su,
+      b.noise_of_mean_su,
+      b.result.rms_su / b.noise_of_mean_su,
+      rot * 1e3,
+      pos * 1e3,
+      ToString(b.result.verdict),
+      b.result.reason.c_str());
+  EXPECT_EQ(b.result.verdict, LvtVerdict::kMarginal);
+  EXPECT_NE(b.result.reason.find("stated image noise"), std::string::npos) << b.result.reason;
+
+  sim::LabSpec clean = base;
+  clean.structure.as_built = "nominal";
+  clean.calibration.frames_per_observation = 30;
+  for (sim::UnitSpec& u : clean.units) {
+    u.encoder.periodic_amplitude_rad = 0.0;
+    u.camera_model.intensity_bias_centre_su = 0.0;
+    u.camera_model.intensity_bias_edge_su = 0.0;
+    u.camera_model.saturation_bias_su = 0.0;
+  }
+  Misalign(clean, 900);
+  LvtOptions off;
+  off.harmonic = HarmonicMode::kOff;
+  const Trial c = RunTrial(clean, off, false, true);
+  ASSERT_TRUE(c.result.usable()) << c.result.reason;
+  std::printf("clean lab: rms %.3f SU, measured image noise %.3f SU (ratio %.2f), verdict %s\n",
+              c.result.rms_su,
+              c.noise_of_mean_su,
+              c.result.rms_su / c.noise_of_mean_su,
+              ToString(c.result.verdict));
+  EXPECT_EQ(c.result.verdict, LvtVerdict::kGood) << c.result.reason;
 }
 
 }  // namespace
