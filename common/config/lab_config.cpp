@@ -59,13 +59,13 @@ std::filesystem::path LabConfig::Resolve(const std::filesystem::path& relative_o
 
 const toml::table& SimTable(const LabConfig& lab) {
   static const toml::table kEmpty;
-  return lab.sim ? lab.sim->table : kEmpty;
+  return lab.sim && lab.sim->table ? *lab.sim->table : kEmpty;
 }
 
 const toml::table& ServiceTable(const LabConfig& lab, std::string_view service) {
   static const toml::table kEmpty;
   const ServiceSection* section = lab.FindService(service);
-  return section && section->table ? section->table->table : kEmpty;
+  return section && section->table && section->table->table ? *section->table->table : kEmpty;
 }
 
 const std::vector<std::string>& RuntimeServiceKeys() {
@@ -205,7 +205,10 @@ void ParseBodies(TableReader& root, LabConfig& lab) {
   }
 }
 
-void ParseService(TableReader& table, const std::string& name, LabConfig& lab) {
+void ParseService(TableReader& table,
+                  const std::string& name,
+                  const std::shared_ptr<const toml::table>& document,
+                  LabConfig& lab) {
   ServiceSection section;
   section.name = name;
   section.line = table.line();
@@ -245,19 +248,19 @@ void ParseService(TableReader& table, const std::string& name, LabConfig& lab) {
   }
   // The service's own keys are read, and unknown keys refused, by the service itself
   // (ServiceKeys): only it knows them.
-  auto opaque = std::make_shared<OpaqueTomlTable>();
-  if (table.table() != nullptr) opaque->table = *table.table();
-  section.table = std::move(opaque);
+  section.table = std::make_shared<OpaqueTomlTable>(OpaqueTomlTable{document, table.table()});
   lab.services.emplace(name, std::move(section));
 }
 
-void ParseServices(TableReader& root, LabConfig& lab) {
+void ParseServices(TableReader& root,
+                   const std::shared_ptr<const toml::table>& document,
+                   LabConfig& lab) {
   TableReader services = root.Table("services");
   if (services.table() == nullptr) return;
   for (auto&& [key, node] : *services.table()) {
     const std::string name(key.str());
     TableReader table = services.Table(name);
-    if (table.table() != nullptr) ParseService(table, name, lab);
+    if (table.table() != nullptr) ParseService(table, name, document, lab);
   }
 }
 
@@ -268,21 +271,22 @@ ConfigResult ParseLabConfig(std::string_view toml_text,
                             const std::filesystem::path& folder) {
   ConfigResult result;
   const ErrorSink sink{std::string(file_name), &result.errors};
-  const std::optional<toml::table> root_table = ParseToml(toml_text, sink);
+  std::optional<toml::table> root_table = ParseToml(toml_text, sink);
   if (!root_table) return result;
+  const auto document = std::make_shared<const toml::table>(std::move(*root_table));
   LabConfig lab;
   lab.path = std::filesystem::path(file_name);
   lab.folder = folder;
   lab.hash = ConfigHash(toml_text);
-  TableReader root(&*root_table, "", sink, 1);
+  TableReader root(document.get(), "", sink, 1);
   ParseLab(root, lab);
   ParseUnits(root, lab);
   ParseBodies(root, lab);
-  ParseServices(root, lab);
-  auto sim = std::make_shared<OpaqueTomlTable>();
+  ParseServices(root, document, lab);
+  auto sim = std::make_shared<OpaqueTomlTable>(OpaqueTomlTable{document, nullptr});
   if (const toml::node* node = root.Raw("sim")) {
     if (const toml::table* table = node->as_table()) {
-      sim->table = *table;
+      sim->table = table;
     } else {
       root.Error("sim", "expected a table ([sim]), got " + Describe(*node));
     }
@@ -337,8 +341,7 @@ std::optional<ConfigError> CheckInstance(const LabConfig& lab,
 
 ServiceKeys::ServiceKeys(const LabConfig& lab, std::string_view service) {
   const ServiceSection* section = lab.FindService(service);
-  const toml::table* table =
-      section != nullptr && section->table ? &section->table->table : nullptr;
+  const toml::table* table = section != nullptr && section->table ? section->table->table : nullptr;
   reader_ = std::make_unique<TableReader>(table,
                                           "services." + std::string(service),
                                           ErrorSink{lab.path.string(), &errors_},
@@ -380,7 +383,7 @@ std::string ServiceKeys::String(std::string_view key, const std::string& fallbac
 
 std::string ServiceKeys::OneOf(std::string_view key,
                                const std::string& fallback,
-                               std::initializer_list<std::string_view> choices) {
+                               const std::vector<std::string_view>& choices) {
   std::string value = fallback;
   return reader_->OneOf(key, value, choices) ? value : fallback;
 }

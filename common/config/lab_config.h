@@ -147,7 +147,7 @@ class ServiceKeys {
   // A string that must be one of `choices`.
   std::string OneOf(std::string_view key,
                     const std::string& fallback,
-                    std::initializer_list<std::string_view> choices);
+                    const std::vector<std::string_view>& choices);
   bool Has(std::string_view key) const;
   // Keys the service handles itself (read through the raw table) count as known.
   void Known(std::initializer_list<std::string_view> keys);

@@ -6,12 +6,17 @@
 
 #include <toml++/toml.h>
 
+#include <memory>
+
 #include "config/lab_config.h"
 
 namespace lvt::config {
 
+// A table inside the parsed file. The whole document is kept (moved, never copied) because
+// toml++ drops source positions on copy, and every error should name its line.
 struct OpaqueTomlTable {
-  toml::table table;
+  std::shared_ptr<const toml::table> document;
+  const toml::table* table = nullptr;  // points into *document
 };
 
 // The [sim] table as written in the file; an empty table when the file has no [sim].

@@ -214,7 +214,7 @@ bool TableReader::String(std::string_view key,
 
 bool TableReader::OneOf(std::string_view key,
                         std::string& value,
-                        std::initializer_list<std::string_view> choices,
+                        const std::vector<std::string_view>& choices,
                         bool required) {
   std::string expected = "one of ";
   for (std::string_view c : choices) {

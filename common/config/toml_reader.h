@@ -76,7 +76,7 @@ class TableReader {
   // A string that must be one of `choices`.
   bool OneOf(std::string_view key,
              std::string& value,
-             std::initializer_list<std::string_view> choices,
+             const std::vector<std::string_view>& choices,
              bool required = false);
   // Fixed-size numeric arrays, each element in `range` (after `scale`).
   bool Vector2(std::string_view key, Eigen::Vector2d& value, Range range, double scale = 1.0);

@@ -104,7 +104,7 @@ struct SampleTruth {
 
 class Lab {
  public:
-  // Precondition: a spec from LabSpecFromToml (validated); asserts on broken invariants.
+  // Precondition: a usable spec from LabSpecFromConfig (validated); asserts on broken invariants.
   explicit Lab(LabSpec spec);
 
   const LabSpec& spec() const { return spec_; }

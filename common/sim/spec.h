@@ -7,9 +7,12 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "config/config_error.h"
 
 namespace lvt::sim {
 
@@ -205,9 +208,18 @@ struct LabSpec {
 
 struct LabSpecResult {
   LabSpec spec;
-  bool ok = false;
-  std::string error;  // names the key, e.g. "sim.unit[2].gamma_deg: expected a number"
-  bool usable() const { return ok; }
+  // Every problem of the file, each naming the key and line, e.g.
+  // "lab.toml: sim.unit[1].gamma_deg: expected a number in [-90, 90], got "x" (line 40)".
+  std::vector<config::ConfigError> errors;
+  bool usable() const { return errors.empty(); }
+  std::string ErrorText() const;  // one error per line
+};
+
+// What a run may change of the file's [sim] without editing it (lvt-labsim --scenario/--seed,
+// lvt demo --scenario).
+struct SpecOverrides {
+  std::string scenario;  // empty: the file's [sim.subject] scenario
+  std::optional<std::uint64_t> seed;
 };
 
 // The 42 floor positions of figure 6.4: a 7 x 6 grid over the 7.3 m x 3 m area.

@@ -77,6 +77,7 @@ std::vector<config::ConfigError> ReadGatewayConfig(const config::LabConfig& lab,
       static_cast<int>(keys.Int("saturation_level", config.thresholds.saturation_level, 1, 16));
   config.nominal_principal_distance_su = keys.Number(
       "nominal_principal_distance_su", config.nominal_principal_distance_su, 100.0, 1.0e6);
+  keys.RejectUnknownKeys();
   errors.insert(errors.begin(), keys.errors().begin(), keys.errors().end());
   return errors;
 }

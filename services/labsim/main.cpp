@@ -1,12 +1,11 @@
 // lvt-labsim: the virtual lab as a service (docs/virtual-lab.md). Reads the lab config's [sim]
 // truth, then publishes the hardware topics at wall-clock rate ([services.labsim] realtime =
 // true, the demo) or as fast as it can (--lockstep, for tests and batch runs).
-#include <toml++/toml.h>
-
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 
+#include "config/lab_config.h"
 #include "labsim.h"
 #include "runtime/service.h"
 #include "sim/spec_toml.h"
@@ -19,6 +18,13 @@ struct Options {
   std::string scenario;
   std::int64_t seed = -1;
 };
+
+// The subject scenarios (sim.subject.scenario), and "walk" for the walker as lvt demo says it.
+const std::vector<std::string_view>& ScenarioNames() {
+  static const std::vector<std::string_view> kNames = {
+      "walk", "walker", "runner", "sprinter", "blind-walk", "static-structure", "none"};
+  return kNames;
+}
 
 lvt::runtime::ServiceInfo LabsimInfo() {
   lvt::runtime::ServiceInfo info;
@@ -38,47 +44,39 @@ int main(int argc, char** argv) {
       [options](CLI::App& app) {
         app.add_option("--duration-s",
                        options->duration_s,
-                       "stop after this much sim time (0: run until stopped)");
+                       "stop after this much sim time (0: run until stopped)")
+            ->check(CLI::Range(0.0, 1e7));
         app.add_flag("--lockstep",
                      options->lockstep,
                      "run as fast as possible instead of at wall-clock rate");
-        app.add_option("--scenario", options->scenario, "override [sim.subject] scenario");
-        app.add_option("--seed", options->seed, "override [sim] seed");
+        app.add_option("--scenario", options->scenario, "override [sim.subject] scenario")
+            ->check(CLI::IsMember(
+                std::vector<std::string>(ScenarioNames().begin(), ScenarioNames().end())));
+        app.add_option("--seed", options->seed, "override [sim] seed")
+            ->check(CLI::Range(std::int64_t{0}, INT64_MAX));
       },
       [options](lvt::runtime::ServiceContext& ctx) {
-        toml::table root;
-        try {
-          root = toml::parse_file(ctx.lab().path.string());
-        } catch (const toml::parse_error& e) {
-          ctx.log().error("{}: {}", ctx.lab().path.string(), e.description());
+        // [services.labsim] scenario / seed / realtime; the command line wins over them.
+        lvt::config::ServiceKeys keys(ctx.lab(), ctx.name());
+        lvt::sim::SpecOverrides overrides;
+        overrides.scenario = keys.OneOf("scenario", "", ScenarioNames());
+        if (!options->scenario.empty()) overrides.scenario = options->scenario;
+        if (overrides.scenario == "walk") overrides.scenario = "walker";
+        std::int64_t seed = keys.Int("seed", -1, 0, INT64_MAX);
+        if (options->seed >= 0) seed = options->seed;
+        if (seed >= 0) overrides.seed = static_cast<std::uint64_t>(seed);
+        bool realtime = keys.Bool("realtime", true);
+        keys.RejectUnknownKeys();
+        if (!keys.errors().empty()) {
+          for (const auto& e : keys.errors()) ctx.log().error("{}", e.ToString());
           return lvt::runtime::kExitConfig;
-        }
-        // [services.labsim] scenario / seed / realtime (the shared schema's keys).
-        bool realtime = true;
-        if (const toml::table* section = root["services"]["labsim"].as_table()) {
-          if (auto s = (*section)["scenario"].value<std::string>()) {
-            if (options->scenario.empty()) options->scenario = *s == "walk" ? "walker" : *s;
-          }
-          if (auto seed = (*section)["seed"].value<std::int64_t>(); seed && options->seed < 0) {
-            options->seed = *seed;
-          }
-          if (auto r = (*section)["realtime"].value<bool>()) realtime = *r;
         }
         if (options->lockstep) realtime = false;
-        if (!options->scenario.empty()) {
-          if (auto* sim = root["sim"].as_table()) {
-            if (!(*sim)["subject"]) sim->insert("subject", toml::table{});
-            if (auto* subject = (*sim)["subject"].as_table()) {
-              subject->insert_or_assign("scenario", options->scenario);
-            }
-          }
-        }
-        lvt::sim::LabSpecResult spec = lvt::sim::LabSpecFromToml(root);
+        lvt::sim::LabSpecResult spec = lvt::sim::LabSpecFromConfig(ctx.lab(), overrides);
         if (!spec.usable()) {
-          ctx.log().error("{}: {}", ctx.lab().path.string(), spec.error);
+          for (const auto& e : spec.errors) ctx.log().error("{}", e.ToString());
           return lvt::runtime::kExitConfig;
         }
-        if (options->seed >= 0) spec.spec.seed = static_cast<std::uint64_t>(options->seed);
         lvt::labsim::LabSimOptions sim_options;
         for (const auto& unit : ctx.lab().units)
           sim_options.encoder_rate_hz[unit.id] = unit.encoder_rate_hz;

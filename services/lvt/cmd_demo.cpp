@@ -151,20 +151,13 @@ int RunDemo(DemoOptions options) {
     return 2;
   }
   const lvt::config::LabConfig& lab_config = *config.config;
-  toml::table root;
-  try {
-    root = toml::parse_file(options.lab);
-  } catch (const toml::parse_error& e) {
-    std::cerr << "lvt demo: " << options.lab << ":" << e.source().begin.line << ": "
-              << e.description() << "\n";
-    return 2;
-  }
-  lvt::sim::LabSpecResult spec = lvt::sim::LabSpecFromToml(root);
+  lvt::sim::SpecOverrides overrides;
+  if (options.seed) overrides.seed = *options.seed;
+  lvt::sim::LabSpecResult spec = lvt::sim::LabSpecFromConfig(lab_config, overrides);
   if (!spec.usable()) {
-    std::cerr << "lvt demo: " << options.lab << ": " << spec.error << "\n";
+    std::cerr << spec.ErrorText() << "\nlvt demo: the lab config's [sim] has errors\n";
     return 2;
   }
-  if (options.seed) spec.spec.seed = *options.seed;
   if (options.calibration_frames) {
     spec.spec.calibration.frames_per_observation = *options.calibration_frames;
   }

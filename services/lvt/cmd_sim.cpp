@@ -169,20 +169,18 @@ std::function<int()> SetupSim(CLI::App& app) {
   data->add_flag("--no-lvt", options->no_lvt, "skip the LVT (structure) run");
   return [options, data]() -> int {
     if (!data->parsed()) return 1;
-    toml::table root;
-    try {
-      root = toml::parse_file(options->lab);
-    } catch (const toml::parse_error& e) {
-      std::cerr << "lvt sim: " << options->lab << ":" << e.source().begin.line << ":"
-                << e.source().begin.column << ": " << e.description() << "\n";
+    const lvt::config::ConfigResult config = lvt::config::LoadLabConfig(options->lab);
+    if (!config.usable()) {
+      std::cerr << config.ErrorText() << "\nlvt sim: the lab config has errors\n";
       return 2;
     }
-    lvt::sim::LabSpecResult spec = lvt::sim::LabSpecFromToml(root);
+    lvt::sim::SpecOverrides overrides;
+    if (options->seed) overrides.seed = *options->seed;
+    lvt::sim::LabSpecResult spec = lvt::sim::LabSpecFromConfig(*config.config, overrides);
     if (!spec.usable()) {
-      std::cerr << "lvt sim: " << options->lab << ": " << spec.error << "\n";
+      std::cerr << spec.ErrorText() << "\nlvt sim: the lab config's [sim] has errors\n";
       return 2;
     }
-    if (options->seed) spec.spec.seed = *options->seed;
     if (options->frames) spec.spec.calibration.frames_per_observation = *options->frames;
     Lab lab(spec.spec);
     lvt::sim::CalibrationRunOptions run_options;

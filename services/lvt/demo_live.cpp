@@ -595,9 +595,8 @@ int RunLiveDemo(const LiveDemoOptions& options) {
   // 3. Truth side: the sensors (for the true normalisation), the true units, and the datum
   // between the estimated global frame (placement 0's structure as its nominal geometry
   // defines it) and the sim frame, fitted on the true marker centres of placement 0.
-  toml::table run_root = toml::parse_file(run_config.string());
-  sim::LabSpecResult spec = sim::LabSpecFromToml(run_root);
-  if (!spec.usable()) return Fail(spec.error);
+  sim::LabSpecResult spec = sim::LabSpecFromConfig(*run_lab.config);
+  if (!spec.usable()) return Fail(spec.ErrorText());
   const sim::Lab truth_lab(spec.spec);
   const io::CalibrationTruthResult truth_file = io::ReadCalibrationTruth(data + ".truth.json");
   if (!truth_file.status.ok) return Fail(truth_file.status.ToString());

@@ -107,6 +107,7 @@ void ReadServiceConfig(const config::LabConfig& lab,
   p.search_timeout_s = keys.Number("search_timeout_s", d.search_timeout_s, 0.0, 3600.0);
   const bool use_calibration = keys.Bool("use_calibration", true);
   out.use_calibration = use_calibration;
+  keys.RejectUnknownKeys();
   for (const auto& e : keys.errors()) errors.push_back(e.ToString());
   if (keys.errors().empty() && !p.IsValid(&why)) errors.push_back(prefix + why);
 

@@ -93,6 +93,7 @@ TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
       keys.Number("max_translation_std_mm", c.max_translation_std_m * 1e3, 1e-3, 1e4) * 1e-3;
   o.stale_after_periods = keys.Number("stale_after_periods", 2.0, 1.0, 100.0);
   o.summary_period_s = keys.Number("summary_period_s", 5.0, 0.1, 3600.0);
+  keys.RejectUnknownKeys();
   errors.insert(errors.end(), keys.errors().begin(), keys.errors().end());
   std::string why;
   if (!c.IsValid(&why)) errors.push_back({lab.path.string(), "services.tracker", why, 0});

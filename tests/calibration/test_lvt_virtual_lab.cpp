@@ -37,9 +37,11 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 sim::LabSpec LoadLab() {
   const char* dir = std::getenv("LVT_SOURCE_DIR");
   const std::string path = std::string(dir ? dir : ".") + "/deploy/labs/virtual-lab-2.toml";
-  const toml::table root = toml::parse_file(path);
-  const sim::LabSpecResult r = sim::LabSpecFromToml(root);
-  EXPECT_TRUE(r.usable()) << path << ": " << r.error;
+  const config::ConfigResult lab = config::LoadLabConfig(path);
+  EXPECT_TRUE(lab.usable()) << lab.ErrorText();
+  if (!lab.usable()) return {};
+  const sim::LabSpecResult r = sim::LabSpecFromConfig(*lab.config);
+  EXPECT_TRUE(r.usable()) << r.ErrorText();
   return r.spec;
 }
 

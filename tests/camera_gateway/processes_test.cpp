@@ -137,7 +137,7 @@ TEST(CameraGatewayProcesses, FramesMatchRawAndCalibrationAndLabsimDeathIsADeadli
 
   // Aim unit 1's mirror at the middle of the walker's path so it sees markers.
   const sim::LabSpecResult spec = sim::LabSpecFromTomlText(lab, "lab.toml");
-  ASSERT_TRUE(spec.usable()) << spec.error;
+  ASSERT_TRUE(spec.usable()) << spec.ErrorText();
   sim::Lab truth_lab(spec.spec);
   lvt_ServoCommand aim{};
   aim.unit_id = 1;

@@ -11,6 +11,7 @@ namespace {
 
 using testing::DefaultLab2;
 using testing::DefaultLab4;
+using testing::LabsFolder;
 using testing::ReadSourceFile;
 
 TEST(LabSpec, DefaultLabsParse) {
@@ -84,28 +85,57 @@ TEST(LabSpec, ErrorsNameTheKey) {
       {"distance_std_m = 0.0001", "distance_std_m = -1", "sim.calibration.distance_std_m"},
   };
   for (const Case& c : cases) {
-    const LabSpecResult result = LabSpecFromTomlText(Replace(good, c.from, c.to), "lab.toml");
+    const LabSpecResult result =
+        LabSpecFromTomlText(Replace(good, c.from, c.to), "lab.toml", LabsFolder());
     EXPECT_FALSE(result.usable()) << c.to;
-    EXPECT_NE(result.error.find(c.key), std::string::npos) << result.error;
+    EXPECT_NE(result.ErrorText().find(c.key), std::string::npos) << result.ErrorText();
+    // Named with its line.
+    EXPECT_NE(result.ErrorText().find("(line "), std::string::npos) << result.ErrorText();
   }
   // A unit without its truth is refused.
   const std::size_t second = good.find("[[sim.unit]]\nid = 2");
   const std::size_t end = good.find("[sim.floor]");
   std::string missing = good;
   missing.erase(second, end - second);
-  const LabSpecResult result = LabSpecFromTomlText(missing, "lab.toml");
+  const LabSpecResult result = LabSpecFromTomlText(missing, "lab.toml", LabsFolder());
   EXPECT_FALSE(result.usable());
-  EXPECT_NE(result.error.find("unit 2"), std::string::npos) << result.error;
+  EXPECT_NE(result.ErrorText().find("unit 2"), std::string::npos) << result.ErrorText();
   // Syntax errors carry the position.
   const LabSpecResult syntax = LabSpecFromTomlText("[sim\nseed = 1\n", "bad.toml");
   EXPECT_FALSE(syntax.usable());
-  EXPECT_NE(syntax.error.find("bad.toml:1:"), std::string::npos) << syntax.error;
+  EXPECT_NE(syntax.ErrorText().find("bad.toml: not valid TOML"), std::string::npos)
+      << syntax.ErrorText();
+  EXPECT_NE(syntax.ErrorText().find("(line 1)"), std::string::npos) << syntax.ErrorText();
+}
+
+// A misspelt [sim] key took its default silently before the one TOML reader (a typo in the
+// virtual lab's truth changes every accuracy figure without a word): now each is refused
+// with its line and the nearest known key, and every error of the file is reported at once.
+TEST(LabSpec, MisspeltSimKeysAreRefusedWithTheNearestKnownKey) {
+  const std::string good = ReadSourceFile("deploy/labs/virtual-lab-2.toml");
+  std::string typo = Replace(good, "gamma_deg = 45.18", "gama_deg = 45.18");
+  typo = Replace(typo, "noise_exponent = 0.68", "noise_exponant = 0.68");
+  const LabSpecResult r = LabSpecFromTomlText(typo, "lab.toml", LabsFolder());
+  ASSERT_FALSE(r.usable());
+  EXPECT_EQ(r.errors.size(), 2u) << r.ErrorText();
+  EXPECT_NE(r.ErrorText().find("sim.unit[0].gama_deg: unknown key (did you mean gamma_deg?)"),
+            std::string::npos)
+      << r.ErrorText();
+  EXPECT_NE(r.ErrorText().find("sim.camera.noise_exponant: unknown key (did you mean "
+                               "noise_exponent?)"),
+            std::string::npos)
+      << r.ErrorText();
 }
 
 TEST(LabSpec, MissingKeysTakeTheDocumentedDefaults) {
-  const LabSpecResult result =
-      LabSpecFromTomlText("[[unit]]\nid = 3\n[[sim.unit]]\nid = 3\n", "minimal.toml");
-  ASSERT_TRUE(result.usable()) << result.error;
+  const LabSpecResult result = LabSpecFromTomlText(
+      "[lab]\nname = \"minimal\"\n"
+      "[[unit]]\nid = 3\ncamera = \"selspot\"\nframe_rate_hz = 200\nencoder_rate_hz = 1000\n"
+      "[unit.mirror_drive]\nmax_speed_rad_s = 12.566\nmax_accel_rad_s2 = 25.0\n"
+      "soft_limit_min_rad = -3.1\nsoft_limit_max_rad = 3.1\nencoder_counts_per_rev = 655360\n"
+      "[[sim.unit]]\nid = 3\n",
+      "minimal.toml");
+  ASSERT_TRUE(result.usable()) << result.ErrorText();
   const UnitSpec& unit = result.spec.units.at(0);
   EXPECT_NEAR(unit.camera_model.principal_distance_su,
               2048.0 / std::tan(15.0 * std::numbers::pi / 180.0),

@@ -22,11 +22,17 @@ inline std::string ReadSourceFile(const std::string& relative) {
   return text.str();
 }
 
+// The folder of the committed labs, to resolve their relative paths (cyclonedds_profile).
+inline std::string LabsFolder() {
+  const char* root = std::getenv("LVT_SOURCE_DIR");
+  return std::string(root ? root : ".") + "/deploy/labs";
+}
+
 inline LabSpec LoadLab(const std::string& relative) {
   const std::string text = ReadSourceFile(relative);
   EXPECT_FALSE(text.empty()) << "cannot read " << relative << " (is LVT_SOURCE_DIR set?)";
-  const LabSpecResult result = LabSpecFromTomlText(text, relative);
-  EXPECT_TRUE(result.usable()) << result.error;
+  const LabSpecResult result = LabSpecFromTomlText(text, relative, LabsFolder());
+  EXPECT_TRUE(result.usable()) << result.ErrorText();
   return result.spec;
 }
 

@@ -69,11 +69,8 @@ TEST_P(TrackerVirtualLab, WalkerWithTrueCalibration) {
   const std::filesystem::path lab_file = LabFile(GetParam().file);
   const config::ConfigResult config = config::LoadLabConfig(lab_file);
   ASSERT_TRUE(config.usable()) << config.ErrorText();
-  std::ifstream in(lab_file);
-  std::stringstream text;
-  text << in.rdbuf();
-  sim::LabSpecResult spec = sim::LabSpecFromTomlText(text.str(), lab_file.string());
-  ASSERT_TRUE(spec.usable()) << spec.error;
+  sim::LabSpecResult spec = sim::LabSpecFromConfig(*config.config);
+  ASSERT_TRUE(spec.usable()) << spec.ErrorText();
   spec.spec.subject.scenario = "walker";
   sim::Lab lab(spec.spec);
 
