@@ -4,7 +4,8 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <iomanip>
+#include <sstream>
 
 namespace lvt::calibration {
 namespace {
@@ -54,9 +55,9 @@ void ControlFieldShape(const std::vector<Eigen::Vector3d>& points,
 }
 
 std::string FormatRatio(double ratio) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.2g", ratio);
-  return text;
+  std::ostringstream text;
+  text << std::setprecision(2) << ratio;  // as %.2g
+  return text.str();
 }
 
 }  // namespace
