@@ -10,6 +10,7 @@ lvt_add_library(NAME calibration
     resection_refine.cpp
     lvt_calibration.cpp
     lvt_bundle.cpp
+    lvt_bundle_covariance.cpp
     lvt_problem_builder.cpp
   PUBLIC_LIBS lvt::photogrammetry lvt::geometry Eigen3::Eigen
   PRIVATE_LIBS Ceres::ceres

@@ -88,8 +88,6 @@ constexpr std::size_t kMaxMarkersPerLab = 128;
 // idl/lvt/types.idl MAX_UNITS and MAX_BODIES: what the topics can carry.
 constexpr std::size_t kMaxUnits = 16;
 constexpr std::size_t kMaxBodies = 32;
-// The largest DDS domain id whose RTPS port numbers still fit in 16 bits (7400 + 250 d + ...).
-constexpr int kMaxDomainId = 232;
 
 std::string Join(const std::vector<std::string>& items) {
   std::string text;

@@ -27,6 +27,10 @@ namespace lvt::config {
 
 // Holds a toml::table; defined in config/toml_access.h so that only code which really needs
 // raw TOML (the virtual lab's [sim], service-specific keys) pays for the toml++ headers.
+// The largest DDS domain id whose RTPS port numbers still fit in 16 bits: the default port
+// mapping of DDSI-RTPS 2.5 (9.6.1.1) is 7400 + 250 d + offsets up to 11 + 2 x 119 participants.
+inline constexpr int kMaxDomainId = 232;
+
 struct OpaqueTomlTable;
 class TableReader;
 

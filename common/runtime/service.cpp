@@ -310,7 +310,7 @@ int RunService(int argc,
                  "trace|debug|info|warn|error|critical|off (overrides LVT_LOG_LEVEL and the "
                  "config's log_level)");
   app.add_option("--domain", domain, "DDS domain id (overrides lab.dds_domain)")
-      ->check(CLI::Range(0, 232));
+      ->check(CLI::Range(0, config::kMaxDomainId));
   app.set_version_flag("--version", version);
   if (add_options) add_options(app);
   try {

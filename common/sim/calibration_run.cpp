@@ -45,7 +45,6 @@ struct Accumulator {
 // compensation (figure 6.2's outer loop), then lets it come to rest.
 void DriveMirrors(Lab& lab, const std::map<int, double>& target_rad) {
   const std::int64_t tick_ns = 1000000;  // 1 kHz control, as the MCC
-  const double rad_per_count = 2.0 * kPi / 655360.0;
   for (int tick = 0; tick < 4000; ++tick) {
     bool all_there = true;
     for (const auto& [unit_id, target] : target_rad) {
@@ -55,7 +54,9 @@ void DriveMirrors(Lab& lab, const std::map<int, double>& target_rad) {
           static_cast<double>(lab.ReadEncoder(unit_id, lab.now_ns()).count) * counts_to_rad;
       const double error = target - measured;
       double command = 0.0;
-      if (std::abs(error) > 3.0 * rad_per_count) {
+      // At rest within three encoder counts of the target: the resolution of this unit's
+      // own encoder, not of a typical one.
+      if (std::abs(error) > 3.0 * counts_to_rad) {
         all_there = false;
         command = std::clamp(10.0 * error, -4.0, 4.0) + std::copysign(0.02, error);
       }

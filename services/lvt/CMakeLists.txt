@@ -13,7 +13,7 @@ add_executable(lvt
 )
 target_link_libraries(lvt PRIVATE CLI11::CLI11 Threads::Threads)
 target_link_libraries(lvt PRIVATE lvt::runtime)  # cmd_up
-target_link_libraries(lvt PRIVATE lvt::dds tomlplusplus::tomlplusplus)  # cmd_status
+target_link_libraries(lvt PRIVATE lvt::dds lvt::config)  # cmd_status
 target_link_libraries(lvt PRIVATE lvt::photogrammetry nlohmann_json::nlohmann_json)  # cmd_triangulate
 target_link_libraries(lvt PRIVATE lvt::calibration lvt::io nlohmann_json::nlohmann_json)  # cmd_calib
 target_link_libraries(lvt PRIVATE lvt::sim lvt::io)  # cmd_sim

@@ -2,8 +2,6 @@
 // lab, as an operator checks them, from ServiceStatus (TRANSIENT_LOCAL: every live instance
 // answers a newly started monitor at once) and liveliness (a killed service's instance turns
 // NOT_ALIVE within its lease and is shown as gone).
-#include <toml++/toml.h>
-
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -18,6 +16,7 @@
 #include <string>
 
 #include "command_registry.h"
+#include "config/lab_config.h"
 #include "dds/entities.h"
 #include "dds/profile.h"
 #include "dds/service_status.h"
@@ -30,8 +29,8 @@ struct StatusOptions {
   double wait_s = 2.0;
 };
 
-// Only what `lvt status` needs of the lab config: the domain, the DDS profile and the unit
-// ids. Full validation belongs to common/runtime; here a wrong type is still named by key.
+// The lab config, checked as every service checks it (config::LoadLabConfig): `lvt status`
+// on a file the services would refuse says so instead of guessing a domain.
 struct LabView {
   int domain = 0;
   std::string profile_uri;
@@ -39,41 +38,23 @@ struct LabView {
   std::string name;
 };
 
-LabView ReadLab(const std::string& path) {
+std::optional<LabView> ReadLab(const std::string& path) {
+  const lvt::config::ConfigResult loaded = lvt::config::LoadLabConfig(path);
+  if (!loaded.usable()) {
+    for (const lvt::config::ConfigError& e : loaded.errors) std::cerr << e.ToString() << "\n";
+    std::cerr << "lvt status: fix the lab config (or leave out --config)\n";
+    return std::nullopt;
+  }
+  const lvt::config::LabConfig& config = *loaded.config;
   LabView lab;
-  toml::table root;
-  try {
-    root = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << path << ": " << e.description() << " (line " << e.source().begin.line << ")";
-    throw std::runtime_error(os.str());
+  lab.name = config.name;
+  lab.domain = config.dds_domain;
+  if (!config.cyclonedds_profile.empty()) {
+    lab.profile_uri =
+        "file://" +
+        std::filesystem::absolute(config.cyclonedds_profile).lexically_normal().string();
   }
-  if (auto name = root["lab"]["name"].value<std::string>()) lab.name = *name;
-  if (auto node = root["lab"]["dds_domain"]; node) {
-    auto d = node.value<int64_t>();
-    if (!d || *d < 0 || *d > 232)
-      throw std::runtime_error(path + ": [lab] dds_domain must be an integer 0..232");
-    lab.domain = static_cast<int>(*d);
-  }
-  if (auto node = root["lab"]["cyclonedds_profile"]; node) {
-    auto p = node.value<std::string>();
-    if (!p) throw std::runtime_error(path + ": [lab] cyclonedds_profile must be a string");
-    std::filesystem::path profile(*p);
-    if (profile.is_relative()) profile = std::filesystem::path(path).parent_path() / profile;
-    lab.profile_uri = "file://" + std::filesystem::absolute(profile).lexically_normal().string();
-  }
-  if (auto units = root["unit"].as_array()) {
-    for (size_t i = 0; i < units->size(); ++i) {
-      auto id =
-          (*units)[i].as_table() ? (*(*units)[i].as_table())["id"].value<int64_t>() : std::nullopt;
-      if (!id || *id < 1) {
-        throw std::runtime_error(path + ": unit[" + std::to_string(i) +
-                                 "].id must be an integer >= 1");
-      }
-      lab.unit_ids.push_back(*id);
-    }
-  }
+  for (const lvt::config::UnitConfig& unit : config.units) lab.unit_ids.push_back(unit.id);
   return lab;
 }
 
@@ -86,7 +67,11 @@ std::string Age(int64_t now_ns, int64_t t_ns) {
 
 int RunStatus(const StatusOptions& opt) {
   LabView lab;
-  if (!opt.config_path.empty()) lab = ReadLab(opt.config_path);
+  if (!opt.config_path.empty()) {
+    std::optional<LabView> read = ReadLab(opt.config_path);
+    if (!read) return 1;
+    lab = *read;
+  }
   const int domain = opt.domain.value_or(lab.domain);
   // Profile: CYCLONEDDS_URI wins, then the lab's, then the project's loopback profile, so
   // the tool never talks to a real network by accident.
@@ -149,7 +134,7 @@ LVT_REGISTER_COMMAND(status, [](CLI::App& app) {
   app.add_option("--config", opt->config_path, "lab config (TOML): domain, DDS profile, units")
       ->check(CLI::ExistingFile);
   app.add_option("--domain", opt->domain, "DDS domain id (default: [lab] dds_domain or 0)")
-      ->check(CLI::Range(0, 232));
+      ->check(CLI::Range(0, lvt::config::kMaxDomainId));
   app.add_option("--wait", opt->wait_s, "seconds to listen before printing")
       ->check(CLI::Range(0.0, 600.0));
   return [opt] { return RunStatus(*opt); };

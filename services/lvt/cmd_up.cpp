@@ -39,7 +39,7 @@ LVT_REGISTER_COMMAND(up, [](CLI::App& app) {
   auto options = std::make_shared<Options>();
   app.add_option("config", options->config, "lab config file (TOML)")->required();
   app.add_option("--domain", options->domain, "DDS domain for every service (overrides the lab's)")
-      ->check(CLI::Range(0, 232));
+      ->check(CLI::Range(0, lvt::config::kMaxDomainId));
   app.add_option("--log-level", options->log_level, "log level for every service")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--only", options->only, "start only these services (repeatable)");
