@@ -105,8 +105,14 @@ TEST(LvtStatus, ShowsServicesAndLosesAKilledOneWithinItsLease) {
   const std::string config_path = BinaryDir() + "/tests/dds_status_lab.toml";
   {
     std::ofstream config(config_path);
-    config << "[lab]\nname = \"status-test\"\ndds_domain = " << kDomain
-           << "\n\n[[unit]]\nid = 1\n\n[[unit]]\nid = 2\n";
+    config << "[lab]\nname = \"status-test\"\ndds_domain = " << kDomain << "\n";
+    for (int id : {1, 2}) {
+      config << "\n[[unit]]\nid = " << id
+             << "\ncamera = \"selspot\"\nframe_rate_hz = 200\nencoder_rate_hz = 1000\n"
+                "[unit.mirror_drive]\nmax_speed_rad_s = 12.566\nmax_accel_rad_s2 = 25.0\n"
+                "soft_limit_min_rad = -3.1\nsoft_limit_max_rad = 3.1\n"
+                "encoder_counts_per_rev = 655360\n";
+    }
   }
   int code = -1;
   out = RunStatus({"--config", config_path, "--wait", "1.5"}, &code);
@@ -135,7 +141,10 @@ TEST(LvtStatus, BadConfigNamesTheKey) {
   ASSERT_TRUE(rc.has_value());
   const std::string out = status.output();
   EXPECT_TRUE(*rc != 0);
-  EXPECT_NE(out.find("[lab] dds_domain"), std::string::npos) << out;
+  // The lab config's own reader: file, key path, range, what was found, line.
+  EXPECT_NE(out.find("lab.dds_domain: expected an integer in [0, 232], got \"fifteen\" (line 2)"),
+            std::string::npos)
+      << out;
   EXPECT_NE(out.find(config_path), std::string::npos) << out;
 }
 
