@@ -164,6 +164,163 @@ std::string ValidateLvtProblem(const LvtProblem& problem) {
   return {};
 }
 
+namespace {
+
+using MirrorFramesByPlacement = std::map<int, std::pair<Eigen::Matrix3d, Eigen::Vector3d>>;
+
+// The mirror frame of one unit in each placement's structure frame, (M_om^(p), x_om^(p)),
+// and its M_cm, x_cm (into out->units[u]), from resections at several mirror angles. Empty,
+// with the problem written to `problems`, when the unit's data cannot give them.
+MirrorFramesByPlacement ClosedFormUnit(const LvtProblem& problem,
+                                       int u,
+                                       const Eigen::Matrix3d& m_nominal,
+                                       double g,
+                                       LvtClosedFormResult* out,
+                                       std::ostringstream* problems) {
+  std::map<std::pair<int, double>, Group> groups;
+  for (size_t i = 0; i < problem.observations.size(); ++i) {
+    const LvtObservation& o = problem.observations[i];
+    if (o.unit != u) continue;
+    Group& grp = groups[{o.placement, o.encoder_angle_rad}];
+    grp.placement = o.placement;
+    grp.encoder = o.encoder_angle_rad;
+    grp.obs.push_back(static_cast<int>(i));
+  }
+  // Step 1: one resection per placement and mirror angle (virtual cameras are improper).
+  std::map<int, std::vector<Group*>> by_placement;
+  for (auto& [key, grp] : groups) {
+    std::vector<Eigen::Vector3d> pts;
+    std::vector<Eigen::Vector2d> uv;
+    for (int i : grp.obs) {
+      const LvtObservation& o = problem.observations[i];
+      pts.push_back(
+          StructurePointAtTableAngle(problem.structure_markers[o.marker], o.table_angle_rad));
+      uv.push_back(o.normalized);
+    }
+    ResectionOptions ropt;
+    ropt.handedness = Handedness::kImproper;
+    const ResectionResult r = Resect(pts, uv, ropt);
+    if (!r.usable()) continue;
+    grp.pose = r.pose;
+    grp.resected = true;
+    by_placement[grp.placement].push_back(&grp);
+  }
+  // Step 2: M_s from the rotation axes of all relative matrices (5.26-5.32, 6.2.1).
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  int pairs = 0;
+  for (const auto& [p, list] : by_placement) {
+    for (size_t a = 0; a < list.size(); ++a) {
+      for (size_t b = a + 1; b < list.size(); ++b) {
+        const Eigen::Matrix3d m_ab = list[a]->pose.M * list[b]->pose.M.transpose();
+        const Eigen::Matrix3d k_ab = m_nominal.transpose() * MirrorReflection(g, list[a]->encoder) *
+                                     MirrorReflection(g, list[b]->encoder) * m_nominal;
+        const Eigen::AngleAxisd v(m_ab);
+        const Eigen::AngleAxisd k(k_ab);
+        if (k.angle() < 1e-6) continue;
+        // M_s maps the axis of M_AB onto that of M_nom^T M_Theta_AB M_nom; weight by the
+        // rotation angle, to which the axis accuracy is proportional.
+        h += k.angle() * k.axis() * v.axis().transpose();
+        ++pairs;
+      }
+    }
+  }
+  if (pairs == 0) {
+    *problems << "unit " << problem.units[u].unit_id
+              << ": no placement was resected at two or more mirror angles; ";
+    return {};
+  }
+  double conditioning = 0.0;
+  const Eigen::Matrix3d m_s = NearestRotation(h, &conditioning);
+  out->axis_conditioning[u] = conditioning;
+  if (conditioning < 1e-6) {
+    *problems << "unit " << problem.units[u].unit_id
+              << ": the relative rotation axes are all parallel; ";
+    return {};
+  }
+  out->ms_angle_rad[u] = Eigen::AngleAxisd(m_s).angle();
+  const Eigen::Matrix3d m_cm = m_nominal * m_s;
+  // Step 3: M_om^(p) = M_Theta^-1 R M_Theta M_cm M (5.39), averaged over mirror angles.
+  std::map<int, Eigen::Matrix3d> m_om_local;
+  for (const auto& [p, list] : by_placement) {
+    Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+    for (const Group* grp : list) sum += MirrorReflection(g, grp->encoder) * m_cm * grp->pose.M;
+    m_om_local[p] = NearestRotation(sum, nullptr);
+  }
+  // Step 4: x_cm and x_om^(p) from the resected centres, x_oc = x_om - G x_cm (5.22).
+  std::vector<int> placements;
+  for (const auto& [p, list] : by_placement) placements.push_back(p);
+  const int n_unknowns = 3 + 3 * static_cast<int>(placements.size());
+  int n_rows = 0;
+  for (const auto& [p, list] : by_placement) n_rows += 3 * static_cast<int>(list.size());
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n_rows, n_unknowns);
+  Eigen::VectorXd rhs(n_rows);
+  int row = 0;
+  for (size_t pi = 0; pi < placements.size(); ++pi) {
+    const int p = placements[pi];
+    for (const Group* grp : by_placement[p]) {
+      const Eigen::Matrix3d gm =
+          m_om_local[p].transpose() * MirrorReflection(g, grp->encoder) * m_cm;
+      a.block<3, 3>(row, 0) = -gm;
+      a.block<3, 3>(row, 3 + 3 * static_cast<int>(pi)) = Eigen::Matrix3d::Identity();
+      rhs.segment<3>(row) = grp->pose.x_oc;
+      row += 3;
+    }
+  }
+  const Eigen::VectorXd sol = a.colPivHouseholderQr().solve(rhs);
+  out->units[u].M_cm = m_cm;
+  out->units[u].x_cm = sol.head<3>();
+  out->units[u].gamma_rad = g;
+  MirrorFramesByPlacement local;
+  for (size_t pi = 0; pi < placements.size(); ++pi) {
+    local[placements[pi]] = {m_om_local[placements[pi]], sol.segment<3>(3 + 3 * pi)};
+  }
+  return local;
+}
+
+// Global assembly: the reference placement fixes the frame; every unit that saw a placement of
+// known pose gets M_om, x_om, and then gives the poses of the other placements it saw.
+void AssembleGlobal(const LvtProblem& problem,
+                    const std::vector<MirrorFramesByPlacement>& local,
+                    LvtClosedFormResult* out,
+                    std::vector<bool>* placement_known_out,
+                    std::vector<bool>* unit_known_out) {
+  const int num_units = static_cast<int>(problem.units.size());
+  std::vector<bool> placement_known(problem.num_placements, false);
+  std::vector<bool> unit_known(num_units, false);
+  out->global_from_placement.assign(problem.num_placements, geometry::RigidTransform::Identity());
+  out->global_from_placement[problem.reference_placement] = problem.global_from_reference_structure;
+  placement_known[problem.reference_placement] = true;
+  for (bool progress = true; progress;) {
+    progress = false;
+    for (int u = 0; u < num_units; ++u) {
+      if (unit_known[u]) continue;
+      for (const auto& [p, frame] : local[u]) {
+        if (!placement_known[p]) continue;
+        // x_m = M_om^(p) (x_s - x_om^(p)) and x_s = R_p^T (x_g - t_p).
+        const geometry::RigidTransform& gp = out->global_from_placement[p];
+        out->units[u].M_om = frame.first * gp.rotation.transpose();
+        out->units[u].x_om = gp.Apply(frame.second);
+        unit_known[u] = true;
+        progress = true;
+        break;
+      }
+      if (!unit_known[u]) continue;
+      for (const auto& [p, frame] : local[u]) {
+        if (placement_known[p]) continue;
+        geometry::RigidTransform gp;
+        gp.rotation = out->units[u].M_om.transpose() * frame.first;
+        gp.translation = out->units[u].x_om - gp.rotation * frame.second;
+        out->global_from_placement[p] = gp;
+        placement_known[p] = true;
+      }
+    }
+  }
+  *placement_known_out = std::move(placement_known);
+  *unit_known_out = std::move(unit_known);
+}
+
+}  // namespace
+
 LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& options) {
   LvtClosedFormResult out;
   if (const std::string why = ValidateLvtProblem(problem); !why.empty()) {
@@ -188,141 +345,14 @@ LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& o
     return out;
   }
 
-  // Per unit: mirror frame in each placement's structure frame (M_om^(p), x_om^(p)).
-  std::vector<std::map<int, std::pair<Eigen::Matrix3d, Eigen::Vector3d>>> local(num_units);
+  std::vector<MirrorFramesByPlacement> local(num_units);
   std::ostringstream problems;
   for (int u = 0; u < num_units; ++u) {
-    std::map<std::pair<int, double>, Group> groups;
-    for (size_t i = 0; i < problem.observations.size(); ++i) {
-      const LvtObservation& o = problem.observations[i];
-      if (o.unit != u) continue;
-      Group& grp = groups[{o.placement, o.encoder_angle_rad}];
-      grp.placement = o.placement;
-      grp.encoder = o.encoder_angle_rad;
-      grp.obs.push_back(static_cast<int>(i));
-    }
-    // Step 1: one resection per placement and mirror angle (virtual cameras are improper).
-    std::map<int, std::vector<Group*>> by_placement;
-    for (auto& [key, grp] : groups) {
-      std::vector<Eigen::Vector3d> pts;
-      std::vector<Eigen::Vector2d> uv;
-      for (int i : grp.obs) {
-        const LvtObservation& o = problem.observations[i];
-        pts.push_back(
-            StructurePointAtTableAngle(problem.structure_markers[o.marker], o.table_angle_rad));
-        uv.push_back(o.normalized);
-      }
-      ResectionOptions ropt;
-      ropt.handedness = Handedness::kImproper;
-      const ResectionResult r = Resect(pts, uv, ropt);
-      if (!r.usable()) continue;
-      grp.pose = r.pose;
-      grp.resected = true;
-      by_placement[grp.placement].push_back(&grp);
-    }
-    // Step 2: M_s from the rotation axes of all relative matrices (5.26-5.32, 6.2.1).
-    Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
-    int pairs = 0;
-    for (const auto& [p, list] : by_placement) {
-      for (size_t a = 0; a < list.size(); ++a) {
-        for (size_t b = a + 1; b < list.size(); ++b) {
-          const Eigen::Matrix3d m_ab = list[a]->pose.M * list[b]->pose.M.transpose();
-          const Eigen::Matrix3d k_ab = m_nominal.transpose() *
-                                       MirrorReflection(g, list[a]->encoder) *
-                                       MirrorReflection(g, list[b]->encoder) * m_nominal;
-          const Eigen::AngleAxisd v(m_ab);
-          const Eigen::AngleAxisd k(k_ab);
-          if (k.angle() < 1e-6) continue;
-          // M_s maps the axis of M_AB onto that of M_nom^T M_Theta_AB M_nom; weight by the
-          // rotation angle, to which the axis accuracy is proportional.
-          h += k.angle() * k.axis() * v.axis().transpose();
-          ++pairs;
-        }
-      }
-    }
-    if (pairs == 0) {
-      problems << "unit " << problem.units[u].unit_id
-               << ": no placement was resected at two or more mirror angles; ";
-      continue;
-    }
-    double conditioning = 0.0;
-    const Eigen::Matrix3d m_s = NearestRotation(h, &conditioning);
-    out.axis_conditioning[u] = conditioning;
-    if (conditioning < 1e-6) {
-      problems << "unit " << problem.units[u].unit_id
-               << ": the relative rotation axes are all parallel; ";
-      continue;
-    }
-    out.ms_angle_rad[u] = Eigen::AngleAxisd(m_s).angle();
-    const Eigen::Matrix3d m_cm = m_nominal * m_s;
-    // Step 3: M_om^(p) = M_Theta^-1 R M_Theta M_cm M (5.39), averaged over mirror angles.
-    std::map<int, Eigen::Matrix3d> m_om_local;
-    for (const auto& [p, list] : by_placement) {
-      Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
-      for (const Group* grp : list) sum += MirrorReflection(g, grp->encoder) * m_cm * grp->pose.M;
-      m_om_local[p] = NearestRotation(sum, nullptr);
-    }
-    // Step 4: x_cm and x_om^(p) from the resected centres, x_oc = x_om - G x_cm (5.22).
-    std::vector<int> placements;
-    for (const auto& [p, list] : by_placement) placements.push_back(p);
-    const int n_unknowns = 3 + 3 * static_cast<int>(placements.size());
-    int n_rows = 0;
-    for (const auto& [p, list] : by_placement) n_rows += 3 * static_cast<int>(list.size());
-    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n_rows, n_unknowns);
-    Eigen::VectorXd rhs(n_rows);
-    int row = 0;
-    for (size_t pi = 0; pi < placements.size(); ++pi) {
-      const int p = placements[pi];
-      for (const Group* grp : by_placement[p]) {
-        const Eigen::Matrix3d gm =
-            m_om_local[p].transpose() * MirrorReflection(g, grp->encoder) * m_cm;
-        a.block<3, 3>(row, 0) = -gm;
-        a.block<3, 3>(row, 3 + 3 * static_cast<int>(pi)) = Eigen::Matrix3d::Identity();
-        rhs.segment<3>(row) = grp->pose.x_oc;
-        row += 3;
-      }
-    }
-    const Eigen::VectorXd sol = a.colPivHouseholderQr().solve(rhs);
-    out.units[u].M_cm = m_cm;
-    out.units[u].x_cm = sol.head<3>();
-    out.units[u].gamma_rad = g;
-    for (size_t pi = 0; pi < placements.size(); ++pi) {
-      local[u][placements[pi]] = {m_om_local[placements[pi]], sol.segment<3>(3 + 3 * pi)};
-    }
+    local[u] = ClosedFormUnit(problem, u, m_nominal, g, &out, &problems);
   }
-
-  // Global assembly: the reference placement fixes the frame; every unit that saw a placement
-  // of known pose gets M_om, x_om, and then gives the poses of the other placements it saw.
-  std::vector<bool> placement_known(problem.num_placements, false);
-  std::vector<bool> unit_known(num_units, false);
-  out.global_from_placement.assign(problem.num_placements, geometry::RigidTransform::Identity());
-  out.global_from_placement[problem.reference_placement] = problem.global_from_reference_structure;
-  placement_known[problem.reference_placement] = true;
-  for (bool progress = true; progress;) {
-    progress = false;
-    for (int u = 0; u < num_units; ++u) {
-      if (unit_known[u]) continue;
-      for (const auto& [p, frame] : local[u]) {
-        if (!placement_known[p]) continue;
-        // x_m = M_om^(p) (x_s - x_om^(p)) and x_s = R_p^T (x_g - t_p).
-        const geometry::RigidTransform& gp = out.global_from_placement[p];
-        out.units[u].M_om = frame.first * gp.rotation.transpose();
-        out.units[u].x_om = gp.Apply(frame.second);
-        unit_known[u] = true;
-        progress = true;
-        break;
-      }
-      if (!unit_known[u]) continue;
-      for (const auto& [p, frame] : local[u]) {
-        if (placement_known[p]) continue;
-        geometry::RigidTransform gp;
-        gp.rotation = out.units[u].M_om.transpose() * frame.first;
-        gp.translation = out.units[u].x_om - gp.rotation * frame.second;
-        out.global_from_placement[p] = gp;
-        placement_known[p] = true;
-      }
-    }
-  }
+  std::vector<bool> placement_known;
+  std::vector<bool> unit_known;
+  AssembleGlobal(problem, local, &out, &placement_known, &unit_known);
   for (int u = 0; u < num_units; ++u) {
     if (!unit_known[u] && !local[u].empty()) {
       problems << "unit " << problem.units[u].unit_id
@@ -361,28 +391,14 @@ double RayDistance(const photogrammetry::Ray& a, const photogrammetry::Ray& b) {
   return std::abs(d.dot(n)) / n.norm();
 }
 
-}  // namespace
-
-LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& options) {
-  LvtCalibrationResult result;
-  if (const std::string why = ValidateLvtProblem(problem); !why.empty()) {
-    result.reason = "invalid problem: " + why;
-    return result;
-  }
+// Which optional parameters each unit's data can carry; a unit seen at fewer than two mirror
+// angles is a reason to reject (appended to result->reason).
+void ChooseUnitParameters(const LvtProblem& problem,
+                          const LvtOptions& options,
+                          LvtCalibrationResult* result) {
   const int num_units = static_cast<int>(problem.units.size());
-  result.num_observations = static_cast<int>(problem.observations.size());
-  result.units.resize(num_units);
-  result.placement_observed = ObservedPlacements(problem);
-  for (int p = 0; p < problem.num_placements; ++p) {
-    if (!result.placement_observed[p]) {
-      result.warnings.push_back("placement " + std::to_string(p) +
-                                " has no observations: left out, its pose is not determined");
-    }
-  }
-
-  // Which optional parameters the data can carry.
   for (int u = 0; u < num_units; ++u) {
-    LvtUnitResult& ur = result.units[u];
+    LvtUnitResult& ur = result->units[u];
     ur.unit_id = problem.units[u].unit_id;
     std::set<double> angles;
     for (const auto& o : problem.observations) {
@@ -402,47 +418,22 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
       w << "unit " << ur.unit_id << ": encoder harmonic not estimated (mirror angles span "
         << ur.encoder_span_rad * 180.0 / 3.14159265358979323846 << " deg, less than "
         << options.min_harmonic_span_rad * 180.0 / 3.14159265358979323846 << ")";
-      result.warnings.push_back(w.str());
+      result->warnings.push_back(w.str());
     }
     if (ur.num_mirror_angles < 2) {
-      result.reason += "unit " + std::to_string(ur.unit_id) + " was seen at " +
-                       std::to_string(ur.num_mirror_angles) +
-                       " mirror angle(s): M_cm and M_om cannot be separated (need >= 2, "
-                       "better 3 per placement); ";
+      result->reason += "unit " + std::to_string(ur.unit_id) + " was seen at " +
+                        std::to_string(ur.num_mirror_angles) +
+                        " mirror angle(s): M_cm and M_om cannot be separated (need >= 2, "
+                        "better 3 per placement); ";
     }
   }
-  if (!result.reason.empty()) {
-    result.verdict = LvtVerdict::kRejected;
-    return result;
-  }
+}
 
-  const LvtClosedFormResult start = LvtClosedForm(problem, options);
-  result.closed_form_ok = start.ok;
-  result.closed_form_reason = start.reason;
-  if (!start.ok) {
-    result.verdict = LvtVerdict::kRejected;
-    result.reason = "closed-form start failed: " + start.reason;
-    return result;
-  }
-  for (int u = 0; u < num_units; ++u) {
-    result.units[u].closed_form_ms_angle_rad = start.ms_angle_rad[u];
-    result.units[u].closed_form_axis_conditioning = start.axis_conditioning[u];
-  }
-
-  const internal::BundleOutcome bundle = internal::RunLvtBundle(problem, options, start, &result);
-  result.iterations = bundle.iterations;
-  if (!bundle.solved) {
-    result.verdict = LvtVerdict::kRejected;
-    result.reason = "bundle adjustment did not converge (" + bundle.solver_report + ")";
-    return result;
-  }
-  if (!bundle.full_rank) {
-    result.verdict = LvtVerdict::kRejected;
-    result.reason = "the data do not determine the calibration: " + bundle.rank_report;
-    return result;
-  }
-
-  // Admissibility (6.2.2, 6.3): reject and explain a geometrically impossible solution.
+// Admissibility (6.2.2, 6.3): what makes the solution geometrically impossible, or empty.
+std::string AdmissibilityProblems(const LvtProblem& problem,
+                                  const LvtOptions& options,
+                                  const LvtCalibrationResult& result) {
+  const int num_units = static_cast<int>(problem.units.size());
   std::ostringstream bad;
   for (int u = 0; u < num_units; ++u) {
     const UnitModel& m = result.units[u].model;
@@ -479,72 +470,73 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
     bad << wrong_side << " observations put the marker or the camera behind the mirror; ";
   }
 
-  // Skew between rays of the same marker instant from different units (2.2.2).
-  {
-    std::map<std::tuple<int, double, int>, std::vector<std::pair<int, photogrammetry::Ray>>> rays;
-    for (const auto& o : problem.observations) {
-      const UnitModel& m = result.units[o.unit].model;
-      const photogrammetry::CameraPose virt = VirtualCamera(m, o.encoder_angle_rad);
-      rays[{o.placement, o.table_angle_rad, o.marker}].push_back(
-          {o.unit, photogrammetry::RayThroughNormalized(virt, o.normalized)});
-    }
-    double sum = 0.0;
-    double sum_sq = 0.0;
-    for (const auto& [key, list] : rays) {
-      for (size_t a = 0; a < list.size(); ++a) {
-        for (size_t b = a + 1; b < list.size(); ++b) {
-          if (list[a].first == list[b].first) continue;
-          const double d = RayDistance(list[a].second, list[b].second);
-          ++result.skew.pairs;
-          sum += d;
-          sum_sq += d * d;
-          result.skew.max_m = std::max(result.skew.max_m, d);
-        }
+  return bad.str();
+}
+
+// Skew between rays of the same marker instant from different units (2.2.2).
+void MeasureSkew(const LvtProblem& problem, LvtCalibrationResult* result) {
+  std::map<std::tuple<int, double, int>, std::vector<std::pair<int, photogrammetry::Ray>>> rays;
+  for (const auto& o : problem.observations) {
+    const UnitModel& m = result->units[o.unit].model;
+    const photogrammetry::CameraPose virt = VirtualCamera(m, o.encoder_angle_rad);
+    rays[{o.placement, o.table_angle_rad, o.marker}].push_back(
+        {o.unit, photogrammetry::RayThroughNormalized(virt, o.normalized)});
+  }
+  double sum = 0.0;
+  double sum_sq = 0.0;
+  for (const auto& [key, list] : rays) {
+    for (size_t a = 0; a < list.size(); ++a) {
+      for (size_t b = a + 1; b < list.size(); ++b) {
+        if (list[a].first == list[b].first) continue;
+        const double d = RayDistance(list[a].second, list[b].second);
+        ++result->skew.pairs;
+        sum += d;
+        sum_sq += d * d;
+        result->skew.max_m = std::max(result->skew.max_m, d);
       }
     }
-    if (result.skew.pairs > 0) {
-      result.skew.mean_m = sum / result.skew.pairs;
-      result.skew.rms_m = std::sqrt(sum_sq / result.skew.pairs);
-    }
   }
+  if (result->skew.pairs > 0) {
+    result->skew.mean_m = sum / result->skew.pairs;
+    result->skew.rms_m = std::sqrt(sum_sq / result->skew.pairs);
+  }
+}
 
-  const std::string inadmissible = bad.str();
-  if (!inadmissible.empty()) {
-    result.verdict = LvtVerdict::kRejected;
-    result.reason = "inadmissible solution: " + inadmissible;
-    return result;
-  }
-  if (result.rms_su > options.max_rms_su) {
+// The verdict of an admissible solution: rejected when its residuals are too large, marginal
+// with every reason (residuals against the stated noise, outliers, parameters whose sigma is
+// above its limit), else good.
+void Judge(const LvtOptions& options, LvtCalibrationResult* result) {
+  if (result->rms_su > options.max_rms_su) {
     std::ostringstream w;
-    w << "RMS image residual " << result.rms_su << " SU exceeds " << options.max_rms_su << " SU";
-    result.verdict = LvtVerdict::kRejected;
-    result.reason = w.str();
-    return result;
+    w << "RMS image residual " << result->rms_su << " SU exceeds " << options.max_rms_su << " SU";
+    result->verdict = LvtVerdict::kRejected;
+    result->reason = w.str();
+    return;
   }
   const double outlier_fraction =
-      result.num_observations > 0
-          ? static_cast<double>(result.num_outliers) / result.num_observations
+      result->num_observations > 0
+          ? static_cast<double>(result->num_outliers) / result->num_observations
           : 0.0;
   std::ostringstream marginal;
   marginal << std::setprecision(3);
-  if (result.rms_su > options.marginal_rms_su) {
-    marginal << "RMS image residual " << result.rms_su << " SU above " << options.marginal_rms_su
+  if (result->rms_su > options.marginal_rms_su) {
+    marginal << "RMS image residual " << result->rms_su << " SU above " << options.marginal_rms_su
              << " SU; ";
   }
   if (outlier_fraction > options.max_outlier_fraction) {
-    marginal << result.num_outliers << " of " << result.num_observations
+    marginal << result->num_outliers << " of " << result->num_observations
              << " observations down-weighted as outliers (reflections?); ";
   }
   if (options.image_sigma_su > 0.0 &&
-      result.rms_su > options.max_rms_over_image_sigma * options.image_sigma_su) {
-    marginal << "RMS image residual " << result.rms_su << " SU is "
-             << result.rms_su / options.image_sigma_su << " times the stated image noise "
+      result->rms_su > options.max_rms_over_image_sigma * options.image_sigma_su) {
+    marginal << "RMS image residual " << result->rms_su << " SU is "
+             << result->rms_su / options.image_sigma_su << " times the stated image noise "
              << options.image_sigma_su
              << " SU: the images carry an error the model does not (centroid bias, distortion, "
                 "structure), so parameters can be off by more than their sigmas; ";
   }
   // Determination: each estimated unit parameter's sigma against its limit.
-  for (const LvtUnitResult& ur : result.units) {
+  for (const LvtUnitResult& ur : result->units) {
     for (int i = 0; i < kUnitParameterCount; ++i) {
       if ((i == 12 && !ur.gamma_estimated) || (i >= 13 && !ur.harmonic_estimated)) continue;
       const DeterminationLimit limit = LimitOf(i, options);
@@ -557,8 +549,70 @@ LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& o
                << "; ";
     }
   }
-  result.reason = marginal.str();
-  result.verdict = result.reason.empty() ? LvtVerdict::kGood : LvtVerdict::kMarginal;
+  result->reason = marginal.str();
+  result->verdict = result->reason.empty() ? LvtVerdict::kGood : LvtVerdict::kMarginal;
+}
+
+}  // namespace
+
+LvtCalibrationResult CalibrateLvt(const LvtProblem& problem, const LvtOptions& options) {
+  LvtCalibrationResult result;
+  if (const std::string why = ValidateLvtProblem(problem); !why.empty()) {
+    result.reason = "invalid problem: " + why;
+    return result;
+  }
+  const int num_units = static_cast<int>(problem.units.size());
+  result.num_observations = static_cast<int>(problem.observations.size());
+  result.units.resize(num_units);
+  result.placement_observed = ObservedPlacements(problem);
+  for (int p = 0; p < problem.num_placements; ++p) {
+    if (!result.placement_observed[p]) {
+      result.warnings.push_back("placement " + std::to_string(p) +
+                                " has no observations: left out, its pose is not determined");
+    }
+  }
+
+  ChooseUnitParameters(problem, options, &result);
+  if (!result.reason.empty()) {
+    result.verdict = LvtVerdict::kRejected;
+    return result;
+  }
+
+  const LvtClosedFormResult start = LvtClosedForm(problem, options);
+  result.closed_form_ok = start.ok;
+  result.closed_form_reason = start.reason;
+  if (!start.ok) {
+    result.verdict = LvtVerdict::kRejected;
+    result.reason = "closed-form start failed: " + start.reason;
+    return result;
+  }
+  for (int u = 0; u < num_units; ++u) {
+    result.units[u].closed_form_ms_angle_rad = start.ms_angle_rad[u];
+    result.units[u].closed_form_axis_conditioning = start.axis_conditioning[u];
+  }
+
+  const internal::BundleOutcome bundle = internal::RunLvtBundle(problem, options, start, &result);
+  result.iterations = bundle.iterations;
+  if (!bundle.solved) {
+    result.verdict = LvtVerdict::kRejected;
+    result.reason = "bundle adjustment did not converge (" + bundle.solver_report + ")";
+    return result;
+  }
+  if (!bundle.full_rank) {
+    result.verdict = LvtVerdict::kRejected;
+    result.reason = "the data do not determine the calibration: " + bundle.rank_report;
+    return result;
+  }
+
+  MeasureSkew(problem, &result);
+
+  const std::string inadmissible = AdmissibilityProblems(problem, options, result);
+  if (!inadmissible.empty()) {
+    result.verdict = LvtVerdict::kRejected;
+    result.reason = "inadmissible solution: " + inadmissible;
+    return result;
+  }
+  Judge(options, &result);
   return result;
 }
 

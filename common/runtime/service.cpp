@@ -8,6 +8,7 @@
 #include <ctime>
 #include <exception>
 #include <map>
+#include <optional>
 
 #include "dds/entities.h"
 #include "dds/profile.h"
@@ -278,6 +279,290 @@ void ServiceContext::StatusLoop() {
   }
 }
 
+// The start of a service process, stage by stage, for RunService: each stage returns an exit
+// code when the process must stop there (with the reason logged), nothing when it may go on.
+class ServiceStartup {
+ public:
+  ServiceStartup(const ServiceInfo& info, ShutdownToken& shutdown)
+      : info_(info),
+        shutdown_(shutdown),
+        version_(info.version.empty() ? std::string(LVT_PROJECT_VERSION) : info.version),
+        name_(info.name) {}
+
+  std::optional<int> ParseCommandLine(int argc,
+                                      char** argv,
+                                      const std::function<void(CLI::App&)>& add_options);
+  std::optional<int> LoadConfig();
+  std::optional<int> StartMetrics();
+  std::optional<int> StartDds();
+  int Run(const std::function<int(ServiceContext&)>& run);
+
+ private:
+  void RegisterServiceMetrics(prometheus::Registry& registry);
+
+  const ServiceInfo& info_;
+  ShutdownToken& shutdown_;
+  const std::string version_;
+  // Command line.
+  std::string config_path_;
+  int instance_ = -1;
+  std::string name_;
+  std::string log_level_option_;
+  int domain_ = -1;
+
+  std::shared_ptr<LogCounters> log_counters_ = std::make_shared<LogCounters>();
+  std::shared_ptr<spdlog::logger> logger_;
+  std::unique_ptr<ServiceContext> ctx_;
+  std::string profile_;
+};
+
+std::optional<int> ServiceStartup::ParseCommandLine(
+    int argc, char** argv, const std::function<void(CLI::App&)>& add_options) {
+  CLI::App app{info_.description.empty() ? info_.name : info_.description, info_.name};
+  app.add_option("-c,--config", config_path_, "lab config file (TOML)")->required();
+  app.add_option("-i,--instance",
+                 instance_,
+                 info_.per_unit ? "unit id this instance serves (a [[unit]] id)"
+                                : "instance number (default 0)");
+  app.add_option("--name",
+                 name_,
+                 "service name: selects [services.NAME] and the ServiceStatus name (default " +
+                     info_.name + ")");
+  app.add_option("--log-level",
+                 log_level_option_,
+                 "trace|debug|info|warn|error|critical|off (overrides LVT_LOG_LEVEL and the "
+                 "config's log_level)");
+  app.add_option("--domain", domain_, "DDS domain id (overrides lab.dds_domain)")
+      ->check(CLI::Range(0, config::kMaxDomainId));
+  app.set_version_flag("--version", version_);
+  if (add_options) add_options(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? kExitOk : kExitUsage;
+  }
+
+  logger_ = SetupServiceLogging(name_, spdlog::level::info, [counters = log_counters_](auto level) {
+    if (prometheus::Counter* counter = counters->by_level[level].load()) counter->Increment();
+  });
+  // ServiceStatus.service is a string<32> (idl/lvt/service.idl).
+  if (name_.empty() || name_.size() > 32) {
+    logger_->critical("--name: expected 1 to 32 characters, got \"{}\"", name_);
+    return kExitUsage;
+  }
+  if (instance_ < 0) {
+    if (info_.per_unit) {
+      logger_->critical(
+          "{}: --instance UNIT_ID is required ({} runs once per [[unit]])", name_, name_);
+      return kExitUsage;
+    }
+    instance_ = 0;
+  }
+  return std::nullopt;
+}
+
+std::optional<int> ServiceStartup::LoadConfig() {
+  config::ConfigResult loaded = config::LoadLabConfig(config_path_);
+  if (!loaded.usable()) {
+    for (const config::ConfigError& error : loaded.errors)
+      logger_->critical("config error: {}", error.ToString());
+    logger_->critical("refusing to start: {} error(s) in {}", loaded.errors.size(), config_path_);
+    return kExitConfig;
+  }
+  if (auto error = config::CheckInstance(*loaded.config, name_, instance_, info_.per_unit)) {
+    logger_->critical("config error: {}", error->ToString());
+    return kExitConfig;
+  }
+  const config::ServiceSection* section = loaded.config->FindService(name_);
+  std::string bad_level;
+  const auto level = ChooseLogLevel(
+      log_level_option_, section ? section->log_level : std::optional<std::string>{}, &bad_level);
+  if (!level) {
+    logger_->critical(
+        "config error: invalid log level {} (expected trace, debug, info, warn, "
+        "error, critical or off)",
+        bad_level);
+    return kExitConfig;
+  }
+  logger_->set_level(*level);
+
+  ctx_.reset(new ServiceContext(shutdown_, std::move(*loaded.config)));
+  ServiceContext& ctx = *ctx_;
+  ctx.name_ = name_;
+  ctx.instance_ = instance_;
+  ctx.unit_ = info_.per_unit ? ctx.lab_.FindUnit(instance_) : nullptr;
+  ctx.dds_domain_ = domain_ >= 0 ? domain_ : ctx.lab_.dds_domain;
+  ctx.logger_ = logger_;
+  ctx.notifier_ = std::make_unique<SystemdNotifier>();
+  ctx.status_.service = name_;
+  ctx.status_.instance_id = instance_;
+  ctx.status_.state = ServiceState::kStarting;
+  ctx.status_.message = "starting";
+  ctx.status_.version = version_;
+  ctx.status_.config_hash = ctx.lab_.hash;
+  ctx.status_.host = HostName();
+  ctx.status_.pid = static_cast<int>(getpid());
+  ctx.status_.t_started_ns = LabClockNs();
+
+  // DDS profile: an operator's CYCLONEDDS_URI wins, else the lab's profile, else the
+  // project's loopback profile (dds::ChooseProfile). The lab's profile is also exported, so
+  // anything else in this process that creates a participant uses the same one.
+  if (!ctx.lab_.cyclonedds_profile.empty()) {
+    const std::string uri = "file://" + ctx.lab_.cyclonedds_profile.string();
+    setenv("CYCLONEDDS_URI", uri.c_str(), /*overwrite=*/0);
+  }
+  return std::nullopt;
+}
+
+std::optional<int> ServiceStartup::StartMetrics() {
+  // Metrics: instance i of a service listens on metrics_port + i, so per-unit instances on
+  // one host do not collide (docs/configuration.md).
+  const config::ServiceSection* section = ctx_->lab_.FindService(name_);
+  const std::string metrics_address = section ? section->metrics_address : "127.0.0.1";
+  const int base_port = section ? section->metrics_port : 0;
+  const int port = base_port == 0 ? 0 : base_port + instance_;
+  const std::string port_key = "services." + name_ + ".metrics_port";
+  if (port > 65535) {
+    logger_->critical("config error: {}: {}: {} + instance {} is above 65535",
+                      config_path_,
+                      port_key,
+                      base_port,
+                      instance_);
+    return kExitConfig;
+  }
+  std::string metrics_error;
+  ctx_->metrics_server_ = MetricsServer::Start(metrics_address, port, &metrics_error);
+  if (!ctx_->metrics_server_) {
+    // Not EX_CONFIG: a port still held by a previous instance frees up, so a restart helps.
+    logger_->critical(
+        "{}: {} / services.{}.metrics_address: {}", config_path_, port_key, name_, metrics_error);
+    return kExitFailure;
+  }
+  RegisterServiceMetrics(ctx_->metrics_server_->registry());
+  return std::nullopt;
+}
+
+void ServiceStartup::RegisterServiceMetrics(prometheus::Registry& registry) {
+  ServiceContext& ctx = *ctx_;
+  prometheus::BuildGauge()
+      .Name("lvt_service_info")
+      .Help("Constant 1; labels say which service, instance, version and config this is")
+      .Register(registry)
+      .Add({{"service", name_},
+            {"lvt_instance", std::to_string(instance_)},
+            {"version", version_},
+            {"config_hash", ctx.lab_.hash}})
+      .Set(1.0);
+  prometheus::BuildGauge()
+      .Name("lvt_service_start_time_seconds")
+      .Help("Lab clock time the process started, seconds since the epoch")
+      .Register(registry)
+      .Add({})
+      .Set(static_cast<double>(ctx.status_.t_started_ns) * 1e-9);
+  ctx.metrics_ = std::make_unique<ServiceContext::Metrics>();
+  ctx.metrics_->state =
+      &prometheus::BuildGauge()
+           .Name("lvt_service_state")
+           .Help("ServiceState: 0 starting, 1 running, 2 degraded, 3 stopping, 4 failed")
+           .Register(registry)
+           .Add({});
+  ctx.metrics_->status_reports = &prometheus::BuildCounter()
+                                      .Name("lvt_service_status_reports_total")
+                                      .Help("Status reports made (state changes and heartbeats)")
+                                      .Register(registry)
+                                      .Add({});
+  ctx.metrics_->watchdog_pings = &prometheus::BuildCounter()
+                                      .Name("lvt_systemd_watchdog_pings_total")
+                                      .Help("WATCHDOG=1 notifications sent to systemd")
+                                      .Register(registry)
+                                      .Add({});
+  ctx.metrics_->dds_events = &prometheus::BuildCounter()
+                                  .Name("lvt_dds_status_events_total")
+                                  .Help("DDS status events seen, by topic and event")
+                                  .Register(registry);
+  auto& log_family = prometheus::BuildCounter()
+                         .Name("lvt_log_messages_total")
+                         .Help("Log messages written, by level")
+                         .Register(registry);
+  for (int l = spdlog::level::trace; l < spdlog::level::off; ++l) {
+    const auto lvl = static_cast<spdlog::level::level_enum>(l);
+    const auto level_name = spdlog::level::to_string_view(lvl);
+    log_counters_->by_level[l].store(
+        &log_family.Add({{"level", std::string(level_name.data(), level_name.size())}}));
+  }
+}
+
+std::optional<int> ServiceStartup::StartDds() {
+  ServiceContext& ctx = *ctx_;
+  profile_ = dds::ChooseProfile();
+  const char* env_uri = std::getenv("CYCLONEDDS_URI");
+  const std::string profile_text =
+      profile_.empty() ? std::string(env_uri ? env_uri : "") : profile_;
+  try {
+    ctx.participant_ = std::make_unique<dds::Participant>(ctx.dds_domain_, profile_);
+    dds::ServiceIdentity identity;
+    identity.service = name_;
+    identity.instance_id = instance_;
+    identity.version = version_;
+    identity.config_hash = ctx.lab_.hash;
+    const double rate_hz =
+        1000.0 / static_cast<double>(std::max<std::int64_t>(1, info_.status_period.count()));
+    ctx.status_publisher_ = std::make_unique<dds::ServiceStatusPublisher>(
+        *ctx.participant_, identity, info_.status_lease_s, rate_hz, ctx.DdsEvents("ServiceStatus"));
+  } catch (const std::exception& e) {
+    logger_->critical(
+        "cannot set up DDS (domain {}, profile {}): {}", ctx.dds_domain_, profile_text, e.what());
+    return kExitFailure;
+  }
+  dds::ServiceStatusPublisher* publisher = ctx.status_publisher_.get();
+  ctx.AddStatusListener([publisher, raw_logger = logger_.get()](const ServiceStatusReport& report) {
+    const dds::Status status =
+        publisher->Publish(static_cast<lvt_ServiceState>(report.state), report.message);
+    if (!status.ok()) raw_logger->warn("ServiceStatus not published: {}", status.message());
+  });
+  logger_->info("{}@{} {} starting: config {} (hash {}), DDS domain {} ({}), metrics {}",
+                name_,
+                instance_,
+                version_,
+                config_path_,
+                ctx.lab_.hash,
+                ctx.dds_domain_,
+                profile_text,
+                ctx.metrics_server_->url());
+  return std::nullopt;
+}
+
+int ServiceStartup::Run(const std::function<int(ServiceContext&)>& run) {
+  ServiceContext& ctx = *ctx_;
+  ctx.StartBackground(info_.status_period);
+  ServiceContext* raw = ctx_.get();
+  ShutdownToken& shutdown = shutdown_;
+  shutdown.OnStop([raw, &shutdown] { raw->SetState(ServiceState::kStopping, shutdown.reason()); });
+
+  int rc = kExitFailure;
+  try {
+    rc = run(ctx);
+  } catch (const std::exception& e) {
+    ctx.SetState(ServiceState::kFailed, std::string("unhandled error: ") + e.what());
+    rc = kExitFailure;
+  } catch (...) {
+    ctx.SetState(ServiceState::kFailed, "unhandled non-standard exception");
+    rc = kExitFailure;
+  }
+  // The OnStop callback may still be about to run on the signal thread; make it a no-op.
+  shutdown.RequestStop("service finished");
+  if (rc != kExitOk && ctx.state() != ServiceState::kFailed) {
+    ctx.SetState(ServiceState::kFailed, "exiting with code " + std::to_string(rc));
+  } else if (ctx.state() != ServiceState::kStopping && ctx.state() != ServiceState::kFailed) {
+    ctx.SetState(ServiceState::kStopping, "finished");
+  }
+  ctx.StopBackground();
+  logger_->info("stopped (exit code {})", rc);
+  ctx_.reset();
+  return rc;
+}
+
 int RunService(int argc,
                char** argv,
                const ServiceInfo& info,
@@ -287,244 +572,12 @@ int RunService(int argc,
   // death without STOPPING or a clean DDS shutdown).
   ShutdownToken shutdown;
   SignalShutdown signals(shutdown);
-  const std::string version =
-      info.version.empty() ? std::string(LVT_PROJECT_VERSION) : info.version;
-
-  CLI::App app{info.description.empty() ? info.name : info.description, info.name};
-  std::string config_path;
-  int instance = -1;
-  std::string name = info.name;
-  std::string log_level_option;
-  int domain = -1;
-  app.add_option("-c,--config", config_path, "lab config file (TOML)")->required();
-  app.add_option("-i,--instance",
-                 instance,
-                 info.per_unit ? "unit id this instance serves (a [[unit]] id)"
-                               : "instance number (default 0)");
-  app.add_option("--name",
-                 name,
-                 "service name: selects [services.NAME] and the ServiceStatus name (default " +
-                     info.name + ")");
-  app.add_option("--log-level",
-                 log_level_option,
-                 "trace|debug|info|warn|error|critical|off (overrides LVT_LOG_LEVEL and the "
-                 "config's log_level)");
-  app.add_option("--domain", domain, "DDS domain id (overrides lab.dds_domain)")
-      ->check(CLI::Range(0, config::kMaxDomainId));
-  app.set_version_flag("--version", version);
-  if (add_options) add_options(app);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? kExitOk : kExitUsage;
-  }
-
-  auto log_counters = std::make_shared<LogCounters>();
-  auto logger = SetupServiceLogging(name, spdlog::level::info, [log_counters](auto level) {
-    if (prometheus::Counter* counter = log_counters->by_level[level].load()) counter->Increment();
-  });
-
-  // ServiceStatus.service is a string<32> (idl/lvt/service.idl).
-  if (name.empty() || name.size() > 32) {
-    logger->critical("--name: expected 1 to 32 characters, got \"{}\"", name);
-    return kExitUsage;
-  }
-  if (instance < 0) {
-    if (info.per_unit) {
-      logger->critical(
-          "{}: --instance UNIT_ID is required ({} runs once per [[unit]])", name, name);
-      return kExitUsage;
-    }
-    instance = 0;
-  }
-
-  config::ConfigResult loaded = config::LoadLabConfig(config_path);
-  if (!loaded.usable()) {
-    for (const config::ConfigError& error : loaded.errors)
-      logger->critical("config error: {}", error.ToString());
-    logger->critical("refusing to start: {} error(s) in {}", loaded.errors.size(), config_path);
-    return kExitConfig;
-  }
-  if (auto error = config::CheckInstance(*loaded.config, name, instance, info.per_unit)) {
-    logger->critical("config error: {}", error->ToString());
-    return kExitConfig;
-  }
-  const config::ServiceSection* section = loaded.config->FindService(name);
-  std::string bad_level;
-  const auto level = ChooseLogLevel(
-      log_level_option, section ? section->log_level : std::optional<std::string>{}, &bad_level);
-  if (!level) {
-    logger->critical(
-        "config error: invalid log level {} (expected trace, debug, info, warn, "
-        "error, critical or off)",
-        bad_level);
-    return kExitConfig;
-  }
-  logger->set_level(*level);
-
-  std::unique_ptr<ServiceContext> ctx(new ServiceContext(shutdown, std::move(*loaded.config)));
-  ctx->name_ = name;
-  ctx->instance_ = instance;
-  ctx->unit_ = info.per_unit ? ctx->lab_.FindUnit(instance) : nullptr;
-  ctx->dds_domain_ = domain >= 0 ? domain : ctx->lab_.dds_domain;
-  ctx->logger_ = logger;
-  ctx->notifier_ = std::make_unique<SystemdNotifier>();
-  ctx->status_.service = name;
-  ctx->status_.instance_id = instance;
-  ctx->status_.state = ServiceState::kStarting;
-  ctx->status_.message = "starting";
-  ctx->status_.version = version;
-  ctx->status_.config_hash = ctx->lab_.hash;
-  ctx->status_.host = HostName();
-  ctx->status_.pid = static_cast<int>(getpid());
-  ctx->status_.t_started_ns = LabClockNs();
-  const config::LabConfig& lab = ctx->lab_;
-
-  // DDS profile: an operator's CYCLONEDDS_URI wins, else the lab's profile, else the
-  // project's loopback profile (dds::ChooseProfile). The lab's profile is also exported, so
-  // anything else in this process that creates a participant uses the same one.
-  if (!lab.cyclonedds_profile.empty()) {
-    const std::string uri = "file://" + lab.cyclonedds_profile.string();
-    setenv("CYCLONEDDS_URI", uri.c_str(), /*overwrite=*/0);
-  }
-
-  // Metrics: instance i of a service listens on metrics_port + i, so per-unit instances on
-  // one host do not collide (docs/configuration.md).
-  const std::string metrics_address = section ? section->metrics_address : "127.0.0.1";
-  const int base_port = section ? section->metrics_port : 0;
-  const int port = base_port == 0 ? 0 : base_port + instance;
-  const std::string port_key = "services." + name + ".metrics_port";
-  if (port > 65535) {
-    logger->critical("config error: {}: {}: {} + instance {} is above 65535",
-                     config_path,
-                     port_key,
-                     base_port,
-                     instance);
-    return kExitConfig;
-  }
-  std::string metrics_error;
-  ctx->metrics_server_ = MetricsServer::Start(metrics_address, port, &metrics_error);
-  if (!ctx->metrics_server_) {
-    // Not EX_CONFIG: a port still held by a previous instance frees up, so a restart helps.
-    logger->critical(
-        "{}: {} / services.{}.metrics_address: {}", config_path, port_key, name, metrics_error);
-    return kExitFailure;
-  }
-  prometheus::Registry& registry = ctx->metrics_server_->registry();
-  const std::string instance_text = std::to_string(instance);
-  prometheus::BuildGauge()
-      .Name("lvt_service_info")
-      .Help("Constant 1; labels say which service, instance, version and config this is")
-      .Register(registry)
-      .Add({{"service", name},
-            {"lvt_instance", instance_text},
-            {"version", version},
-            {"config_hash", lab.hash}})
-      .Set(1.0);
-  prometheus::BuildGauge()
-      .Name("lvt_service_start_time_seconds")
-      .Help("Lab clock time the process started, seconds since the epoch")
-      .Register(registry)
-      .Add({})
-      .Set(static_cast<double>(ctx->status_.t_started_ns) * 1e-9);
-  ctx->metrics_ = std::make_unique<ServiceContext::Metrics>();
-  ctx->metrics_->state =
-      &prometheus::BuildGauge()
-           .Name("lvt_service_state")
-           .Help("ServiceState: 0 starting, 1 running, 2 degraded, 3 stopping, 4 failed")
-           .Register(registry)
-           .Add({});
-  ctx->metrics_->status_reports = &prometheus::BuildCounter()
-                                       .Name("lvt_service_status_reports_total")
-                                       .Help("Status reports made (state changes and heartbeats)")
-                                       .Register(registry)
-                                       .Add({});
-  ctx->metrics_->watchdog_pings = &prometheus::BuildCounter()
-                                       .Name("lvt_systemd_watchdog_pings_total")
-                                       .Help("WATCHDOG=1 notifications sent to systemd")
-                                       .Register(registry)
-                                       .Add({});
-  ctx->metrics_->dds_events = &prometheus::BuildCounter()
-                                   .Name("lvt_dds_status_events_total")
-                                   .Help("DDS status events seen, by topic and event")
-                                   .Register(registry);
-  auto& log_family = prometheus::BuildCounter()
-                         .Name("lvt_log_messages_total")
-                         .Help("Log messages written, by level")
-                         .Register(registry);
-  for (int l = spdlog::level::trace; l < spdlog::level::off; ++l) {
-    const auto lvl = static_cast<spdlog::level::level_enum>(l);
-    const auto level_name = spdlog::level::to_string_view(lvl);
-    log_counters->by_level[l].store(
-        &log_family.Add({{"level", std::string(level_name.data(), level_name.size())}}));
-  }
-
-  const std::string profile = dds::ChooseProfile();
-  const char* env_uri = std::getenv("CYCLONEDDS_URI");
-  try {
-    ctx->participant_ = std::make_unique<dds::Participant>(ctx->dds_domain_, profile);
-    dds::ServiceIdentity identity;
-    identity.service = name;
-    identity.instance_id = instance;
-    identity.version = version;
-    identity.config_hash = lab.hash;
-    const double rate_hz =
-        1000.0 / static_cast<double>(std::max<std::int64_t>(1, info.status_period.count()));
-    ctx->status_publisher_ =
-        std::make_unique<dds::ServiceStatusPublisher>(*ctx->participant_,
-                                                      identity,
-                                                      info.status_lease_s,
-                                                      rate_hz,
-                                                      ctx->DdsEvents("ServiceStatus"));
-  } catch (const std::exception& e) {
-    logger->critical("cannot set up DDS (domain {}, profile {}): {}",
-                     ctx->dds_domain_,
-                     profile.empty() ? std::string(env_uri ? env_uri : "") : profile,
-                     e.what());
-    return kExitFailure;
-  }
-  dds::ServiceStatusPublisher* publisher = ctx->status_publisher_.get();
-  ctx->AddStatusListener([publisher, raw_logger = logger.get()](const ServiceStatusReport& report) {
-    const dds::Status status =
-        publisher->Publish(static_cast<lvt_ServiceState>(report.state), report.message);
-    if (!status.ok()) raw_logger->warn("ServiceStatus not published: {}", status.message());
-  });
-
-  logger->info("{}@{} {} starting: config {} (hash {}), DDS domain {} ({}), metrics {}",
-               name,
-               instance,
-               version,
-               config_path,
-               lab.hash,
-               ctx->dds_domain_,
-               profile.empty() ? std::string(env_uri ? env_uri : "") : profile,
-               ctx->metrics_server_->url());
-  ctx->StartBackground(info.status_period);
-  ServiceContext* raw = ctx.get();
-  shutdown.OnStop([raw, &shutdown] { raw->SetState(ServiceState::kStopping, shutdown.reason()); });
-
-  int rc = kExitFailure;
-  try {
-    rc = run(*ctx);
-  } catch (const std::exception& e) {
-    ctx->SetState(ServiceState::kFailed, std::string("unhandled error: ") + e.what());
-    rc = kExitFailure;
-  } catch (...) {
-    ctx->SetState(ServiceState::kFailed, "unhandled non-standard exception");
-    rc = kExitFailure;
-  }
-  // The OnStop callback may still be about to run on the signal thread; make it a no-op.
-  shutdown.RequestStop("service finished");
-  if (rc != kExitOk && ctx->state() != ServiceState::kFailed) {
-    ctx->SetState(ServiceState::kFailed, "exiting with code " + std::to_string(rc));
-  } else if (ctx->state() != ServiceState::kStopping && ctx->state() != ServiceState::kFailed) {
-    ctx->SetState(ServiceState::kStopping, "finished");
-  }
-  ctx->StopBackground();
-  logger->info("stopped (exit code {})", rc);
-  ctx.reset();
-  return rc;
+  ServiceStartup startup(info, shutdown);
+  if (auto rc = startup.ParseCommandLine(argc, argv, add_options)) return *rc;
+  if (auto rc = startup.LoadConfig()) return *rc;
+  if (auto rc = startup.StartMetrics()) return *rc;
+  if (auto rc = startup.StartDds()) return *rc;
+  return startup.Run(run);
 }
 
 }  // namespace lvt::runtime

@@ -148,11 +148,7 @@ class ServiceContext {
   void CountDdsEvent(const std::string& topic, const std::string& event);
 
  private:
-  friend int RunService(int,
-                        char**,
-                        const ServiceInfo&,
-                        const std::function<void(CLI::App&)>&,
-                        const std::function<int(ServiceContext&)>&);
+  friend class ServiceStartup;  // RunService's stages (service.cpp)
   ServiceContext(ShutdownToken& shutdown, config::LabConfig lab);
   void Report();
   void LogDdsEvent(const std::string& topic, const dds::Event& event);
