@@ -6,6 +6,7 @@
 #include <Eigen/SVD>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "geometry/polar_decomposition.h"
 #include "geometry/rotation.h"
@@ -131,6 +132,82 @@ double RmsOf(const Eigen::Matrix3d& m,
   return std::sqrt(sum / static_cast<double>(q.size()));
 }
 
+// Step 1: the linear estimate (a plane homography for planar control points, else eq. 4.9), or
+// nothing with the reason in result->reason.
+std::optional<LinearStart> LinearEstimate(const std::vector<Eigen::Vector3d>& q,
+                                          const std::vector<Eigen::Vector2d>& normalized,
+                                          const Eigen::JacobiSVD<Eigen::MatrixXd>& shape,
+                                          const ResectionOptions& options,
+                                          ResectionResult* result) {
+  const int n = static_cast<int>(q.size());
+  if (result->planar) {
+    Eigen::Matrix3d basis = shape.matrixV();
+    basis.col(2) = basis.col(0).cross(basis.col(1));
+    const double det_sign = options.handedness == Handedness::kImproper ? -1.0 : 1.0;
+    return LinearPlanar(q, normalized, basis, det_sign);
+  }
+  if (n < 6) {
+    result->reason = "non-planar resection needs at least 6 control points (eq. 4.9)";
+    return std::nullopt;
+  }
+  LinearStart start = LinearNonPlanar(q, normalized);
+  if (start.ok && options.handedness != Handedness::kAuto) {
+    const bool improper = start.a.determinant() < 0.0;
+    if (improper != (options.handedness == Handedness::kImproper)) {
+      result->reason = std::string("the data give a ") + (improper ? "improper" : "proper") +
+                       " M but a " + (improper ? "proper" : "improper") + " one was required";
+      return std::nullopt;
+    }
+  }
+  return start;
+}
+
+// Step 3 of the resection: small-angle adjustment of (M, t) in the normalised frame,
+// x = B x_a + b with B from eq. 4.15 (B = I - [w]x).
+void AdjustSmallAngles(const std::vector<Eigen::Vector3d>& q,
+                       const std::vector<Eigen::Vector2d>& normalized,
+                       const ResectionOptions& options,
+                       Eigen::Matrix3d& m,
+                       Eigen::Vector3d& t,
+                       ResectionResult* result) {
+  const int n = static_cast<int>(q.size());
+  for (int iter = 1; iter <= options.max_small_angle_iterations; ++iter) {
+    Eigen::MatrixXd a(2 * n, 6);
+    Eigen::VectorXd rhs(2 * n);
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d xa = m * q[i] + t;
+      const double u = normalized[i].x();
+      const double v = normalized[i].y();
+      // Rows of eq. 4.17 (x_x - u' x_z = 0, x_y - v' x_z = 0 linearised in (w, b)), divided
+      // by the depth so that they measure image residuals.
+      const double wz = xa.z() > 1e-9 ? 1.0 / xa.z() : 1.0;
+      a.row(2 * i) << u * xa.y(), -xa.z() - u * xa.x(), xa.y(), 1.0, 0.0, -u;
+      a.row(2 * i + 1) << xa.z() + v * xa.y(), -v * xa.x(), -xa.x(), 0.0, 1.0, -v;
+      rhs(2 * i) = -(xa.x() - u * xa.z());
+      rhs(2 * i + 1) = -(xa.y() - v * xa.z());
+      a.row(2 * i) *= wz;
+      a.row(2 * i + 1) *= wz;
+      rhs(2 * i) *= wz;
+      rhs(2 * i + 1) *= wz;
+    }
+    const Eigen::Matrix<double, 6, 1> step = a.colPivHouseholderQr().solve(rhs);
+    if (!step.allFinite()) break;
+    const Eigen::Matrix3d b_matrix = geometry::SmallAngleMatrix(step.head<3>());
+    // B is only first-order orthogonal; its orthogonal factor is what may be multiplied into
+    // the solution (4.2.2: "polar decomposition of B must be performed").
+    const geometry::PolarDecomposition b_polar = geometry::PolarDecomposeIterative(b_matrix);
+    if (!b_polar.usable()) break;
+    m = b_polar.orthogonal * m;                   // eq. 4.13
+    t = b_polar.orthogonal * t + step.tail<3>();  // eq. 4.14
+    result->small_angle_iterations = iter;
+    if (step.head<3>().norm() < options.small_angle_tolerance &&
+        step.tail<3>().norm() < options.small_angle_tolerance * (1.0 + t.norm())) {
+      result->small_angle_converged = true;
+      break;
+    }
+  }
+}
+
 }  // namespace
 
 double ReprojectionRms(const photogrammetry::CameraPose& pose,
@@ -185,31 +262,13 @@ ResectionResult Resect(const std::vector<Eigen::Vector3d>& points_global,
     return result;
   }
 
-  LinearStart start;
-  if (result.planar) {
-    Eigen::Matrix3d basis = shape.matrixV();
-    basis.col(2) = basis.col(0).cross(basis.col(1));
-    const double det_sign = options.handedness == Handedness::kImproper ? -1.0 : 1.0;
-    start = LinearPlanar(q, normalized, basis, det_sign);
-  } else {
-    if (n < 6) {
-      result.reason = "non-planar resection needs at least 6 control points (eq. 4.9)";
-      return result;
-    }
-    start = LinearNonPlanar(q, normalized);
-    if (start.ok && options.handedness != Handedness::kAuto) {
-      const bool improper = start.a.determinant() < 0.0;
-      if (improper != (options.handedness == Handedness::kImproper)) {
-        result.reason = std::string("the data give a ") + (improper ? "improper" : "proper") +
-                        " M but a " + (improper ? "proper" : "improper") + " one was required";
-        return result;
-      }
-    }
-  }
-  if (!start.ok) {
-    result.reason = start.reason;
+  const std::optional<LinearStart> linear = LinearEstimate(q, normalized, shape, options, &result);
+  if (!linear) return result;
+  if (!linear->ok) {
+    result.reason = linear->reason;
     return result;
   }
+  const LinearStart& start = *linear;
 
   // Step 2: polar decomposition (appendix A).
   const geometry::PolarDecomposition polar = geometry::PolarDecomposeIterative(start.a);
@@ -222,42 +281,7 @@ ResectionResult Resect(const std::vector<Eigen::Vector3d>& points_global,
   Eigen::Matrix3d m = polar.orthogonal;
   Eigen::Vector3d t = start.t;
 
-  // Step 3: small-angle adjustment, x = B x_a + b with B from eq. 4.15 (B = I - [w]x).
-  for (int iter = 1; iter <= options.max_small_angle_iterations; ++iter) {
-    Eigen::MatrixXd a(2 * n, 6);
-    Eigen::VectorXd rhs(2 * n);
-    for (int i = 0; i < n; ++i) {
-      const Eigen::Vector3d xa = m * q[i] + t;
-      const double u = normalized[i].x();
-      const double v = normalized[i].y();
-      // Rows of eq. 4.17 (x_x - u' x_z = 0, x_y - v' x_z = 0 linearised in (w, b)), divided
-      // by the depth so that they measure image residuals.
-      const double wz = xa.z() > 1e-9 ? 1.0 / xa.z() : 1.0;
-      a.row(2 * i) << u * xa.y(), -xa.z() - u * xa.x(), xa.y(), 1.0, 0.0, -u;
-      a.row(2 * i + 1) << xa.z() + v * xa.y(), -v * xa.x(), -xa.x(), 0.0, 1.0, -v;
-      rhs(2 * i) = -(xa.x() - u * xa.z());
-      rhs(2 * i + 1) = -(xa.y() - v * xa.z());
-      a.row(2 * i) *= wz;
-      a.row(2 * i + 1) *= wz;
-      rhs(2 * i) *= wz;
-      rhs(2 * i + 1) *= wz;
-    }
-    const Eigen::Matrix<double, 6, 1> step = a.colPivHouseholderQr().solve(rhs);
-    if (!step.allFinite()) break;
-    const Eigen::Matrix3d b_matrix = geometry::SmallAngleMatrix(step.head<3>());
-    // B is only first-order orthogonal; its orthogonal factor is what may be multiplied into
-    // the solution (4.2.2: "polar decomposition of B must be performed").
-    const geometry::PolarDecomposition b_polar = geometry::PolarDecomposeIterative(b_matrix);
-    if (!b_polar.usable()) break;
-    m = b_polar.orthogonal * m;                   // eq. 4.13
-    t = b_polar.orthogonal * t + step.tail<3>();  // eq. 4.14
-    result.small_angle_iterations = iter;
-    if (step.head<3>().norm() < options.small_angle_tolerance &&
-        step.tail<3>().norm() < options.small_angle_tolerance * (1.0 + t.norm())) {
-      result.small_angle_converged = true;
-      break;
-    }
-  }
+  AdjustSmallAngles(q, normalized, options, m, t, &result);
   result.linear_rms_residual = RmsOf(m, t, q, normalized);
 
   // Back to the caller's frame: with x = centroid + scale q, x_c = scale M (q - q_oc), and the

@@ -328,6 +328,93 @@ std::optional<geometry::RigidTransform> DirectPoseThreeStep(
   return pose;
 }
 
+namespace {
+
+// Starts are tried cheapest-first and the search stops at the first fit consistent with the
+// stated noise (RMS within `residual_limit`): tracking warm-starts every frame, and that start
+// nearly always wins. The best converged fit, and whether it came from the linear start.
+LmOutcome SearchStarts(const std::vector<CameraPose>& cameras,
+                       const std::vector<Eigen::Vector3d>& body_markers,
+                       const std::vector<PoseObservation>& obs,
+                       const std::optional<geometry::RigidTransform>& warm_start,
+                       const DirectPoseOptions& options,
+                       double residual_limit,
+                       bool* best_linear_out) {
+  LmOutcome best;
+  bool best_linear = false;
+  bool tried = false;
+  auto try_start = [&](const RigidTransform& start, bool linear) {
+    tried = true;
+    const LmOutcome lm =
+        LevenbergMarquardt(cameras, body_markers, obs, start, options.max_iterations);
+    if (lm.converged && lm.cost < best.cost) {
+      best = lm;
+      best_linear = linear;
+    }
+  };
+  auto good = [&] {
+    return std::isfinite(best.cost) && RmsResidual(best.cost, obs) <= residual_limit;
+  };
+  if (warm_start) {
+    try_start(RigidTransform{ProperRotationNearest(warm_start->rotation), warm_start->translation},
+              false);
+  }
+  if (!good() && options.use_linear_start) {
+    if (auto lin =
+            DirectPoseThreeStep(cameras, body_markers, obs, options.small_angle_iterations)) {
+      try_start(*lin, true);
+    }
+  }
+  if (!good()) {
+    if (auto k = SharedMarkerStart(cameras, body_markers, obs)) try_start(*k, false);
+  }
+  if (!tried) try_start(RigidTransform::Identity(), false);
+  if (options.global_search_fallback && !good()) {
+    // The body centre is placed on a ray of its best-seen camera at the depth its image size
+    // suggests; only the rotation is searched.
+    const Eigen::Vector3d centre = CentreFromImageSize(cameras, body_markers, obs);
+    Eigen::Vector3d mean_marker = Eigen::Vector3d::Zero();
+    for (const PoseObservation& o : obs) mean_marker += body_markers[o.marker] / obs.size();
+    for (const Eigen::Matrix3d& r : CubeGroup()) {
+      try_start(RigidTransform{r, centre - r * mean_marker}, false);
+      if (good()) break;
+    }
+  }
+  *best_linear_out = best_linear;
+  return best;
+}
+
+// The predicted covariance for the a priori noise, sigma^2 (J^T W J)^-1, and the verdict on
+// whether it determines the pose.
+void FillPoseCovariance(const std::vector<CameraPose>& cameras,
+                        const std::vector<Eigen::Vector3d>& body_markers,
+                        const std::vector<PoseObservation>& obs,
+                        const DirectPoseOptions& options,
+                        DirectPoseResult& out) {
+  Matrix6d jtj;
+  Vector6d jte;
+  Linearise(cameras, body_markers, obs, out.global_from_body, &jtj, &jte);
+  Eigen::SelfAdjointEigenSolver<Matrix6d> eig(jtj);
+  const double min_ev = eig.eigenvalues()(0);
+  if (!(min_ev > 1e-14 * eig.eigenvalues()(5))) {
+    out.status = DirectPoseStatus::kNotDetermined;
+    return;
+  }
+  const Matrix6d cov = options.image_noise_normalized * options.image_noise_normalized *
+                       eig.eigenvectors() * eig.eigenvalues().cwiseInverse().asDiagonal() *
+                       eig.eigenvectors().transpose();
+  out.covariance = cov;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> rot_eig(cov.topLeftCorner<3, 3>());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> tr_eig(cov.bottomRightCorner<3, 3>());
+  out.rotation_std_rad = std::sqrt(std::max(0.0, rot_eig.eigenvalues()(2)));
+  out.translation_std_m = std::sqrt(std::max(0.0, tr_eig.eigenvalues()(2)));
+  const bool determined = out.rotation_std_rad <= options.max_rotation_std_rad &&
+                          out.translation_std_m <= options.max_translation_std_m;
+  out.status = determined ? DirectPoseStatus::kOk : DirectPoseStatus::kNotDetermined;
+}
+
+}  // namespace
+
 DirectPoseResult SolveDirectPose(const std::vector<CameraPose>& cameras,
                                  const std::vector<Eigen::Vector3d>& body_markers,
                                  const std::vector<PoseObservation>& observations,
@@ -377,49 +464,10 @@ DirectPoseResult SolveDirectPose(const std::vector<CameraPose>& cameras,
     return out;
   }
 
-  // Starts are tried cheapest-first and the search stops at the first fit consistent with
-  // the stated noise: tracking warm-starts every frame, and that start nearly always wins.
   const double residual_limit = options.max_residual_factor * options.image_noise_normalized;
-  LmOutcome best;
   bool best_linear = false;
-  bool tried = false;
-  auto try_start = [&](const RigidTransform& start, bool linear) {
-    tried = true;
-    const LmOutcome lm =
-        LevenbergMarquardt(cameras, body_markers, obs, start, options.max_iterations);
-    if (lm.converged && lm.cost < best.cost) {
-      best = lm;
-      best_linear = linear;
-    }
-  };
-  auto good = [&] {
-    return std::isfinite(best.cost) && RmsResidual(best.cost, obs) <= residual_limit;
-  };
-  if (warm_start) {
-    try_start(RigidTransform{ProperRotationNearest(warm_start->rotation), warm_start->translation},
-              false);
-  }
-  if (!good() && options.use_linear_start) {
-    if (auto lin =
-            DirectPoseThreeStep(cameras, body_markers, obs, options.small_angle_iterations)) {
-      try_start(*lin, true);
-    }
-  }
-  if (!good()) {
-    if (auto k = SharedMarkerStart(cameras, body_markers, obs)) try_start(*k, false);
-  }
-  if (!tried) try_start(RigidTransform::Identity(), false);
-  if (options.global_search_fallback && !good()) {
-    // The body centre is placed on a ray of its best-seen camera at the depth its image size
-    // suggests; only the rotation is searched.
-    const Eigen::Vector3d centre = CentreFromImageSize(cameras, body_markers, obs);
-    Eigen::Vector3d mean_marker = Eigen::Vector3d::Zero();
-    for (const PoseObservation& o : obs) mean_marker += body_markers[o.marker] / obs.size();
-    for (const Eigen::Matrix3d& r : CubeGroup()) {
-      try_start(RigidTransform{r, centre - r * mean_marker}, false);
-      if (good()) break;
-    }
-  }
+  const LmOutcome best =
+      SearchStarts(cameras, body_markers, obs, warm_start, options, residual_limit, &best_linear);
   if (!best.converged || !std::isfinite(best.cost)) {
     out.status = DirectPoseStatus::kNotConverged;
     return out;
@@ -433,27 +481,7 @@ DirectPoseResult SolveDirectPose(const std::vector<CameraPose>& cameras,
     return out;
   }
 
-  // Predicted covariance for the a priori noise: sigma^2 (J^T W J)^-1.
-  Matrix6d jtj;
-  Vector6d jte;
-  Linearise(cameras, body_markers, obs, best.pose, &jtj, &jte);
-  Eigen::SelfAdjointEigenSolver<Matrix6d> eig(jtj);
-  const double min_ev = eig.eigenvalues()(0);
-  if (!(min_ev > 1e-14 * eig.eigenvalues()(5))) {
-    out.status = DirectPoseStatus::kNotDetermined;
-    return out;
-  }
-  const Matrix6d cov = options.image_noise_normalized * options.image_noise_normalized *
-                       eig.eigenvectors() * eig.eigenvalues().cwiseInverse().asDiagonal() *
-                       eig.eigenvectors().transpose();
-  out.covariance = cov;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> rot_eig(cov.topLeftCorner<3, 3>());
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> tr_eig(cov.bottomRightCorner<3, 3>());
-  out.rotation_std_rad = std::sqrt(std::max(0.0, rot_eig.eigenvalues()(2)));
-  out.translation_std_m = std::sqrt(std::max(0.0, tr_eig.eigenvalues()(2)));
-  const bool determined = out.rotation_std_rad <= options.max_rotation_std_rad &&
-                          out.translation_std_m <= options.max_translation_std_m;
-  out.status = determined ? DirectPoseStatus::kOk : DirectPoseStatus::kNotDetermined;
+  FillPoseCovariance(cameras, body_markers, obs, options, out);
   return out;
 }
 

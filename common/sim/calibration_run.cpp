@@ -96,6 +96,154 @@ std::vector<PlacementSpec> DefaultPlacements(const LabSpec& spec) {
   return placements;
 }
 
+namespace {
+
+// The plotter run of 4.2.1: every unit, every distance, every node of the grid, averaged over
+// `frames` frames (nodes seen in fewer than `min_samples` are left out).
+void RunPlotter(Lab& lab, int frames, int min_samples, CalibrationRun& run) {
+  const LabSpec& spec = lab.spec();
+  const int n = spec.plotter.grid_nodes;
+  for (int unit_id : lab.unit_ids()) {
+    const std::int64_t period = lab.frame_period_ns(unit_id);
+    for (std::size_t d = 0; d < spec.plotter.distances_m.size(); ++d) {
+      const double distance = spec.plotter.distances_m[d];
+      lab.MountPlotter(unit_id, static_cast<int>(d));
+      // The operator lays the grid over the nominal 30 deg field (6.1.1).
+      const double half = spec.plotter.coverage * distance * std::tan(15.0 * kPi / 180.0);
+      for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < n; ++i) {
+          const Eigen::Vector2d target(-half + 2.0 * half * i / (n - 1),
+                                       -half + 2.0 * half * j / (n - 1));
+          lab.MovePlotter(target);
+          Accumulator acc;
+          // No servo moves during the plotter run, so frames need not advance the physics;
+          // their own times keep every sample's noise independent.
+          const std::int64_t base =
+              lab.now_ns() + (static_cast<std::int64_t>(j * n + i) * frames) * period;
+          for (int f = 0; f < frames; ++f) {
+            const CameraFrame frame = lab.CaptureFrame(unit_id, base + f * period);
+            for (const RawPoint& p : frame.points) {
+              if (p.marker_id == Lab::kPlotterMarkerId) acc.Add(p);
+            }
+          }
+          if (acc.n < min_samples) continue;
+          PlotterRecord record;
+          record.unit_id = unit_id;
+          record.distance_index = static_cast<int>(d);
+          record.nominal_distance_m = distance;
+          record.node_i = i;
+          record.node_j = j;
+          record.target_m = target;
+          record.image = acc.Result();
+          run.plotter.push_back(record);
+        }
+      }
+      lab.RemovePlotter();
+    }
+  }
+}
+
+// The lab engineer's measured distances between structure markers, with their error.
+void MeasureStructureDistances(Lab& lab, CalibrationRun& run) {
+  const LabSpec& spec = lab.spec();
+  // Measured before the run; the cameras never see the structure's scale.
+  const std::vector<Eigen::Vector3d>& centres = lab.structure().emission_centres();
+  for (const auto& [a, b] : spec.calibration.measured_distances) {
+    if (a == b || a < 1 || b < 1 || a > static_cast<int>(centres.size()) ||
+        b > static_cast<int>(centres.size()))
+      continue;  // spec_toml refuses these; a spec built in code may not
+    const double error =
+        spec.calibration.distance_std_m * StandardNormal(HashKeys(spec.seed,
+                                                                  Stream::kDistanceMeasurement,
+                                                                  static_cast<std::uint64_t>(a),
+                                                                  static_cast<std::uint64_t>(b)));
+    run.distances.push_back(
+        {a,
+         b,
+         (centres[static_cast<std::size_t>(a - 1)] - centres[static_cast<std::size_t>(b - 1)])
+                 .norm() +
+             error,
+         spec.calibration.distance_std_m});
+  }
+}
+
+// One observation of the structure by every unit: mirrors aimed `offset` beside `centre`,
+// `frames` frames averaged per marker, the encoder count averaged with them.
+void ObserveStructure(Lab& lab,
+                      const Eigen::Vector3d& centre,
+                      double offset,
+                      int placement,
+                      std::int64_t step,
+                      int frames,
+                      int min_samples,
+                      CalibrationRun& run) {
+  std::map<int, double> targets;
+  for (int unit_id : lab.unit_ids()) {
+    targets[unit_id] = AimAngle(lab.unit(unit_id), centre) + offset;
+  }
+  DriveMirrors(lab, targets);
+  std::map<int, std::map<int, Accumulator>> per_unit;
+  std::map<int, double> encoder_sum;
+  const std::int64_t period = lab.frame_period_ns(lab.unit_ids().front());
+  const std::int64_t start = lab.now_ns();
+  for (int f = 0; f < frames; ++f) {
+    const std::int64_t t = start + f * period;
+    lab.Step(t + period);
+    for (int unit_id : lab.unit_ids()) {
+      encoder_sum[unit_id] += static_cast<double>(lab.ReadEncoder(unit_id, t).count);
+      const CameraFrame frame = lab.CaptureFrame(unit_id, t);
+      for (const RawPoint& point : frame.points) per_unit[unit_id][point.marker_id].Add(point);
+    }
+  }
+  for (int unit_id : lab.unit_ids()) {
+    const std::int64_t count =
+        static_cast<std::int64_t>(std::llround(encoder_sum[unit_id] / frames));
+    for (const auto& [marker_id, acc] : per_unit[unit_id]) {
+      if (acc.n < min_samples) continue;
+      LvtRecord record;
+      record.unit_id = unit_id;
+      record.placement = placement;
+      record.table_step = step;
+      record.encoder_count = count;
+      record.marker_index = marker_id - Lab::kStructureFirstId + 1;
+      record.image = acc.Result();
+      run.lvt.push_back(record);
+    }
+  }
+}
+
+// The LVT run of 6.2.2: the structure at each placement and table step, the mirrors at each
+// offset from aiming at it.
+void RunStructure(Lab& lab, int frames, int min_samples, CalibrationRun& run) {
+  const LabSpec& spec = lab.spec();
+  MeasureStructureDistances(lab, run);
+  std::vector<PlacementSpec> placements = spec.calibration.placements;
+  if (placements.empty()) placements = DefaultPlacements(spec);
+  for (std::size_t p = 0; p < placements.size(); ++p) {
+    lab.PlaceStructure(placements[p].position_m, placements[p].yaw_rad);
+    PlacementRecord truth;
+    truth.placement = static_cast<int>(p);
+    truth.global_from_structure_rotation = lab.structure().RotationAtZero();
+    truth.global_from_structure_translation_m = lab.structure().Origin();
+    truth.table_axis_direction = lab.structure().TableAxis();
+    run.placements.push_back(truth);
+    for (std::int64_t step : spec.calibration.table_steps) {
+      lab.SetTableStep(step);
+      // Aim at the centroid of the markers as placed.
+      Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+      const SceneState scene = lab.SceneAt(lab.now_ns());
+      for (const LightSource& s : scene.sources) centre += s.position_m;
+      if (!scene.sources.empty()) centre /= static_cast<double>(scene.sources.size());
+      for (double offset : spec.calibration.mirror_offsets_rad) {
+        ObserveStructure(lab, centre, offset, static_cast<int>(p), step, frames, min_samples, run);
+      }
+    }
+  }
+  lab.RemoveStructure();
+}
+
+}  // namespace
+
 CalibrationRun RunCalibration(Lab& lab, const CalibrationRunOptions& options) {
   const LabSpec& spec = lab.spec();
   CalibrationRun run;
@@ -107,125 +255,8 @@ CalibrationRun RunCalibration(Lab& lab, const CalibrationRunOptions& options) {
   lab.RemoveStructure();
   lab.CoverFloor(spec.calibration.floor_covered);
 
-  if (options.plotter) {
-    const int n = spec.plotter.grid_nodes;
-    for (int unit_id : lab.unit_ids()) {
-      const std::int64_t period = lab.frame_period_ns(unit_id);
-      for (std::size_t d = 0; d < spec.plotter.distances_m.size(); ++d) {
-        const double distance = spec.plotter.distances_m[d];
-        lab.MountPlotter(unit_id, static_cast<int>(d));
-        // The operator lays the grid over the nominal 30 deg field (6.1.1).
-        const double half = spec.plotter.coverage * distance * std::tan(15.0 * kPi / 180.0);
-        for (int j = 0; j < n; ++j) {
-          for (int i = 0; i < n; ++i) {
-            const Eigen::Vector2d target(-half + 2.0 * half * i / (n - 1),
-                                         -half + 2.0 * half * j / (n - 1));
-            lab.MovePlotter(target);
-            Accumulator acc;
-            // No servo moves during the plotter run, so frames need not advance the physics;
-            // their own times keep every sample's noise independent.
-            const std::int64_t base =
-                lab.now_ns() + (static_cast<std::int64_t>(j * n + i) * frames) * period;
-            for (int f = 0; f < frames; ++f) {
-              const CameraFrame frame = lab.CaptureFrame(unit_id, base + f * period);
-              for (const RawPoint& p : frame.points) {
-                if (p.marker_id == Lab::kPlotterMarkerId) acc.Add(p);
-              }
-            }
-            if (acc.n < min_samples) continue;
-            PlotterRecord record;
-            record.unit_id = unit_id;
-            record.distance_index = static_cast<int>(d);
-            record.nominal_distance_m = distance;
-            record.node_i = i;
-            record.node_j = j;
-            record.target_m = target;
-            record.image = acc.Result();
-            run.plotter.push_back(record);
-          }
-        }
-        lab.RemovePlotter();
-      }
-    }
-  }
-
-  if (options.lvt) {
-    // The lab engineer measures the structure before the run; the cameras never see its scale.
-    const std::vector<Eigen::Vector3d>& centres = lab.structure().emission_centres();
-    for (const auto& [a, b] : spec.calibration.measured_distances) {
-      if (a == b || a < 1 || b < 1 || a > static_cast<int>(centres.size()) ||
-          b > static_cast<int>(centres.size()))
-        continue;  // spec_toml refuses these; a spec built in code may not
-      const double error =
-          spec.calibration.distance_std_m * StandardNormal(HashKeys(spec.seed,
-                                                                    Stream::kDistanceMeasurement,
-                                                                    static_cast<std::uint64_t>(a),
-                                                                    static_cast<std::uint64_t>(b)));
-      run.distances.push_back(
-          {a,
-           b,
-           (centres[static_cast<std::size_t>(a - 1)] - centres[static_cast<std::size_t>(b - 1)])
-                   .norm() +
-               error,
-           spec.calibration.distance_std_m});
-    }
-    std::vector<PlacementSpec> placements = spec.calibration.placements;
-    if (placements.empty()) placements = DefaultPlacements(spec);
-    for (std::size_t p = 0; p < placements.size(); ++p) {
-      lab.PlaceStructure(placements[p].position_m, placements[p].yaw_rad);
-      PlacementRecord truth;
-      truth.placement = static_cast<int>(p);
-      truth.global_from_structure_rotation = lab.structure().RotationAtZero();
-      truth.global_from_structure_translation_m = lab.structure().Origin();
-      truth.table_axis_direction = lab.structure().TableAxis();
-      run.placements.push_back(truth);
-      for (std::int64_t step : spec.calibration.table_steps) {
-        lab.SetTableStep(step);
-        // Aim at the centroid of the markers as placed.
-        Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-        const SceneState scene = lab.SceneAt(lab.now_ns());
-        for (const LightSource& s : scene.sources) centre += s.position_m;
-        if (!scene.sources.empty()) centre /= static_cast<double>(scene.sources.size());
-        for (double offset : spec.calibration.mirror_offsets_rad) {
-          std::map<int, double> targets;
-          for (int unit_id : lab.unit_ids()) {
-            targets[unit_id] = AimAngle(lab.unit(unit_id), centre) + offset;
-          }
-          DriveMirrors(lab, targets);
-          std::map<int, std::map<int, Accumulator>> per_unit;
-          std::map<int, double> encoder_sum;
-          const std::int64_t period = lab.frame_period_ns(lab.unit_ids().front());
-          const std::int64_t start = lab.now_ns();
-          for (int f = 0; f < frames; ++f) {
-            const std::int64_t t = start + f * period;
-            lab.Step(t + period);
-            for (int unit_id : lab.unit_ids()) {
-              encoder_sum[unit_id] += static_cast<double>(lab.ReadEncoder(unit_id, t).count);
-              const CameraFrame frame = lab.CaptureFrame(unit_id, t);
-              for (const RawPoint& point : frame.points)
-                per_unit[unit_id][point.marker_id].Add(point);
-            }
-          }
-          for (int unit_id : lab.unit_ids()) {
-            const std::int64_t count =
-                static_cast<std::int64_t>(std::llround(encoder_sum[unit_id] / frames));
-            for (const auto& [marker_id, acc] : per_unit[unit_id]) {
-              if (acc.n < min_samples) continue;
-              LvtRecord record;
-              record.unit_id = unit_id;
-              record.placement = static_cast<int>(p);
-              record.table_step = step;
-              record.encoder_count = count;
-              record.marker_index = marker_id - Lab::kStructureFirstId + 1;
-              record.image = acc.Result();
-              run.lvt.push_back(record);
-            }
-          }
-        }
-      }
-    }
-    lab.RemoveStructure();
-  }
+  if (options.plotter) RunPlotter(lab, frames, min_samples, run);
+  if (options.lvt) RunStructure(lab, frames, min_samples, run);
   lab.CoverFloor(false);
   return run;
 }
