@@ -332,21 +332,19 @@ void TrackerCore::PruneMirrorSamples() {
   }
 }
 
-Solution TrackerCore::Solve(const Instant& instant, bool forced) {
-  Solution solution;
-  solution.seq = next_seq_++;
-  solution.stats.forced = forced;
-
-  // Rays of every marker of every unit, each at the mirror angle of its own LED pulse
-  // (markers are pulsed ~100 us apart while the mirror turns; thesis 6.1.2).
+// Rays of every marker of every unit, each at the mirror angle of its own LED pulse (markers
+// are pulsed ~100 us apart while the mirror turns; thesis 6.1.2). Fills the units used and
+// their mean mid-exposure time.
+std::vector<TrackerCore::UnitRay> TrackerCore::CollectRays(const Instant& instant,
+                                                           Solution& solution,
+                                                           double* t_sum) const {
   std::vector<UnitRay> rays;
-  double t_sum = 0.0;
   for (const auto& [id, frame] : instant.frames) {
     auto unit_it = units_.find(id);
     if (unit_it == units_.end() || !unit_it->second.model) continue;
     const UnitState& unit = unit_it->second;
     solution.units_used.push_back(id);
-    t_sum += static_cast<double>(MidExposure(frame));
+    *t_sum += static_cast<double>(MidExposure(frame));
     for (const MarkerObservation& m : frame.markers) {
       const AngleEstimate angle =
           InterpolateAngle(unit.mirror, m.t_sample_ns, options_.max_extrapolation_ns);
@@ -371,23 +369,16 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
       rays.push_back(std::move(r));
     }
   }
-  solution.stats.rays = static_cast<int>(rays.size());
-  solution.t_ns = solution.units_used.empty()
-                      ? instant.t_ref_ns
-                      : static_cast<std::int64_t>(
-                            std::llround(t_sum / static_cast<double>(solution.units_used.size())));
+  return rays;
+}
 
-  for (const auto& [id, unit] : units_) {
-    const bool used = std::find(solution.units_used.begin(), solution.units_used.end(), id) !=
-                      solution.units_used.end();
-    if (used) continue;
-    if (unit.stale || (unit.seen && !unit.model)) {
-      solution.units_stale.push_back(id);
-    } else if (UnitLive(id, unit)) {
-      solution.units_missing.push_back(id);
-    }
-  }
-
+// One point per marker seen by at least min_rays rays (eqs. 2.20-2.27, leave-one-out); the
+// rays not to trust (a high-skew marker's, a rejected ray) go to `excluded` for the direct
+// pose.
+void TrackerCore::TriangulateMarkers(const std::vector<UnitRay>& rays,
+                                     const Instant& instant,
+                                     std::map<int, std::vector<int>>& excluded,
+                                     Solution& solution) const {
   std::map<int, std::vector<int>> by_marker;  // marker id -> indices into rays
   for (std::size_t i = 0; i < rays.size(); ++i)
     by_marker[rays[i].marker_id].push_back(static_cast<int>(i));
@@ -395,7 +386,6 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
   photogrammetry::TriangulationOptions tri;
   tri.max_skew_normalized = options_.max_skew_normalized;
   tri.leave_one_out = options_.leave_one_out;
-  std::map<int, std::vector<int>> excluded;  // marker id -> ray indices not to trust
   for (const auto& [marker_id, indices] : by_marker) {
     if (static_cast<int>(indices.size()) < options_.min_rays) {
       if (indices.size() == 1) ++solution.stats.markers_single_ray;
@@ -455,8 +445,161 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
     std::sort(m.unit_ids.begin(), m.unit_ids.end());
     solution.markers.push_back(std::move(m));
   }
+}
+
+Solution TrackerCore::Solve(const Instant& instant, bool forced) {
+  Solution solution;
+  solution.seq = next_seq_++;
+  solution.stats.forced = forced;
+
+  double t_sum = 0.0;
+  const std::vector<UnitRay> rays = CollectRays(instant, solution, &t_sum);
+  solution.stats.rays = static_cast<int>(rays.size());
+  solution.t_ns = solution.units_used.empty()
+                      ? instant.t_ref_ns
+                      : static_cast<std::int64_t>(
+                            std::llround(t_sum / static_cast<double>(solution.units_used.size())));
+
+  for (const auto& [id, unit] : units_) {
+    const bool used = std::find(solution.units_used.begin(), solution.units_used.end(), id) !=
+                      solution.units_used.end();
+    if (used) continue;
+    if (unit.stale || (unit.seen && !unit.model)) {
+      solution.units_stale.push_back(id);
+    } else if (UnitLive(id, unit)) {
+      solution.units_missing.push_back(id);
+    }
+  }
+
+  std::map<int, std::vector<int>> excluded;  // marker id -> ray indices not to trust
+  TriangulateMarkers(rays, instant, excluded, solution);
   SolveBodies(rays, excluded, solution);
   return solution;
+}
+
+// 2.3: absolute orientation from three or more triangulated markers, with one retry without
+// the worst-fitting marker. False, with the reason in out.reason when a fit was refused, if the
+// points give no pose.
+bool TrackerCore::FitBodyToPoints(std::size_t b,
+                                  const std::map<int, const MarkerSolution*>& points,
+                                  BodySolution& out) {
+  const BodyDefinition& body = bodies_[b];
+  std::vector<Eigen::Vector3d> body_pts;
+  std::vector<Eigen::Vector3d> global_pts;
+  std::vector<int> ids;
+  for (std::size_t k = 0; k < body.marker_ids.size() && k < body.markers_m.size(); ++k) {
+    auto it = points.find(body.marker_ids[k]);
+    if (it == points.end()) continue;
+    body_pts.push_back(body.markers_m[k]);
+    global_pts.push_back(it->second->position_m);
+    ids.push_back(body.marker_ids[k]);
+  }
+  if (static_cast<int>(ids.size()) >= options_.min_points_for_fit) {
+    photogrammetry::RigidBodyResult fit = photogrammetry::SolveKabsch(body_pts, global_pts);
+    if (fit.usable() && fit.rms_residual_m > options_.max_point_fit_rms_m &&
+        static_cast<int>(ids.size()) > options_.min_points_for_fit) {
+      // One badly triangulated marker: drop the worst-fitting one and fit again.
+      std::size_t worst = 0;
+      double worst_d = -1.0;
+      for (std::size_t k = 0; k < ids.size(); ++k) {
+        const double d = (fit.global_from_body.Apply(body_pts[k]) - global_pts[k]).norm();
+        if (d > worst_d) {
+          worst_d = d;
+          worst = k;
+        }
+      }
+      body_pts.erase(body_pts.begin() + static_cast<std::ptrdiff_t>(worst));
+      global_pts.erase(global_pts.begin() + static_cast<std::ptrdiff_t>(worst));
+      ids.erase(ids.begin() + static_cast<std::ptrdiff_t>(worst));
+      fit = photogrammetry::SolveKabsch(body_pts, global_pts);
+    }
+    if (fit.usable() && fit.rms_residual_m <= options_.max_point_fit_rms_m) {
+      out.valid = true;
+      out.from_rays = false;
+      out.global_from_body = fit.global_from_body;
+      out.rms_residual_m = fit.rms_residual_m;
+      out.marker_ids = ids;
+      warm_start_[b] = fit.global_from_body;
+      return true;
+    }
+    out.reason = fit.usable() ? "point fit residual above max_point_fit_rms_m"
+                              : std::string("point fit: ") +
+                                    std::string(photogrammetry::ToString(fit.status));
+  }
+
+  return false;
+}
+
+// Appendix B: the pose directly from the image rays, which also uses markers one unit saw
+// (the rays in `excluded` left out). Sets out.valid, or adds its reason to out.reason.
+void TrackerCore::FitBodyToRays(std::size_t b,
+                                const std::vector<UnitRay>& rays,
+                                const std::map<int, std::vector<int>>& excluded,
+                                BodySolution& out) {
+  const BodyDefinition& body = bodies_[b];
+  std::vector<photogrammetry::CameraPose> cameras;
+  std::vector<photogrammetry::PoseObservation> obs;
+  std::vector<const UnitRay*> obs_rays;
+  std::set<int> marker_set;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const UnitRay& r = rays[i];
+    const auto k = std::find(body.marker_ids.begin(), body.marker_ids.end(), r.marker_id);
+    if (k == body.marker_ids.end()) continue;
+    const auto idx = static_cast<std::size_t>(k - body.marker_ids.begin());
+    if (idx >= body.markers_m.size()) continue;
+    auto ex = excluded.find(r.marker_id);
+    if (ex != excluded.end() &&
+        std::find(ex->second.begin(), ex->second.end(), static_cast<int>(i)) != ex->second.end())
+      continue;
+    photogrammetry::PoseObservation o;
+    o.camera = static_cast<int>(cameras.size());
+    o.marker = static_cast<int>(idx);
+    o.normalized = r.ray.normalized;
+    o.weight = r.ray.weight;
+    cameras.push_back(r.ray.pose);
+    obs.push_back(o);
+    obs_rays.push_back(&r);
+    marker_set.insert(r.marker_id);
+  }
+  if (static_cast<int>(obs.size()) < options_.min_direct_observations) {
+    if (out.reason.empty()) out.reason = "too few rays for a direct pose";
+    return;
+  }
+  photogrammetry::DirectPoseOptions dp;
+  dp.min_observations = options_.min_direct_observations;
+  dp.image_noise_normalized = options_.image_noise_normalized;
+  dp.max_rotation_std_rad = options_.max_rotation_std_rad;
+  dp.max_translation_std_m = options_.max_translation_std_m;
+  const photogrammetry::DirectPoseResult pose =
+      photogrammetry::SolveDirectPose(cameras, body.markers_m, obs, warm_start_[b], dp);
+  // A refused point fit keeps its reason beside the direct pose's: "point fit: markers nearly
+  // colinear; direct pose: not determined" says what a user can change (markers, cameras).
+  auto add_reason = [&out](const std::string& why) {
+    out.reason = out.reason.empty() ? why : out.reason + "; " + why;
+  };
+  if (!pose.usable()) {
+    add_reason(std::string("direct pose: ") + std::string(photogrammetry::ToString(pose.status)));
+    return;
+  }
+  double sq = 0.0;
+  for (std::size_t k = 0; k < obs.size(); ++k) {
+    const Eigen::Vector3d x =
+        pose.global_from_body.Apply(body.markers_m[static_cast<std::size_t>(obs[k].marker)]);
+    const double d = DistanceToRay(cameras[k], obs[k].normalized, x);
+    sq += d * d;
+  }
+  const double rms = std::sqrt(sq / static_cast<double>(obs.size()));
+  if (rms > options_.max_direct_rms_m) {
+    add_reason("direct pose residual above max_direct_rms_m");
+    return;
+  }
+  out.valid = true;
+  out.from_rays = true;
+  out.reason.clear();
+  out.global_from_body = pose.global_from_body;
+  out.rms_residual_m = rms;
+  out.marker_ids.assign(marker_set.begin(), marker_set.end());
+  warm_start_[b] = pose.global_from_body;
 }
 
 void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
@@ -467,127 +610,15 @@ void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
     if (m.quality != kPointHighSkew) points[m.marker_id] = &m;
 
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
-    const BodyDefinition& body = bodies_[b];
     BodySolution out;
-    out.name = body.name;
-
-    // 2.3: absolute orientation from three or more triangulated markers.
-    std::vector<Eigen::Vector3d> body_pts;
-    std::vector<Eigen::Vector3d> global_pts;
-    std::vector<int> ids;
-    for (std::size_t k = 0; k < body.marker_ids.size() && k < body.markers_m.size(); ++k) {
-      auto it = points.find(body.marker_ids[k]);
-      if (it == points.end()) continue;
-      body_pts.push_back(body.markers_m[k]);
-      global_pts.push_back(it->second->position_m);
-      ids.push_back(body.marker_ids[k]);
-    }
-    if (static_cast<int>(ids.size()) >= options_.min_points_for_fit) {
-      photogrammetry::RigidBodyResult fit = photogrammetry::SolveKabsch(body_pts, global_pts);
-      if (fit.usable() && fit.rms_residual_m > options_.max_point_fit_rms_m &&
-          static_cast<int>(ids.size()) > options_.min_points_for_fit) {
-        // One badly triangulated marker: drop the worst-fitting one and fit again.
-        std::size_t worst = 0;
-        double worst_d = -1.0;
-        for (std::size_t k = 0; k < ids.size(); ++k) {
-          const double d = (fit.global_from_body.Apply(body_pts[k]) - global_pts[k]).norm();
-          if (d > worst_d) {
-            worst_d = d;
-            worst = k;
-          }
-        }
-        body_pts.erase(body_pts.begin() + static_cast<std::ptrdiff_t>(worst));
-        global_pts.erase(global_pts.begin() + static_cast<std::ptrdiff_t>(worst));
-        ids.erase(ids.begin() + static_cast<std::ptrdiff_t>(worst));
-        fit = photogrammetry::SolveKabsch(body_pts, global_pts);
+    out.name = bodies_[b].name;
+    if (!FitBodyToPoints(b, points, out)) {
+      if (options_.direct_pose) {
+        FitBodyToRays(b, rays, excluded, out);
+      } else if (out.reason.empty()) {
+        out.reason = "too few triangulated markers";
       }
-      if (fit.usable() && fit.rms_residual_m <= options_.max_point_fit_rms_m) {
-        out.valid = true;
-        out.from_rays = false;
-        out.global_from_body = fit.global_from_body;
-        out.rms_residual_m = fit.rms_residual_m;
-        out.marker_ids = ids;
-        warm_start_[b] = fit.global_from_body;
-        solution.bodies.push_back(std::move(out));
-        continue;
-      }
-      out.reason = fit.usable() ? "point fit residual above max_point_fit_rms_m"
-                                : std::string("point fit: ") +
-                                      std::string(photogrammetry::ToString(fit.status));
     }
-
-    // Appendix B: directly from the image rays, which also uses markers one unit saw.
-    if (!options_.direct_pose) {
-      if (out.reason.empty()) out.reason = "too few triangulated markers";
-      solution.bodies.push_back(std::move(out));
-      continue;
-    }
-    std::vector<photogrammetry::CameraPose> cameras;
-    std::vector<photogrammetry::PoseObservation> obs;
-    std::vector<const UnitRay*> obs_rays;
-    std::set<int> marker_set;
-    for (std::size_t i = 0; i < rays.size(); ++i) {
-      const UnitRay& r = rays[i];
-      const auto k = std::find(body.marker_ids.begin(), body.marker_ids.end(), r.marker_id);
-      if (k == body.marker_ids.end()) continue;
-      const auto idx = static_cast<std::size_t>(k - body.marker_ids.begin());
-      if (idx >= body.markers_m.size()) continue;
-      auto ex = excluded.find(r.marker_id);
-      if (ex != excluded.end() &&
-          std::find(ex->second.begin(), ex->second.end(), static_cast<int>(i)) != ex->second.end())
-        continue;
-      photogrammetry::PoseObservation o;
-      o.camera = static_cast<int>(cameras.size());
-      o.marker = static_cast<int>(idx);
-      o.normalized = r.ray.normalized;
-      o.weight = r.ray.weight;
-      cameras.push_back(r.ray.pose);
-      obs.push_back(o);
-      obs_rays.push_back(&r);
-      marker_set.insert(r.marker_id);
-    }
-    if (static_cast<int>(obs.size()) < options_.min_direct_observations) {
-      if (out.reason.empty()) out.reason = "too few rays for a direct pose";
-      solution.bodies.push_back(std::move(out));
-      continue;
-    }
-    photogrammetry::DirectPoseOptions dp;
-    dp.min_observations = options_.min_direct_observations;
-    dp.image_noise_normalized = options_.image_noise_normalized;
-    dp.max_rotation_std_rad = options_.max_rotation_std_rad;
-    dp.max_translation_std_m = options_.max_translation_std_m;
-    const photogrammetry::DirectPoseResult pose =
-        photogrammetry::SolveDirectPose(cameras, body.markers_m, obs, warm_start_[b], dp);
-    // A refused point fit keeps its reason beside the direct pose's: "point fit: markers nearly
-    // colinear; direct pose: not determined" says what a user can change (markers, cameras).
-    auto add_reason = [&out](const std::string& why) {
-      out.reason = out.reason.empty() ? why : out.reason + "; " + why;
-    };
-    if (!pose.usable()) {
-      add_reason(std::string("direct pose: ") + std::string(photogrammetry::ToString(pose.status)));
-      solution.bodies.push_back(std::move(out));
-      continue;
-    }
-    double sq = 0.0;
-    for (std::size_t k = 0; k < obs.size(); ++k) {
-      const Eigen::Vector3d x =
-          pose.global_from_body.Apply(body.markers_m[static_cast<std::size_t>(obs[k].marker)]);
-      const double d = DistanceToRay(cameras[k], obs[k].normalized, x);
-      sq += d * d;
-    }
-    const double rms = std::sqrt(sq / static_cast<double>(obs.size()));
-    if (rms > options_.max_direct_rms_m) {
-      add_reason("direct pose residual above max_direct_rms_m");
-      solution.bodies.push_back(std::move(out));
-      continue;
-    }
-    out.valid = true;
-    out.from_rays = true;
-    out.reason.clear();
-    out.global_from_body = pose.global_from_body;
-    out.rms_residual_m = rms;
-    out.marker_ids.assign(marker_set.begin(), marker_set.end());
-    warm_start_[b] = pose.global_from_body;
     solution.bodies.push_back(std::move(out));
   }
 }

@@ -257,6 +257,18 @@ class TrackerCore {
   bool Ready(const Instant& instant, std::int64_t now_ns, bool* forced) const;
   bool MirrorCovers(const UnitState& unit, const FrameInput& frame) const;
   Solution Solve(const Instant& instant, bool forced);
+  std::vector<UnitRay> CollectRays(const Instant& instant, Solution& solution, double* t_sum) const;
+  void TriangulateMarkers(const std::vector<UnitRay>& rays,
+                          const Instant& instant,
+                          std::map<int, std::vector<int>>& excluded,
+                          Solution& solution) const;
+  bool FitBodyToPoints(std::size_t b,
+                       const std::map<int, const MarkerSolution*>& points,
+                       BodySolution& out);
+  void FitBodyToRays(std::size_t b,
+                     const std::vector<UnitRay>& rays,
+                     const std::map<int, std::vector<int>>& excluded,
+                     BodySolution& out);
   void SolveBodies(const std::vector<UnitRay>& rays,
                    const std::map<int, std::vector<int>>& rejected_rays,
                    Solution& solution);
