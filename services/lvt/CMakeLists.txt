@@ -1,5 +1,6 @@
 # build/bin/lvt: the command-line tool. Each subcommand is one cmd_*.cpp that registers
-# itself (command_registry.h); list new ones here and link the library they use.
+# itself (command_registry.h); list new ones here and link the library they use. `lvt demo`
+# is the folder demo/.
 add_executable(lvt
   main.cpp
   cmd_calib.cpp
@@ -8,16 +9,25 @@ add_executable(lvt
   cmd_status.cpp
   cmd_up.cpp
   cmd_triangulate.cpp
-  cmd_demo.cpp
-  demo_live.cpp
+  # `lvt demo` (docs/demo.md, "Code")
+  demo/cmd_demo.cpp
+  demo/calibration_commands.cpp
+  demo/run_config.cpp
+  demo/live_demo.cpp
+  demo/live_monitor.cpp
+  demo/scoring.cpp
+  demo/static_calibration.cpp
+  demo/static_map.cpp
+  demo/report.cpp
 )
+target_include_directories(lvt PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lvt PRIVATE CLI11::CLI11 Threads::Threads)
 target_link_libraries(lvt PRIVATE lvt::runtime)  # cmd_up
 target_link_libraries(lvt PRIVATE lvt::dds tomlplusplus::tomlplusplus)  # cmd_status
 target_link_libraries(lvt PRIVATE lvt::photogrammetry nlohmann_json::nlohmann_json)  # cmd_triangulate
 target_link_libraries(lvt PRIVATE lvt::calibration lvt::io nlohmann_json::nlohmann_json)  # cmd_calib
 target_link_libraries(lvt PRIVATE lvt::sim lvt::io)  # cmd_sim
-target_link_libraries(lvt PRIVATE lvt::sim lvt::calibration lvt::photogrammetry lvt::runtime tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)  # cmd_demo
-target_link_libraries(lvt PRIVATE tracker_service lvt::dds)  # demo_live: the true-calibration tracker
+target_link_libraries(lvt PRIVATE lvt::sim lvt::evaluation lvt::calibration lvt::photogrammetry lvt::runtime lvt::io tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)  # demo
+target_link_libraries(lvt PRIVATE tracker_service lvt::dds)  # demo/live_monitor: the true-calibration tracker
 target_compile_definitions(lvt PRIVATE LVT_VERSION="${PROJECT_VERSION}")
 lvt_set_warnings(lvt)

@@ -49,14 +49,11 @@ fs::path ScratchFolder(const std::string& name) {
   return dir;
 }
 
-// Runs `lvt demo` to completion (bounded) and returns its report.
+// Runs `lvt demo` to completion (bounded) and returns its report, read where the demo
+// writes it without --report: report.json in the run folder.
 json RunDemo(const std::vector<std::string>& args, const fs::path& dir) {
-  std::vector<std::string> argv = {(BinaryDir() / "bin" / "lvt").string(),
-                                   "demo",
-                                   "--workdir",
-                                   (dir / "run").string(),
-                                   "--report",
-                                   (dir / "report.json").string()};
+  std::vector<std::string> argv = {
+      (BinaryDir() / "bin" / "lvt").string(), "demo", "--workdir", (dir / "run").string()};
   argv.insert(argv.end(), args.begin(), args.end());
   Child demo(argv);
   const auto status = demo.Wait(std::chrono::minutes(6));
@@ -68,7 +65,7 @@ json RunDemo(const std::vector<std::string>& args, const fs::path& dir) {
     return nullptr;
   }
   EXPECT_EQ(*status, 0) << demo.output();
-  std::ifstream in(dir / "report.json");
+  std::ifstream in(dir / "run" / "report.json");
   if (!in) {
     ADD_FAILURE() << "no report; log:\n" << demo.output();
     return nullptr;

@@ -1,0 +1,232 @@
+// `lvt demo --scenario walk|run|sprint|blind-walk` (demo.h): calibrate with the tool's own
+// commands, write the run's lab config, start every service with `lvt up` on it, watch and
+// score the run, stop everything and report.
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <set>
+#include <thread>
+
+#include "demo/calibration_commands.h"
+#include "demo/demo.h"
+#include "demo/live_monitor.h"
+#include "demo/report.h"
+#include "demo/run_config.h"
+#include "demo/scoring.h"
+#include "evaluation/true_unit_model.h"
+#include "evaluation/truth_fit.h"
+#include "io/calibration_truth.h"
+#include "runtime/subprocess.h"
+#include "sim/spec_toml.h"
+#include "tracker_service.h"
+
+namespace lvt::demo {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+int Fail(const std::string& message) {
+  std::cerr << "lvt demo: " << message << "\n";
+  return 1;
+}
+
+// The truth side of a run: the virtual lab (the sensors' true normalisation, the true unit
+// models, the measurement area), the scoring datum, and the bodies as the lab config defines
+// them.
+struct TruthSide {
+  std::unique_ptr<sim::Lab> lab;
+  geometry::RigidTransform sim_from_estimated;
+  std::map<std::string, BodyModel> bodies;
+  std::set<int> tracked_markers;  // of --track-bodies (empty: every marker)
+};
+
+// The datum is fitted on the true marker centres of placement 0 of the calibration run,
+// from the truth file `lvt sim calibration-data` wrote beside the data.
+bool PrepareTruth(const config::LabConfig& run_lab,
+                  const DemoOptions& options,
+                  const RunFolder& folder,
+                  TruthSide& out,
+                  std::string& error) {
+  const sim::LabSpecResult spec = sim::LabSpecFromConfig(run_lab);
+  if (!spec.usable()) {
+    error = spec.ErrorText();
+    return false;
+  }
+  out.lab = std::make_unique<sim::Lab>(spec.spec);
+  const fs::path truth_path = folder.calibration_data().string() + ".truth.json";
+  const io::CalibrationTruthResult truth_file = io::ReadCalibrationTruth(truth_path);
+  if (!truth_file.status.ok) {
+    error = truth_file.status.ToString();
+    return false;
+  }
+  const io::CalibrationTruth& truth = truth_file.truth;
+  for (const config::BodyConfig& b : run_lab.bodies) {
+    BodyModel& model = out.bodies[b.name];
+    for (std::size_t i = 0; i < b.marker_ids.size(); ++i) model[b.marker_ids[i]] = b.markers_m[i];
+  }
+  if (!out.bodies.contains("structure") || truth.placements.empty()) {
+    error = "the lab needs a [[body]] \"structure\" and the truth a placement 0 for the datum";
+    return false;
+  }
+  std::vector<Eigen::Vector3d> structure_true(truth.structure_true.size());
+  for (const io::StructureMarker& m : truth.structure_true) {
+    if (m.marker_id >= 1 && static_cast<std::size_t>(m.marker_id) <= structure_true.size())
+      structure_true[m.marker_id - 1] = m.position_m;
+  }
+  const io::PlacementTruth& reference = truth.placements[0];
+  const auto datum = evaluation::ScoringDatum(
+      out.bodies.at("structure"),
+      structure_true,
+      sim::Lab::kStructureFirstId,
+      {reference.global_from_structure_rotation, reference.global_from_structure_translation_m});
+  if (!datum) {
+    error = "scoring datum: structure markers do not match";
+    return false;
+  }
+  out.sim_from_estimated = *datum;
+  for (const std::string& name : options.live.track_bodies) {
+    const auto b = out.bodies.find(name);
+    if (b == out.bodies.end()) {
+      error = "--track-bodies: no [[body]] named \"" + name + "\"";
+      return false;
+    }
+    for (const auto& [id, position] : b->second) out.tracked_markers.insert(id);
+  }
+  return true;
+}
+
+// By default one whole back-and-forth of the subject's path.
+double ScoredDuration(const DemoOptions& options, const sim::SubjectSpec& subject) {
+  if (options.live.duration_s > 0.0) return options.live.duration_s;
+  const std::string scenario = SimScenario(options.scenario);
+  const double speed = subject.speed_m_s > 0.0  ? subject.speed_m_s
+                       : scenario == "walker"   ? 1.4
+                       : scenario == "runner"   ? 4.0
+                       : scenario == "sprinter" ? 10.0
+                                                : 0.8;
+  return std::clamp(2.0 * subject.path_length_m / speed, 4.0, 60.0);
+}
+
+// Polls the monitor every 5 ms until the scored span has passed (or a minute beyond it, if
+// the run never gets there), with a status line once a second.
+void WatchRun(LiveMonitor& monitor,
+              const LiveScore& score,
+              double duration_s,
+              const Stopwatch& clock) {
+  auto last_status = Clock::now();
+  const auto hard_stop = Clock::now() + std::chrono::duration<double>(duration_s + 60.0);
+  bool announced = false;
+  while (!monitor.scoring_done() && Clock::now() < hard_stop) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    monitor.Poll();
+    if (!announced && monitor.scoring_started()) {
+      announced = true;
+      std::cout << "[live] every unit's rays in the solution after " << clock.Elapsed()
+                << "; scoring " << duration_s << " s from one second later" << std::endl;
+    }
+    if (Clock::now() - last_status > std::chrono::seconds(1)) {
+      last_status = Clock::now();
+      const evaluation::Stats l = evaluation::Summarise(monitor.latency().total);
+      const double error = score.running_error_mean_mm();
+      std::cout << "[live] " << clock.Elapsed() << ": truth frames " << score.truths()
+                << ", camera frames " << monitor.camera_frames() << ", 3D markers "
+                << monitor.markers_received() << ", mean 3D error "
+                << (std::isfinite(error) ? Fixed(error, 1) + " mm" : std::string("-"))
+                << ", latency p50 " << (l.n > 0 ? Fixed(l.median, 0) + " us" : std::string("-"))
+                << std::endl;
+    }
+  }
+}
+
+}  // namespace
+
+int RunLiveDemo(const DemoOptions& options) {
+  const Stopwatch clock;
+  if (SimScenario(options.scenario).empty()) {
+    std::cerr << "lvt demo: --scenario " << options.scenario
+              << ": expected static, walk, run, sprint or blind-walk\n";
+    return 2;
+  }
+  const config::ConfigResult config = config::LoadLabConfig(options.lab);
+  if (!config.usable()) {
+    std::cerr << "lvt demo: " << config.ErrorText() << "\n";
+    return 2;
+  }
+  const config::LabConfig& lab = *config.config;
+  const RunFolder folder = MakeRunFolder(options.workdir);
+  fs::create_directories(folder.calibration());
+  fs::create_directories(folder.logs());
+  const fs::path report_path = folder.report(options.report);
+  std::cout << "lvt demo --scenario " << options.scenario << ": run folder " << folder.root.string()
+            << std::endl;
+
+  // 1-2. Calibration with the tool's own commands, then the run's lab config.
+  std::string error;
+  if (!RunCalibrationCommands(options, lab, folder, error)) return Fail(error);
+  std::cout << "[calibrate] unit calibration files in " << folder.calibration().string() << " ("
+            << clock.Elapsed() << ")" << std::endl;
+  std::vector<std::string> not_built;
+  if (!WriteRunConfig(lab, options, folder, not_built, error)) return Fail(error);
+  const config::ConfigResult run_lab = config::LoadLabConfig(folder.lab_config());
+  if (!run_lab.usable()) return Fail(run_lab.ErrorText());
+
+  // 3. The truth side, and the true-calibration tracker with the tracker service's own
+  // [services.tracker] options: only the calibration differs.
+  TruthSide truth;
+  if (!PrepareTruth(*run_lab.config, options, folder, truth, error)) return Fail(error);
+  std::vector<config::ConfigError> tracker_errors;
+  const tracker::TrackerServiceOptions tracker_options =
+      tracker::LoadTrackerServiceOptions(*run_lab.config, tracker_errors);
+  if (!tracker_errors.empty()) return Fail(tracker_errors.front().ToString());
+  std::vector<tracker::BodyDefinition> bodies;
+  for (const config::BodyConfig& b : lab.bodies)
+    bodies.push_back({b.name, b.marker_ids, b.markers_m});
+  tracker::TrackerCore true_tracker(tracker_options.core, bodies);
+  MonitorSetup setup;
+  for (int id : truth.lab->unit_ids()) {
+    true_tracker.SetCalibration(id, evaluation::TrueUnitModel(*truth.lab, id), 1);
+    setup.unit_ids.push_back(id);
+  }
+  LiveScore score(truth.sim_from_estimated, truth.tracked_markers, truth.bodies);
+
+  // 4. The monitor, then the live system.
+  setup.domain = run_lab.config->dds_domain;
+  setup.cyclonedds_profile = run_lab.config->cyclonedds_profile.string();
+  setup.frame_rate_hz = lab.units.empty() ? 0.0 : lab.units.front().frame_rate_hz;
+  setup.track_marker_ids.assign(truth.tracked_markers.begin(), truth.tracked_markers.end());
+  setup.duration_s = ScoredDuration(options, truth.lab->spec().subject);
+  LiveMonitor monitor(setup, *truth.lab, true_tracker, score);
+  std::cout << "[live] lvt up " << folder.lab_config().string() << " (services: ";
+  for (const std::string& s : LiveServices()) {
+    if (std::find(not_built.begin(), not_built.end(), s) == not_built.end()) std::cout << s << " ";
+  }
+  std::cout << "), logs in " << folder.logs().string() << std::endl;
+  runtime::Subprocess up({runtime::SelfExecutable().string(), "up", folder.lab_config().string()},
+                         AppendingTo(folder.logs() / "lvt-up.log"));
+  if (!up.started()) return Fail("lvt up: " + up.error());
+  WatchRun(monitor, score, setup.duration_s, clock);
+  std::cout << "[live] stopping the services" << std::endl;
+  const int up_code = up.Stop(std::chrono::milliseconds(5000));
+  monitor.Flush();
+
+  // 5. Report.
+  const LiveScores scores = score.Score(setup.unit_ids);
+  const nlohmann::json report = LiveReport({lab.name,
+                                            options.scenario,
+                                            folder.root.string(),
+                                            monitor.camera_frames(),
+                                            setup.unit_ids.size(),
+                                            monitor.deadline_missed(),
+                                            up_code,
+                                            not_built},
+                                           scores,
+                                           monitor.latency());
+  if (!WriteReport(report, report_path, error)) return Fail(error);
+  std::cout << "\ndone in " << clock.Elapsed() << "\n";
+  PrintLiveSummary(scores, monitor.latency(), report_path, folder.logs());
+  return 0;
+}
+
+}  // namespace lvt::demo

@@ -1,0 +1,313 @@
+#include "demo/report.h"
+
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "calibration/lvt_calibration.h"
+#include "demo/live_monitor.h"
+#include "demo/scoring.h"
+#include "demo/static_map.h"
+
+namespace lvt::demo {
+namespace {
+
+using evaluation::Stats;
+using evaluation::Summarise;
+using nlohmann::json;
+
+// Thesis 6.2.2 ("Test of Calibration"), the structure at 42 floor positions over about
+// 7.3 m x 3 m: "approximate mean static absolute position error of 10 millimeters" and
+// orientation errors with "an approximate combined mean error over the tested range of
+// 0.6 degrees". The thesis reports no tracking figures for moving subjects.
+constexpr const char* kThesisPosition = "~10";
+constexpr const char* kThesisOrientation = "~0.6";
+
+json Fraction(int part, int whole) {
+  return whole > 0 ? json(static_cast<double>(part) / whole) : json(0.0);
+}
+
+json RatioOfMeans(const Stats& a, const Stats& b) {
+  return a.n > 0 && b.n > 0 && b.mean > 0 ? json(a.mean / b.mean) : json(nullptr);
+}
+
+json CalibrationJson(const StaticCalibration& calibration,
+                     const std::vector<UnitParameterErrors>& unit_errors) {
+  const calibration::LvtCalibrationResult& lvt = calibration.lvt;
+  json units = json::array();
+  for (const UnitParameterErrors& u : unit_errors) {
+    units.push_back({{"unit_id", u.unit_id},
+                     {"rms_su", u.rms_su},
+                     {"principal_distance_su", u.principal_distance_su},
+                     {"internal_residual_rms_su", u.internal_residual_rms_su},
+                     {"M_cm_error_deg", u.M_cm_error_deg},
+                     {"x_cm_error_mm", u.x_cm_error_mm},
+                     {"M_om_error_deg", u.M_om_error_deg},
+                     {"x_om_error_mm", u.x_om_error_mm},
+                     {"gamma_error_deg", u.gamma_error_deg}});
+  }
+  return {{"verdict", calibration::ToString(lvt.verdict)},
+          {"usable", lvt.usable()},
+          {"rms_su", lvt.rms_su},
+          {"reason", lvt.reason},
+          {"observations", lvt.num_observations},
+          {"outliers", lvt.num_outliers},
+          {"internal_correction", true},
+          {"units", units}};
+}
+
+void AddStaticMap(const StaticMapResult& map, json& report) {
+  report["frames"] = map.frames_per_unit;
+  report["static_positions"] = map.positions;
+  report["markers_expected"] = map.markers_expected;
+  report["markers_triangulated"] = map.markers_triangulated;
+  report["markers_triangulated_fraction"] =
+      Fraction(map.markers_triangulated, map.markers_expected);
+  report["rays_refused_by_correction_table"] = map.ray_failures;
+  report["error_mm"] = StatsJson(Summarise(map.error_mm));
+  report["error_mm_true_calibration"] = StatsJson(Summarise(map.error_true_mm));
+  report["error_mm_no_reflection"] = StatsJson(Summarise(map.error_clean_mm));
+  report["error_mm_no_reflection_true_calibration"] = StatsJson(Summarise(map.error_true_clean_mm));
+  report["body_position_error_mm"] = StatsJson(Summarise(map.body_position_mm));
+  report["body_orientation_error_deg"] = StatsJson(Summarise(map.body_orientation_deg));
+  report["body_position_error_mm_no_reflection"] = StatsJson(Summarise(map.body_position_clean_mm));
+  report["body_orientation_error_deg_no_reflection"] =
+      StatsJson(Summarise(map.body_orientation_clean_deg));
+  report["body_position_error_mm_true_calibration"] =
+      StatsJson(Summarise(map.body_position_true_mm));
+  report["body_orientation_error_deg_true_calibration"] =
+      StatsJson(Summarise(map.body_orientation_true_deg));
+}
+
+void AddMarkerCounts(const MarkerCounts& c, json& r) {
+  r["markers_visible_to_two_units"] = c.visible_to_two;
+  r["markers_tracked_of_those"] = c.tracked;
+  r["markers_tracked_fraction"] = Fraction(c.tracked, c.visible_to_two);
+  r["markers_visible_to_two_units_no_reflection"] = c.visible_to_two_no_reflection;
+  r["markers_tracked_fraction_no_reflection"] =
+      Fraction(c.tracked_no_reflection, c.visible_to_two_no_reflection);
+  r["markers_tracked_fraction_no_reflection_true_calibration"] =
+      Fraction(c.tracked_no_reflection_true_calibration, c.visible_to_two_no_reflection);
+  r["markers_not_tracked"] = {{"no_solution_for_instant", c.missed_no_solution},
+                              {"reflection_reached_them", c.missed_reflection_reached}};
+  for (const auto& [why, n] : c.missed_by_verdict) r["markers_not_tracked"][why] = n;
+}
+
+json MirrorsJson(const std::vector<MirrorScore>& mirrors) {
+  json out = json::array();
+  for (const MirrorScore& m : mirrors) {
+    out.push_back({{"unit_id", m.unit_id},
+                   {"frames", m.frames},
+                   {"frames_all_tracked_markers_in_view", m.frames_all_tracked_in_view},
+                   {"frames_some_tracked_marker_seen", m.frames_some_tracked_seen},
+                   {"in_view_fraction", Fraction(m.frames_all_tracked_in_view, m.frames)},
+                   {"peak_speed_rad_s", m.peak_speed_rad_s},
+                   {"peak_accel_rad_s2", m.peak_accel_rad_s2}});
+  }
+  return out;
+}
+
+// A figure for the table; "-" where there is none.
+std::string Figure(double x, int digits) { return std::isfinite(x) ? Fixed(x, digits) : "-"; }
+
+struct Row {
+  std::string label;
+  std::string estimated;
+  std::string true_calibration = "-";
+  std::string thesis = "-";
+};
+
+void PrintTable(const std::string& title, const std::vector<Row>& rows) {
+  constexpr int kLabel = 50, kColumn = 13;
+  std::cout << std::left << std::setw(kLabel) << title << std::right << std::setw(kColumn)
+            << "estimated" << std::setw(kColumn) << "true calib." << std::setw(kColumn)
+            << "thesis 6.2.2"
+            << "\n";
+  for (const Row& r : rows) {
+    std::cout << "  " << std::left << std::setw(kLabel - 2) << r.label << std::right
+              << std::setw(kColumn) << r.estimated << std::setw(kColumn) << r.true_calibration
+              << std::setw(kColumn) << r.thesis << "\n";
+  }
+}
+
+}  // namespace
+
+std::string Fixed(double x, int digits) {
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(digits) << x;
+  return out.str();
+}
+
+std::string Stopwatch::Elapsed() const {
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  return Fixed(s, 1) + " s";
+}
+
+json StatsJson(const Stats& s) {
+  auto num = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
+  return {{"n", s.n},
+          {"mean", num(s.mean)},
+          {"median", num(s.median)},
+          {"p50", num(s.median)},
+          {"p95", num(s.p95)},
+          {"p99", num(s.p99)},
+          {"max", num(s.max)}};
+}
+
+json StaticReport(const StaticReportFacts& facts,
+                  const StaticCalibration& calibration,
+                  const std::vector<UnitParameterErrors>& unit_errors,
+                  const StaticMapResult* map) {
+  json report;
+  report["lab"] = facts.lab_name;
+  report["scenario"] = "static";
+  report["seed"] = facts.seed;
+  report["units"] = static_cast<int>(calibration.units.size());
+  report["calibration"] = CalibrationJson(calibration, unit_errors);
+  // The map runs in process; the live scenarios run the services.
+  report["not_built"] = json::array({"calibrator service", "recorder service"});
+  report["frames_per_position"] = facts.frames_per_position;
+  report["floor_mat"] = facts.floor_mat;
+  if (map != nullptr) AddStaticMap(*map, report);
+  return report;
+}
+
+json LiveReport(const LiveReportFacts& facts,
+                const LiveScores& scores,
+                const LatencySamples& latency) {
+  json r;
+  r["lab"] = facts.lab_name;
+  r["scenario"] = facts.scenario;
+  r["run_folder"] = facts.run_folder;
+  r["frames"] = scores.truth_frames;
+  r["truth_frames"] = scores.truth_frames;
+  r["solutions"] = scores.solutions;
+  r["solutions_true_calibration"] = scores.solutions_true_calibration;
+  r["camera_frames"] = facts.camera_frames;
+  r["units"] = facts.units;
+  AddMarkerCounts(scores.markers, r);
+  r["error_mm"] = StatsJson(scores.error_mm);
+  r["error_mm_true_calibration"] = StatsJson(scores.error_mm_true);
+  r["error_mm_no_reflection"] = StatsJson(scores.error_mm_no_reflection);
+  r["error_mm_no_reflection_true_calibration"] = StatsJson(scores.error_mm_no_reflection_true);
+  r["error_mm_every_tracked_marker"] = StatsJson(scores.error_mm_every_tracked_marker);
+  r["body_position_error_mm"] = StatsJson(scores.body_position_mm);
+  r["body_position_error_mm_true_calibration"] = StatsJson(scores.body_position_mm_true);
+  r["body_orientation_error_deg"] = StatsJson(scores.body_orientation_deg);
+  r["body_orientation_error_deg_true_calibration"] = StatsJson(scores.body_orientation_deg_true);
+  r["ratio_to_true_calibration"] = {
+      {"error_mean", RatioOfMeans(scores.error_mm, scores.error_mm_true)},
+      {"body_position_mean", RatioOfMeans(scores.body_position_mm, scores.body_position_mm_true)},
+      {"body_orientation_mean",
+       RatioOfMeans(scores.body_orientation_deg, scores.body_orientation_deg_true)}};
+  r["mirrors"] = MirrorsJson(scores.mirrors);
+  r["latency_us"] = StatsJson(Summarise(latency.total));
+  r["latency_breakdown_us"] = {
+      {"exposure_end_to_camera_frame", StatsJson(Summarise(latency.to_camera_frame))},
+      {"camera_frame_to_markers3d", StatsJson(Summarise(latency.to_markers3d))},
+      {"markers3d_to_demo", StatsJson(Summarise(latency.to_demo))}};
+  r["deadline_missed"] = facts.deadline_missed;
+  r["recording"] = nullptr;  // no recorder service yet
+  r["lvt_up_exit"] = facts.lvt_up_exit;
+  r["not_built"] = facts.not_built;
+  return r;
+}
+
+bool WriteReport(const json& report, const std::filesystem::path& path, std::string& error) {
+  std::ofstream out(path);
+  out << report.dump(2) << "\n";
+  if (!out) {
+    error = path.string() + ": cannot write";
+    return false;
+  }
+  return true;
+}
+
+void PrintStaticSummary(const StaticMapResult& map,
+                        const StaticCalibration& calibration,
+                        const std::filesystem::path& report) {
+  const Stats error = Summarise(map.error_mm), error_true = Summarise(map.error_true_mm);
+  const Stats clean = Summarise(map.error_clean_mm);
+  const Stats clean_true = Summarise(map.error_true_clean_mm);
+  const Stats pos = Summarise(map.body_position_mm),
+              pos_true = Summarise(map.body_position_true_mm);
+  const Stats rot = Summarise(map.body_orientation_deg);
+  const Stats rot_true = Summarise(map.body_orientation_true_deg);
+  const Stats pos_clean = Summarise(map.body_position_clean_mm);
+  const Stats rot_clean = Summarise(map.body_orientation_clean_deg);
+  PrintTable(
+      "static map, " + std::to_string(map.positions) + " positions (" + std::to_string(pos.n) +
+          " poses solved)",
+      {{"structure position error, mean (mm)",
+        Figure(pos.mean, 2),
+        Figure(pos_true.mean, 2),
+        kThesisPosition},
+       {"structure orientation error, mean (deg)",
+        Figure(rot.mean, 3),
+        Figure(rot_true.mean, 3),
+        kThesisOrientation},
+       {"  at the " + std::to_string(pos_clean.n) + " positions free of reflections (mm)",
+        Figure(pos_clean.mean, 2)},
+       {"  at the " + std::to_string(rot_clean.n) + " positions free of reflections (deg)",
+        Figure(rot_clean.mean, 3)},
+       {"3D marker error, mean (mm)", Figure(error.mean, 2), Figure(error_true.mean, 2)},
+       {"3D marker error, p95 (mm)", Figure(error.p95, 2), Figure(error_true.p95, 2)},
+       {"3D marker error, no reflection, mean (mm)",
+        Figure(clean.mean, 2),
+        Figure(clean_true.mean, 2)},
+       {"3D marker error, no reflection, p95 (mm)",
+        Figure(clean.p95, 2),
+        Figure(clean_true.p95, 2)},
+       {"markers triangulated",
+        std::to_string(map.markers_triangulated) + "/" + std::to_string(map.markers_expected),
+        std::to_string(map.markers_triangulated_true) + "/" +
+            std::to_string(map.markers_expected)}});
+  std::cout << "calibration: " << calibration::ToString(calibration.lvt.verdict) << ", rms "
+            << Fixed(calibration.lvt.rms_su, 3) << " SU; thesis: the structure at 42 positions "
+            << "over 7.3 m x 3 m (6.2.2)\n"
+            << "report: " << report.string() << std::endl;
+}
+
+void PrintLiveSummary(const LiveScores& s,
+                      const LatencySamples& latency,
+                      const std::filesystem::path& report,
+                      const std::filesystem::path& logs) {
+  const MarkerCounts& c = s.markers;
+  const auto percent = [](int part, int whole) {
+    return whole > 0 ? Fixed(100.0 * part / whole, 1) : std::string("-");
+  };
+  const Stats l = Summarise(latency.total);
+  std::vector<Row> rows = {
+      {"markers tracked, no reflection (%)",
+       percent(c.tracked_no_reflection, c.visible_to_two_no_reflection),
+       percent(c.tracked_no_reflection_true_calibration, c.visible_to_two_no_reflection)},
+      {"markers tracked, every two-unit marker (%)", percent(c.tracked, c.visible_to_two)},
+      {"3D marker error, mean (mm)", Figure(s.error_mm.mean, 2), Figure(s.error_mm_true.mean, 2)},
+      {"3D marker error, no reflection, mean (mm)",
+       Figure(s.error_mm_no_reflection.mean, 2),
+       Figure(s.error_mm_no_reflection_true.mean, 2)},
+      {"body position error, mean (mm)",
+       Figure(s.body_position_mm.mean, 2),
+       Figure(s.body_position_mm_true.mean, 2),
+       std::string(kThesisPosition) + " static"},
+      {"body orientation error, mean (deg)",
+       Figure(s.body_orientation_deg.mean, 3),
+       Figure(s.body_orientation_deg_true.mean, 3),
+       std::string(kThesisOrientation) + " static"},
+      {"latency exposure end -> Markers3D, p50 (ms)", Figure(l.median * 1e-3, 2)},
+      {"latency exposure end -> Markers3D, p99 (ms)", Figure(l.p99 * 1e-3, 2)}};
+  for (const MirrorScore& m : s.mirrors) {
+    rows.push_back({"mirror " + std::to_string(m.unit_id) + ": tracked markers in view (%)",
+                    percent(m.frames_all_tracked_in_view, m.frames)});
+  }
+  PrintTable("live, " + std::to_string(s.truth_frames) + " instants scored", rows);
+  std::cout << "thesis: the calibration structure, static, at 42 positions over 7.3 m x 3 m "
+               "(6.2.2);\n        it gives no figures for moving subjects\n"
+            << "report: " << report.string() << "\n"
+            << "logs:   " << logs.string() << " (calibration.log; lvt-up.log: every service)"
+            << std::endl;
+}
+
+}  // namespace lvt::demo

@@ -1,0 +1,288 @@
+#include "demo/static_map.h"
+
+#include <cmath>
+#include <iostream>
+#include <numbers>
+#include <optional>
+#include <set>
+
+#include "demo/run_config.h"
+#include "evaluation/truth_fit.h"
+#include "photogrammetry/camera_model.h"
+#include "photogrammetry/lut_correction.h"
+#include "photogrammetry/rigid_body.h"
+#include "photogrammetry/triangulation.h"
+
+namespace lvt::demo {
+namespace {
+
+using evaluation::AngleDeg;
+using evaluation::DistanceMm;
+constexpr double kPi = std::numbers::pi;
+
+struct Averaged {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  double intensity_sum = 0.0;
+  int n = 0;
+  Eigen::Vector2d mean() const { return sum / static_cast<double>(n); }
+};
+
+// What the lab recorded at one position: per unit the images averaged per marker and the
+// encoder counts summed over the frames; truth side: the true mirror angles, the markers an
+// extra light path reached, and the true marker positions at mid-capture.
+struct PositionCapture {
+  std::map<int, std::map<int, Averaged>> images;  // unit -> marker -> average
+  std::map<int, double> encoder_sum, true_angle_sum;
+  std::set<int> reflected;
+  std::map<int, Eigen::Vector3d> truth_sim;
+};
+
+// Set-up as 6.2.2: square to the floor coordinates, facing the units' side (-y), as the lab's
+// own static-structure scenario places it, at table step 0. The mirrors are set at rest
+// pointing at the structure by the rig (sim::AimAngle, a set-up shortcut: the live scenarios
+// point them with the mirror controllers).
+PositionCapture CapturePosition(sim::Lab& lab, const Eigen::Vector2d& position, int frames) {
+  lab.PlaceStructure(position, -0.5 * kPi);
+  lab.SetTableStep(0);
+  const Eigen::Vector3d aim(position.x(), position.y(), lab.structure().Origin().z());
+  for (int id : lab.unit_ids()) lab.SetMirrorAngle(id, sim::AimAngle(lab.unit(id), aim));
+  lab.Step(lab.now_ns() + 50'000'000);
+
+  PositionCapture c;
+  const std::int64_t period = lab.frame_period_ns(lab.unit_ids().front());
+  const std::int64_t start = lab.now_ns();
+  for (int f = 0; f < frames; ++f) {
+    const std::int64_t t = start + f * period;
+    lab.Step(t + period);
+    for (int id : lab.unit_ids()) {
+      c.encoder_sum[id] += static_cast<double>(lab.ReadEncoder(id, t).count);
+      c.true_angle_sum[id] += lab.TrueMirrorAngle(id, t);
+      std::vector<sim::SampleTruth> samples;
+      for (const sim::RawPoint& point : lab.CaptureFrame(id, t, &samples).points) {
+        Averaged& a = c.images[id][point.marker_id];
+        a.sum += Eigen::Vector2d(point.u_su, point.v_su);
+        a.intensity_sum += point.intensity;
+        ++a.n;
+      }
+      for (const sim::SampleTruth& sample : samples) {
+        if (sample.detected && sample.reflections > 0) c.reflected.insert(sample.marker_id);
+      }
+    }
+  }
+  for (const auto& mt : lab.Truth(start + (frames / 2) * period).markers)
+    c.truth_sim[mt.marker_id] = mt.position_m;
+  return c;
+}
+
+// The markers of one position triangulated both ways, with the points each pose solve needs.
+struct Triangulated {
+  std::vector<Eigen::Vector3d> body_points, estimated_points;
+  std::vector<Eigen::Vector3d> body_points_true, true_points;
+};
+
+Triangulated TriangulateMarkers(const sim::Lab& lab,
+                                const StaticLab& static_lab,
+                                const StaticCalibration& calibration,
+                                const geometry::RigidTransform& estimated_from_sim,
+                                const PositionCapture& c,
+                                int frames,
+                                StaticMapResult& map) {
+  std::map<int, photogrammetry::CameraPose> estimated_pose, true_pose;
+  for (int id : lab.unit_ids()) {
+    const MeasuredUnit& m = calibration.units.at(id);
+    const double encoder_rad = 2.0 * kPi * (c.encoder_sum.at(id) / frames) / m.counts_per_rev;
+    estimated_pose[id] = calibration::VirtualCamera(m.model, encoder_rad);
+    const sim::VirtualCameraTruth v = lab.TrueVirtualCamera(id, c.true_angle_sum.at(id) / frames);
+    true_pose[id] = {v.M, v.x_oc};
+  }
+  Triangulated out;
+  for (const auto& [marker_id, nominal] : static_lab.structure_nominal) {
+    ++map.markers_expected;
+    std::vector<photogrammetry::RayObservation> rays, rays_true;
+    for (int id : lab.unit_ids()) {
+      const auto unit_images = c.images.find(id);
+      if (unit_images == c.images.end()) continue;
+      const auto it = unit_images->second.find(marker_id);
+      // As the calibration run: a marker seen in under half the frames is flickering.
+      if (it == unit_images->second.end() || 2 * it->second.n < frames) continue;
+      const Averaged& a = it->second;
+      const double weight =
+          photogrammetry::WeightFromIntensity(static_cast<int>(std::lround(a.intensity_sum / a.n)));
+      const MeasuredUnit& m = calibration.units.at(id);
+      const photogrammetry::NormalizedResult n = photogrammetry::NormalizedFromRaw(
+          {m.internal.principal_distance_su, m.internal.principal_point_su},
+          m.internal.table,
+          a.mean());
+      if (n.usable()) {
+        rays.push_back({estimated_pose[id], n.normalized, weight, id});
+      } else {
+        ++map.ray_failures;
+      }
+      rays_true.push_back(
+          {true_pose[id], lab.unit(id).sensor().TrueNormalized(a.mean()), weight, id});
+    }
+    const auto truth = c.truth_sim.find(marker_id);
+    if (truth == c.truth_sim.end()) continue;
+    const bool clean = !c.reflected.contains(marker_id);
+    const photogrammetry::TriangulatedPoint est = photogrammetry::Triangulate(rays);
+    const photogrammetry::TriangulatedPoint tru = photogrammetry::Triangulate(rays_true);
+    if (est.usable()) {
+      ++map.markers_triangulated;
+      map.error_mm.push_back(DistanceMm(est.x_o, estimated_from_sim.Apply(truth->second)));
+      if (clean) map.error_clean_mm.push_back(map.error_mm.back());
+      out.body_points.push_back(nominal);
+      out.estimated_points.push_back(est.x_o);
+    }
+    if (tru.usable()) {
+      ++map.markers_triangulated_true;
+      map.error_true_mm.push_back(DistanceMm(tru.x_o, truth->second));
+      if (clean) map.error_true_clean_mm.push_back(map.error_true_mm.back());
+      out.body_points_true.push_back(nominal);
+      out.true_points.push_back(tru.x_o);
+    }
+  }
+  return out;
+}
+
+// The structure's pose (2.3, TRACK's Schut solver) both ways, against the true pose of the
+// body as its nominal marker model defines it (evaluation/truth_fit.h).
+void ScoreStructurePose(const StaticLab& static_lab,
+                        const geometry::RigidTransform& estimated_from_sim,
+                        const PositionCapture& c,
+                        const Triangulated& t,
+                        StaticMapResult& map) {
+  const auto sim_from_body = evaluation::FitModelToTruth(static_lab.structure_nominal, c.truth_sim);
+  if (!sim_from_body) return;
+  const geometry::RigidTransform estimated_from_body = estimated_from_sim * *sim_from_body;
+  const photogrammetry::RigidBodyResult est =
+      photogrammetry::SolveSchut(t.body_points, t.estimated_points);
+  if (est.usable()) {
+    map.body_position_mm.push_back(
+        DistanceMm(est.global_from_body.translation, estimated_from_body.translation));
+    map.body_orientation_deg.push_back(
+        AngleDeg(est.global_from_body.rotation, estimated_from_body.rotation));
+    if (c.reflected.empty()) {
+      map.body_position_clean_mm.push_back(map.body_position_mm.back());
+      map.body_orientation_clean_deg.push_back(map.body_orientation_deg.back());
+    }
+  }
+  const photogrammetry::RigidBodyResult tru =
+      photogrammetry::SolveSchut(t.body_points_true, t.true_points);
+  if (tru.usable()) {
+    map.body_position_true_mm.push_back(
+        DistanceMm(tru.global_from_body.translation, sim_from_body->translation));
+    map.body_orientation_true_deg.push_back(
+        AngleDeg(tru.global_from_body.rotation, sim_from_body->rotation));
+  }
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector2d> ChoosePositions(const std::vector<Eigen::Vector2d>& all, int count) {
+  if (count <= 0 || static_cast<std::size_t>(count) >= all.size()) return all;
+  std::vector<Eigen::Vector2d> subset;
+  const double stride = static_cast<double>(all.size()) / static_cast<double>(count);
+  for (int i = 0; i < count; ++i)
+    subset.push_back(all[static_cast<std::size_t>(std::floor(i * stride))]);
+  return subset;
+}
+
+StaticMapResult MapStaticPositions(sim::Lab& lab,
+                                   const StaticLab& static_lab,
+                                   const StaticCalibration& calibration,
+                                   const geometry::RigidTransform& sim_from_estimated,
+                                   const std::vector<Eigen::Vector2d>& positions,
+                                   const StaticMapOptions& options,
+                                   const Stopwatch& clock) {
+  const geometry::RigidTransform estimated_from_sim = sim_from_estimated.Inverse();
+  const int frames = options.frames_per_position;
+  StaticMapResult map;
+  map.positions = static_cast<int>(positions.size());
+  lab.EnableSubject(false);
+  // 3.2: an absorbing mat removes floor reflections; without it they bias some centroids.
+  lab.CoverFloor(options.floor_mat);
+  for (std::size_t p = 0; p < positions.size(); ++p) {
+    const PositionCapture capture = CapturePosition(lab, positions[p], frames);
+    map.frames_per_unit += frames;
+    const Triangulated points =
+        TriangulateMarkers(lab, static_lab, calibration, estimated_from_sim, capture, frames, map);
+    ScoreStructurePose(static_lab, estimated_from_sim, capture, points, map);
+    if ((p + 1) % 6 == 0 || p + 1 == positions.size()) {
+      std::cout << "      " << (p + 1) << "/" << positions.size() << " positions, "
+                << map.markers_triangulated << " markers triangulated (" << clock.Elapsed() << ")"
+                << std::endl;
+    }
+  }
+  lab.RemoveStructure();
+  return map;
+}
+
+}  // namespace lvt::demo
+
+namespace lvt::demo {
+
+int RunStaticDemo(const DemoOptions& options) {
+  const Stopwatch clock;
+  std::cout << "[1/4] lab config " << options.lab << std::endl;
+  std::string error;
+  const std::optional<StaticLab> static_lab = LoadStaticLab(options, error);
+  if (!static_lab) {
+    std::cerr << "lvt demo: " << error << "\n";
+    return 2;
+  }
+  sim::Lab lab(static_lab->spec);
+  std::cout << "      lab '" << static_lab->config.name << "': " << lab.unit_ids().size()
+            << " units, seed " << static_lab->spec.seed << ", "
+            << static_lab->spec.static_positions_m.size() << " static positions" << std::endl;
+  const RunFolder folder = MakeRunFolder(options.workdir);
+  const std::filesystem::path report_path = folder.report(options.report);
+  const StaticReportFacts facts = {static_lab->config.name,
+                                   static_lab->spec.seed,
+                                   options.static_map.frames_per_position,
+                                   options.static_map.floor_mat};
+
+  StaticCalibration calibration;
+  if (!CalibrateInProcess(lab, *static_lab, clock, calibration, error)) {
+    std::cerr << "lvt demo: " << error << "\n";
+    return 1;
+  }
+  if (!calibration.lvt.usable()) {
+    std::cerr << "lvt demo: LVT calibration rejected: " << calibration.lvt.reason << "\n";
+    if (WriteReport(StaticReport(facts, calibration, {}, nullptr), report_path, error))
+      std::cerr << "lvt demo: report -> " << report_path.string() << "\n";
+    return 1;
+  }
+  const sim::PlacementRecord& reference = calibration.run.placements.at(0);
+  const std::optional<geometry::RigidTransform> datum = evaluation::ScoringDatum(
+      static_lab->structure_nominal,
+      lab.structure().emission_centres(),
+      sim::Lab::kStructureFirstId,
+      {reference.global_from_structure_rotation, reference.global_from_structure_translation_m});
+  if (!datum) {
+    std::cerr << "lvt demo: scoring datum: the structure's nominal markers do not fit the truth\n";
+    return 1;
+  }
+  const std::vector<UnitParameterErrors> unit_errors = CompareWithTruth(lab, calibration, *datum);
+
+  const std::vector<Eigen::Vector2d> positions =
+      ChoosePositions(static_lab->spec.static_positions_m, options.static_map.positions);
+  std::cout << "[3/4] static accuracy map: structure at " << positions.size()
+            << " floor positions, " << options.static_map.frames_per_position
+            << " frames averaged each" << std::endl;
+  const StaticMapResult map = MapStaticPositions(
+      lab, *static_lab, calibration, *datum, positions, options.static_map, clock);
+
+  std::cout << "[4/4] report (" << clock.Elapsed() << ")\n"
+            << "      the map ran in this process, the mirrors set by the rig; the live system "
+               "(every\n      service over DDS) is `lvt demo --scenario walk`; not built yet: "
+               "calibrator and\n      recorder services\n"
+            << std::endl;
+  if (!WriteReport(StaticReport(facts, calibration, unit_errors, &map), report_path, error)) {
+    std::cerr << "lvt demo: " << error << "\n";
+    return 1;
+  }
+  PrintStaticSummary(map, calibration, report_path);
+  return 0;
+}
+
+}  // namespace lvt::demo

@@ -1,0 +1,43 @@
+// The static accuracy map (docs/demo.md, "Static map", step 3; thesis 6.2.2, figure 6.4):
+// the structure at the lab's floor positions, square to the floor and facing the units, its
+// markers triangulated with the estimated and with the true calibration and scored against
+// the virtual lab's truth.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "demo/static_calibration.h"
+
+namespace lvt::demo {
+
+struct StaticMapResult {
+  int positions = 0;
+  int frames_per_unit = 0;
+  int markers_expected = 0;
+  int markers_triangulated = 0;
+  int markers_triangulated_true = 0;
+  int ray_failures = 0;  // observations the internal table refused (border, invalid squares)
+  std::vector<double> error_mm = {}, error_true_mm = {};
+  // Markers whose image no extra light path (floor, metal panel) reached: two units cannot
+  // reject a reflection merged into a centroid, which says nothing about calibration (3.2).
+  std::vector<double> error_clean_mm = {}, error_true_clean_mm = {};
+  std::vector<double> body_position_mm = {}, body_orientation_deg = {};
+  std::vector<double> body_position_true_mm = {}, body_orientation_true_deg = {};
+  // Positions where no reflection reached any marker's image.
+  std::vector<double> body_position_clean_mm = {}, body_orientation_clean_deg = {};
+};
+
+// `count` of `all`, spread over the whole area rather than the first rows (0: all).
+std::vector<Eigen::Vector2d> ChoosePositions(const std::vector<Eigen::Vector2d>& all, int count);
+
+// `sim_from_estimated` is the scoring datum (evaluation/truth_fit.h). Progress on stdout.
+StaticMapResult MapStaticPositions(sim::Lab& lab,
+                                   const StaticLab& static_lab,
+                                   const StaticCalibration& calibration,
+                                   const geometry::RigidTransform& sim_from_estimated,
+                                   const std::vector<Eigen::Vector2d>& positions,
+                                   const StaticMapOptions& options,
+                                   const Stopwatch& clock);
+
+}  // namespace lvt::demo
