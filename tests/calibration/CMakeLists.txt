@@ -18,4 +18,4 @@ lvt_add_test(NAME calibration/internal_calibration SOURCES test_internal_calibra
 lvt_add_test(NAME calibration/accuracy_tables SOURCES test_accuracy_tables.cpp
   LIBS lvt::calibration TIMEOUT 120)
 lvt_add_test(NAME calibration/lvt_virtual_lab SOURCES test_lvt_virtual_lab.cpp
-  LIBS lvt::calibration lvt::sim lvt::photogrammetry TIMEOUT 300)
+  LIBS lvt::calibration lvt::sim lvt::photogrammetry lvt::evaluation TIMEOUT 300)

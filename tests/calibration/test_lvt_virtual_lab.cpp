@@ -17,13 +17,14 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <random>
 #include <string>
 
 #include "calibration/lvt_calibration.h"
 #include "calibration/lvt_problem_builder.h"
+#include "evaluation/truth_fit.h"
 #include "geometry/rotation.h"
-#include "photogrammetry/rigid_body.h"
 #include "sim/calibration_run.h"
 #include "sim/lab.h"
 #include "sim/scene.h"
@@ -135,9 +136,14 @@ Trial RunTrial(const sim::LabSpec& spec,
     true_global.push_back(ref.global_from_structure_rotation * c +
                           ref.global_from_structure_translation_m);
   }
-  const photogrammetry::RigidBodyResult datum = photogrammetry::SolveKabsch(nominal, true_global);
-  EXPECT_TRUE(datum.usable());
-  const geometry::RigidTransform sim_from_est = datum.global_from_body;
+  const std::optional<geometry::RigidTransform> datum = evaluation::ScoringDatum(
+      input.structure_m,
+      centres,
+      1,
+      {ref.global_from_structure_rotation, ref.global_from_structure_translation_m});
+  EXPECT_TRUE(datum.has_value());
+  if (!datum) return trial;
+  const geometry::RigidTransform sim_from_est = *datum;
   const geometry::RigidTransform est_from_sim = sim_from_est.Inverse();
   for (std::size_t u = 0; u < build.unit_ids.size(); ++u) {
     const sim::ThesisUnitParameters t = lab.TrueThesisParameters(build.unit_ids[u]);

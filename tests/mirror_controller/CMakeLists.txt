@@ -2,10 +2,10 @@
 # test starts lvt-labsim and lvt-mirror-controller as processes in DDS domains 85-89.
 if(TARGET mirror_controller_core)
   lvt_add_test(NAME mirror_controller/core SOURCES core_test.cpp
-    LIBS mirror_controller_core lvt::sim TIMEOUT 60)
+    LIBS mirror_controller_core lvt::sim lvt::evaluation TIMEOUT 60)
   target_include_directories(test_mirror_controller_core PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim)
   lvt_add_test(NAME mirror_controller/closed_loop SOURCES closed_loop_test.cpp
-    LIBS mirror_controller_core lvt::sim TIMEOUT 300)
+    LIBS mirror_controller_core lvt::sim lvt::evaluation TIMEOUT 300)
   target_include_directories(test_mirror_controller_closed_loop
     PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim)
 endif()

@@ -28,11 +28,11 @@
 #include <random>
 
 #include "controller.h"
+#include "evaluation/true_unit_model.h"
 #include "sim/calibration_run.h"
 #include "sim/lab.h"
 #include "sim/selspot_sensor.h"
 #include "test_lab_spec.h"
-#include "true_model.h"
 
 namespace lvt::mirror_controller {
 namespace {
@@ -50,7 +50,7 @@ struct UnitResult {
   }
 };
 
-using lvt::mirror_controller::testing::TrueModel;
+using lvt::evaluation::TrueUnitModel;
 
 DriveLimits LabDrive() {
   // deploy/labs/virtual-lab-2.toml [unit.mirror_drive].
@@ -91,7 +91,7 @@ std::map<int, UnitResult> RunClosedLoop(sim::LabSpec spec,
     params.frame_rate_hz = 1e9 / static_cast<double>(lab.frame_period_ns(id));
     if (!feedforward) params.feedforward_gain = 0.0;
     auto [it, inserted] =
-        controllers.emplace(id, MirrorController(params, LabDrive(), TrueModel(lab, id)));
+        controllers.emplace(id, MirrorController(params, LabDrive(), TrueUnitModel(lab, id)));
     // The markers to keep in view, as an operator would send them (MirrorCommand TRACK).
     CommandInput track;
     track.seq = 1;

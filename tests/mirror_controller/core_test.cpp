@@ -6,9 +6,9 @@
 #include <functional>
 
 #include "controller.h"
+#include "evaluation/true_unit_model.h"
 #include "sim/lab.h"
 #include "test_lab_spec.h"
-#include "true_model.h"
 
 namespace lvt::mirror_controller {
 namespace {
@@ -22,7 +22,7 @@ std::int64_t Counts(double angle_rad) {
       std::llround(angle_rad / (2.0 * 3.14159265358979323846) * 655360.0));
 }
 
-using lvt::mirror_controller::testing::TrueModel;
+using lvt::evaluation::TrueUnitModel;
 
 // A simple plant: the commanded velocity is followed exactly; the encoder reads the angle.
 struct Plant {
@@ -64,7 +64,7 @@ TEST(Core, Equation61MatchesThePhysicalMirror) {
   sim::Lab lab(sim::testing::DefaultLab2());
   const sim::MirrorUnit& unit = lab.unit(1);
   MirrorController nominal({}, Drive(), std::nullopt);
-  MirrorController calibrated({}, Drive(), TrueModel(lab, 1));
+  MirrorController calibrated({}, Drive(), TrueUnitModel(lab, 1));
   for (double angle : {-1.2, -0.5, 0.0, 0.4, 1.1}) {
     for (double offset : {-0.15, -0.05, 0.05, 0.15}) {
       // A point in the direction the mirror would face at angle + offset.
@@ -247,7 +247,7 @@ TEST(Core, LostSubjectIsSearchedAndReacquired) {
   sim::Lab lab(sim::testing::DefaultLab2());
   ControllerParams p;
   p.search_timeout_s = 1.0;
-  MirrorController c(p, Drive(), TrueModel(lab, 1));
+  MirrorController c(p, Drive(), TrueUnitModel(lab, 1));
   Plant plant{c};
   // Frames arrive but show nothing; a 3D position was seen 0.5 s ago at 0.6 rad to the left.
   const sim::MirrorUnit& unit = lab.unit(1);

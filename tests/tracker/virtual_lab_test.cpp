@@ -16,6 +16,8 @@
 #include <sstream>
 
 #include "config/lab_config.h"
+#include "evaluation/statistics.h"
+#include "evaluation/true_unit_model.h"
 #include "geometry/rotation.h"
 #include "sim/lab.h"
 #include "sim/spec_toml.h"
@@ -29,34 +31,8 @@ std::filesystem::path LabFile(const std::string& name) {
   return std::filesystem::path(root ? root : ".") / "deploy/labs" / name;
 }
 
-// The unit model the virtual lab was built with, its encoder's periodic error included.
-calibration::UnitModel TrueModel(const sim::Lab& lab, const sim::UnitSpec& unit) {
-  const sim::ThesisUnitParameters p = lab.TrueThesisParameters(unit.id);
-  calibration::UnitModel m;
-  m.M_cm = p.M_cm;
-  m.x_cm = p.x_cm;
-  m.M_om = p.M_om;
-  m.x_om = p.x_om;
-  m.gamma_rad = p.gamma_rad;
-  m.encoder_zero_rad = 0.0;
-  calibration::SetEncoderReadingError(m,
-                                      unit.encoder.periodic_amplitude_rad,
-                                      unit.encoder.periodic_cycles_per_rev,
-                                      unit.encoder.periodic_phase_rad);
-  return m;
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
-}
-
-double Mean(const std::vector<double>& v) {
-  double s = 0.0;
-  for (double x : v) s += x;
-  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
-}
+using evaluation::Mean;
+using evaluation::Percentile;
 
 struct LabCase {
   const char* file;
@@ -81,7 +57,7 @@ TEST_P(TrackerVirtualLab, WalkerWithTrueCalibration) {
   std::map<int, const sim::UnitSpec*> unit_specs;
   for (const sim::UnitSpec& u : lab.spec().units) {
     unit_specs[u.id] = &u;
-    ASSERT_TRUE(core.SetCalibration(u.id, TrueModel(lab, u), 1));
+    ASSERT_TRUE(core.SetCalibration(u.id, evaluation::TrueUnitModel(lab, u.id), 1));
   }
   const std::vector<int> unit_ids = lab.unit_ids();
   ASSERT_EQ(unit_ids.size(), GetParam().units);
