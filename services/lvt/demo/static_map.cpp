@@ -234,8 +234,10 @@ int RunStaticDemo(const DemoOptions& options) {
   std::cout << "      lab '" << static_lab->config.name << "': " << lab.unit_ids().size()
             << " units, seed " << static_lab->spec.seed << ", "
             << static_lab->spec.static_positions_m.size() << " static positions" << std::endl;
-  const RunFolder folder = MakeRunFolder(options.workdir);
-  const std::filesystem::path report_path = folder.report(options.report);
+  // The map writes nothing but its report: a run folder only when the report goes there.
+  const std::filesystem::path report_path =
+      options.report.empty() ? MakeRunFolder(options.workdir).report(options.report)
+                             : std::filesystem::path(options.report);
   const StaticReportFacts facts = {static_lab->config.name,
                                    static_lab->spec.seed,
                                    options.static_map.frames_per_position,
