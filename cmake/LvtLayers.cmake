@@ -9,10 +9,11 @@ set(LVT_LAYERS
   calibration
   config
   "sim|io"
-  idl
+  "evaluation|idl"
   "wire|dds"
   runtime)
 
+# evaluation judges results against the virtual lab's truth (lvt demo, accuracy tests).
 # Includes a library may not use although their layer is lower, with the reason:
 #   sim: the virtual lab computes images physically and must not reuse the tracker's models,
 #        or testing the tracker against it would be circular.
