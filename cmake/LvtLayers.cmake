@@ -2,7 +2,8 @@
 # peers separated by "|": they may not use each other. A library may link and include only
 # libraries on lower levels; "idl" is the generated topic types (headers "lvt/<topic>.h").
 # lvt_add_library checks links at configure time; cmake/CheckLayerIncludes.cmake checks every
-# #include of common/ against the same table (test architecture/layers).
+# #include of common/ against the same table (test architecture/layers). evaluation judges
+# results against the virtual lab's truth (lvt demo and the accuracy tests).
 set(LVT_LAYERS
   geometry
   photogrammetry
@@ -13,7 +14,6 @@ set(LVT_LAYERS
   "wire|dds"
   runtime)
 
-# evaluation judges results against the virtual lab's truth (lvt demo, accuracy tests).
 # Includes a library may not use although their layer is lower, with the reason:
 #   sim: the virtual lab computes images physically and must not reuse the tracker's models,
 #        or testing the tracker against it would be circular.

@@ -7,8 +7,8 @@
 
 #include "config/lab_config.h"
 #include "labsim.h"
+#include "labsim_options.h"
 #include "runtime/service.h"
-#include "sim/spec_toml.h"
 
 namespace {
 
@@ -18,13 +18,6 @@ struct Options {
   std::string scenario;
   std::int64_t seed = -1;
 };
-
-// The subject scenarios (sim.subject.scenario), and "walk" for the walker as lvt demo says it.
-const std::vector<std::string_view>& ScenarioNames() {
-  static const std::vector<std::string_view> kNames = {
-      "walk", "walker", "runner", "sprinter", "blind-walk", "static-structure", "none"};
-  return kNames;
-}
 
 lvt::runtime::ServiceInfo LabsimInfo() {
   lvt::runtime::ServiceInfo info;
@@ -50,41 +43,32 @@ int main(int argc, char** argv) {
                      options->lockstep,
                      "run as fast as possible instead of at wall-clock rate");
         app.add_option("--scenario", options->scenario, "override [sim.subject] scenario")
-            ->check(CLI::IsMember(
-                std::vector<std::string>(ScenarioNames().begin(), ScenarioNames().end())));
+            ->check(CLI::IsMember(std::vector<std::string>(lvt::labsim::ScenarioNames().begin(),
+                                                           lvt::labsim::ScenarioNames().end())));
         app.add_option("--seed", options->seed, "override [sim] seed")
             ->check(CLI::Range(std::int64_t{0}, INT64_MAX));
       },
       [options](lvt::runtime::ServiceContext& ctx) {
-        // [services.labsim] scenario / seed / realtime; the command line wins over them.
-        lvt::config::ServiceKeys keys(ctx.lab(), ctx.name());
-        lvt::sim::SpecOverrides overrides;
-        overrides.scenario = keys.OneOf("scenario", "", ScenarioNames());
-        if (!options->scenario.empty()) overrides.scenario = options->scenario;
-        if (overrides.scenario == "walk") overrides.scenario = "walker";
-        std::int64_t seed = keys.Int("seed", -1, 0, INT64_MAX);
-        if (options->seed >= 0) seed = options->seed;
-        if (seed >= 0) overrides.seed = static_cast<std::uint64_t>(seed);
-        bool realtime = keys.Bool("realtime", true);
-        keys.RejectUnknownKeys();
-        if (!keys.errors().empty()) {
-          for (const auto& e : keys.errors()) ctx.log().error("{}", e.ToString());
+        // [services.labsim] scenario / seed / realtime and [sim]; the command line wins.
+        lvt::labsim::LabsimOverrides overrides;
+        overrides.scenario = options->scenario;
+        if (options->seed >= 0) overrides.seed = options->seed;
+        overrides.lockstep = options->lockstep;
+        lvt::labsim::LabsimConfig config =
+            lvt::labsim::ReadLabsimConfig(ctx.lab(), ctx.name(), overrides);
+        if (!config.usable()) {
+          for (const auto& e : config.errors) ctx.log().error("{}", e.ToString());
           return lvt::runtime::kExitConfig;
         }
-        if (options->lockstep) realtime = false;
-        lvt::sim::LabSpecResult spec = lvt::sim::LabSpecFromConfig(ctx.lab(), overrides);
-        if (!spec.usable()) {
-          for (const auto& e : spec.errors) ctx.log().error("{}", e.ToString());
-          return lvt::runtime::kExitConfig;
-        }
+        const bool realtime = config.realtime;
         lvt::labsim::LabSimOptions sim_options;
         for (const auto& unit : ctx.lab().units)
           sim_options.encoder_rate_hz[unit.id] = unit.encoder_rate_hz;
         const std::int64_t start_ns = lvt::runtime::LabClockNs();
         if (realtime) sim_options.clock_offset_ns = start_ns;
-        lvt::labsim::LabSim sim(ctx.participant(), spec.spec, sim_options);
+        lvt::labsim::LabSim sim(ctx.participant(), config.spec, sim_options);
         ctx.SetRunning(std::string(realtime ? "real time" : "lockstep") + ", scenario " +
-                       spec.spec.subject.scenario);
+                       config.spec.subject.scenario);
         const std::int64_t end_ns = options->duration_s > 0.0
                                         ? static_cast<std::int64_t>(options->duration_s * 1e9)
                                         : INT64_MAX;
