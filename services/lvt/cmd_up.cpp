@@ -8,18 +8,9 @@
 
 #include "command_registry.h"
 #include "config/lab_config.h"
+#include "own_folder.h"
 #include "runtime/service.h"
 #include "runtime/supervisor.h"
-
-namespace {
-
-std::filesystem::path OwnFolder() {
-  std::error_code ec;
-  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::filesystem::path() : self.parent_path();
-}
-
-}  // namespace
 
 LVT_REGISTER_COMMAND(up, [](CLI::App& app) {
   app.description(
@@ -66,7 +57,7 @@ LVT_REGISTER_COMMAND(up, [](CLI::App& app) {
     }
     rt::LaunchOverrides overrides;
     overrides.bin_dir =
-        options->bin_dir.empty() ? OwnFolder() : std::filesystem::path(options->bin_dir);
+        options->bin_dir.empty() ? lvt::cli::OwnFolder() : std::filesystem::path(options->bin_dir);
     if (options->domain >= 0) overrides.dds_domain = options->domain;
     overrides.log_level = options->log_level;
     overrides.only = options->only;

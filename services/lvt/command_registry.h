@@ -4,6 +4,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <functional>
 #include <string>
 #include <vector>
@@ -22,7 +23,9 @@ struct CommandEntry {
 std::vector<CommandEntry>& CommandRegistry();
 
 struct RegisterCommand {
+  // The macro's identifier spells '-' as '_': check_config registers `lvt check-config`.
   RegisterCommand(std::string name, CommandSetup setup) {
+    std::replace(name.begin(), name.end(), '_', '-');
     CommandRegistry().push_back({std::move(name), std::move(setup)});
   }
 };
