@@ -48,32 +48,6 @@ bool Fail(std::string& error, const std::string& text) {
 
 }  // namespace
 
-calibration::UnitModel ToUnitModel(const io::LvtUnitCalibrationFile& lvt) {
-  calibration::UnitModel model;
-  model.M_cm = lvt.M_cm;
-  model.x_cm = lvt.x_cm;
-  model.M_om = lvt.M_om;
-  model.x_om = lvt.x_om;
-  model.gamma_rad = lvt.gamma_rad;
-  model.encoder_zero_rad = lvt.encoder_zero_rad;
-  model.encoder_harmonic_cycles = lvt.harmonic_cycles_per_rev;
-  model.encoder_harmonic_cos_rad = lvt.harmonic_cos_rad;
-  model.encoder_harmonic_sin_rad = lvt.harmonic_sin_rad;
-  return model;
-}
-
-void SetUnitModel(io::LvtUnitCalibrationFile& lvt, const calibration::UnitModel& model) {
-  lvt.M_cm = model.M_cm;
-  lvt.x_cm = model.x_cm;
-  lvt.M_om = model.M_om;
-  lvt.x_om = model.x_om;
-  lvt.gamma_rad = model.gamma_rad;
-  lvt.encoder_zero_rad = model.encoder_zero_rad;
-  lvt.harmonic_cycles_per_rev = model.encoder_harmonic_cycles;
-  lvt.harmonic_cos_rad = model.encoder_harmonic_cos_rad;
-  lvt.harmonic_sin_rad = model.encoder_harmonic_sin_rad;
-}
-
 bool ToSample(const UnitCalibrationData& data, UnitCalibrationSample& out, std::string& error) {
   if (data.unit_id < 1) return Fail(error, "unit_id " + std::to_string(data.unit_id) + " < 1");
   if (data.version < 1) return Fail(error, "version 0 is not a calibration version");
@@ -117,18 +91,19 @@ bool ToSample(const UnitCalibrationData& data, UnitCalibrationSample& out, std::
   s.internal_rms_su = in.fit.rms_su;
 
   const io::LvtUnitCalibrationFile& lvt = data.lvt;
-  PutMatrix(lvt.M_cm, s.mirror_from_camera_rotation);
-  PutVector(lvt.x_cm, s.x_cm_m);
-  PutMatrix(lvt.M_om, s.mirror_from_global_rotation);
-  PutVector(lvt.x_om, s.x_om_m);
-  s.gamma_rad = lvt.gamma_rad;
-  s.encoder_zero_rad = lvt.encoder_zero_rad;
+  const calibration::UnitModel& model = lvt.model;
+  PutMatrix(model.M_cm, s.mirror_from_camera_rotation);
+  PutVector(model.x_cm, s.x_cm_m);
+  PutMatrix(model.M_om, s.mirror_from_global_rotation);
+  PutVector(model.x_om, s.x_om_m);
+  s.gamma_rad = model.gamma_rad;
+  s.encoder_zero_rad = model.encoder_zero_rad;
   out.harmonics_.clear();
-  if (lvt.harmonic_cos_rad != 0.0 || lvt.harmonic_sin_rad != 0.0) {
+  if (model.encoder_harmonic_cos_rad != 0.0 || model.encoder_harmonic_sin_rad != 0.0) {
     lvt_EncoderHarmonic h{};
-    h.order = static_cast<uint16_t>(lvt.harmonic_cycles_per_rev);
-    h.cos_rad = lvt.harmonic_cos_rad;
-    h.sin_rad = lvt.harmonic_sin_rad;
+    h.order = static_cast<uint16_t>(model.encoder_harmonic_cycles);
+    h.cos_rad = model.encoder_harmonic_cos_rad;
+    h.sin_rad = model.encoder_harmonic_sin_rad;
     out.harmonics_.push_back(h);
   }
   BorrowSequence(s.encoder_harmonics, std::span<const lvt_EncoderHarmonic>(out.harmonics_));
@@ -204,16 +179,17 @@ bool FromSample(const lvt_UnitCalibration& s, UnitCalibrationData& data, std::st
     }
   }
   d.lvt.unit_id = s.unit_id;
-  d.lvt.M_cm = m_cm;
-  d.lvt.x_cm = GetVector(s.x_cm_m);
-  d.lvt.M_om = m_om;
-  d.lvt.x_om = GetVector(s.x_om_m);
-  d.lvt.gamma_rad = s.gamma_rad;
-  d.lvt.encoder_zero_rad = s.encoder_zero_rad;
+  calibration::UnitModel& model = d.lvt.model;
+  model.M_cm = m_cm;
+  model.x_cm = GetVector(s.x_cm_m);
+  model.M_om = m_om;
+  model.x_om = GetVector(s.x_om_m);
+  model.gamma_rad = s.gamma_rad;
+  model.encoder_zero_rad = s.encoder_zero_rad;
   if (!harmonics.empty()) {
-    d.lvt.harmonic_cycles_per_rev = harmonics[0].order;
-    d.lvt.harmonic_cos_rad = harmonics[0].cos_rad;
-    d.lvt.harmonic_sin_rad = harmonics[0].sin_rad;
+    model.encoder_harmonic_cycles = harmonics[0].order;
+    model.encoder_harmonic_cos_rad = harmonics[0].cos_rad;
+    model.encoder_harmonic_sin_rad = harmonics[0].sin_rad;
     d.lvt.harmonic_estimated = true;
   }
   d.lvt.rms_su = s.lvt_rms_su;

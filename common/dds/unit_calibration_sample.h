@@ -32,11 +32,6 @@ struct UnitCalibrationData {
   io::LvtUnitCalibrationFile lvt;
 };
 
-// The LVT part as the mirror model takes it (calibration::UnitModel), and back: SetUnitModel
-// fills the model's fields of a file and leaves the rest (covariance, residuals, verdict).
-calibration::UnitModel ToUnitModel(const io::LvtUnitCalibrationFile& lvt);
-void SetUnitModel(io::LvtUnitCalibrationFile& lvt, const calibration::UnitModel& model);
-
 // A UnitCalibration sample ready for Writer::Write. It owns the storage its sequences point
 // at (dds::BorrowSequence), so it is neither copied nor moved.
 class UnitCalibrationSample {

@@ -180,18 +180,19 @@ void ParseLvt(const json& root, LvtUnitCalibrationFile& f) {
   CheckHeader(root, kLvtUnitCalibrationFormat);
   f.unit_id = Integer(Key(root, "", "unit_id"), "unit_id");
   if (f.unit_id < 1) throw KeyError("unit_id", "must be >= 1");
-  f.M_cm = Orthonormal(Key(root, "", "M_cm"), "M_cm");
-  f.x_cm = Vector(Key(root, "", "x_cm"), "x_cm", 3);
-  f.M_om = Orthonormal(Key(root, "", "M_om"), "M_om");
-  f.x_om = Vector(Key(root, "", "x_om"), "x_om", 3);
-  f.gamma_rad = Number(Key(root, "", "gamma_rad"), "gamma_rad");
-  f.encoder_zero_rad = Number(Key(root, "", "encoder_zero_rad"), "encoder_zero_rad");
+  calibration::UnitModel& m = f.model;
+  m.M_cm = Orthonormal(Key(root, "", "M_cm"), "M_cm");
+  m.x_cm = Vector(Key(root, "", "x_cm"), "x_cm", 3);
+  m.M_om = Orthonormal(Key(root, "", "M_om"), "M_om");
+  m.x_om = Vector(Key(root, "", "x_om"), "x_om", 3);
+  m.gamma_rad = Number(Key(root, "", "gamma_rad"), "gamma_rad");
+  m.encoder_zero_rad = Number(Key(root, "", "encoder_zero_rad"), "encoder_zero_rad");
   const std::string h = "encoder_harmonic";
   const json& harmonic = Key(root, "", "encoder_harmonic");
-  f.harmonic_cycles_per_rev = Integer(Key(harmonic, h, "cycles_per_rev"), h + ".cycles_per_rev");
-  if (f.harmonic_cycles_per_rev < 1) throw KeyError(h + ".cycles_per_rev", "must be >= 1");
-  f.harmonic_cos_rad = Number(Key(harmonic, h, "cos_rad"), h + ".cos_rad");
-  f.harmonic_sin_rad = Number(Key(harmonic, h, "sin_rad"), h + ".sin_rad");
+  m.encoder_harmonic_cycles = Integer(Key(harmonic, h, "cycles_per_rev"), h + ".cycles_per_rev");
+  if (m.encoder_harmonic_cycles < 1) throw KeyError(h + ".cycles_per_rev", "must be >= 1");
+  m.encoder_harmonic_cos_rad = Number(Key(harmonic, h, "cos_rad"), h + ".cos_rad");
+  m.encoder_harmonic_sin_rad = Number(Key(harmonic, h, "sin_rad"), h + ".sin_rad");
   f.harmonic_estimated = Bool(Key(harmonic, h, "estimated"), h + ".estimated");
   const json& names = Key(root, "", "covariance_parameters");
   if (!names.is_array()) throw KeyError("covariance_parameters", "not an array");
@@ -296,15 +297,16 @@ std::string FormatLvtUnitCalibration(const LvtUnitCalibrationFile& f) {
   j["format"] = kLvtUnitCalibrationFormat;
   j["format_version"] = kUnitCalibrationFormatVersion;
   j["unit_id"] = f.unit_id;
-  j["M_cm"] = MatrixJson(Eigen::MatrixXd(f.M_cm));
-  j["x_cm"] = VectorJson(Eigen::VectorXd(f.x_cm));
-  j["M_om"] = MatrixJson(Eigen::MatrixXd(f.M_om));
-  j["x_om"] = VectorJson(Eigen::VectorXd(f.x_om));
-  j["gamma_rad"] = f.gamma_rad;
-  j["encoder_zero_rad"] = f.encoder_zero_rad;
-  j["encoder_harmonic"] = {{"cycles_per_rev", f.harmonic_cycles_per_rev},
-                           {"cos_rad", f.harmonic_cos_rad},
-                           {"sin_rad", f.harmonic_sin_rad},
+  const calibration::UnitModel& m = f.model;
+  j["M_cm"] = MatrixJson(Eigen::MatrixXd(m.M_cm));
+  j["x_cm"] = VectorJson(Eigen::VectorXd(m.x_cm));
+  j["M_om"] = MatrixJson(Eigen::MatrixXd(m.M_om));
+  j["x_om"] = VectorJson(Eigen::VectorXd(m.x_om));
+  j["gamma_rad"] = m.gamma_rad;
+  j["encoder_zero_rad"] = m.encoder_zero_rad;
+  j["encoder_harmonic"] = {{"cycles_per_rev", m.encoder_harmonic_cycles},
+                           {"cos_rad", m.encoder_harmonic_cos_rad},
+                           {"sin_rad", m.encoder_harmonic_sin_rad},
                            {"estimated", f.harmonic_estimated}};
   j["covariance_parameters"] = f.covariance_parameters;
   j["covariance"] = MatrixJson(f.covariance);

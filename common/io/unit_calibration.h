@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "calibration/mirror_model.h"
 #include "io/calibration_data.h"  // IoStatus
 #include "photogrammetry/lut_correction.h"
 
@@ -64,19 +65,11 @@ struct InternalCalibrationFileResult {
 
 struct LvtUnitCalibrationFile {
   int unit_id = 0;
-  // x_m = M_cm (x_c - x_cm) and x_m = M_om (x_o - x_om) at the reference mirror orientation
-  // (5.8, 5.9); metres.
-  Eigen::Matrix3d M_cm = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d x_cm = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d M_om = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d x_om = Eigen::Vector3d::Zero();
-  double gamma_rad = 0.0;  // mirror tilt (5.17)
-  double encoder_zero_rad = 0.0;
-  // theta = encoder - zero + cos_rad cos(k encoder) + sin_rad sin(k encoder).
-  int harmonic_cycles_per_rev = 1;
-  double harmonic_cos_rad = 0.0;
-  double harmonic_sin_rad = 0.0;
-  bool harmonic_estimated = false;
+  // The solved unit (5.3): M_cm, x_cm, M_om, x_om, gamma and the encoder model, as the mirror
+  // model and every service use it. On disk its fields are top-level keys (M_cm, ...,
+  // encoder_harmonic), docs/calibration.md.
+  calibration::UnitModel model;
+  bool harmonic_estimated = false;  // the harmonic was solved for, not fixed at zero
   std::vector<std::string> covariance_parameters;
   Eigen::MatrixXd covariance;  // square, one row per covariance_parameters entry
   double rms_su = 0.0;

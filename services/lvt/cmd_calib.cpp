@@ -22,7 +22,6 @@
 #include "calibration/lvt_problem_builder.h"
 #include "calibration/resection.h"
 #include "command_registry.h"
-#include "dds/unit_calibration_sample.h"
 #include "io/calibration_data.h"
 #include "io/csv.h"
 #include "io/eigen_json.h"
@@ -496,7 +495,7 @@ int RunLvt(const LvtArgs& args) {
     const UnitImageModel& m = models[static_cast<size_t>(unit_index.at(u.unit_id))];
     lvt::io::LvtUnitCalibrationFile f;
     f.unit_id = u.unit_id;
-    lvt::dds::SetUnitModel(f, u.model);
+    f.model = u.model;
     f.harmonic_estimated = u.harmonic_estimated;
     for (int i = 0; i < lvt::calibration::kUnitParameterCount; ++i)
       f.covariance_parameters.emplace_back(lvt::calibration::UnitParameterName(i));

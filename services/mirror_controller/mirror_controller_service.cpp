@@ -123,7 +123,7 @@ void ReadServiceConfig(const config::LabConfig& lab,
     if (!file.usable()) {
       out.calibration_note = "calibration refused, no 3D feed-forward: " + file.status.message;
     } else {
-      out.unit_model = dds::ToUnitModel(file.data);
+      out.unit_model = file.data.model;
       out.calibration_note = "LVT calibration " + unit.lvt_calibration.string();
     }
   }
@@ -402,7 +402,7 @@ void MirrorControllerService::TakeCalibrations() {
                    " refused, keeping the previous one: " + error);
       continue;
     }
-    controller_.SetUnitModel(dds::ToUnitModel(data.lvt));
+    controller_.SetUnitModel(data.lvt.model);
     ctx_.log().info("UnitCalibration version {} taken ({}): 3D feed-forward on",
                     data.version,
                     data.lvt_calibration_file);

@@ -264,7 +264,7 @@ int TrackerService::LoadCalibrationFiles() {
                    (c.ok ? std::string("no lvt_calibration file") : c.error));
       continue;
     }
-    if (!core_.SetCalibration(id, dds::ToUnitModel(c.data.lvt), 1)) {
+    if (!core_.SetCalibration(id, c.data.lvt.model, 1)) {
       CountBad("calibration_file",
                "unit " + std::to_string(id) + ": " + u.lvt_calibration.string() +
                    ": model not usable (non-finite or non-orthonormal rotation)");
@@ -303,7 +303,7 @@ void TrackerService::TakeCalibrations() {
                      std::to_string(core_.calibration_version(id)));
         continue;
       }
-      if (!core_.SetCalibration(id, dds::ToUnitModel(data.lvt), data.version)) {
+      if (!core_.SetCalibration(id, data.lvt.model, data.version)) {
         CountBad("calibration_sample",
                  "UnitCalibration unit " + std::to_string(id) + " version " +
                      std::to_string(data.version) + ": model not usable");

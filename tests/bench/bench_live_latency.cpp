@@ -327,7 +327,7 @@ std::vector<FrameSet> MakeFrameSets(const Scene& scene, std::int64_t period_ns, 
 io::LvtUnitCalibrationFile CalibrationFile(const SyntheticUnit& u) {
   io::LvtUnitCalibrationFile f;
   f.unit_id = u.unit_id;
-  dds::SetUnitModel(f, u.model);
+  f.model = u.model;
   f.verdict = "good";
   f.principal_distance_su = kPrincipalDistanceSu;
   f.num_observations = 100;

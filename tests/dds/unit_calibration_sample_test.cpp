@@ -34,15 +34,16 @@ UnitCalibrationData MakeCalibration() {
   d.internal.table.SetNode(10, 20, {0.0, 0.0}, false);  // an interior hole stays a hole
   d.internal.fit.rms_su = 0.41;
   d.lvt.unit_id = 3;
-  d.lvt.M_cm = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  d.lvt.x_cm = {0.001, -0.002, 0.085};
-  d.lvt.M_om = Eigen::AngleAxisd(-1.2, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
-  d.lvt.x_om = {1.5, -3.0, 0.885};
-  d.lvt.gamma_rad = 0.7885;
-  d.lvt.encoder_zero_rad = 0.0123;
-  d.lvt.harmonic_cycles_per_rev = 2;
-  d.lvt.harmonic_cos_rad = 1.1e-4;
-  d.lvt.harmonic_sin_rad = -0.7e-4;
+  calibration::UnitModel& m = d.lvt.model;
+  m.M_cm = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  m.x_cm = {0.001, -0.002, 0.085};
+  m.M_om = Eigen::AngleAxisd(-1.2, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
+  m.x_om = {1.5, -3.0, 0.885};
+  m.gamma_rad = 0.7885;
+  m.encoder_zero_rad = 0.0123;
+  m.encoder_harmonic_cycles = 2;
+  m.encoder_harmonic_cos_rad = 1.1e-4;
+  m.encoder_harmonic_sin_rad = -0.7e-4;
   d.lvt.rms_su = 1.02;
   d.lvt.num_observations = 1440;
   return d;
@@ -79,27 +80,24 @@ TEST(UnitCalibrationSample, SurvivesTheWire) {
   }
   EXPECT_FALSE(out.internal.table.NodeValid(10, 20));
   EXPECT_FALSE(out.internal.table.NodeValid(0, 30));  // outer ring (4.2.1)
-  EXPECT_EQ(out.lvt.M_cm, in.lvt.M_cm);
-  EXPECT_EQ(out.lvt.x_om, in.lvt.x_om);
-  EXPECT_EQ(out.lvt.gamma_rad, in.lvt.gamma_rad);
-  EXPECT_EQ(out.lvt.harmonic_cycles_per_rev, 2);
-  EXPECT_EQ(out.lvt.harmonic_sin_rad, in.lvt.harmonic_sin_rad);
+  const calibration::UnitModel& a = in.lvt.model;
+  const calibration::UnitModel& b = out.lvt.model;
+  EXPECT_EQ(b.M_cm, a.M_cm);
+  EXPECT_EQ(b.x_cm, a.x_cm);
+  EXPECT_EQ(b.M_om, a.M_om);
+  EXPECT_EQ(b.x_om, a.x_om);
+  EXPECT_EQ(b.gamma_rad, a.gamma_rad);
+  EXPECT_EQ(b.encoder_zero_rad, a.encoder_zero_rad);
+  EXPECT_EQ(b.encoder_harmonic_cycles, 2);
+  EXPECT_EQ(b.encoder_harmonic_cos_rad, a.encoder_harmonic_cos_rad);
+  EXPECT_EQ(b.encoder_harmonic_sin_rad, a.encoder_harmonic_sin_rad);
   EXPECT_EQ(out.lvt.num_observations, 1440);
 
-  // The mirror model built from either side is the same virtual camera.
-  const calibration::UnitModel a = ToUnitModel(in.lvt);
-  const calibration::UnitModel b = ToUnitModel(out.lvt);
+  // The mirror model on either side is the same virtual camera.
   const auto pa = calibration::VirtualCamera(a, 0.4);
   const auto pb = calibration::VirtualCamera(b, 0.4);
   EXPECT_LT((pa.M - pb.M).norm(), 1e-15);
   EXPECT_LT((pa.x_oc - pb.x_oc).norm(), 1e-15);
-  io::LvtUnitCalibrationFile back;
-  SetUnitModel(back, a);
-  EXPECT_EQ(back.M_om, in.lvt.M_om);
-  EXPECT_EQ(back.x_cm, in.lvt.x_cm);
-  EXPECT_EQ(back.encoder_zero_rad, in.lvt.encoder_zero_rad);
-  EXPECT_EQ(back.harmonic_cycles_per_rev, 2);
-  EXPECT_EQ(back.harmonic_cos_rad, in.lvt.harmonic_cos_rad);
 }
 
 TEST(UnitCalibrationSample, BadSamplesNameTheField) {

@@ -7,6 +7,8 @@
 
 #include <Eigen/Geometry>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
@@ -48,16 +50,18 @@ LvtUnitCalibrationFile RandomLvt(std::mt19937& rng) {
   std::uniform_real_distribution<double> sym(-1.0, 1.0);
   LvtUnitCalibrationFile f;
   f.unit_id = 3;
-  f.M_cm = Eigen::AngleAxisd(3.0 * sym(rng), Eigen::Vector3d(sym(rng), sym(rng), 1).normalized())
+  lvt::calibration::UnitModel& m = f.model;
+  m.M_cm = Eigen::AngleAxisd(3.0 * sym(rng), Eigen::Vector3d(sym(rng), sym(rng), 1).normalized())
                .toRotationMatrix();
-  f.M_om = Eigen::AngleAxisd(sym(rng), Eigen::Vector3d(1, sym(rng), sym(rng)).normalized())
+  m.M_om = Eigen::AngleAxisd(sym(rng), Eigen::Vector3d(1, sym(rng), sym(rng)).normalized())
                .toRotationMatrix();
-  f.x_cm = Eigen::Vector3d(0.01 * sym(rng), 0.01 * sym(rng), 0.1);
-  f.x_om = Eigen::Vector3d(sym(rng), 2.0, sym(rng));
-  f.gamma_rad = 0.785 + 0.01 * sym(rng);
-  f.harmonic_cycles_per_rev = 1;
-  f.harmonic_cos_rad = 1e-4 * sym(rng);
-  f.harmonic_sin_rad = 1e-4 * sym(rng);
+  m.x_cm = Eigen::Vector3d(0.01 * sym(rng), 0.01 * sym(rng), 0.1);
+  m.x_om = Eigen::Vector3d(sym(rng), 2.0, sym(rng));
+  m.gamma_rad = 0.785 + 0.01 * sym(rng);
+  m.encoder_zero_rad = 0.01 * sym(rng);
+  m.encoder_harmonic_cycles = 1 + (sym(rng) > 0 ? 1 : 0);
+  m.encoder_harmonic_cos_rad = 1e-4 * sym(rng);
+  m.encoder_harmonic_sin_rad = 1e-4 * sym(rng);
   f.harmonic_estimated = sym(rng) > 0;
   const Eigen::MatrixXd a = Eigen::MatrixXd::Random(4, 4);
   f.covariance = a * a.transpose();
@@ -120,12 +124,16 @@ TEST(UnitCalibration, LvtRoundTripIsExact) {
     const auto r = lvt::io::ParseLvtUnitCalibration(text, "y.json");
     ASSERT_TRUE(r.usable()) << r.status.ToString();
     const LvtUnitCalibrationFile& g = r.data;
-    EXPECT_EQ(g.M_cm, f.M_cm);
-    EXPECT_EQ(g.M_om, f.M_om);
-    EXPECT_EQ(g.x_cm, f.x_cm);
-    EXPECT_EQ(g.x_om, f.x_om);
-    EXPECT_EQ(g.gamma_rad, f.gamma_rad);
-    EXPECT_EQ(g.harmonic_cos_rad, f.harmonic_cos_rad);
+    EXPECT_EQ(g.unit_id, f.unit_id);
+    EXPECT_EQ(g.model.M_cm, f.model.M_cm);
+    EXPECT_EQ(g.model.M_om, f.model.M_om);
+    EXPECT_EQ(g.model.x_cm, f.model.x_cm);
+    EXPECT_EQ(g.model.x_om, f.model.x_om);
+    EXPECT_EQ(g.model.gamma_rad, f.model.gamma_rad);
+    EXPECT_EQ(g.model.encoder_zero_rad, f.model.encoder_zero_rad);
+    EXPECT_EQ(g.model.encoder_harmonic_cycles, f.model.encoder_harmonic_cycles);
+    EXPECT_EQ(g.model.encoder_harmonic_cos_rad, f.model.encoder_harmonic_cos_rad);
+    EXPECT_EQ(g.model.encoder_harmonic_sin_rad, f.model.encoder_harmonic_sin_rad);
     EXPECT_EQ(g.harmonic_estimated, f.harmonic_estimated);
     EXPECT_EQ(g.covariance, f.covariance);
     EXPECT_EQ(g.covariance_parameters, f.covariance_parameters);
@@ -136,6 +144,39 @@ TEST(UnitCalibration, LvtRoundTripIsExact) {
     EXPECT_EQ(g.num_rejected_by_table, f.num_rejected_by_table);
     EXPECT_EQ(lvt::io::FormatLvtUnitCalibration(g), text);
   }
+}
+
+// A file written before the file held a calibration::UnitModel (tests/data/unit-calibration-v1,
+// PROVENANCE.txt) reads into the model field for field and is written back byte for byte: the
+// format on disk did not change.
+TEST(UnitCalibration, ReadsAFileOfTheFirstFormat) {
+  const char* source = std::getenv("LVT_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const std::string path = std::string(source) + "/tests/data/unit-calibration-v1/unit2-lvt.json";
+  const auto r = lvt::io::ReadLvtUnitCalibration(path);
+  ASSERT_TRUE(r.usable()) << r.status.ToString();
+  const lvt::calibration::UnitModel& m = r.data.model;
+  EXPECT_EQ(r.data.unit_id, 2);
+  Eigen::Matrix3d m_cm;
+  m_cm << 0, -1, 0, 1, 0, 0, 0, 0, 1;
+  Eigen::Matrix3d m_om;
+  m_om << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  EXPECT_EQ(m.M_cm, m_cm);
+  EXPECT_EQ(m.M_om, m_om);
+  EXPECT_EQ(m.x_cm, Eigen::Vector3d(0.012, -0.003, 0.25));
+  EXPECT_EQ(m.x_om, Eigen::Vector3d(1.5, -2.25, 1.125));
+  EXPECT_EQ(m.gamma_rad, 0.78125);
+  EXPECT_EQ(m.encoder_zero_rad, 0.0);
+  EXPECT_EQ(m.encoder_harmonic_cycles, 2);
+  EXPECT_EQ(m.encoder_harmonic_cos_rad, 0.0001220703125);
+  EXPECT_EQ(m.encoder_harmonic_sin_rad, -6.103515625e-05);
+  EXPECT_TRUE(r.data.harmonic_estimated);
+  EXPECT_EQ(r.data.verdict, "good");
+  EXPECT_EQ(r.data.num_rejected_by_table, 12);
+
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(lvt::io::FormatLvtUnitCalibration(r.data), text);
 }
 
 // Every top-level key is required: removing any one is refused with that key named.

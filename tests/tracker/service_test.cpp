@@ -38,13 +38,7 @@ std::int64_t Now() {
 io::LvtUnitCalibrationFile FileOf(int unit_id, const calibration::UnitModel& m) {
   io::LvtUnitCalibrationFile f;
   f.unit_id = unit_id;
-  f.M_cm = m.M_cm;
-  f.x_cm = m.x_cm;
-  f.M_om = m.M_om;
-  f.x_om = m.x_om;
-  f.gamma_rad = m.gamma_rad;
-  f.encoder_zero_rad = m.encoder_zero_rad;
-  f.harmonic_cycles_per_rev = m.encoder_harmonic_cycles;
+  f.model = m;
   f.verdict = "good";
   f.principal_distance_su = 7600.0;
   f.num_observations = 100;
@@ -379,7 +373,7 @@ TEST(TrackerService, TracksUnitsComingAndGoingAndTakesNewCalibrations) {
   {
     dds::UnitCalibrationData broken = v.data;
     broken.version = 3;
-    broken.lvt.M_om(0, 0) = 3.0;
+    broken.lvt.model.M_om(0, 0) = 3.0;
     h.PublishCalibration(broken);
   }
   ASSERT_TRUE(tracker.WaitForOutput(std::regex("version 3 refused.*keeping version 2"), 10s))
