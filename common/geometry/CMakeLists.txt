@@ -3,5 +3,6 @@ lvt_add_library(NAME geometry
     rotation.cpp
     polar_decomposition.cpp
     rigid_transform.cpp
+    row_major.cpp
   PUBLIC_LIBS Eigen3::Eigen
 )

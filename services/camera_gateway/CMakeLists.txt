@@ -10,7 +10,7 @@ lvt_set_warnings(camera_gateway_core)
 
 add_library(camera_gateway_dds STATIC labsim_driver.cpp gateway.cpp)
 target_include_directories(camera_gateway_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(camera_gateway_dds PUBLIC camera_gateway_core lvt::dds lvt::runtime)
+target_link_libraries(camera_gateway_dds PUBLIC camera_gateway_core lvt::wire lvt::dds lvt::runtime)
 lvt_set_warnings(camera_gateway_dds)
 
 add_executable(lvt-camera-gateway main.cpp)

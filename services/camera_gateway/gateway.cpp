@@ -12,8 +12,8 @@
 #include <system_error>
 
 #include "dds/sample_util.h"
-#include "dds/unit_calibration_sample.h"
 #include "runtime/service.h"
+#include "wire/unit_calibration.h"
 
 namespace lvt::camera_gateway {
 
@@ -98,8 +98,8 @@ InitialCorrection LoadInitialCorrection(const config::UnitConfig& unit,
         "internal calibration file " + unit.internal_calibration.string() + " does not exist yet";
     return out;
   }
-  const dds::LoadedUnitCalibration loaded =
-      dds::LoadUnitCalibrationFiles(unit.id, unit.internal_calibration.string(), "");
+  const wire::LoadedUnitCalibration loaded =
+      wire::LoadUnitCalibrationFiles(unit.id, unit.internal_calibration.string(), "");
   if (!loaded.ok) {
     out.error =
         "[[unit]] id = " + std::to_string(unit.id) + " internal_calibration: " + loaded.error;
@@ -116,8 +116,8 @@ InitialCorrection LoadInitialCorrection(const config::UnitConfig& unit,
 bool CorrectionFromSample(const lvt_UnitCalibration& sample,
                           UnitCorrection& out,
                           std::string& error) {
-  dds::UnitCalibrationData data;
-  if (!dds::FromSample(sample, data, error)) return false;
+  wire::UnitCalibrationData data;
+  if (!wire::FromSample(sample, data, error)) return false;
   out.version = data.version;
   out.intrinsics = data.internal.Intrinsics();
   out.table = data.internal.table;

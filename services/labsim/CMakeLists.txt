@@ -2,7 +2,7 @@
 # in tests/sim/labsim_test.cpp); main.cpp only runs it under lvt::runtime.
 add_library(labsim_core STATIC labsim.cpp)
 target_include_directories(labsim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(labsim_core PUBLIC lvt::sim lvt::dds)
+target_link_libraries(labsim_core PUBLIC lvt::sim lvt::dds lvt::geometry)
 lvt_set_warnings(labsim_core)
 
 add_executable(lvt-labsim main.cpp)

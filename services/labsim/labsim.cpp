@@ -6,6 +6,7 @@
 #include <span>
 
 #include "dds/sample_util.h"
+#include "geometry/row_major.h"
 
 namespace lvt::labsim {
 namespace {
@@ -258,7 +259,7 @@ void LabSim::PublishTruth(std::int64_t t_ns, const std::vector<FrameView>& views
       t.marker_id = static_cast<std::uint16_t>(m.marker_id);
       t.lit = true;
       t.t_sample_ns = sample.sample_time_ns + options_.clock_offset_ns;
-      for (int k = 0; k < 3; ++k) t.position_m[k] = m.position_m[k];
+      geometry::ToArray(m.position_m, t.position_m);
       markers.push_back(t);
     }
   }
@@ -288,11 +289,8 @@ void LabSim::PublishTruth(std::int64_t t_ns, const std::vector<FrameView>& views
     if (bodies.size() >= lvt_MAX_BODIES) break;
     lvt_TruthBody t{};
     if (!dds::SetString(t.body_name, b.name).ok()) continue;
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c)
-        t.global_from_body_rotation[3 * r + c] = b.global_from_body_rotation(r, c);
-      t.global_from_body_translation_m[r] = b.global_from_body_translation_m[r];
-    }
+    geometry::ToRowMajor(b.global_from_body_rotation, t.global_from_body_rotation);
+    geometry::ToArray(b.global_from_body_translation_m, t.global_from_body_translation_m);
     bodies.push_back(t);
   }
   std::vector<lvt_TruthMirror> mirrors;

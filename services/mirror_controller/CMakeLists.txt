@@ -9,7 +9,7 @@ lvt_set_warnings(mirror_controller_core)
 add_library(mirror_controller_service STATIC mirror_controller_service.cpp)
 target_include_directories(mirror_controller_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mirror_controller_service
-  PUBLIC mirror_controller_core lvt::dds lvt::runtime lvt::io prometheus-cpp::pull)
+  PUBLIC mirror_controller_core lvt::wire lvt::dds lvt::runtime prometheus-cpp::pull)
 lvt_set_warnings(mirror_controller_service)
 
 add_executable(lvt-mirror-controller main.cpp)

@@ -12,8 +12,9 @@
 #include <span>
 
 #include "dds/sample_util.h"
-#include "dds/unit_calibration_sample.h"
+#include "geometry/row_major.h"
 #include "io/unit_calibration.h"
+#include "wire/unit_calibration.h"
 
 namespace lvt::mirror_controller {
 namespace {
@@ -379,9 +380,7 @@ void MirrorControllerService::TakeMarkers3D() {
     in.t_ns = s.data.t_ns;
     for (const lvt_Marker3D& m : dds::ViewSequence(s.data.markers)) {
       if (m.quality != lvt_POINT_OK) continue;
-      in.markers.push_back({m.marker_id,
-                            Eigen::Vector3d(m.position_m[0], m.position_m[1], m.position_m[2]),
-                            m.t_sample_ns});
+      in.markers.push_back({m.marker_id, geometry::FromArray(m.position_m), m.t_sample_ns});
     }
     const std::uint64_t bad = controller_.counters().points3d_rejected;
     controller_.OnMarkers3D(in);
@@ -394,9 +393,9 @@ void MirrorControllerService::TakeCalibrations() {
   for (const auto& s : calibration_reader_.Take(8)) {
     if (!s.valid() || s.data.unit_id != config_.unit_id) continue;
     if (!config_.use_calibration) continue;
-    dds::UnitCalibrationData data;
+    wire::UnitCalibrationData data;
     std::string error;
-    if (!dds::FromSample(s.data, data, error)) {
+    if (!wire::FromSample(s.data, data, error)) {
       metrics_->bad_input["calibration"]->Increment();
       WarnBadInput("UnitCalibration for unit " + std::to_string(config_.unit_id) +
                    " refused, keeping the previous one: " + error);

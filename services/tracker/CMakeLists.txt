@@ -8,7 +8,7 @@ lvt_set_warnings(tracker_core)
 
 add_library(tracker_service STATIC tracker_service.cpp)
 target_include_directories(tracker_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tracker_service PUBLIC tracker_core lvt::dds lvt::runtime lvt::io)
+target_link_libraries(tracker_service PUBLIC tracker_core lvt::wire lvt::dds lvt::runtime)
 lvt_set_warnings(tracker_service)
 
 add_executable(lvt-tracker main.cpp)

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "dds/sample_util.h"
-#include "dds/unit_calibration_sample.h"
+#include "wire/unit_calibration.h"
 
 namespace lvt::tracker {
 namespace {
@@ -256,7 +256,7 @@ int TrackerService::LoadCalibrationFiles() {
           "unit {}: no calibration files in the lab config; waiting for UnitCalibration", id);
       continue;
     }
-    const dds::LoadedUnitCalibration c = dds::LoadUnitCalibrationFiles(
+    const wire::LoadedUnitCalibration c = wire::LoadUnitCalibrationFiles(
         id, u.internal_calibration.string(), u.lvt_calibration.string());
     if (!c.ok || !c.has_lvt) {
       CountBad("calibration_file",
@@ -294,9 +294,9 @@ void TrackerService::TakeCalibrations() {
         continue;
       }
       if (s.data.version <= core_.calibration_version(id)) continue;  // not newer
-      dds::UnitCalibrationData data;
+      wire::UnitCalibrationData data;
       std::string error;
-      if (!dds::FromSample(s.data, data, error)) {
+      if (!wire::FromSample(s.data, data, error)) {
         CountBad("calibration_sample",
                  "UnitCalibration unit " + std::to_string(id) + " version " +
                      std::to_string(s.data.version) + " refused: " + error + "; keeping version " +

@@ -40,7 +40,6 @@
 #include "dds/profile.h"
 #include "dds/sample_util.h"
 #include "dds/topics.h"
-#include "dds/unit_calibration_sample.h"
 #include "io/unit_calibration.h"
 #include "synthetic.h"
 #include "tracker_core.h"

@@ -17,8 +17,8 @@
 #include <thread>
 
 #include "dds/sample_util.h"
-#include "dds/unit_calibration_sample.h"
 #include "runtime/service.h"
+#include "wire/unit_calibration.h"
 
 namespace lvt::camera_gateway {
 namespace {
@@ -91,8 +91,8 @@ double Value(const prometheus::Registry& registry,
 double FieldU(double u, double v) { return 0.5 + 1e-3 * u - 2e-3 * v; }
 double FieldV(double u, double v) { return -1.0 + 5e-4 * u + 1e-3 * v; }
 
-dds::UnitCalibrationData FieldCalibration(std::uint32_t version) {
-  dds::UnitCalibrationData data;
+wire::UnitCalibrationData FieldCalibration(std::uint32_t version) {
+  wire::UnitCalibrationData data;
   data.unit_id = 1;
   data.version = version;
   data.internal.unit_id = 1;
@@ -236,9 +236,9 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
   // A newer calibration on the durable topic replaces the uncorrected state without restart.
   dds::Topic<lvt_UnitCalibration> calibration_topic(participant);
   dds::Writer<lvt_UnitCalibration> calibration_writer(participant, calibration_topic);
-  dds::UnitCalibrationSample v2;
+  wire::UnitCalibrationSample v2;
   std::string error;
-  ASSERT_TRUE(dds::ToSample(FieldCalibration(2), v2, error)) << error;
+  ASSERT_TRUE(wire::ToSample(FieldCalibration(2), v2, error)) << error;
   ASSERT_TRUE(calibration_writer.WaitForReaders(1, 5s).ok());
   ASSERT_TRUE(calibration_writer.Write(v2.sample()).ok());
   // Frames keep coming while calibrations arrive, as they would from a camera.
@@ -258,8 +258,8 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
   EXPECT_EQ(Value(registry, "lvt_camera_gateway_calibration_version"), 2);
 
   // A bad sample (principal distance <= 0) and an older version change nothing.
-  dds::UnitCalibrationSample v3;
-  ASSERT_TRUE(dds::ToSample(FieldCalibration(3), v3, error)) << error;
+  wire::UnitCalibrationSample v3;
+  ASSERT_TRUE(wire::ToSample(FieldCalibration(3), v3, error)) << error;
   lvt_UnitCalibration bad = v3.sample();  // shares v3's sequence buffers, for one write
   bad.principal_distance_su = -1.0;
   // KEEP_LAST(1) per unit: each sample is judged before the next replaces it in the cache.
@@ -269,8 +269,8 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
          std::chrono::steady_clock::now() < refused_deadline) {
     step_with_frame();
   }
-  dds::UnitCalibrationSample v1;
-  ASSERT_TRUE(dds::ToSample(FieldCalibration(1), v1, error)) << error;
+  wire::UnitCalibrationSample v1;
+  ASSERT_TRUE(wire::ToSample(FieldCalibration(1), v1, error)) << error;
   ASSERT_TRUE(calibration_writer.Write(v1.sample()).ok());
   const auto judged_deadline = std::chrono::steady_clock::now() + 5s;
   while (Value(registry, "lvt_camera_gateway_calibrations_total", "result", "not_newer") < 1 &&

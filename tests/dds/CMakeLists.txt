@@ -15,6 +15,3 @@ add_dependencies(test_dds_lvt_status lvt_dds_fixture lvt)
 
 # build/bin/bench_dds: per-sample costs of the layer (CDR codec, local write + take).
 lvt_add_benchmark(NAME dds SOURCES bench_dds.cpp LIBS lvt::dds)
-
-lvt_add_test(NAME dds/unit_calibration_sample SOURCES unit_calibration_sample_test.cpp
-  LIBS lvt::dds TIMEOUT 60)

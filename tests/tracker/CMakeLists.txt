@@ -10,6 +10,6 @@ if(TARGET tracker_core)
 endif()
 if(TARGET lvt-tracker)
   lvt_add_test(NAME tracker/service SOURCES service_test.cpp
-    LIBS tracker_core lvt::runtime lvt::io TIMEOUT 120 REAL_TIME)
+    LIBS tracker_core lvt::wire lvt::runtime lvt::io TIMEOUT 120 REAL_TIME)
   add_dependencies(test_tracker_service lvt-tracker)
 endif()

@@ -15,9 +15,9 @@
 #include "dds/entities.h"
 #include "dds/sample_util.h"
 #include "dds/topics.h"
-#include "dds/unit_calibration_sample.h"
 #include "io/unit_calibration.h"
 #include "synthetic.h"
+#include "wire/unit_calibration.h"
 
 namespace lvt::tracker {
 namespace {
@@ -179,10 +179,10 @@ class Harness {
     ASSERT_TRUE(frame_writer_.Write(frame).ok());
   }
 
-  void PublishCalibration(const dds::UnitCalibrationData& data) {
-    dds::UnitCalibrationSample sample;
+  void PublishCalibration(const wire::UnitCalibrationData& data) {
+    wire::UnitCalibrationSample sample;
     std::string error;
-    ASSERT_TRUE(dds::ToSample(data, sample, error)) << error;
+    ASSERT_TRUE(wire::ToSample(data, sample, error)) << error;
     ASSERT_TRUE(calibration_writer_.Write(sample.sample()).ok());
   }
 
@@ -350,8 +350,8 @@ TEST(TrackerService, TracksUnitsComingAndGoingAndTakesNewCalibrations) {
 
   // 4. Unit 2's mirror is moved 5 cm and recalibrated: version 2 is published and, from then
   // on, its frames come from the new geometry. Only a tracker that took version 2 is accurate.
-  dds::LoadedUnitCalibration v =
-      dds::LoadUnitCalibrationFiles(2, "", (dir.path() / "unit2-lvt.json").string());
+  wire::LoadedUnitCalibration v =
+      wire::LoadUnitCalibrationFiles(2, "", (dir.path() / "unit2-lvt.json").string());
   ASSERT_TRUE(v.ok) << v.error;
   SyntheticUnit moved = units[1];
   moved.model.x_om += Eigen::Vector3d(0.05, 0.0, 0.0);
@@ -371,7 +371,7 @@ TEST(TrackerService, TracksUnitsComingAndGoingAndTakesNewCalibrations) {
 
   // 5. A bad version 3 (M_om not a rotation) is refused; version 2 stays in use.
   {
-    dds::UnitCalibrationData broken = v.data;
+    wire::UnitCalibrationData broken = v.data;
     broken.version = 3;
     broken.lvt.model.M_om(0, 0) = 3.0;
     h.PublishCalibration(broken);

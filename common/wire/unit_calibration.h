@@ -14,11 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "calibration/mirror_model.h"
 #include "io/unit_calibration.h"
 #include "lvt/calibration.h"
 
-namespace lvt::dds {
+namespace lvt::wire {
 
 // One unit's calibration as the services use it.
 struct UnitCalibrationData {
@@ -73,4 +72,4 @@ LoadedUnitCalibration LoadUnitCalibrationFiles(int unit_id,
                                                const std::string& internal_path,
                                                const std::string& lvt_path);
 
-}  // namespace lvt::dds
+}  // namespace lvt::wire

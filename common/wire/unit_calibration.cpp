@@ -1,32 +1,27 @@
-#include "dds/unit_calibration_sample.h"
+#include "wire/unit_calibration.h"
 
 #include <Eigen/Dense>
 #include <cmath>
 #include <limits>
 
 #include "dds/sample_util.h"
+#include "geometry/row_major.h"
 
-namespace lvt::dds {
+namespace lvt::wire {
 namespace {
+
+using dds::BorrowSequence;
+using dds::GetString;
+using dds::SetString;
+using dds::Status;
+using dds::ViewSequence;
+using geometry::FromArray;
+using geometry::FromRowMajor;
+using geometry::ToArray;
+using geometry::ToRowMajor;
 
 using Table = photogrammetry::InternalCorrectionTable;
 constexpr int kNodes = Table::kNodesPerAxis;
-
-// Row-major 3x3 <-> Eigen, the IDL's layout for rotations.
-void PutMatrix(const Eigen::Matrix3d& m, double (&out)[9]) {
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) out[3 * r + c] = m(r, c);
-}
-Eigen::Matrix3d GetMatrix(const double (&in)[9]) {
-  Eigen::Matrix3d m;
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) m(r, c) = in[3 * r + c];
-  return m;
-}
-void PutVector(const Eigen::Vector3d& v, double (&out)[3]) {
-  for (int i = 0; i < 3; ++i) out[i] = v[i];
-}
-Eigen::Vector3d GetVector(const double (&in)[3]) { return {in[0], in[1], in[2]}; }
 
 bool AllFinite(const double* values, int n) {
   for (int i = 0; i < n; ++i)
@@ -92,10 +87,10 @@ bool ToSample(const UnitCalibrationData& data, UnitCalibrationSample& out, std::
 
   const io::LvtUnitCalibrationFile& lvt = data.lvt;
   const calibration::UnitModel& model = lvt.model;
-  PutMatrix(model.M_cm, s.mirror_from_camera_rotation);
-  PutVector(model.x_cm, s.x_cm_m);
-  PutMatrix(model.M_om, s.mirror_from_global_rotation);
-  PutVector(model.x_om, s.x_om_m);
+  ToRowMajor(model.M_cm, s.mirror_from_camera_rotation);
+  ToArray(model.x_cm, s.x_cm_m);
+  ToRowMajor(model.M_om, s.mirror_from_global_rotation);
+  ToArray(model.x_om, s.x_om_m);
   s.gamma_rad = model.gamma_rad;
   s.encoder_zero_rad = model.encoder_zero_rad;
   out.harmonics_.clear();
@@ -138,8 +133,8 @@ bool FromSample(const lvt_UnitCalibration& s, UnitCalibrationData& data, std::st
     return Fail(error, who + "principal_distance_su must be finite and > 0");
   if (!AllFinite(s.principal_point_su, 2))
     return Fail(error, who + "principal_point_su not finite");
-  const Eigen::Matrix3d m_cm = GetMatrix(s.mirror_from_camera_rotation);
-  const Eigen::Matrix3d m_om = GetMatrix(s.mirror_from_global_rotation);
+  const Eigen::Matrix3d m_cm = FromRowMajor(s.mirror_from_camera_rotation);
+  const Eigen::Matrix3d m_om = FromRowMajor(s.mirror_from_global_rotation);
   if (!AllFinite(s.mirror_from_camera_rotation, 9) || !Orthonormal(m_cm))
     return Fail(error, who + "mirror_from_camera_rotation is not an orthonormal matrix");
   if (!AllFinite(s.mirror_from_global_rotation, 9) || !Orthonormal(m_om))
@@ -181,9 +176,9 @@ bool FromSample(const lvt_UnitCalibration& s, UnitCalibrationData& data, std::st
   d.lvt.unit_id = s.unit_id;
   calibration::UnitModel& model = d.lvt.model;
   model.M_cm = m_cm;
-  model.x_cm = GetVector(s.x_cm_m);
+  model.x_cm = FromArray(s.x_cm_m);
   model.M_om = m_om;
-  model.x_om = GetVector(s.x_om_m);
+  model.x_om = FromArray(s.x_om_m);
   model.gamma_rad = s.gamma_rad;
   model.encoder_zero_rad = s.encoder_zero_rad;
   if (!harmonics.empty()) {
@@ -243,4 +238,4 @@ LoadedUnitCalibration LoadUnitCalibrationFiles(int unit_id,
   return out;
 }
 
-}  // namespace lvt::dds
+}  // namespace lvt::wire

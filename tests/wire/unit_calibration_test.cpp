@@ -1,7 +1,7 @@
 // UnitCalibration sample <-> unit calibration files: a calibration survives the wire (through
 // the CDR codec Cyclone uses) unchanged, invalid table nodes stay invalid, and a bad sample is
 // refused with the field named.
-#include "dds/unit_calibration_sample.h"
+#include "wire/unit_calibration.h"
 
 #include <gtest/gtest.h>
 
@@ -13,7 +13,12 @@
 #include "dds/sample_util.h"
 #include "dds/topics.h"
 
-namespace lvt::dds {
+namespace lvt::wire {
+
+using dds::BorrowSequence;
+using dds::DecodedSample;
+using dds::EncodeCdr;
+using dds::SetString;
 namespace {
 
 UnitCalibrationData MakeCalibration() {
@@ -153,4 +158,4 @@ TEST(UnitCalibrationSample, MissingFileIsNamed) {
 }
 
 }  // namespace
-}  // namespace lvt::dds
+}  // namespace lvt::wire
