@@ -6,9 +6,17 @@ target_include_directories(tracker_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tracker_core PUBLIC lvt::calibration lvt::photogrammetry lvt::geometry)
 lvt_set_warnings(tracker_core)
 
+# tracker_wire: CameraFrame -> FrameInput and Solution -> Markers3D / RigidBodyPose, the one copy
+# of the tracker's sample conversions (the service, the live demo and the latency benchmark
+# link it); the generated types only, no DDS entity.
+add_library(tracker_wire STATIC tracker_wire.cpp)
+target_include_directories(tracker_wire PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tracker_wire PUBLIC tracker_core lvt::dds lvt::geometry)
+lvt_set_warnings(tracker_wire)
+
 add_library(tracker_service STATIC tracker_service.cpp)
 target_include_directories(tracker_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tracker_service PUBLIC tracker_core lvt::wire lvt::dds lvt::runtime)
+target_link_libraries(tracker_service PUBLIC tracker_core tracker_wire lvt::wire lvt::dds lvt::runtime)
 lvt_set_warnings(tracker_service)
 
 add_executable(lvt-tracker main.cpp)

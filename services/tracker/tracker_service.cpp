@@ -380,21 +380,7 @@ void TrackerService::TakeFrames(std::int64_t now_ns) {
         if (!s.alive()) SetStale(unit->second, true, "camera-gateway writer gone", now_ns);
         continue;
       }
-      frame.unit_id = id;
-      frame.frame_seq = s.data.frame_seq;
-      frame.t_exposure_start_ns = s.data.t_exposure_start_ns;
-      frame.t_exposure_end_ns = s.data.t_exposure_end_ns;
-      frame.principal_distance_su = s.data.principal_distance_su;
-      frame.markers.clear();
-      for (const lvt_CameraMarker& m : dds::ViewSequence(s.data.markers)) {
-        MarkerObservation o;
-        o.marker_id = m.marker_id;
-        o.usable = m.status == lvt_MARKER_OK;
-        o.normalized = Eigen::Vector2d(m.u_normalized, m.v_normalized);
-        o.intensity = m.intensity;
-        o.t_sample_ns = m.t_sample_ns;
-        frame.markers.push_back(o);
-      }
+      FrameFromSample(s.data, frame);
       const InputCounters before = core_.counters();
       core_.AddFrame(frame);
       const InputCounters& after = core_.counters();
@@ -438,38 +424,9 @@ void TrackerService::CheckStale(std::int64_t now_ns) {
 }
 
 void TrackerService::Publish(const std::vector<Solution>& solutions) {
-  std::vector<lvt_Marker3D> markers;
-  std::vector<std::vector<std::int32_t>> marker_units;
-  std::vector<std::int32_t> used, stale;
-  std::vector<std::uint16_t> body_ids;
   for (const Solution& s : solutions) {
-    markers.assign(s.markers.size(), lvt_Marker3D{});
-    marker_units.assign(s.markers.size(), {});
-    int tracked = 0;
-    for (std::size_t i = 0; i < s.markers.size(); ++i) {
-      const MarkerSolution& m = s.markers[i];
-      lvt_Marker3D& out = markers[i];
-      out.marker_id = static_cast<std::uint16_t>(m.marker_id);
-      out.quality = static_cast<lvt_Marker3DQuality>(m.quality);
-      for (int k = 0; k < 3; ++k) out.position_m[k] = m.position_m[k];
-      out.skew_normalized = m.skew_normalized;
-      out.rms_ray_distance_m = m.rms_ray_distance_m;
-      out.t_sample_ns = m.t_sample_ns;
-      marker_units[i].assign(m.unit_ids.begin(), m.unit_ids.end());
-      dds::BorrowSequence(out.unit_ids, std::span<std::int32_t>(marker_units[i]));
-      if (m.quality != kPointHighSkew) {
-        ++tracked;
-        skew_->Observe(m.skew_normalized);
-      }
-    }
-    used.assign(s.units_used.begin(), s.units_used.end());
-    stale.assign(s.units_stale.begin(), s.units_stale.end());
-    lvt_Markers3D sample{};
-    sample.seq = s.seq;
-    sample.t_ns = s.t_ns;
-    dds::BorrowSequence(sample.units_used, std::span<std::int32_t>(used));
-    dds::BorrowSequence(sample.units_stale, std::span<std::int32_t>(stale));
-    dds::BorrowSequence(sample.markers, std::span<lvt_Marker3D>(markers));
+    ToSamples(s, samples_);
+    lvt_Markers3D& sample = samples_.markers();
     const std::int64_t published_ns = runtime::LabClockNs();
     sample.t_published_ns = published_ns;
     const dds::Status status = markers_writer_->Write(sample);
@@ -482,36 +439,29 @@ void TrackerService::Publish(const std::vector<Solution>& solutions) {
       latency_->Observe(latency_s);
       recent_latency_us_.push_back(latency_s * 1e6);
     }
+    int tracked = 0;
+    for (const MarkerSolution& m : s.markers) {
+      if (m.quality == kPointHighSkew) continue;
+      ++tracked;
+      skew_->Observe(m.skew_normalized);
+    }
     markers_tracked_->Set(tracked);
     markers_total_->Increment(tracked);
     rays_rejected_->Increment(s.stats.rays_rejected);
     rays_extrapolated_->Increment(s.stats.rays_extrapolated);
     (s.stats.forced ? instants_forced_ : instants_complete_)->Increment();
 
-    for (const BodySolution& b : s.bodies) {
-      lvt_RigidBodyPose pose{};
-      if (!dds::SetString(pose.body_name, b.name).ok()) continue;  // checked names: not reached
-      pose.seq = s.seq;
-      pose.t_ns = s.t_ns;
-      pose.valid = b.valid;
-      pose.method = b.from_rays ? lvt_POSE_FROM_RAYS : lvt_POSE_FROM_POINTS;
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c)
-          pose.global_from_body_rotation[3 * r + c] = b.global_from_body.rotation(r, c);
-        pose.global_from_body_translation_m[r] = b.global_from_body.translation[r];
-      }
-      pose.rms_residual_m = b.rms_residual_m;
-      body_ids.assign(b.marker_ids.begin(), b.marker_ids.end());
-      dds::BorrowSequence(pose.marker_ids, std::span<std::uint16_t>(body_ids));
+    for (lvt_RigidBodyPose& pose : samples_.poses()) {
       pose.t_published_ns = runtime::LabClockNs();
       const dds::Status ps = pose_writer_->Write(pose);
       if (!ps.ok()) {
         write_errors_->Increment();
         ctx_.log().error("{}", ps.message());
       }
+    }
+    for (const BodySolution& b : s.bodies)
       (b.valid ? (b.from_rays ? bodies_from_rays_ : bodies_from_points_) : bodies_invalid_)
           ->Increment();
-    }
   }
 }
 

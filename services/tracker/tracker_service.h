@@ -23,6 +23,7 @@
 #include "dds/topics.h"
 #include "runtime/service.h"
 #include "tracker_core.h"
+#include "tracker_wire.h"
 
 namespace lvt::tracker {
 
@@ -121,6 +122,7 @@ class TrackerService {
   std::map<std::string, prometheus::Counter*> bad_input_;
   std::map<std::string, std::uint64_t> exported_;  // core counters already exported
 
+  SolutionSamples samples_;  // reused for every solution published
   std::uint64_t published_ = 0;
   std::int64_t next_summary_ns_ = 0;
   std::vector<double> recent_latency_us_;
