@@ -228,6 +228,7 @@ LoadedUnitCalibration LoadUnitCalibrationFiles(int unit_id,
   }
   const auto wrong_unit = [&](const char* what, const std::string& path, int id) {
     out.ok = false;
+    out.wrong_unit = true;
     out.error = std::string(what) + " calibration file " + path + " is for unit " +
                 std::to_string(id) + ", not unit " + std::to_string(unit_id);
   };

@@ -66,7 +66,8 @@ struct LoadedUnitCalibration {
   bool has_internal = false;
   bool has_lvt = false;
   bool ok = true;
-  std::string error;  // names the file and key when !ok
+  bool wrong_unit = false;  // !ok because a file says it is another unit's
+  std::string error;        // names the file and key when !ok
 };
 LoadedUnitCalibration LoadUnitCalibrationFiles(int unit_id,
                                                const std::string& internal_path,

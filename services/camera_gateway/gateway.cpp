@@ -13,7 +13,6 @@
 
 #include "dds/sample_util.h"
 #include "runtime/service.h"
-#include "wire/unit_calibration.h"
 
 namespace lvt::camera_gateway {
 
@@ -80,52 +79,6 @@ std::vector<config::ConfigError> ReadGatewayConfig(const config::LabConfig& lab,
   keys.RejectUnknownKeys();
   errors.insert(errors.begin(), keys.errors().begin(), keys.errors().end());
   return errors;
-}
-
-InitialCorrection LoadInitialCorrection(const config::UnitConfig& unit,
-                                        double nominal_principal_distance_su) {
-  InitialCorrection out;
-  out.correction = UnitCorrection::Uncorrected(nominal_principal_distance_su);
-  if (unit.internal_calibration.empty()) {
-    out.note = "no internal_calibration in [[unit]] id = " + std::to_string(unit.id);
-    return out;
-  }
-  std::error_code ec;
-  if (!std::filesystem::exists(unit.internal_calibration, ec)) {
-    // The config documents the key as "may not exist yet": the calibrator writes it later and
-    // publishes it on UnitCalibration, which the gateway takes without a restart.
-    out.note =
-        "internal calibration file " + unit.internal_calibration.string() + " does not exist yet";
-    return out;
-  }
-  const wire::LoadedUnitCalibration loaded =
-      wire::LoadUnitCalibrationFiles(unit.id, unit.internal_calibration.string(), "");
-  if (!loaded.ok) {
-    out.error =
-        "[[unit]] id = " + std::to_string(unit.id) + " internal_calibration: " + loaded.error;
-    return out;
-  }
-  out.correction.version = loaded.data.version;  // 1: a file at start-up
-  out.correction.intrinsics = loaded.data.internal.Intrinsics();
-  out.correction.table = loaded.data.internal.table;
-  out.correction.source = unit.internal_calibration.string();
-  out.from_file = true;
-  return out;
-}
-
-bool CorrectionFromSample(const lvt_UnitCalibration& sample,
-                          UnitCorrection& out,
-                          std::string& error) {
-  wire::UnitCalibrationData data;
-  if (!wire::FromSample(sample, data, error)) return false;
-  out.version = data.version;
-  out.intrinsics = data.internal.Intrinsics();
-  out.table = data.internal.table;
-  out.source =
-      "UnitCalibration v" + std::to_string(data.version) +
-      (data.internal_calibration_file.empty() ? std::string()
-                                              : " (" + data.internal_calibration_file + ")");
-  return true;
 }
 
 struct Gateway::Metrics {
@@ -232,18 +185,22 @@ dds::EventOptions Events(const GatewayEnvironment& env, const std::string& topic
 Gateway::Gateway(const dds::Participant& participant,
                  const config::UnitConfig& unit,
                  GatewayConfig config,
-                 UnitCorrection initial,
                  std::unique_ptr<CameraDriver> driver,
                  GatewayEnvironment environment)
     : unit_id_(unit.id),
       config_(std::move(config)),
-      correction_(std::move(initial)),
+      correction_(UnitCorrection::Uncorrected(config_.nominal_principal_distance_su)),
       driver_(std::move(driver)),
       env_(std::move(environment)),
       metrics_(std::make_unique<Metrics>(*env_.metrics)),
       checker_(unit.id),
       staleness_(dds::DeadlineNs(FrameQos(unit)),
                  static_cast<std::int64_t>(std::llround(1e9 / unit.frame_rate_hz))),
+      calibrations_({.units = {unit.id},
+                     .lab_units = env_.lab_unit_ids,
+                     .metric_prefix = "lvt_camera_gateway"},
+                    *env_.log,
+                    *env_.metrics),
       frame_topic_(participant),
       frame_writer_(participant, frame_topic_, FrameQos(unit), Events(env_, "CameraFrame")),
       calibration_topic_(participant),
@@ -308,6 +265,43 @@ void Gateway::LogLimited(const std::string& kind, const std::string& text) {
   ++state->logged;
 }
 
+StartCalibration Gateway::LoadCalibrationFile(const config::UnitConfig& unit) {
+  StartCalibration out;
+  if (unit.internal_calibration.empty()) {
+    out.note = "no internal_calibration in [[unit]] id = " + std::to_string(unit.id);
+    return out;
+  }
+  std::error_code ec;
+  if (!std::filesystem::exists(unit.internal_calibration, ec)) {
+    // The config documents the key as "may not exist yet": the calibrator writes it later and
+    // publishes it on UnitCalibration, which the gateway takes without a restart.
+    out.note =
+        "internal calibration file " + unit.internal_calibration.string() + " does not exist yet";
+    return out;
+  }
+  const wire::CalibrationOffer offer =
+      calibrations_.OfferFiles(unit.id, unit.internal_calibration, "");
+  if (!offer.taken()) {
+    out.error =
+        "[[unit]] id = " + std::to_string(unit.id) + " internal_calibration: " + offer.detail;
+    return out;
+  }
+  UseCalibration(offer.data, unit.internal_calibration.string());
+  out.from_file = true;
+  return out;
+}
+
+void Gateway::UseCalibration(const wire::UnitCalibrationData& data, const std::string& source) {
+  correction_.version = data.version;
+  correction_.intrinsics = data.internal.Intrinsics();
+  correction_.table = data.internal.table;
+  correction_.source = source;
+  ++counters_.calibrations_applied;
+  metrics_->calibration_applied->Increment();
+  metrics_->calibration_version->Set(correction_.version);
+  UpdateState();  // the feed logged the change; the state message names the table in use
+}
+
 void Gateway::TakeCalibrations() {
   // Take (not read): each sample is judged once; the state is the correction in use.
   for (;;) {
@@ -315,38 +309,24 @@ void Gateway::TakeCalibrations() {
     const dds::LoanedSamples<lvt_UnitCalibration> samples = calibration_reader_.Take(8, &status);
     if (!status.ok() || samples.empty()) return;
     for (const auto& s : samples) {
-      if (!s.valid() || s.data.unit_id != unit_id_) continue;
-      UnitCorrection next;
-      std::string error;
-      if (!CorrectionFromSample(s.data, next, error)) {
-        ++counters_.calibrations_refused;
-        metrics_->calibration_refused->Increment();
-        env_.log->error("UnitCalibration v{} for unit {} refused, keeping version {}: {}",
-                        s.data.version,
-                        unit_id_,
-                        correction_.version,
-                        error);
-        continue;
-      }
-      if (next.version <= correction_.version) {
+      if (!s.valid()) continue;
+      const wire::CalibrationOffer offer = calibrations_.OfferSample(s.data);
+      if (offer.taken()) {
+        const wire::UnitCalibrationData& d = offer.data;
+        UseCalibration(
+            d,
+            "UnitCalibration v" + std::to_string(d.version) +
+                (d.internal_calibration_file.empty() ? std::string()
+                                                     : " (" + d.internal_calibration_file + ")"));
+      } else if (offer.refused() && offer.reason == wire::CalibrationRefusal::kNotNewer) {
         ++counters_.calibrations_ignored;
         metrics_->calibration_ignored->Increment();
-        env_.log->info("UnitCalibration v{} for unit {} ignored: version {} is in use",
-                       next.version,
-                       unit_id_,
-                       correction_.version);
-        continue;
+      } else if (offer.refused() && offer.reason == wire::CalibrationRefusal::kMalformedSample) {
+        // A sample for a unit the lab does not have is not "for this unit": it is counted in
+        // the feed's lvt_camera_gateway_calibration_refused_total only.
+        ++counters_.calibrations_refused;
+        metrics_->calibration_refused->Increment();
       }
-      env_.log->info("unit {}: internal calibration version {} -> {} ({}, d = {} SU)",
-                     unit_id_,
-                     correction_.version,
-                     next.version,
-                     next.source,
-                     next.intrinsics.principal_distance_su);
-      correction_ = std::move(next);
-      ++counters_.calibrations_applied;
-      metrics_->calibration_applied->Increment();
-      metrics_->calibration_version->Set(correction_.version);
     }
   }
 }

@@ -21,6 +21,7 @@
 #include "frame_correction.h"
 #include "io/raw_frame_log.h"
 #include "staleness.h"
+#include "wire/calibration_feed.h"
 
 namespace prometheus {
 class Registry;
@@ -64,25 +65,17 @@ struct GatewayEnvironment {
   std::function<dds::EventOptions(const std::string& topic)> dds_events;
   // Called when the gateway's health changes: degraded = uncorrected or input stale.
   std::function<void(bool degraded, const std::string& message)> on_state;
+  // Every [[unit]] id of the lab config: the other units' calibrations on the shared topic are
+  // passed over, a calibration for a unit not among them is refused (wire::CalibrationFeed).
+  std::vector<int> lab_unit_ids;
 };
 
-// The internal calibration at start: the [[unit]] internal_calibration file (version 1) if
-// the key is set and the file exists; otherwise uncorrected with the nominal intrinsics.
-// A file that exists but cannot be read is an error (the gateway refuses to start rather than
-// run silently uncorrected): `error` names the file and key.
-struct InitialCorrection {
-  UnitCorrection correction;
+// What became of the [[unit]] internal_calibration file at start (Gateway::LoadCalibrationFile).
+struct StartCalibration {
   bool from_file = false;
-  std::string note;   // why uncorrected, for the DEGRADED message
+  std::string note;   // why uncorrected, for the log
   std::string error;  // non-empty: refuse to start
 };
-InitialCorrection LoadInitialCorrection(const config::UnitConfig& unit,
-                                        double nominal_principal_distance_su);
-
-// The correction from a received UnitCalibration, or an error naming the field.
-bool CorrectionFromSample(const lvt_UnitCalibration& sample,
-                          UnitCorrection& out,
-                          std::string& error);
 
 struct GatewayCounters {
   std::uint64_t frames_published = 0;
@@ -97,15 +90,21 @@ struct GatewayCounters {
 
 class Gateway {
  public:
+  // Starts uncorrected, with the nominal intrinsics of `config`.
   Gateway(const dds::Participant& participant,
           const config::UnitConfig& unit,
           GatewayConfig config,
-          UnitCorrection initial,
           std::unique_ptr<CameraDriver> driver,
           GatewayEnvironment environment);
   ~Gateway();
   Gateway(const Gateway&) = delete;
   Gateway& operator=(const Gateway&) = delete;
+
+  // The unit's internal_calibration file through the calibration feed (version 1) if the key
+  // is set and the file exists; otherwise the gateway stays uncorrected and `note` says why. A
+  // file that exists but is refused (unreadable, another unit's) is an error naming the file
+  // and key: the gateway refuses to start rather than run silently uncorrected.
+  StartCalibration LoadCalibrationFile(const config::UnitConfig& unit);
 
   // One turn of the loop: new calibrations, then the frames the driver delivers within
   // `timeout`, then the staleness check. Never throws for bad input.
@@ -123,6 +122,7 @@ class Gateway {
  private:
   struct Metrics;
   void TakeCalibrations();
+  void UseCalibration(const wire::UnitCalibrationData& data, const std::string& source);
   void HandleFrame(io::RawFrame& frame);
   void Publish(const CorrectedFrame& frame);
   void UpdateState();
@@ -136,6 +136,7 @@ class Gateway {
   std::unique_ptr<Metrics> metrics_;
   InputChecker checker_;
   StalenessMonitor staleness_;
+  wire::CalibrationFeed calibrations_;
 
   dds::Topic<lvt_CameraFrame> frame_topic_;
   dds::Writer<lvt_CameraFrame> frame_writer_;

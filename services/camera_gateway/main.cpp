@@ -30,14 +30,6 @@ int main(int argc, char** argv) {
     if (!errors.empty()) return lvt::runtime::kExitConfig;
     const lvt::config::UnitConfig& unit = *ctx.unit();
 
-    InitialCorrection initial = LoadInitialCorrection(unit, config.nominal_principal_distance_su);
-    if (!initial.error.empty()) {
-      ctx.log().error("{}: {}", ctx.lab().path.string(), initial.error);
-      return lvt::runtime::kExitConfig;
-    }
-    if (!initial.from_file)
-      ctx.log().warn("unit {}: running uncorrected: {}", unit.id, initial.note);
-
     std::unique_ptr<CameraDriver> driver;
     if (config.driver == DriverKind::kReplay) {
       ReplayOptions replay_options;
@@ -68,8 +60,14 @@ int main(int argc, char** argv) {
         ctx.SetRunning(message);
       }
     };
-    Gateway gateway(
-        ctx.participant(), unit, config, std::move(initial.correction), std::move(driver), env);
+    for (const lvt::config::UnitConfig& u : ctx.lab().units) env.lab_unit_ids.push_back(u.id);
+    Gateway gateway(ctx.participant(), unit, config, std::move(driver), env);
+    const StartCalibration start = gateway.LoadCalibrationFile(unit);
+    if (!start.error.empty()) {
+      ctx.log().error("{}: {}", ctx.lab().path.string(), start.error);
+      return lvt::runtime::kExitConfig;
+    }
+    if (!start.from_file) ctx.log().warn("unit {}: running uncorrected: {}", unit.id, start.note);
     if (config.driver == DriverKind::kReplay && config.replay_wait_for_reader_s > 0.0) {
       // In slices, so a stop request is served while waiting.
       const auto until = std::chrono::steady_clock::now() +

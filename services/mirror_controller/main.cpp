@@ -21,11 +21,11 @@ int main(int argc, char** argv) {
       for (const std::string& e : errors) ctx.log().critical("config error: {}", e);
       return lvt::runtime::kExitConfig;
     }
+    lvt::mirror_controller::MirrorControllerService service(ctx, config);
     ctx.log().info("unit {}: {}; start mode {}",
                    config.unit_id,
-                   config.calibration_note,
+                   service.LoadCalibrationFile(*ctx.unit()),
                    lvt::mirror_controller::ToString(config.params.start_mode));
-    lvt::mirror_controller::MirrorControllerService service(ctx, config);
     ctx.SetRunning(std::string("mode ") +
                    lvt::mirror_controller::ToString(config.params.start_mode));
     while (!ctx.WaitFor(std::chrono::nanoseconds(0))) {

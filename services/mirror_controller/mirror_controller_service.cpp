@@ -13,13 +13,21 @@
 
 #include "dds/sample_util.h"
 #include "geometry/row_major.h"
-#include "io/unit_calibration.h"
-#include "wire/unit_calibration.h"
 
 namespace lvt::mirror_controller {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// The controller takes its own unit's calibrations; the others' on the shared topic are
+// passed over.
+wire::CalibrationFeedSetup FeedSetup(const config::LabConfig& lab, int unit_id) {
+  wire::CalibrationFeedSetup setup;
+  setup.units = {unit_id};
+  for (const config::UnitConfig& u : lab.units) setup.lab_units.push_back(u.id);
+  setup.metric_prefix = "lvt_mirror";
+  return setup;
+}
 
 bool UsableStatus(lvt_MarkerStatus status) {
   // Pointing needs a direction, not accuracy: a weak or saturated spot still says where the
@@ -106,28 +114,10 @@ void ReadServiceConfig(const config::LabConfig& lab,
   p.search_sweep_half_width_rad =
       keys.Number("search_sweep_half_width_rad", d.search_sweep_half_width_rad, 0.01, 3.2);
   p.search_timeout_s = keys.Number("search_timeout_s", d.search_timeout_s, 0.0, 3600.0);
-  const bool use_calibration = keys.Bool("use_calibration", true);
-  out.use_calibration = use_calibration;
+  out.use_calibration = keys.Bool("use_calibration", true);
   keys.RejectUnknownKeys();
   for (const auto& e : keys.errors()) errors.push_back(e.ToString());
   if (keys.errors().empty() && !p.IsValid(&why)) errors.push_back(prefix + why);
-
-  if (!use_calibration) {
-    out.calibration_note = "calibration not used (use_calibration = false): no 3D feed-forward";
-  } else if (unit.lvt_calibration.empty()) {
-    out.calibration_note = "no lvt_calibration for this unit: no 3D feed-forward";
-  } else if (!std::filesystem::exists(unit.lvt_calibration)) {
-    out.calibration_note =
-        unit.lvt_calibration.string() + " does not exist (yet): no 3D feed-forward";
-  } else {
-    const io::LvtUnitCalibrationFileResult file = io::ReadLvtUnitCalibration(unit.lvt_calibration);
-    if (!file.usable()) {
-      out.calibration_note = "calibration refused, no 3D feed-forward: " + file.status.message;
-    } else {
-      out.unit_model = file.data.model;
-      out.calibration_note = "LVT calibration " + unit.lvt_calibration.string();
-    }
-  }
 }
 
 struct MirrorControllerService::Metrics {
@@ -163,7 +153,7 @@ struct MirrorControllerService::Metrics {
 MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, ServiceConfig config)
     : ctx_(ctx),
       config_(std::move(config)),
-      controller_(config_.params, config_.limits, config_.unit_model),
+      controller_(config_.params, config_.limits, std::nullopt),
       encoder_topic_(ctx.participant()),
       frame_topic_(ctx.participant()),
       markers_topic_(ctx.participant()),
@@ -197,7 +187,8 @@ MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, S
                           calibration_topic_,
                           dds::QosOptions{},
                           ctx.DdsEvents("UnitCalibration")),
-      metrics_(std::make_unique<Metrics>()) {
+      metrics_(std::make_unique<Metrics>()),
+      calibrations_(FeedSetup(ctx.lab(), config_.unit_id), ctx.log(), ctx.metrics()) {
   prometheus::Registry& r = ctx.metrics();
   auto gauge = [&](const std::string& name, const std::string& help) {
     return &prometheus::BuildGauge().Name(name).Help(help).Register(r).Add({});
@@ -389,22 +380,33 @@ void MirrorControllerService::TakeMarkers3D() {
   }
 }
 
+std::string MirrorControllerService::LoadCalibrationFile(const config::UnitConfig& unit) {
+  if (!config_.use_calibration)
+    return "calibration not used (use_calibration = false): no 3D feed-forward";
+  if (unit.lvt_calibration.empty()) return "no lvt_calibration for this unit: no 3D feed-forward";
+  std::error_code ec;
+  if (!std::filesystem::exists(unit.lvt_calibration, ec))
+    return unit.lvt_calibration.string() + " does not exist (yet): no 3D feed-forward";
+  const wire::CalibrationOffer offer = calibrations_.OfferFiles(unit.id, "", unit.lvt_calibration);
+  if (!offer.taken()) {
+    // Not fatal: the controller points from its own frames without the 3D feed-forward.
+    metrics_->bad_input["calibration"]->Increment();
+    return "calibration refused (" + std::string(wire::ToString(offer.reason)) +
+           "), no 3D feed-forward: " + offer.detail;
+  }
+  controller_.SetUnitModel(offer.data.lvt.model);
+  return "LVT calibration " + unit.lvt_calibration.string();
+}
+
 void MirrorControllerService::TakeCalibrations() {
   for (const auto& s : calibration_reader_.Take(8)) {
-    if (!s.valid() || s.data.unit_id != config_.unit_id) continue;
-    if (!config_.use_calibration) continue;
-    wire::UnitCalibrationData data;
-    std::string error;
-    if (!wire::FromSample(s.data, data, error)) {
+    if (!s.valid() || !config_.use_calibration) continue;
+    const wire::CalibrationOffer offer = calibrations_.OfferSample(s.data);
+    if (offer.taken()) {
+      controller_.SetUnitModel(offer.data.lvt.model);
+    } else if (offer.refused() && wire::IsBadInput(offer.reason)) {
       metrics_->bad_input["calibration"]->Increment();
-      WarnBadInput("UnitCalibration for unit " + std::to_string(config_.unit_id) +
-                   " refused, keeping the previous one: " + error);
-      continue;
     }
-    controller_.SetUnitModel(data.lvt.model);
-    ctx_.log().info("UnitCalibration version {} taken ({}): 3D feed-forward on",
-                    data.version,
-                    data.lvt_calibration_file);
   }
 }
 

@@ -17,6 +17,7 @@
 #include "dds/entities.h"
 #include "dds/topics.h"
 #include "runtime/service.h"
+#include "wire/calibration_feed.h"
 
 namespace lvt::mirror_controller {
 
@@ -26,14 +27,11 @@ struct ServiceConfig {
   double encoder_rate_hz = 1000.0;
   ControllerParams params;
   DriveLimits limits;
-  std::optional<calibration::UnitModel> unit_model;  // from [[unit]] lvt_calibration
-  std::string calibration_note;  // what happened to the calibration file, for the log
-  bool use_calibration = true;   // also take UnitCalibration samples of the unit at run time
+  bool use_calibration = true;  // the [[unit]] lvt_calibration file and UnitCalibration samples
 };
 
 // Reads [services.mirror_controller] and the unit's [[unit]] into `out`. Errors (wrong type,
-// out of range, unknown start_mode) are appended to `errors` naming file and key; a missing or
-// unreadable calibration file is not an error (no feed-forward, said in calibration_note).
+// out of range, unknown start_mode) are appended to `errors` naming file and key.
 void ReadServiceConfig(const config::LabConfig& lab,
                        const config::UnitConfig& unit,
                        const std::string& service_name,
@@ -44,6 +42,11 @@ class MirrorControllerService {
  public:
   MirrorControllerService(runtime::ServiceContext& ctx, ServiceConfig config);
   ~MirrorControllerService();
+
+  // The unit's lvt_calibration file through the calibration feed (version 1), for the 3D
+  // feed-forward. A missing, unreadable or other unit's file is not fatal (the controller
+  // points from its frames without feed-forward): the returned note says what happened.
+  std::string LoadCalibrationFile(const config::UnitConfig& unit);
 
   // Takes every pending input, runs the controller, writes the outputs. Never throws for bad
   // input (counted in metrics, logged at most once per burst).
@@ -83,6 +86,7 @@ class MirrorControllerService {
   dds::Topic<lvt_UnitCalibration> calibration_topic_;
   dds::Reader<lvt_UnitCalibration> calibration_reader_;
   std::unique_ptr<Metrics> metrics_;
+  wire::CalibrationFeed calibrations_;
   std::uint64_t state_seq_ = 0;
   std::uint64_t servo_seq_ = 0;
   std::chrono::steady_clock::time_point last_encoder_wall_;

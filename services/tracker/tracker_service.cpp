@@ -6,7 +6,6 @@
 #include <cmath>
 
 #include "dds/sample_util.h"
-#include "wire/unit_calibration.h"
 
 namespace lvt::tracker {
 namespace {
@@ -31,6 +30,14 @@ double MinFrameRate(const config::LabConfig& lab) {
     if (u.frame_rate_hz > 0.0)
       rate = rate == 0.0 ? u.frame_rate_hz : std::min(rate, u.frame_rate_hz);
   return rate;
+}
+
+wire::CalibrationFeedSetup FeedSetup(const config::LabConfig& lab) {
+  wire::CalibrationFeedSetup setup;
+  for (const config::UnitConfig& u : lab.units) setup.units.push_back(u.id);
+  setup.lab_units = setup.units;  // one tracker for the whole lab
+  setup.metric_prefix = "lvt_tracker";
+  return setup;
 }
 
 std::vector<BodyDefinition> Bodies(const config::LabConfig& lab) {
@@ -108,7 +115,8 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
       mirror_topic_(ctx.participant()),
       calibration_topic_(ctx.participant()),
       markers_topic_(ctx.participant()),
-      pose_topic_(ctx.participant()) {
+      pose_topic_(ctx.participant()),
+      calibrations_(FeedSetup(ctx.lab()), ctx.log(), ctx.metrics()) {
   prometheus::Registry& registry = ctx.metrics();
   // Exposure (mid-exposure of the instant, lab clock) to the return of the Markers3D write.
   latency_ = &prometheus::BuildHistogram()
@@ -239,11 +247,15 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
 
 TrackerService::~TrackerService() = default;
 
-void TrackerService::CountBad(const std::string& reason, const std::string& detail) {
+void TrackerService::CountBad(const std::string& reason) {
   auto it = bad_input_.find(reason);
   if (it == bad_input_.end())
     it = bad_input_.emplace(reason, &bad_input_family_->Add({{"reason", reason}})).first;
   it->second->Increment();
+}
+
+void TrackerService::CountBad(const std::string& reason, const std::string& detail) {
+  CountBad(reason);
   ctx_.log().warn("bad input ({}): {}", reason, detail);
 }
 
@@ -256,28 +268,50 @@ int TrackerService::LoadCalibrationFiles() {
           "unit {}: no calibration files in the lab config; waiting for UnitCalibration", id);
       continue;
     }
-    const wire::LoadedUnitCalibration c = wire::LoadUnitCalibrationFiles(
-        id, u.internal_calibration.string(), u.lvt_calibration.string());
-    if (!c.ok || !c.has_lvt) {
-      CountBad("calibration_file",
-               "unit " + std::to_string(id) + ": " +
-                   (c.ok ? std::string("no lvt_calibration file") : c.error));
+    if (u.lvt_calibration.empty()) {
+      CountBad("calibration_file", "unit " + std::to_string(id) + ": no lvt_calibration file");
       continue;
     }
-    if (!core_.SetCalibration(id, c.data.lvt.model, 1)) {
-      CountBad("calibration_file",
-               "unit " + std::to_string(id) + ": " + u.lvt_calibration.string() +
-                   ": model not usable (non-finite or non-orthonormal rotation)");
-      continue;
-    }
-    unit.version_gauge->Set(1);
-    ctx_.log().info("unit {}: calibration version 1 from {}", id, u.lvt_calibration.string());
-    ++loaded;
+    const wire::CalibrationOffer offer =
+        calibrations_.OfferFiles(id, u.internal_calibration, u.lvt_calibration);
+    if (offer.taken() && UseCalibration(offer.data)) ++loaded;
+    if (offer.refused()) CountRefusal(offer.reason);
   }
   return loaded;
 }
 
 void TrackerService::WakeUp() { waitset_->Wake(); }
+
+bool TrackerService::UseCalibration(const wire::UnitCalibrationData& data) {
+  // The feed's checks (wire::FromSample, the file reader) are a superset of the core's, so
+  // the core refusing (counted by the core as calibration_model) means they drifted apart.
+  if (!core_.SetCalibration(data.unit_id, data.lvt.model, data.version)) {
+    ctx_.log().error(
+        "unit {}: calibration version {} refused by the tracker core: model not usable",
+        data.unit_id,
+        data.version);
+    return false;
+  }
+  units_.at(data.unit_id).version_gauge->Set(static_cast<double>(data.version));
+  return true;
+}
+
+void TrackerService::CountRefusal(wire::CalibrationRefusal reason) {
+  if (!wire::IsBadInput(reason)) return;
+  // lvt_tracker_bad_input_total's reasons for calibrations (docs/tracker.md); the feed has
+  // already logged the refusal and counted it by its own reason.
+  switch (reason) {
+    case wire::CalibrationRefusal::kUnknownUnit:
+      CountBad("unknown_unit");
+      break;
+    case wire::CalibrationRefusal::kMalformedSample:
+      CountBad("calibration_sample");
+      break;
+    default:
+      CountBad("calibration_file");
+      break;
+  }
+}
 
 void TrackerService::TakeCalibrations() {
   for (;;) {
@@ -285,36 +319,9 @@ void TrackerService::TakeCalibrations() {
     if (samples.empty()) return;
     for (const auto& s : samples) {
       if (!s.valid()) continue;
-      const int id = s.data.unit_id;
-      auto unit = units_.find(id);
-      if (unit == units_.end()) {
-        CountBad("unknown_unit",
-                 "UnitCalibration for unit " + std::to_string(id) +
-                     ", which is not a [[unit]] of the lab config");
-        continue;
-      }
-      if (s.data.version <= core_.calibration_version(id)) continue;  // not newer
-      wire::UnitCalibrationData data;
-      std::string error;
-      if (!wire::FromSample(s.data, data, error)) {
-        CountBad("calibration_sample",
-                 "UnitCalibration unit " + std::to_string(id) + " version " +
-                     std::to_string(s.data.version) + " refused: " + error + "; keeping version " +
-                     std::to_string(core_.calibration_version(id)));
-        continue;
-      }
-      if (!core_.SetCalibration(id, data.lvt.model, data.version)) {
-        CountBad("calibration_sample",
-                 "UnitCalibration unit " + std::to_string(id) + " version " +
-                     std::to_string(data.version) + ": model not usable");
-        continue;
-      }
-      unit->second.version_gauge->Set(static_cast<double>(data.version));
-      ctx_.log().info(
-          "unit {}: calibration version {} in use ({})",
-          id,
-          data.version,
-          data.lvt_calibration_file.empty() ? "from the wire" : data.lvt_calibration_file);
+      const wire::CalibrationOffer offer = calibrations_.OfferSample(s.data);
+      if (offer.taken()) UseCalibration(offer.data);
+      if (offer.refused()) CountRefusal(offer.reason);
     }
   }
 }

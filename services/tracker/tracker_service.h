@@ -24,6 +24,7 @@
 #include "runtime/service.h"
 #include "tracker_core.h"
 #include "tracker_wire.h"
+#include "wire/calibration_feed.h"
 
 namespace lvt::tracker {
 
@@ -48,8 +49,9 @@ class TrackerService {
   TrackerService(const TrackerService&) = delete;
   TrackerService& operator=(const TrackerService&) = delete;
 
-  // Loads every [[unit]]'s calibration files as version 1. Returns the number of units
-  // calibrated; problems are logged and counted (the unit waits for a UnitCalibration).
+  // Offers every [[unit]]'s calibration files to the calibration feed as version 1. Returns
+  // the number of units calibrated; problems are logged and counted (the unit waits for a
+  // UnitCalibration).
   int LoadCalibrationFiles();
   // One pass: waits up to `timeout` for data, takes everything, solves and publishes.
   void Step(std::chrono::nanoseconds timeout);
@@ -77,12 +79,15 @@ class TrackerService {
     prometheus::Counter* stale_events = nullptr;
   };
   void TakeCalibrations();
+  bool UseCalibration(const wire::UnitCalibrationData& data);
+  void CountRefusal(wire::CalibrationRefusal reason);
   void TakeMirrorStates();
   void TakeFrames(std::int64_t now_ns);
   void CheckStale(std::int64_t now_ns);
   void SetStale(UnitLink& unit, bool stale, const char* why, std::int64_t now_ns);
   void Publish(const std::vector<Solution>& solutions);
   void ExportCounters();
+  void CountBad(const std::string& reason);  // counted only (the caller logged)
   void CountBad(const std::string& reason, const std::string& detail);
 
   runtime::ServiceContext& ctx_;
@@ -95,6 +100,7 @@ class TrackerService {
   dds::Topic<lvt_UnitCalibration> calibration_topic_;
   dds::Topic<lvt_Markers3D> markers_topic_;
   dds::Topic<lvt_RigidBodyPose> pose_topic_;
+  wire::CalibrationFeed calibrations_;
   std::unique_ptr<dds::Reader<lvt_CameraFrame>> frame_reader_;
   std::unique_ptr<dds::Reader<lvt_MirrorState>> mirror_reader_;
   std::unique_ptr<dds::Reader<lvt_UnitCalibration>> calibration_reader_;

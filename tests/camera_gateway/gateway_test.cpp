@@ -140,12 +140,7 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
   GatewayConfig config;
   config.thresholds = {.min_intensity = 3, .saturation_level = 12};
   std::deque<io::RawFrame> queue;
-  Gateway gateway(participant,
-                  unit,
-                  config,
-                  UnitCorrection::Uncorrected(7643.2),
-                  std::make_unique<ScriptedDriver>(&queue),
-                  env);
+  Gateway gateway(participant, unit, config, std::make_unique<ScriptedDriver>(&queue), env);
   ASSERT_FALSE(states.empty());
   EXPECT_TRUE(states.back().first) << "uncorrected is DEGRADED";
 
@@ -281,7 +276,14 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
   EXPECT_EQ(Value(registry, "lvt_camera_gateway_calibrations_total", "result", "not_newer"), 1);
   EXPECT_EQ(Value(registry, "lvt_camera_gateway_calibrations_total", "result", "applied"), 1);
   EXPECT_EQ(gateway.correction().version, 2u);
-  EXPECT_NE(log_text.str().find("refused, keeping version 2"), std::string::npos) << log_text.str();
+  EXPECT_EQ(
+      Value(registry, "lvt_camera_gateway_calibration_refused_total", "reason", "malformed_sample"),
+      1);
+  EXPECT_EQ(Value(registry, "lvt_camera_gateway_calibration_refused_total", "reason", "not_newer"),
+            1);
+  EXPECT_NE(log_text.str().find("version 3 refused (malformed_sample)"), std::string::npos)
+      << log_text.str();
+  EXPECT_NE(log_text.str().find("keeping version 2"), std::string::npos) << log_text.str();
 
   // Frames after the switch are corrected with v2's table and intrinsics.
   step_with_frame();
