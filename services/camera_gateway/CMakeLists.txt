@@ -8,9 +8,17 @@ target_include_directories(camera_gateway_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(camera_gateway_core PUBLIC lvt::photogrammetry lvt::io)
 lvt_set_warnings(camera_gateway_core)
 
+# camera_gateway_options: the [services.camera_gateway] reader, without DDS (the service and
+# `lvt check-config` use it).
+add_library(camera_gateway_options STATIC gateway_options.cpp)
+target_include_directories(camera_gateway_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(camera_gateway_options PUBLIC camera_gateway_core lvt::config)
+lvt_set_warnings(camera_gateway_options)
+
 add_library(camera_gateway_dds STATIC labsim_driver.cpp gateway.cpp)
 target_include_directories(camera_gateway_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(camera_gateway_dds PUBLIC camera_gateway_core lvt::wire lvt::dds lvt::runtime)
+target_link_libraries(camera_gateway_dds
+  PUBLIC camera_gateway_core camera_gateway_options lvt::wire lvt::dds lvt::runtime)
 lvt_set_warnings(camera_gateway_dds)
 
 add_executable(lvt-camera-gateway main.cpp)

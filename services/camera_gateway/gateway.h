@@ -19,6 +19,7 @@
 #include "dds/entities.h"
 #include "dds/topics.h"
 #include "frame_correction.h"
+#include "gateway_options.h"
 #include "io/raw_frame_log.h"
 #include "staleness.h"
 #include "wire/calibration_feed.h"
@@ -32,30 +33,6 @@ class logger;
 }
 
 namespace lvt::camera_gateway {
-
-// The nominal principal distance used without an internal calibration: a 30 degree field
-// across the 4096 SU detector (thesis 1.4 and 6.1.1), d = 2048 / tan(15 deg) = 7643.2 SU.
-inline constexpr double kNominalPrincipalDistanceSu = 7643.2;
-
-enum class DriverKind { kLabsim, kReplay };
-
-// [services.camera_gateway] keys (docs/camera-gateway.md "Configuration").
-struct GatewayConfig {
-  DriverKind driver = DriverKind::kLabsim;
-  std::filesystem::path replay_file;  // resolved against the config folder
-  bool replay_realtime = true;
-  // A replay starts once a CameraFrame reader matched, waiting at most this long (0: start at
-  // once), so a replay started together with its consumers does not lose its beginning.
-  double replay_wait_for_reader_s = 10.0;
-  std::filesystem::path raw_log_file;  // record every input frame here (empty: off)
-  Thresholds thresholds;
-  double nominal_principal_distance_su = kNominalPrincipalDistanceSu;
-};
-
-// Reads the keys with config::ServiceKeys; every problem is returned, naming the key.
-std::vector<config::ConfigError> ReadGatewayConfig(const config::LabConfig& lab,
-                                                   const std::string& service,
-                                                   GatewayConfig& config);
 
 // What the runtime gives the gateway (ServiceContext in the process, plain objects in tests).
 struct GatewayEnvironment {

@@ -18,6 +18,8 @@ target_link_libraries(lvt PRIVATE lvt::photogrammetry nlohmann_json::nlohmann_js
 target_link_libraries(lvt PRIVATE lvt::calibration lvt::io nlohmann_json::nlohmann_json)  # cmd_calib
 target_link_libraries(lvt PRIVATE lvt::sim lvt::io)  # cmd_sim
 target_link_libraries(lvt PRIVATE lvt::sim lvt::calibration lvt::photogrammetry lvt::runtime tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)  # cmd_demo
-target_link_libraries(lvt PRIVATE tracker_service lvt::dds)  # demo_live: the true-calibration tracker
+# demo_live: the true-calibration tracker in process, with the tracker's options and sample
+# conversions; not the tracker service (lvt runs lvt-tracker as a process).
+target_link_libraries(lvt PRIVATE tracker_core tracker_options tracker_wire lvt::dds)
 target_compile_definitions(lvt PRIVATE LVT_VERSION="${PROJECT_VERSION}")
 lvt_set_warnings(lvt)

@@ -6,10 +6,18 @@ target_include_directories(mirror_controller_core PUBLIC ${CMAKE_CURRENT_SOURCE_
 target_link_libraries(mirror_controller_core PUBLIC lvt::calibration Eigen3::Eigen)
 lvt_set_warnings(mirror_controller_core)
 
+# mirror_controller_options: the [services.mirror_controller] reader, without DDS (the service
+# and `lvt check-config` use it).
+add_library(mirror_controller_options STATIC mirror_controller_options.cpp)
+target_include_directories(mirror_controller_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mirror_controller_options PUBLIC mirror_controller_core lvt::config)
+lvt_set_warnings(mirror_controller_options)
+
 add_library(mirror_controller_service STATIC mirror_controller_service.cpp)
 target_include_directories(mirror_controller_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mirror_controller_service
-  PUBLIC mirror_controller_core lvt::wire lvt::dds lvt::runtime prometheus-cpp::pull)
+  PUBLIC mirror_controller_core mirror_controller_options lvt::wire lvt::dds lvt::runtime
+    prometheus-cpp::pull)
 lvt_set_warnings(mirror_controller_service)
 
 add_executable(lvt-mirror-controller main.cpp)

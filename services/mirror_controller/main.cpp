@@ -15,10 +15,10 @@ int main(int argc, char** argv) {
   info.per_unit = true;
   return lvt::runtime::RunService(argc, argv, info, [](lvt::runtime::ServiceContext& ctx) {
     lvt::mirror_controller::ServiceConfig config;
-    std::vector<std::string> errors;
-    lvt::mirror_controller::ReadServiceConfig(ctx.lab(), *ctx.unit(), ctx.name(), config, errors);
+    const std::vector<lvt::config::ConfigError> errors =
+        lvt::mirror_controller::ReadServiceConfig(ctx.lab(), *ctx.unit(), ctx.name(), config);
     if (!errors.empty()) {
-      for (const std::string& e : errors) ctx.log().critical("config error: {}", e);
+      for (const auto& e : errors) ctx.log().critical("config error: {}", e.ToString());
       return lvt::runtime::kExitConfig;
     }
     lvt::mirror_controller::MirrorControllerService service(ctx, config);

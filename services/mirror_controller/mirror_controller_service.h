@@ -16,27 +16,11 @@
 #include "controller.h"
 #include "dds/entities.h"
 #include "dds/topics.h"
+#include "mirror_controller_options.h"
 #include "runtime/service.h"
 #include "wire/calibration_feed.h"
 
 namespace lvt::mirror_controller {
-
-// Everything the service needs, read and checked at start.
-struct ServiceConfig {
-  int unit_id = 0;
-  double encoder_rate_hz = 1000.0;
-  ControllerParams params;
-  DriveLimits limits;
-  bool use_calibration = true;  // the [[unit]] lvt_calibration file and UnitCalibration samples
-};
-
-// Reads [services.mirror_controller] and the unit's [[unit]] into `out`. Errors (wrong type,
-// out of range, unknown start_mode) are appended to `errors` naming file and key.
-void ReadServiceConfig(const config::LabConfig& lab,
-                       const config::UnitConfig& unit,
-                       const std::string& service_name,
-                       ServiceConfig& out,
-                       std::vector<std::string>& errors);
 
 class MirrorControllerService {
  public:

@@ -6,6 +6,13 @@ target_include_directories(tracker_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tracker_core PUBLIC lvt::calibration lvt::photogrammetry lvt::geometry)
 lvt_set_warnings(tracker_core)
 
+# tracker_options: the [services.tracker] reader, without DDS (the service, `lvt` and its
+# check-config use it).
+add_library(tracker_options STATIC tracker_options.cpp)
+target_include_directories(tracker_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tracker_options PUBLIC tracker_core lvt::config)
+lvt_set_warnings(tracker_options)
+
 # tracker_wire: CameraFrame -> FrameInput and Solution -> Markers3D / RigidBodyPose, the one copy
 # of the tracker's sample conversions (the service, the live demo and the latency benchmark
 # link it); the generated types only, no DDS entity.
@@ -16,7 +23,8 @@ lvt_set_warnings(tracker_wire)
 
 add_library(tracker_service STATIC tracker_service.cpp)
 target_include_directories(tracker_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tracker_service PUBLIC tracker_core tracker_wire lvt::wire lvt::dds lvt::runtime)
+target_link_libraries(tracker_service
+  PUBLIC tracker_core tracker_options tracker_wire lvt::wire lvt::dds lvt::runtime)
 lvt_set_warnings(tracker_service)
 
 add_executable(lvt-tracker main.cpp)

@@ -15,9 +15,6 @@ constexpr dds_attach_t kMirrorToken = 2;
 constexpr dds_attach_t kCalibrationToken = 3;
 constexpr std::int64_t kLoggedStaleSpellNs = 100'000'000;  // 20 periods at 200 Hz
 
-std::int64_t NsFromMs(double ms) { return static_cast<std::int64_t>(std::llround(ms * 1e6)); }
-double MsFromNs(std::int64_t ns) { return static_cast<double>(ns) * 1e-6; }
-
 double MaxFrameRate(const config::LabConfig& lab) {
   double rate = 0.0;
   for (const config::UnitConfig& u : lab.units) rate = std::max(rate, u.frame_rate_hz);
@@ -53,59 +50,6 @@ double Percentile(std::vector<double> v, double q) {
 }
 
 }  // namespace
-
-TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
-                                                std::vector<config::ConfigError>& errors) {
-  TrackerServiceOptions o;
-  config::ServiceKeys keys(lab, "tracker");
-  TrackerOptions& c = o.core;
-  const std::string grouping = keys.String("grouping", "exposure_time");
-  if (grouping == "exposure_time") {
-    c.grouping = GroupingMode::kExposureTime;
-  } else if (grouping == "frame_seq") {
-    c.grouping = GroupingMode::kFrameSeq;
-  } else {
-    errors.push_back({lab.path.string(),
-                      "services.tracker.grouping",
-                      "expected \"exposure_time\" or \"frame_seq\", got \"" + grouping + "\"",
-                      0});
-  }
-  c.grouping_tolerance_ns = NsFromMs(
-      keys.Number("grouping_tolerance_ms", MsFromNs(c.grouping_tolerance_ns), 0.001, 1000.0));
-  // Defaults are TrackerOptions' own, so the file and the core cannot disagree.
-  c.max_wait_ns = NsFromMs(keys.Number("max_wait_ms", MsFromNs(c.max_wait_ns), 0.0, 10000.0));
-  c.max_extrapolation_ns =
-      NsFromMs(keys.Number("max_extrapolation_ms", MsFromNs(c.max_extrapolation_ns), 0.0, 10000.0));
-  c.max_wait_wall_ns =
-      NsFromMs(keys.Number("max_wait_wall_ms", MsFromNs(c.max_wait_wall_ns), 0.0, 100000.0));
-  // `skew_gate` is the name tests/runtime/data/lab_full.toml uses; max_skew_normalized wins.
-  c.max_skew_normalized = keys.Number("skew_gate", c.max_skew_normalized, 1e-7, 1.0);
-  c.max_skew_normalized = keys.Number("max_skew_normalized", c.max_skew_normalized, 1e-7, 1.0);
-  c.leave_one_out = keys.Bool("leave_one_out", c.leave_one_out);
-  c.min_rays = static_cast<int>(keys.Int("min_rays", c.min_rays, 2, 16));
-  c.intensity_weights = keys.Bool("intensity_weights", c.intensity_weights);
-  c.min_points_for_fit =
-      static_cast<int>(keys.Int("min_points_for_fit", c.min_points_for_fit, 3, 128));
-  c.max_point_fit_rms_m =
-      keys.Number("max_point_fit_rms_mm", c.max_point_fit_rms_m * 1e3, 1e-3, 1000.0) * 1e-3;
-  c.direct_pose = keys.Bool("direct_pose", c.direct_pose);
-  c.min_direct_observations =
-      static_cast<int>(keys.Int("min_direct_observations", c.min_direct_observations, 4, 1024));
-  c.max_direct_rms_m =
-      keys.Number("max_direct_rms_mm", c.max_direct_rms_m * 1e3, 1e-3, 1000.0) * 1e-3;
-  c.image_noise_normalized =
-      keys.Number("image_noise_normalized", c.image_noise_normalized, 1e-7, 1.0);
-  c.max_rotation_std_rad = keys.Number("max_rotation_std_rad", c.max_rotation_std_rad, 1e-6, 3.2);
-  c.max_translation_std_m =
-      keys.Number("max_translation_std_mm", c.max_translation_std_m * 1e3, 1e-3, 1e4) * 1e-3;
-  o.stale_after_periods = keys.Number("stale_after_periods", 2.0, 1.0, 100.0);
-  o.summary_period_s = keys.Number("summary_period_s", 5.0, 0.1, 3600.0);
-  keys.RejectUnknownKeys();
-  errors.insert(errors.end(), keys.errors().begin(), keys.errors().end());
-  std::string why;
-  if (!c.IsValid(&why)) errors.push_back({lab.path.string(), "services.tracker", why, 0});
-  return o;
-}
 
 TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptions options)
     : ctx_(ctx),

@@ -23,24 +23,11 @@
 #include "dds/topics.h"
 #include "runtime/service.h"
 #include "tracker_core.h"
+#include "tracker_options.h"
 #include "tracker_wire.h"
 #include "wire/calibration_feed.h"
 
 namespace lvt::tracker {
-
-struct TrackerServiceOptions {
-  TrackerOptions core;
-  // A unit whose last frame is older than this many of its frame periods is stale (a
-  // backstop to the DEADLINE event, per unit at its own rate).
-  double stale_after_periods = 2.0;
-  // How often a summary line is logged, s.
-  double summary_period_s = 5.0;
-};
-
-// [services.tracker] keys (docs/tracker.md lists them); problems are appended to `errors`,
-// each naming the file and key.
-TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
-                                                std::vector<config::ConfigError>& errors);
 
 class TrackerService {
  public:

@@ -1,0 +1,31 @@
+// The tracker's options (docs/tracker.md "[services.tracker] keys"), read without DDS: the
+// service, the live demo's in-process tracker and `lvt check-config` read the same keys with
+// the same checks.
+#pragma once
+
+#include <vector>
+
+#include "config/config_error.h"
+#include "config/lab_config.h"
+#include "tracker_core.h"
+
+namespace lvt::tracker {
+
+struct TrackerServiceOptions {
+  TrackerOptions core;
+  // A unit whose last frame is older than this many of its frame periods is stale (a
+  // backstop to the DEADLINE event, per unit at its own rate).
+  double stale_after_periods = 2.0;
+  // How often a summary line is logged, s.
+  double summary_period_s = 5.0;
+};
+
+// [services.tracker] keys (docs/tracker.md lists them); problems are appended to `errors`,
+// each naming the file and key. Unknown keys are refused.
+TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
+                                                std::vector<config::ConfigError>& errors);
+
+// Every problem of [services.tracker], as the tracker would refuse it at start.
+std::vector<config::ConfigError> CheckTrackerConfig(const config::LabConfig& lab);
+
+}  // namespace lvt::tracker
