@@ -49,10 +49,6 @@ CalibrationFeed::CalibrationFeed(CalibrationFeedSetup setup,
     refused_metric_[r] = &family.Add({{"reason", ToString(static_cast<CalibrationRefusal>(r))}});
 }
 
-void CalibrationFeed::SetVersion(int unit_id, std::uint32_t version) {
-  versions_[unit_id] = version;
-}
-
 std::uint32_t CalibrationFeed::version(int unit_id) const {
   const auto it = versions_.find(unit_id);
   return it == versions_.end() ? 0 : it->second;

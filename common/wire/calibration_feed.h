@@ -18,10 +18,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
-#include <optional>
 #include <set>
 #include <string>
-#include <string_view>
 #include <vector>
 
 #include "lvt/calibration.h"
@@ -83,9 +81,7 @@ class CalibrationFeed {
                               const std::filesystem::path& lvt_calibration);
   CalibrationOffer OfferSample(const lvt_UnitCalibration& sample);
 
-  // A calibration the service had before the feed (the gateway's uncorrected state is 0).
-  void SetVersion(int unit_id, std::uint32_t version);
-  std::uint32_t version(int unit_id) const;  // 0: none yet
+  std::uint32_t version(int unit_id) const;  // 0: none yet (the gateway: uncorrected)
 
   // Refusals so far, by reason (also exported on the registry).
   std::uint64_t refused(CalibrationRefusal reason) const;

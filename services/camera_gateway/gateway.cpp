@@ -249,8 +249,6 @@ void Gateway::UseCalibration(const wire::UnitCalibrationData& data, const std::s
   correction_.intrinsics = data.internal.Intrinsics();
   correction_.table = data.internal.table;
   correction_.source = source;
-  ++counters_.calibrations_applied;
-  metrics_->calibration_applied->Increment();
   metrics_->calibration_version->Set(correction_.version);
   UpdateState();  // the feed logged the change; the state message names the table in use
 }
@@ -271,6 +269,8 @@ void Gateway::TakeCalibrations() {
             "UnitCalibration v" + std::to_string(d.version) +
                 (d.internal_calibration_file.empty() ? std::string()
                                                      : " (" + d.internal_calibration_file + ")"));
+        ++counters_.calibrations_applied;
+        metrics_->calibration_applied->Increment();
       } else if (offer.refused() && offer.reason == wire::CalibrationRefusal::kNotNewer) {
         ++counters_.calibrations_ignored;
         metrics_->calibration_ignored->Increment();

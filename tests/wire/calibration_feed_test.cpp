@@ -185,14 +185,5 @@ TEST_F(CalibrationFeedTest, SamplesOfOtherUnits) {
       << log_.str();
 }
 
-// The gateway starts uncorrected (version 0) or from its file (1): a version 1 sample is
-// newer than the first and not the second.
-TEST_F(CalibrationFeedTest, AVersionSetBeforehandCounts) {
-  feed_.SetVersion(1, 0);
-  EXPECT_TRUE(Offer(Calibration(1, 1)).taken());
-  feed_.SetVersion(1, 4);
-  EXPECT_EQ(Offer(Calibration(1, 4)).reason, Refusal::kNotNewer);
-}
-
 }  // namespace
 }  // namespace lvt::wire
