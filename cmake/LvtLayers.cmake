@@ -11,8 +11,8 @@ set(LVT_LAYERS
   config
   "sim|io"
   "evaluation|idl"
-  "wire|dds"
-  runtime)
+  dds
+  "wire|runtime")
 
 # Includes a library may not use although their layer is lower, with the reason:
 #   sim: the virtual lab computes images physically and must not reuse the tracker's models,

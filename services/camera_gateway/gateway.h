@@ -19,8 +19,10 @@
 #include "dds/entities.h"
 #include "dds/topics.h"
 #include "frame_correction.h"
+#include "gateway_options.h"
 #include "io/raw_frame_log.h"
 #include "staleness.h"
+#include "wire/calibration_feed.h"
 
 namespace prometheus {
 class Registry;
@@ -32,30 +34,6 @@ class logger;
 
 namespace lvt::camera_gateway {
 
-// The nominal principal distance used without an internal calibration: a 30 degree field
-// across the 4096 SU detector (thesis 1.4 and 6.1.1), d = 2048 / tan(15 deg) = 7643.2 SU.
-inline constexpr double kNominalPrincipalDistanceSu = 7643.2;
-
-enum class DriverKind { kLabsim, kReplay };
-
-// [services.camera_gateway] keys (docs/camera-gateway.md "Configuration").
-struct GatewayConfig {
-  DriverKind driver = DriverKind::kLabsim;
-  std::filesystem::path replay_file;  // resolved against the config folder
-  bool replay_realtime = true;
-  // A replay starts once a CameraFrame reader matched, waiting at most this long (0: start at
-  // once), so a replay started together with its consumers does not lose its beginning.
-  double replay_wait_for_reader_s = 10.0;
-  std::filesystem::path raw_log_file;  // record every input frame here (empty: off)
-  Thresholds thresholds;
-  double nominal_principal_distance_su = kNominalPrincipalDistanceSu;
-};
-
-// Reads the keys with config::ServiceKeys; every problem is returned, naming the key.
-std::vector<config::ConfigError> ReadGatewayConfig(const config::LabConfig& lab,
-                                                   const std::string& service,
-                                                   GatewayConfig& config);
-
 // What the runtime gives the gateway (ServiceContext in the process, plain objects in tests).
 struct GatewayEnvironment {
   prometheus::Registry* metrics = nullptr;  // required
@@ -64,25 +42,17 @@ struct GatewayEnvironment {
   std::function<dds::EventOptions(const std::string& topic)> dds_events;
   // Called when the gateway's health changes: degraded = uncorrected or input stale.
   std::function<void(bool degraded, const std::string& message)> on_state;
+  // Every [[unit]] id of the lab config: the other units' calibrations on the shared topic are
+  // passed over, a calibration for a unit not among them is refused (wire::CalibrationFeed).
+  std::vector<int> lab_unit_ids;
 };
 
-// The internal calibration at start: the [[unit]] internal_calibration file (version 1) if
-// the key is set and the file exists; otherwise uncorrected with the nominal intrinsics.
-// A file that exists but cannot be read is an error (the gateway refuses to start rather than
-// run silently uncorrected): `error` names the file and key.
-struct InitialCorrection {
-  UnitCorrection correction;
+// What became of the [[unit]] internal_calibration file at start (Gateway::LoadCalibrationFile).
+struct StartCalibration {
   bool from_file = false;
-  std::string note;   // why uncorrected, for the DEGRADED message
+  std::string note;   // why uncorrected, for the log
   std::string error;  // non-empty: refuse to start
 };
-InitialCorrection LoadInitialCorrection(const config::UnitConfig& unit,
-                                        double nominal_principal_distance_su);
-
-// The correction from a received UnitCalibration, or an error naming the field.
-bool CorrectionFromSample(const lvt_UnitCalibration& sample,
-                          UnitCorrection& out,
-                          std::string& error);
 
 struct GatewayCounters {
   std::uint64_t frames_published = 0;
@@ -97,15 +67,21 @@ struct GatewayCounters {
 
 class Gateway {
  public:
+  // Starts uncorrected, with the nominal intrinsics of `config`.
   Gateway(const dds::Participant& participant,
           const config::UnitConfig& unit,
           GatewayConfig config,
-          UnitCorrection initial,
           std::unique_ptr<CameraDriver> driver,
           GatewayEnvironment environment);
   ~Gateway();
   Gateway(const Gateway&) = delete;
   Gateway& operator=(const Gateway&) = delete;
+
+  // The unit's internal_calibration file through the calibration feed (version 1) if the key
+  // is set and the file exists; otherwise the gateway stays uncorrected and `note` says why. A
+  // file that exists but is refused (unreadable, another unit's) is an error naming the file
+  // and key: the gateway refuses to start rather than run silently uncorrected.
+  StartCalibration LoadCalibrationFile(const config::UnitConfig& unit);
 
   // One turn of the loop: new calibrations, then the frames the driver delivers within
   // `timeout`, then the staleness check. Never throws for bad input.
@@ -123,6 +99,7 @@ class Gateway {
  private:
   struct Metrics;
   void TakeCalibrations();
+  void UseCalibration(const wire::UnitCalibrationData& data, const std::string& source);
   void HandleFrame(io::RawFrame& frame);
   void Publish(const CorrectedFrame& frame);
   void UpdateState();
@@ -136,6 +113,7 @@ class Gateway {
   std::unique_ptr<Metrics> metrics_;
   InputChecker checker_;
   StalenessMonitor staleness_;
+  wire::CalibrationFeed calibrations_;
 
   dds::Topic<lvt_CameraFrame> frame_topic_;
   dds::Writer<lvt_CameraFrame> frame_writer_;

@@ -16,34 +16,21 @@
 #include "controller.h"
 #include "dds/entities.h"
 #include "dds/topics.h"
+#include "mirror_controller_options.h"
 #include "runtime/service.h"
+#include "wire/calibration_feed.h"
 
 namespace lvt::mirror_controller {
-
-// Everything the service needs, read and checked at start.
-struct ServiceConfig {
-  int unit_id = 0;
-  double encoder_rate_hz = 1000.0;
-  ControllerParams params;
-  DriveLimits limits;
-  std::optional<calibration::UnitModel> unit_model;  // from [[unit]] lvt_calibration
-  std::string calibration_note;  // what happened to the calibration file, for the log
-  bool use_calibration = true;   // also take UnitCalibration samples of the unit at run time
-};
-
-// Reads [services.mirror_controller] and the unit's [[unit]] into `out`. Errors (wrong type,
-// out of range, unknown start_mode) are appended to `errors` naming file and key; a missing or
-// unreadable calibration file is not an error (no feed-forward, said in calibration_note).
-void ReadServiceConfig(const config::LabConfig& lab,
-                       const config::UnitConfig& unit,
-                       const std::string& service_name,
-                       ServiceConfig& out,
-                       std::vector<std::string>& errors);
 
 class MirrorControllerService {
  public:
   MirrorControllerService(runtime::ServiceContext& ctx, ServiceConfig config);
   ~MirrorControllerService();
+
+  // The unit's lvt_calibration file through the calibration feed (version 1), for the 3D
+  // feed-forward. A missing, unreadable or other unit's file is not fatal (the controller
+  // points from its frames without feed-forward): the returned note says what happened.
+  std::string LoadCalibrationFile(const config::UnitConfig& unit);
 
   // Takes every pending input, runs the controller, writes the outputs. Never throws for bad
   // input (counted in metrics, logged at most once per burst).
@@ -83,6 +70,7 @@ class MirrorControllerService {
   dds::Topic<lvt_UnitCalibration> calibration_topic_;
   dds::Reader<lvt_UnitCalibration> calibration_reader_;
   std::unique_ptr<Metrics> metrics_;
+  wire::CalibrationFeed calibrations_;
   std::uint64_t state_seq_ = 0;
   std::uint64_t servo_seq_ = 0;
   std::chrono::steady_clock::time_point last_encoder_wall_;

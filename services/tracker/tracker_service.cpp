@@ -6,7 +6,6 @@
 #include <cmath>
 
 #include "dds/sample_util.h"
-#include "dds/unit_calibration_sample.h"
 
 namespace lvt::tracker {
 namespace {
@@ -15,9 +14,6 @@ constexpr dds_attach_t kFrameToken = 1;
 constexpr dds_attach_t kMirrorToken = 2;
 constexpr dds_attach_t kCalibrationToken = 3;
 constexpr std::int64_t kLoggedStaleSpellNs = 100'000'000;  // 20 periods at 200 Hz
-
-std::int64_t NsFromMs(double ms) { return static_cast<std::int64_t>(std::llround(ms * 1e6)); }
-double MsFromNs(std::int64_t ns) { return static_cast<double>(ns) * 1e-6; }
 
 double MaxFrameRate(const config::LabConfig& lab) {
   double rate = 0.0;
@@ -31,6 +27,14 @@ double MinFrameRate(const config::LabConfig& lab) {
     if (u.frame_rate_hz > 0.0)
       rate = rate == 0.0 ? u.frame_rate_hz : std::min(rate, u.frame_rate_hz);
   return rate;
+}
+
+wire::CalibrationFeedSetup FeedSetup(const config::LabConfig& lab) {
+  wire::CalibrationFeedSetup setup;
+  for (const config::UnitConfig& u : lab.units) setup.units.push_back(u.id);
+  setup.lab_units = setup.units;  // one tracker for the whole lab
+  setup.metric_prefix = "lvt_tracker";
+  return setup;
 }
 
 std::vector<BodyDefinition> Bodies(const config::LabConfig& lab) {
@@ -47,59 +51,6 @@ double Percentile(std::vector<double> v, double q) {
 
 }  // namespace
 
-TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
-                                                std::vector<config::ConfigError>& errors) {
-  TrackerServiceOptions o;
-  config::ServiceKeys keys(lab, "tracker");
-  TrackerOptions& c = o.core;
-  const std::string grouping = keys.String("grouping", "exposure_time");
-  if (grouping == "exposure_time") {
-    c.grouping = GroupingMode::kExposureTime;
-  } else if (grouping == "frame_seq") {
-    c.grouping = GroupingMode::kFrameSeq;
-  } else {
-    errors.push_back({lab.path.string(),
-                      "services.tracker.grouping",
-                      "expected \"exposure_time\" or \"frame_seq\", got \"" + grouping + "\"",
-                      0});
-  }
-  c.grouping_tolerance_ns = NsFromMs(
-      keys.Number("grouping_tolerance_ms", MsFromNs(c.grouping_tolerance_ns), 0.001, 1000.0));
-  // Defaults are TrackerOptions' own, so the file and the core cannot disagree.
-  c.max_wait_ns = NsFromMs(keys.Number("max_wait_ms", MsFromNs(c.max_wait_ns), 0.0, 10000.0));
-  c.max_extrapolation_ns =
-      NsFromMs(keys.Number("max_extrapolation_ms", MsFromNs(c.max_extrapolation_ns), 0.0, 10000.0));
-  c.max_wait_wall_ns =
-      NsFromMs(keys.Number("max_wait_wall_ms", MsFromNs(c.max_wait_wall_ns), 0.0, 100000.0));
-  // `skew_gate` is the name tests/runtime/data/lab_full.toml uses; max_skew_normalized wins.
-  c.max_skew_normalized = keys.Number("skew_gate", c.max_skew_normalized, 1e-7, 1.0);
-  c.max_skew_normalized = keys.Number("max_skew_normalized", c.max_skew_normalized, 1e-7, 1.0);
-  c.leave_one_out = keys.Bool("leave_one_out", c.leave_one_out);
-  c.min_rays = static_cast<int>(keys.Int("min_rays", c.min_rays, 2, 16));
-  c.intensity_weights = keys.Bool("intensity_weights", c.intensity_weights);
-  c.min_points_for_fit =
-      static_cast<int>(keys.Int("min_points_for_fit", c.min_points_for_fit, 3, 128));
-  c.max_point_fit_rms_m =
-      keys.Number("max_point_fit_rms_mm", c.max_point_fit_rms_m * 1e3, 1e-3, 1000.0) * 1e-3;
-  c.direct_pose = keys.Bool("direct_pose", c.direct_pose);
-  c.min_direct_observations =
-      static_cast<int>(keys.Int("min_direct_observations", c.min_direct_observations, 4, 1024));
-  c.max_direct_rms_m =
-      keys.Number("max_direct_rms_mm", c.max_direct_rms_m * 1e3, 1e-3, 1000.0) * 1e-3;
-  c.image_noise_normalized =
-      keys.Number("image_noise_normalized", c.image_noise_normalized, 1e-7, 1.0);
-  c.max_rotation_std_rad = keys.Number("max_rotation_std_rad", c.max_rotation_std_rad, 1e-6, 3.2);
-  c.max_translation_std_m =
-      keys.Number("max_translation_std_mm", c.max_translation_std_m * 1e3, 1e-3, 1e4) * 1e-3;
-  o.stale_after_periods = keys.Number("stale_after_periods", 2.0, 1.0, 100.0);
-  o.summary_period_s = keys.Number("summary_period_s", 5.0, 0.1, 3600.0);
-  keys.RejectUnknownKeys();
-  errors.insert(errors.end(), keys.errors().begin(), keys.errors().end());
-  std::string why;
-  if (!c.IsValid(&why)) errors.push_back({lab.path.string(), "services.tracker", why, 0});
-  return o;
-}
-
 TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptions options)
     : ctx_(ctx),
       options_(options),
@@ -108,7 +59,8 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
       mirror_topic_(ctx.participant()),
       calibration_topic_(ctx.participant()),
       markers_topic_(ctx.participant()),
-      pose_topic_(ctx.participant()) {
+      pose_topic_(ctx.participant()),
+      calibrations_(FeedSetup(ctx.lab()), ctx.log(), ctx.metrics()) {
   prometheus::Registry& registry = ctx.metrics();
   // Exposure (mid-exposure of the instant, lab clock) to the return of the Markers3D write.
   latency_ = &prometheus::BuildHistogram()
@@ -239,11 +191,15 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
 
 TrackerService::~TrackerService() = default;
 
-void TrackerService::CountBad(const std::string& reason, const std::string& detail) {
+void TrackerService::CountBad(const std::string& reason) {
   auto it = bad_input_.find(reason);
   if (it == bad_input_.end())
     it = bad_input_.emplace(reason, &bad_input_family_->Add({{"reason", reason}})).first;
   it->second->Increment();
+}
+
+void TrackerService::CountBad(const std::string& reason, const std::string& detail) {
+  CountBad(reason);
   ctx_.log().warn("bad input ({}): {}", reason, detail);
 }
 
@@ -256,28 +212,50 @@ int TrackerService::LoadCalibrationFiles() {
           "unit {}: no calibration files in the lab config; waiting for UnitCalibration", id);
       continue;
     }
-    const dds::LoadedUnitCalibration c = dds::LoadUnitCalibrationFiles(
-        id, u.internal_calibration.string(), u.lvt_calibration.string());
-    if (!c.ok || !c.has_lvt) {
-      CountBad("calibration_file",
-               "unit " + std::to_string(id) + ": " +
-                   (c.ok ? std::string("no lvt_calibration file") : c.error));
+    if (u.lvt_calibration.empty()) {
+      CountBad("calibration_file", "unit " + std::to_string(id) + ": no lvt_calibration file");
       continue;
     }
-    if (!core_.SetCalibration(id, dds::ToUnitModel(c.data.lvt), 1)) {
-      CountBad("calibration_file",
-               "unit " + std::to_string(id) + ": " + u.lvt_calibration.string() +
-                   ": model not usable (non-finite or non-orthonormal rotation)");
-      continue;
-    }
-    unit.version_gauge->Set(1);
-    ctx_.log().info("unit {}: calibration version 1 from {}", id, u.lvt_calibration.string());
-    ++loaded;
+    const wire::CalibrationOffer offer =
+        calibrations_.OfferFiles(id, u.internal_calibration, u.lvt_calibration);
+    if (offer.taken() && UseCalibration(offer.data)) ++loaded;
+    if (offer.refused()) CountRefusal(offer.reason);
   }
   return loaded;
 }
 
 void TrackerService::WakeUp() { waitset_->Wake(); }
+
+bool TrackerService::UseCalibration(const wire::UnitCalibrationData& data) {
+  // The feed's checks (wire::FromSample, the file reader) are a superset of the core's, so
+  // the core refusing (counted by the core as calibration_model) means they drifted apart.
+  if (!core_.SetCalibration(data.unit_id, data.lvt.model, data.version)) {
+    ctx_.log().error(
+        "unit {}: calibration version {} refused by the tracker core: model not usable",
+        data.unit_id,
+        data.version);
+    return false;
+  }
+  units_.at(data.unit_id).version_gauge->Set(static_cast<double>(data.version));
+  return true;
+}
+
+void TrackerService::CountRefusal(wire::CalibrationRefusal reason) {
+  if (!wire::IsBadInput(reason)) return;
+  // lvt_tracker_bad_input_total's reasons for calibrations (docs/tracker.md); the feed has
+  // already logged the refusal and counted it by its own reason.
+  switch (reason) {
+    case wire::CalibrationRefusal::kUnknownUnit:
+      CountBad("unknown_unit");
+      break;
+    case wire::CalibrationRefusal::kMalformedSample:
+      CountBad("calibration_sample");
+      break;
+    default:
+      CountBad("calibration_file");
+      break;
+  }
+}
 
 void TrackerService::TakeCalibrations() {
   for (;;) {
@@ -285,36 +263,9 @@ void TrackerService::TakeCalibrations() {
     if (samples.empty()) return;
     for (const auto& s : samples) {
       if (!s.valid()) continue;
-      const int id = s.data.unit_id;
-      auto unit = units_.find(id);
-      if (unit == units_.end()) {
-        CountBad("unknown_unit",
-                 "UnitCalibration for unit " + std::to_string(id) +
-                     ", which is not a [[unit]] of the lab config");
-        continue;
-      }
-      if (s.data.version <= core_.calibration_version(id)) continue;  // not newer
-      dds::UnitCalibrationData data;
-      std::string error;
-      if (!dds::FromSample(s.data, data, error)) {
-        CountBad("calibration_sample",
-                 "UnitCalibration unit " + std::to_string(id) + " version " +
-                     std::to_string(s.data.version) + " refused: " + error + "; keeping version " +
-                     std::to_string(core_.calibration_version(id)));
-        continue;
-      }
-      if (!core_.SetCalibration(id, dds::ToUnitModel(data.lvt), data.version)) {
-        CountBad("calibration_sample",
-                 "UnitCalibration unit " + std::to_string(id) + " version " +
-                     std::to_string(data.version) + ": model not usable");
-        continue;
-      }
-      unit->second.version_gauge->Set(static_cast<double>(data.version));
-      ctx_.log().info(
-          "unit {}: calibration version {} in use ({})",
-          id,
-          data.version,
-          data.lvt_calibration_file.empty() ? "from the wire" : data.lvt_calibration_file);
+      const wire::CalibrationOffer offer = calibrations_.OfferSample(s.data);
+      if (offer.taken()) UseCalibration(offer.data);
+      if (offer.refused()) CountRefusal(offer.reason);
     }
   }
 }
@@ -380,21 +331,7 @@ void TrackerService::TakeFrames(std::int64_t now_ns) {
         if (!s.alive()) SetStale(unit->second, true, "camera-gateway writer gone", now_ns);
         continue;
       }
-      frame.unit_id = id;
-      frame.frame_seq = s.data.frame_seq;
-      frame.t_exposure_start_ns = s.data.t_exposure_start_ns;
-      frame.t_exposure_end_ns = s.data.t_exposure_end_ns;
-      frame.principal_distance_su = s.data.principal_distance_su;
-      frame.markers.clear();
-      for (const lvt_CameraMarker& m : dds::ViewSequence(s.data.markers)) {
-        MarkerObservation o;
-        o.marker_id = m.marker_id;
-        o.usable = m.status == lvt_MARKER_OK;
-        o.normalized = Eigen::Vector2d(m.u_normalized, m.v_normalized);
-        o.intensity = m.intensity;
-        o.t_sample_ns = m.t_sample_ns;
-        frame.markers.push_back(o);
-      }
+      FrameFromSample(s.data, frame);
       const InputCounters before = core_.counters();
       core_.AddFrame(frame);
       const InputCounters& after = core_.counters();
@@ -438,38 +375,9 @@ void TrackerService::CheckStale(std::int64_t now_ns) {
 }
 
 void TrackerService::Publish(const std::vector<Solution>& solutions) {
-  std::vector<lvt_Marker3D> markers;
-  std::vector<std::vector<std::int32_t>> marker_units;
-  std::vector<std::int32_t> used, stale;
-  std::vector<std::uint16_t> body_ids;
   for (const Solution& s : solutions) {
-    markers.assign(s.markers.size(), lvt_Marker3D{});
-    marker_units.assign(s.markers.size(), {});
-    int tracked = 0;
-    for (std::size_t i = 0; i < s.markers.size(); ++i) {
-      const MarkerSolution& m = s.markers[i];
-      lvt_Marker3D& out = markers[i];
-      out.marker_id = static_cast<std::uint16_t>(m.marker_id);
-      out.quality = static_cast<lvt_Marker3DQuality>(m.quality);
-      for (int k = 0; k < 3; ++k) out.position_m[k] = m.position_m[k];
-      out.skew_normalized = m.skew_normalized;
-      out.rms_ray_distance_m = m.rms_ray_distance_m;
-      out.t_sample_ns = m.t_sample_ns;
-      marker_units[i].assign(m.unit_ids.begin(), m.unit_ids.end());
-      dds::BorrowSequence(out.unit_ids, std::span<std::int32_t>(marker_units[i]));
-      if (m.quality != kPointHighSkew) {
-        ++tracked;
-        skew_->Observe(m.skew_normalized);
-      }
-    }
-    used.assign(s.units_used.begin(), s.units_used.end());
-    stale.assign(s.units_stale.begin(), s.units_stale.end());
-    lvt_Markers3D sample{};
-    sample.seq = s.seq;
-    sample.t_ns = s.t_ns;
-    dds::BorrowSequence(sample.units_used, std::span<std::int32_t>(used));
-    dds::BorrowSequence(sample.units_stale, std::span<std::int32_t>(stale));
-    dds::BorrowSequence(sample.markers, std::span<lvt_Marker3D>(markers));
+    ToSamples(s, samples_);
+    lvt_Markers3D& sample = samples_.markers();
     const std::int64_t published_ns = runtime::LabClockNs();
     sample.t_published_ns = published_ns;
     const dds::Status status = markers_writer_->Write(sample);
@@ -482,36 +390,29 @@ void TrackerService::Publish(const std::vector<Solution>& solutions) {
       latency_->Observe(latency_s);
       recent_latency_us_.push_back(latency_s * 1e6);
     }
+    int tracked = 0;
+    for (const MarkerSolution& m : s.markers) {
+      if (m.quality == kPointHighSkew) continue;
+      ++tracked;
+      skew_->Observe(m.skew_normalized);
+    }
     markers_tracked_->Set(tracked);
     markers_total_->Increment(tracked);
     rays_rejected_->Increment(s.stats.rays_rejected);
     rays_extrapolated_->Increment(s.stats.rays_extrapolated);
     (s.stats.forced ? instants_forced_ : instants_complete_)->Increment();
 
-    for (const BodySolution& b : s.bodies) {
-      lvt_RigidBodyPose pose{};
-      if (!dds::SetString(pose.body_name, b.name).ok()) continue;  // checked names: not reached
-      pose.seq = s.seq;
-      pose.t_ns = s.t_ns;
-      pose.valid = b.valid;
-      pose.method = b.from_rays ? lvt_POSE_FROM_RAYS : lvt_POSE_FROM_POINTS;
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c)
-          pose.global_from_body_rotation[3 * r + c] = b.global_from_body.rotation(r, c);
-        pose.global_from_body_translation_m[r] = b.global_from_body.translation[r];
-      }
-      pose.rms_residual_m = b.rms_residual_m;
-      body_ids.assign(b.marker_ids.begin(), b.marker_ids.end());
-      dds::BorrowSequence(pose.marker_ids, std::span<std::uint16_t>(body_ids));
+    for (lvt_RigidBodyPose& pose : samples_.poses()) {
       pose.t_published_ns = runtime::LabClockNs();
       const dds::Status ps = pose_writer_->Write(pose);
       if (!ps.ok()) {
         write_errors_->Increment();
         ctx_.log().error("{}", ps.message());
       }
+    }
+    for (const BodySolution& b : s.bodies)
       (b.valid ? (b.from_rays ? bodies_from_rays_ : bodies_from_points_) : bodies_invalid_)
           ->Increment();
-    }
   }
 }
 
