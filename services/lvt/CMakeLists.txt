@@ -24,7 +24,8 @@ add_executable(lvt
 target_include_directories(lvt PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lvt PRIVATE CLI11::CLI11 Threads::Threads)
 target_link_libraries(lvt PRIVATE lvt::runtime)  # cmd_up
-target_link_libraries(lvt PRIVATE lvt::runtime labsim_options)  # cmd_check_config
+target_link_libraries(lvt PRIVATE lvt::runtime labsim_options tracker_options camera_gateway_options
+                                  mirror_controller_options)  # cmd_check_config
 target_link_libraries(lvt PRIVATE lvt::dds lvt::config)  # cmd_status
 target_link_libraries(lvt PRIVATE lvt::photogrammetry nlohmann_json::nlohmann_json)  # cmd_triangulate
 target_link_libraries(lvt PRIVATE lvt::calibration lvt::io nlohmann_json::nlohmann_json)  # cmd_calib

@@ -12,10 +12,13 @@
 #include "command_registry.h"
 #include "config/lab_config.h"
 #include "config/toml_access.h"
+#include "gateway_options.h"
 #include "labsim_options.h"
+#include "mirror_controller_options.h"
 #include "own_folder.h"
 #include "runtime/service.h"
 #include "runtime/supervisor.h"
+#include "tracker_options.h"
 
 namespace {
 
@@ -25,7 +28,10 @@ using ServiceCheck =
 // The services whose own keys can be checked here, by the name of their [services.*] section.
 const std::map<std::string, ServiceCheck>& ServiceChecks() {
   static const std::map<std::string, ServiceCheck> kChecks = {
+      {"camera_gateway", lvt::camera_gateway::CheckCameraGatewayConfig},
       {"labsim", lvt::labsim::CheckLabsimConfig},
+      {"mirror_controller", lvt::mirror_controller::CheckMirrorControllerConfig},
+      {"tracker", lvt::tracker::CheckTrackerConfig},
   };
   return kChecks;
 }

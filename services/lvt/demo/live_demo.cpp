@@ -19,7 +19,7 @@
 #include "io/calibration_truth.h"
 #include "runtime/subprocess.h"
 #include "sim/spec_toml.h"
-#include "tracker_service.h"
+#include "tracker_options.h"
 
 namespace lvt::demo {
 namespace {

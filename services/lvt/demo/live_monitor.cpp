@@ -10,6 +10,7 @@
 #include "dds/sample_util.h"
 #include "dds/topics.h"
 #include "runtime/service.h"
+#include "tracker_wire.h"
 
 namespace lvt::demo {
 namespace {
@@ -26,19 +27,12 @@ constexpr int kTakeBatch = 512;
 tracker::FrameInput TrueCalibrationInput(const lvt_CameraFrame& frame,
                                          const sim::SelspotSensor& sensor) {
   tracker::FrameInput f;
-  f.unit_id = frame.unit_id;
-  f.frame_seq = frame.frame_seq;
-  f.t_exposure_start_ns = frame.t_exposure_start_ns;
-  f.t_exposure_end_ns = frame.t_exposure_end_ns;
+  tracker::FrameFromSample(frame, f);
   f.principal_distance_su = sensor.spec().principal_distance_su;
-  for (const auto& m : dds::ViewSequence(frame.markers)) {
-    tracker::MarkerObservation o;
-    o.marker_id = m.marker_id;
-    o.usable = m.status == lvt_MARKER_OK;
-    o.normalized = sensor.TrueNormalized(Eigen::Vector2d(m.u_raw_su, m.v_raw_su));
-    o.intensity = m.intensity;
-    o.t_sample_ns = m.t_sample_ns;
-    f.markers.push_back(o);
+  const auto markers = dds::ViewSequence(frame.markers);
+  for (std::size_t i = 0; i < f.markers.size(); ++i) {
+    f.markers[i].normalized =
+        sensor.TrueNormalized(Eigen::Vector2d(markers[i].u_raw_su, markers[i].v_raw_su));
   }
   return f;
 }
@@ -96,15 +90,6 @@ SolvedInstant FromSolution(const tracker::Solution& s) {
     if (b.valid) out.bodies[b.name] = b.global_from_body;
   }
   return out;
-}
-
-geometry::RigidTransform FromRowMajor(const double (&r)[9], const double (&t)[3]) {
-  geometry::RigidTransform x;
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) x.rotation(i, j) = r[3 * i + j];
-    x.translation[i] = t[i];
-  }
-  return x;
 }
 
 // The units whose rays are in some POINT_OK marker of the solution.
@@ -290,10 +275,9 @@ void LiveMonitor::AddLatency(std::int64_t last_pulse_ns,
 void LiveMonitor::TakePoses() {
   for (const auto& s : readers_->poses.Take(kTakeBatch)) {
     if (!s.valid() || !s.data.valid) continue;
-    score_.AddEstimatedBody(
-        s.data.t_ns,
-        std::string(dds::GetString(s.data.body_name)),
-        FromRowMajor(s.data.global_from_body_rotation, s.data.global_from_body_translation_m));
+    score_.AddEstimatedBody(s.data.t_ns,
+                            std::string(dds::GetString(s.data.body_name)),
+                            tracker::GlobalFromBody(s.data));
   }
 }
 
