@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "photogrammetry/camera_model.h"
 #include "photogrammetry/lut_correction.h"
 
 namespace lvt::calibration {
@@ -31,7 +32,7 @@ struct PlotterSample {
 };
 
 struct InternalCalibrationOptions {
-  Eigen::Vector2d principal_point_su = Eigen::Vector2d(2048.0, 2048.0);
+  Eigen::Vector2d principal_point_su = Eigen::Vector2d::Constant(photogrammetry::kSelspotCentreSu);
   int neighbours = 12;  // samples in each local interpolation fit
   // A node is set only if its image lies within this distance (SU) of an observed sample.
   double max_extrapolation_su = 60.0;
@@ -40,7 +41,7 @@ struct InternalCalibrationOptions {
 struct InternalCalibrationResult {
   photogrammetry::InternalCorrectionTable table;
   double principal_distance_su = 0.0;
-  Eigen::Vector2d principal_point_su = Eigen::Vector2d(2048.0, 2048.0);
+  Eigen::Vector2d principal_point_su = Eigen::Vector2d::Constant(photogrammetry::kSelspotCentreSu);
   Eigen::Vector3d centre_in_plotter_m = Eigen::Vector3d::Zero();  // bed frame, z from d
   double ray_convergence_rms_m = 0.0;  // RMS distance of the rays from the centre
   int rays = 0;

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "calibration/lvt_calibration.h"
+#include "calibration/mirror_model.h"
 #include "photogrammetry/camera_model.h"
 #include "photogrammetry/lut_correction.h"
 
@@ -31,7 +32,7 @@ struct LvtImageRow {
 // How one unit's raw SU become normalised image coordinates (2.1.3, 4.2.1).
 struct LvtUnitImaging {
   int unit_id = 0;
-  std::int64_t encoder_counts_per_rev = 655360;
+  std::int64_t encoder_counts_per_rev = kThesisEncoderCountsPerRev;
   photogrammetry::CameraIntrinsics intrinsics;
   // The unit's correction table (lvt calib internal); null: no correction (u' = (u - u_p)/d).
   const photogrammetry::InternalCorrectionTable* table = nullptr;

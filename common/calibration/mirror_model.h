@@ -14,10 +14,15 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 
 #include "photogrammetry/camera_model.h"
 
 namespace lvt::calibration {
+
+// The thesis' mirror drive: 655,360 encoder pulses per revolution (6.1.1). The default of a
+// unit that does not state its own encoder.
+inline constexpr std::int64_t kThesisEncoderCountsPerRev = 655360;
 
 // Eq. 5.1: reflection in mirror coordinates.
 Eigen::Matrix3d ReflectionMatrix();

@@ -17,6 +17,8 @@
 #include <string_view>
 #include <vector>
 
+#include "calibration/mirror_model.h"
+
 namespace lvt::io {
 
 // Outcome of a read or write. A failed read names the file, the 1-based line and column
@@ -64,7 +66,7 @@ struct UnitInfo {
   int unit_id = 0;
   std::string camera;
   // The encoder's nominal counts per revolution: mirror_angle_rad = 2 pi count / this.
-  std::int64_t encoder_counts_per_rev = 655360;
+  std::int64_t encoder_counts_per_rev = calibration::kThesisEncoderCountsPerRev;
   double frame_rate_hz = 0.0;
 };
 

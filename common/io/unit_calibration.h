@@ -19,6 +19,7 @@
 
 #include "calibration/mirror_model.h"
 #include "io/calibration_data.h"  // IoStatus
+#include "photogrammetry/camera_model.h"
 #include "photogrammetry/lut_correction.h"
 
 namespace lvt::io {
@@ -40,7 +41,7 @@ struct InternalCalibrationFile {
   std::string camera;  // as in the lab config / calibration-data [units]; may be empty
   std::string source;  // the calibration-data file it was computed from; may be empty
   double principal_distance_su = 0.0;
-  Eigen::Vector2d principal_point_su = Eigen::Vector2d(2048.0, 2048.0);
+  Eigen::Vector2d principal_point_su = Eigen::Vector2d::Constant(photogrammetry::kSelspotCentreSu);
   // Centre of projection in the plotter frame of distance index 0 (m) and how well the rays
   // met there (4.2.1 ray convergence).
   Eigen::Vector3d centre_in_plotter_m = Eigen::Vector3d::Zero();
@@ -78,7 +79,7 @@ struct LvtUnitCalibrationFile {
   std::string verdict;  // "good" | "marginal" (a rejected calibration is never written)
   // The image model the observations were reduced with: u' = (u + du(u) - u_p) / d.
   double principal_distance_su = 0.0;
-  Eigen::Vector2d principal_point_su = Eigen::Vector2d(2048.0, 2048.0);
+  Eigen::Vector2d principal_point_su = Eigen::Vector2d::Constant(photogrammetry::kSelspotCentreSu);
   // The internal-calibration file whose table was applied (empty: none, raw u - u_p), and
   // how many observations its table rejected (invalid border) before the solve.
   std::string internal_calibration;

@@ -17,6 +17,9 @@ namespace lvt::photogrammetry {
 // SELSPOT II digitises each axis to 12 bits.
 inline constexpr double kSelspotMinSu = 0.0;
 inline constexpr double kSelspotMaxSu = 4095.0;
+// The detector centre, 2048 SU on each axis: the nominal principal point before an internal
+// calibration measures it (4.2.1).
+inline constexpr double kSelspotCentreSu = 2048.0;
 
 // True when both raw coordinates are finite and inside 0..4095.
 bool IsValidRawSu(const Eigen::Vector2d& raw_su);

@@ -115,7 +115,8 @@ bool FromSample(const lvt_UnitCalibration& s, UnitCalibrationData& data, std::st
   if (s.grid_columns != kNodes || s.grid_rows != kNodes)
     return Fail(error,
                 who + "grid_columns x grid_rows = " + std::to_string(s.grid_columns) + " x " +
-                    std::to_string(s.grid_rows) + ", expected 51 x 51 (4.2.1)");
+                    std::to_string(s.grid_rows) + ", expected " + std::to_string(kNodes) + " x " +
+                    std::to_string(kNodes) + " (4.2.1)");
   for (int a = 0; a < 2; ++a) {
     if (std::abs(s.grid_origin_su[a] - Table::NodePositionSu(0)) > 1e-9 ||
         std::abs(s.grid_step_su[a] - Table::kSquareSu) > 1e-9)

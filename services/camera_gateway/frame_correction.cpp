@@ -3,6 +3,8 @@
 #include <bitset>
 #include <cmath>
 
+#include "photogrammetry/camera_model.h"
+
 namespace lvt::camera_gateway {
 
 std::string_view ToString(MarkerStatus status) {
@@ -132,7 +134,7 @@ UnitCorrection UnitCorrection::Uncorrected(double principal_distance_su) {
   UnitCorrection c;
   c.version = 0;
   c.intrinsics.principal_distance_su = principal_distance_su;
-  c.intrinsics.principal_point_su = Eigen::Vector2d(2048.0, 2048.0);
+  c.intrinsics.principal_point_su = Eigen::Vector2d::Constant(photogrammetry::kSelspotCentreSu);
   c.source = "none (uncorrected)";
   return c;
 }

@@ -35,7 +35,7 @@ struct DriveLimits {
   double max_accel_rad_s2 = 25.0;
   double soft_limit_min_rad = -3.1;
   double soft_limit_max_rad = 3.1;
-  std::int64_t encoder_counts_per_rev = 655360;
+  std::int64_t encoder_counts_per_rev = calibration::kThesisEncoderCountsPerRev;
   bool IsValid(std::string* why) const;
 };
 
