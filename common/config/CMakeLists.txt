@@ -4,6 +4,7 @@
 lvt_add_library(NAME config
   SOURCES
     toml_reader.cpp
+    nearest_word.cpp
     lab_config.cpp
   PUBLIC_LIBS
     Eigen3::Eigen

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "config/config_error.h"
+#include "config/nearest_word.h"
 
 namespace lvt::config {
 
@@ -136,8 +137,5 @@ class TableReader {
 
 // Parses TOML text; a syntax error is reported with its line and nothing is returned.
 std::optional<toml::table> ParseToml(std::string_view text, const ErrorSink& sink);
-
-// The closest of `candidates` to `word` within a small edit distance, or empty.
-std::string NearestWord(std::string_view word, const std::vector<std::string>& candidates);
 
 }  // namespace lvt::config

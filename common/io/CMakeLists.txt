@@ -3,4 +3,4 @@
 lvt_add_library(NAME io
   SOURCES calibration_data.cpp calibration_truth.cpp text_fields.cpp csv.cpp unit_calibration.cpp raw_frame_log.cpp
   PUBLIC_LIBS Eigen3::Eigen lvt::photogrammetry
-  PRIVATE_LIBS nlohmann_json::nlohmann_json)
+  PRIVATE_LIBS lvt::config nlohmann_json::nlohmann_json)

@@ -12,6 +12,7 @@
 #include <tuple>
 #include <vector>
 
+#include "config/nearest_word.h"
 #include "io/text_fields.h"
 
 namespace lvt::io {
@@ -87,41 +88,21 @@ std::string TextProblemOf(std::string_view text, bool required) {
 }
 
 // Known metadata keys, for "did you mean" on a misspelt one.
-constexpr std::string_view kMetadataKeys[] = {"format",
-                                              "format_version",
-                                              "lab_name",
-                                              "generator",
-                                              "seed",
-                                              "table_steps_per_rev",
-                                              "frames_per_observation",
-                                              "structure_reference",
-                                              "plotter_grid_nodes"};
-
-std::size_t EditDistance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
+const std::vector<std::string>& MetadataKeys() {
+  static const std::vector<std::string> keys = {"format",
+                                                "format_version",
+                                                "lab_name",
+                                                "generator",
+                                                "seed",
+                                                "table_steps_per_rev",
+                                                "frames_per_observation",
+                                                "structure_reference",
+                                                "plotter_grid_nodes"};
+  return keys;
 }
 
 std::string Suggestion(std::string_view key) {
-  std::string_view best;
-  std::size_t best_distance = 4;  // only close misspellings
-  for (std::string_view known : kMetadataKeys) {
-    const std::size_t d = EditDistance(key, known);
-    if (d < best_distance) {
-      best = known;
-      best_distance = d;
-    }
-  }
+  const std::string best = config::NearestWord(key, MetadataKeys());
   return best.empty() ? std::string() : " (did you mean '" + std::string(best) + "'?)";
 }
 
