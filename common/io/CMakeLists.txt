@@ -2,5 +2,6 @@
 # simulated truth beside them (docs/calibration-data.md).
 lvt_add_library(NAME io
   SOURCES calibration_data.cpp calibration_truth.cpp text_fields.cpp csv.cpp unit_calibration.cpp raw_frame_log.cpp
+    triangulation_input.cpp
   PUBLIC_LIBS Eigen3::Eigen lvt::photogrammetry
   PRIVATE_LIBS lvt::config nlohmann_json::nlohmann_json)

@@ -1,4 +1,6 @@
-// Small text helpers shared by the io readers and writers (not part of the public API).
+// Small text helpers shared by the io readers and writers, and by lvt's option checks
+// (services/lvt/number_option.h), so that a number is read the same way in a file and on a
+// command line.
 #pragma once
 
 #include <cstdint>
@@ -25,6 +27,7 @@ class FieldReader {
  public:
   FieldReader(std::string_view line, int expected_count);
   bool count_ok() const { return static_cast<int>(fields_.size()) == expected_; }
+  int count() const { return static_cast<int>(fields_.size()); }
   std::string CountMessage() const;
   std::string_view Text(int index) const { return fields_[static_cast<std::size_t>(index)]; }
   // 1-based column of the first character of field `index`.

@@ -8,6 +8,7 @@ add_executable(lvt
   cmd_status.cpp
   cmd_up.cpp
   cmd_triangulate.cpp
+  number_option.cpp
   cmd_demo.cpp
   demo_live.cpp
 )

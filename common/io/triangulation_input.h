@@ -1,0 +1,92 @@
+// The input files of `lvt triangulate` (docs/cli-triangulate.md): CAMS.json, the calibrated
+// cameras, and OBS.csv, their image observations. Every field is checked against the range
+// documented there ("Ranges"); every error names the file, the line and the field.
+//
+// A cameras file is all or nothing: one bad camera and no camera is used (a wrong camera would
+// move every point it sees). An observations file is read line by line: a bad line is refused
+// with its reason and, when its frame and marker could be read, so is the point it belongs to
+// (a point triangulated from the remaining rays would be a different measurement); every other
+// point is unaffected.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "io/calibration_data.h"  // IoStatus
+#include "photogrammetry/camera_model.h"
+
+namespace lvt::io {
+
+// The documented ranges (docs/cli-triangulate.md "Ranges").
+inline constexpr std::size_t kMaxTriangulationCameras = 1000;
+inline constexpr std::size_t kMaxCameraIdLength = 255;
+inline constexpr std::int64_t kMaxCameraIntegerId = 2147483647;
+inline constexpr double kMaxCameraCentreM = 1000.0;     // |x_oc| per axis
+inline constexpr double kMaxPrincipalDistance = 1e7;    // d in (0, 1e7], units of u, v
+inline constexpr double kMaxImageCoordinate = 1e7;      // |u_p|, |u| in the units of u, v
+inline constexpr double kMaxNormalisedCoordinate = 10;  // |(u - u_p) / d|: 84 deg off axis
+inline constexpr double kRotationTolerance = 1e-6;      // |M^T M - I|
+inline constexpr std::int64_t kMaxFrame = 1'000'000'000'000;
+inline constexpr std::int64_t kMaxMarker = 2147483647;
+
+struct TriangulationCamera {
+  std::string id;  // as text: the `camera` column of OBS.csv is matched against it
+  int line = 0;    // where its object starts in the file
+  photogrammetry::Camera camera = {};
+};
+
+struct TriangulationCamerasResult {
+  std::vector<TriangulationCamera> cameras;  // empty unless every camera is good
+  std::vector<IoStatus> errors;              // every problem found, in file order
+  bool usable() const { return errors.empty(); }
+};
+
+TriangulationCamerasResult ReadTriangulationCameras(const std::filesystem::path& path);
+TriangulationCamerasResult ParseTriangulationCameras(std::string_view text,
+                                                     std::string_view source_name);
+
+struct ImageObservation {
+  std::int64_t frame = 0;
+  std::int64_t marker = 0;
+  std::string camera;
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();  // in the camera's units (as d and u_p)
+  int line = 0;
+};
+
+using PointKey = std::pair<std::int64_t, std::int64_t>;  // (frame, marker)
+
+struct RefusedObservation {
+  IoStatus error;
+  bool has_point = false;  // frame and marker were read: the point is refused with the line
+  PointKey point = {};
+};
+
+struct ImageObservationsResult {
+  // The file as a whole: cannot be read, no or a wrong header. Then nothing below is set.
+  IoStatus status;
+  // Every line that passed, in file order, including those of refused points.
+  std::vector<ImageObservation> observations;
+  std::vector<RefusedObservation> refused_lines;
+  // Points with at least one refused line: none of their lines may be used.
+  std::set<PointKey> refused_points;
+  bool usable() const { return status.ok; }
+};
+
+// `cameras`: the intrinsics of every known camera id (the normalised range and an unknown id
+// are checked per line).
+ImageObservationsResult ReadImageObservations(
+    const std::filesystem::path& path,
+    const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras);
+ImageObservationsResult ParseImageObservations(
+    std::string_view text,
+    std::string_view source_name,
+    const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras);
+
+}  // namespace lvt::io
