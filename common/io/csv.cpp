@@ -18,7 +18,7 @@ std::string_view Trim(std::string_view s) {
 
 CsvColumnsResult ParseCsvColumns(std::string_view text,
                                  std::string_view source_name,
-                                 const std::vector<std::string>& wanted) {
+                                 const std::vector<CsvColumn>& wanted) {
   CsvColumnsResult out;
   const std::string file(source_name);
   std::vector<int> index;  // field index of each wanted column
@@ -55,7 +55,8 @@ CsvColumnsResult ParseCsvColumns(std::string_view text,
     if (!have_header) {
       have_header = true;
       header_fields = f.size();
-      for (const std::string& w : wanted) {
+      for (const CsvColumn& column : wanted) {
+        const std::string& w = column.name;
         int found = -1;
         for (std::size_t i = 0; i < f.size(); ++i) {
           if (f[i] != w) continue;
@@ -92,7 +93,7 @@ CsvColumnsResult ParseCsvColumns(std::string_view text,
                                        line_no,
                                        0,
                                        "row has " + std::to_string(f.size()) +
-                                           " fields: missing column '" + wanted[k] + "'");
+                                           " fields: missing column '" + wanted[k].name + "'");
           return out;
         }
         double value = 0.0;
@@ -101,21 +102,41 @@ CsvColumnsResult ParseCsvColumns(std::string_view text,
               file,
               line_no,
               static_cast<int>(col) + 1,
-              "'" + std::string(f[col]) + "' is not a finite number (" + wanted[k] + ")");
+              "'" + std::string(f[col]) + "' is not a finite number (" + wanted[k].name + ")");
+          return out;
+        }
+        if (value < wanted[k].lo || value > wanted[k].hi) {
+          std::string range = "[";
+          AppendDouble(range, wanted[k].lo);
+          range += ", ";
+          AppendDouble(range, wanted[k].hi);
+          range += "]";
+          out.status = IoStatus::Error(
+              file,
+              line_no,
+              static_cast<int>(col) + 1,
+              wanted[k].name + " must be in " + range + ", got '" + std::string(f[col]) + "'");
           return out;
         }
         row.push_back(value);
       }
       out.rows.push_back(std::move(row));
+      out.lines.push_back(line_no);
     }
     if (nl == std::string_view::npos) break;
   }
-  if (!have_header) out.status = IoStatus::Error(file, 0, 0, "no header line");
+  if (!have_header) {
+    std::string names;
+    for (const CsvColumn& column : wanted)
+      names += (names.empty() ? "'" : ", '") + column.name + "'";
+    out.status =
+        IoStatus::Error(file, 0, 0, "no header line (it must name the columns " + names + ")");
+  }
   return out;
 }
 
 CsvColumnsResult ReadCsvColumns(const std::filesystem::path& path,
-                                const std::vector<std::string>& wanted) {
+                                const std::vector<CsvColumn>& wanted) {
   CsvColumnsResult out;
   std::string text;
   out.status = ReadWholeFile(path, text);

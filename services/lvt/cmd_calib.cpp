@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "calibration/dlt.h"
@@ -26,7 +27,9 @@
 #include "io/calibration_data.h"
 #include "io/csv.h"
 #include "io/eigen_json.h"
+#include "io/text_fields.h"
 #include "io/unit_calibration.h"
+#include "number_option.h"
 #include "photogrammetry/lut_correction.h"
 
 namespace {
@@ -43,18 +46,32 @@ void WriteJson(const std::string& path, const json& j) {
   if (!out) throw std::runtime_error(path + ": write failed");
 }
 
-// Control points of `lvt calib resect|dlt`: columns x,y,z (m, global) and u,v of a CSV file.
-// On a bad file prints the error (naming file, line and column) and returns false.
+// Control points of `lvt calib resect|dlt`: columns x,y,z (global) and u,v of a CSV file, each
+// in its documented range (docs/calibration.md "Ranges"). A control point given twice is
+// refused: two rows for one point would weigh it double, and two different image points for it
+// cannot both be right. On a bad file prints the error (naming file, line and column) and
+// returns false.
 bool ReadControlPoints(const std::string& command,
                        const std::string& input,
+                       const std::vector<lvt::io::CsvColumn>& columns,
                        std::vector<Eigen::Vector3d>* pts,
                        std::vector<Eigen::Vector2d>* uv) {
-  const lvt::io::CsvColumnsResult csv = lvt::io::ReadCsvColumns(input, {"x", "y", "z", "u", "v"});
+  const lvt::io::CsvColumnsResult csv = lvt::io::ReadCsvColumns(input, columns);
   if (!csv.usable()) {
     std::cerr << "lvt calib " << command << ": " << csv.status.ToString() << "\n";
     return false;
   }
-  for (const auto& r : csv.rows) {
+  std::map<std::tuple<double, double, double>, int> line_of_point;
+  for (size_t i = 0; i < csv.rows.size(); ++i) {
+    const auto& r = csv.rows[i];
+    const auto [it, inserted] =
+        line_of_point.emplace(std::make_tuple(r[0], r[1], r[2]), csv.lines[i]);
+    if (!inserted) {
+      std::cerr << "lvt calib " << command << ": " << input << ":" << csv.lines[i]
+                << ": control point (x,y,z) repeats line " << it->second
+                << ": give each control point once\n";
+      return false;
+    }
     pts->emplace_back(r[0], r[1], r[2]);
     uv->emplace_back(r[3], r[4]);
   }
@@ -64,7 +81,19 @@ bool ReadControlPoints(const std::string& command,
 int RunResect(const std::string& input, const std::string& output, const std::string& handedness) {
   std::vector<Eigen::Vector3d> pts;
   std::vector<Eigen::Vector2d> uv;
-  if (!ReadControlPoints("resect", input, &pts, &uv)) return 2;
+  // Metres as the cameras of lvt triangulate (|x_oc| <= 1000 m); u' = ubar / d at most 10
+  // (84 deg off the axis).
+  if (!ReadControlPoints("resect",
+                         input,
+                         {{"x", -1000.0, 1000.0},
+                          {"y", -1000.0, 1000.0},
+                          {"z", -1000.0, 1000.0},
+                          {"u", -10.0, 10.0},
+                          {"v", -10.0, 10.0}},
+                         &pts,
+                         &uv)) {
+    return 2;
+  }
   lvt::calibration::ResectionOptions options;
   if (handedness == "proper") options.handedness = lvt::calibration::Handedness::kProper;
   if (handedness == "improper") options.handedness = lvt::calibration::Handedness::kImproper;
@@ -90,7 +119,19 @@ int RunResect(const std::string& input, const std::string& output, const std::st
 int RunDlt(const std::string& input, const std::string& output) {
   std::vector<Eigen::Vector3d> pts;
   std::vector<Eigen::Vector2d> uv;
-  if (!ReadControlPoints("dlt", input, &pts, &uv)) return 2;
+  // Any consistent units: bounds far beyond a real field, well inside double precision for
+  // the DLT's products (eq. 4.3).
+  if (!ReadControlPoints("dlt",
+                         input,
+                         {{"x", -1e6, 1e6},
+                          {"y", -1e6, 1e6},
+                          {"z", -1e6, 1e6},
+                          {"u", -1e7, 1e7},
+                          {"v", -1e7, 1e7}},
+                         &pts,
+                         &uv)) {
+    return 2;
+  }
   const lvt::calibration::DltResult r = lvt::calibration::CalibrateDlt(pts, uv);
   if (!r.usable()) {
     std::cerr << "lvt calib dlt: " << input << ": no usable solution: " << r.reason << "\n";
@@ -522,6 +563,43 @@ int RunLvt(const LvtArgs& args) {
   return 0;
 }
 
+using lvt::cli::IntegerIn;
+using lvt::cli::NumberIn;
+
+// u_p, v_p of a SELSPOT unit: on the 12-bit detector (4.2.1 holds it at the centre, 2048).
+CLI::Validator PixelOnDetector() {
+  return NumberIn(0.0, 4095.0, "give u_p v_p in SU on the detector, e.g. 2048 2048");
+}
+
+// --structure-distance A,B,D in the ranges of the calibration-data file's
+// [structure_distances] (docs/calibration-data.md "Ranges"): marker ids 0..127, D in (0, 100] m.
+// The text is rewritten as plain "A,B,D" for RunLvt to read.
+CLI::Validator StructureDistanceOption() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        const std::string wrong =
+            "'" + text.substr(0, 40) +
+            "' is not A,B,D with marker ids A != B in 0..127 and a distance D in (0, 100] m; "
+            "give e.g. 1,5,0.3";
+        const auto comma1 = text.find(',');
+        const auto comma2 = comma1 == std::string::npos ? comma1 : text.find(',', comma1 + 1);
+        if (comma2 == std::string::npos) return wrong;
+        std::int64_t a = 0;
+        std::int64_t b = 0;
+        double d = 0.0;
+        if (!lvt::io::ParseInt(std::string_view(text).substr(0, comma1), a) ||
+            !lvt::io::ParseInt(std::string_view(text).substr(comma1 + 1, comma2 - comma1 - 1), b) ||
+            !lvt::io::ParseDouble(std::string_view(text).substr(comma2 + 1), d) || a < 0 ||
+            a > 127 || b < 0 || b > 127 || a == b || !(d > 0.0) || d > 100.0) {
+          return wrong;
+        }
+        text = std::to_string(a) + "," + std::to_string(b) + ",";
+        lvt::io::AppendDouble(text, d);
+        return {};
+      },
+      "A,B,D");
+}
+
 std::function<int()> SetupCalib(CLI::App& app) {
   app.description("offline calibration: 6-DOF resection, DLT, internal, LVT (docs/calibration.md)");
   app.require_subcommand(1);
@@ -551,12 +629,14 @@ std::function<int()> SetupCalib(CLI::App& app) {
       ->add_option(
           "--input", args->internal.input, "calibration-data file with a [plotter] section")
       ->required();
-  internal->add_option("--unit", args->internal.unit, "unit id (default: every unit)");
+  internal->add_option("--unit", args->internal.unit, "unit id (default: every unit)")
+      ->check(IntegerIn(1, 65535, "give a unit_id of the file's [units]"));
   internal->add_option("--output", args->internal.output, "unit<ID>-internal.json (one unit)");
   internal->add_option(
       "--output-dir", args->internal.output_dir, "folder for unit<ID>-internal.json per unit");
   internal->add_option("--principal-point-su", args->internal.principal_point_su, "u_p v_p in SU")
-      ->expected(2);
+      ->expected(2)
+      ->check(PixelOnDetector());
   CLI::App* lvt_cmd =
       app.add_subcommand("lvt", "camera-to-mirror and global-to-mirror transforms (5.3)");
   lvt_cmd
@@ -567,34 +647,50 @@ std::function<int()> SetupCalib(CLI::App& app) {
   lvt_cmd->add_option("--internal",
                       args->lvt.internal,
                       "unit<ID>-internal.json of every unit (correction table, d, u_p)");
-  lvt_cmd->add_option("--principal-distance-su",
-                      args->lvt.principal_distance_su,
-                      "instead of --internal: one d in SU for all units, no correction");
+  lvt_cmd
+      ->add_option("--principal-distance-su",
+                   args->lvt.principal_distance_su,
+                   "instead of --internal: one d in SU for all units, no correction")
+      ->check(NumberIn(0.0,
+                       1e7,
+                       "give the principal distance in SU, e.g. 7643 for SELSPOT, or use "
+                       "--internal",
+                       true));
   lvt_cmd
       ->add_option("--principal-point-su",
                    args->lvt.principal_point_su,
                    "with --principal-distance-su: u_p v_p in SU")
-      ->expected(2);
-  lvt_cmd->add_option("--reference-placement",
-                      args->lvt.reference_placement,
-                      "placement whose structure frame is the global frame");
-  lvt_cmd->add_option("--image-sigma-su",
-                      args->lvt.image_sigma_su,
-                      "image noise for the covariance (default: from the residuals)");
+      ->expected(2)
+      ->check(PixelOnDetector());
+  lvt_cmd
+      ->add_option("--reference-placement",
+                   args->lvt.reference_placement,
+                   "placement whose structure frame is the global frame")
+      ->check(IntegerIn(0, 9999, "give a placement of the file's [lvt] rows"));
+  lvt_cmd
+      ->add_option("--image-sigma-su",
+                   args->lvt.image_sigma_su,
+                   "image noise for the covariance (default: from the residuals)")
+      ->check(NumberIn(0.0,
+                       4096.0,
+                       "give the image noise in SU, e.g. 0.5, or 0 to take it from the "
+                       "residuals"));
   lvt_cmd->add_option("--harmonic", args->lvt.harmonic, "encoder harmonic: auto | on | off")
       ->check(CLI::IsMember({"auto", "on", "off"}));
   lvt_cmd
       ->add_option("--harmonic-cycles",
                    args->lvt.harmonic_cycles,
                    "cycles per revolution of the encoder error harmonic (default 1)")
-      ->check(CLI::Range(1, 64));
+      ->check(IntegerIn(1, 64, "give the cycles per revolution, e.g. 2 for the virtual lab"));
   lvt_cmd->add_flag("--no-refine-structure",
                     args->lvt.no_refine_structure,
                     "hold the structure at the file's [structure] geometry (default: refine it)");
-  lvt_cmd->add_option("--structure-distance",
-                      args->lvt.structure_distances,
-                      "A,B,D: measured distance D (m) between markers A and B; repeat; fixes "
-                      "the scale of the refined structure instead of the nominal size");
+  lvt_cmd
+      ->add_option("--structure-distance",
+                   args->lvt.structure_distances,
+                   "A,B,D: measured distance D (m) between markers A and B; repeat; fixes "
+                   "the scale of the refined structure instead of the nominal size")
+      ->check(StructureDistanceOption());
   return [args, resect, dlt, internal, lvt_cmd] {
     if (resect->parsed()) return RunResect(args->input, args->output, args->handedness);
     if (dlt->parsed()) return RunDlt(args->input, args->output);

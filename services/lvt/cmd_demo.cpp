@@ -39,6 +39,7 @@
 #include "demo_stats.h"
 #include "geometry/rigid_transform.h"
 #include "geometry/rotation.h"
+#include "number_option.h"
 #include "photogrammetry/camera_model.h"
 #include "photogrammetry/lut_correction.h"
 #include "photogrammetry/rigid_body.h"
@@ -593,7 +594,7 @@ std::function<int()> SetupDemo(CLI::App& app) {
       ->check(CLI::IsMember({"static", "walk", "run", "sprint", "blind-walk"}));
   app.add_option(
          "--duration", options->live.duration_s, "live: seconds of lab time (0: the whole pass)")
-      ->check(CLI::Range(0.0, 3600.0));
+      ->check(lvt::cli::NumberIn(0.0, 3600.0, "give seconds of lab time, or 0 for one pass"));
   app.add_option("--track-bodies",
                  options->live.track_bodies,
                  "live: bodies whose markers the mirrors track and are judged on (default: all)")
@@ -601,27 +602,28 @@ std::function<int()> SetupDemo(CLI::App& app) {
   app.add_option(
       "--workdir", options->live.workdir, "live: run folder (default: new one under $TMPDIR)");
   app.add_option("--domain", options->live.domain, "live: DDS domain (default: the lab's)")
-      ->check(CLI::Range(0, 230));
+      ->check(lvt::cli::IntegerIn(0, 230, "give a free DDS domain id"));
   app.add_option("--metrics-base-port",
                  options->live.metrics_base_port,
                  "live: services' metrics ports from here, 10 apart (default: the lab's)")
-      ->check(CLI::Range(1024, 65000));
+      ->check(lvt::cli::IntegerIn(1024, 65000, "give a free port; the services use 10 from it"));
   app.add_option("--report", options->report, "write the JSON report here");
-  app.add_option("--seed", options->seed, "override [sim].seed");
+  app.add_option("--seed", options->seed, "override [sim].seed")
+      ->check(lvt::cli::IntegerIn(0, INT64_MAX, "give a seed as [sim].seed takes it"));
   app.add_option("--calibration-frames",
                  options->calibration_frames,
                  "frames averaged per calibration observation (default: the lab's)")
-      ->check(CLI::Range(1, 100000));
+      ->check(lvt::cli::IntegerIn(1, 100000, "give the frames to average, e.g. 100"));
   app.add_option(
          "--static-frames", options->static_frames, "frames averaged per static-map position")
-      ->check(CLI::Range(1, 100000));
+      ->check(lvt::cli::IntegerIn(1, 100000, "give the frames to average, e.g. 10"));
   app.add_flag("--floor-mat",
                options->floor_mat,
                "cover the floor with an absorbing mat during the static map (3.2)");
   app.add_option("--positions",
                  options->positions,
                  "use this many of the static positions, spread over the area (0: all)")
-      ->check(CLI::Range(0, 1000));
+      ->check(lvt::cli::IntegerIn(0, 1000, "give the number of positions, or 0 for all"));
   CLI::Option* lab_option = app.get_option("--lab");
   return [options, lab_option] {
     options->lab_given = lab_option->count() > 0;

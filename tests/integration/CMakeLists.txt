@@ -28,3 +28,8 @@ lvt_add_test(NAME integration/restart
 target_include_directories(test_integration_restart PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
 add_dependencies(test_integration_restart lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker)
 set_tests_properties(integration/restart PROPERTIES RUN_SERIAL TRUE)
+
+# Every numeric option of every lvt subcommand refused outside its documented range (issue 11).
+add_test(NAME integration/cli_options
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_options_test.sh $<TARGET_FILE:lvt>)
+set_tests_properties(integration/cli_options PROPERTIES TIMEOUT 120 LABELS integration)
