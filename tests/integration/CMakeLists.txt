@@ -29,6 +29,15 @@ target_include_directories(test_integration_restart PRIVATE ${PROJECT_SOURCE_DIR
 add_dependencies(test_integration_restart lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker)
 set_tests_properties(integration/restart PROPERTIES RUN_SERIAL TRUE)
 
+# Mutants of valid inputs through the real `lvt` (issue 11): each refused naming its file and
+# line, or harmless; no crash, hang or nonsense accepted. About 450 short runs, two at a time.
+lvt_add_test(NAME integration/mutation
+  SOURCES mutation_test.cpp
+  LIBS lvt::runtime nlohmann_json::nlohmann_json
+  TIMEOUT 300)
+target_include_directories(test_integration_mutation PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
+add_dependencies(test_integration_mutation lvt)
+
 # Every numeric option of every lvt subcommand refused outside its documented range (issue 11).
 add_test(NAME integration/cli_options
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_options_test.sh $<TARGET_FILE:lvt>)
