@@ -31,17 +31,28 @@ std::string_view Trim(std::string_view s) {
 }
 
 // Where the cameras and their keys are in the text. nlohmann::json keeps no positions, so
-// after it has accepted the text this walks it once more, following only strings and
-// nesting: the line each element of the top-level array starts on, and the line of each key
-// of an element that is an object (raw, as written between the quotes). Keys are kept in
-// order with repeats, which is how a key given twice is found (the parser keeps one of them).
+// this walks the text once, following only strings and nesting (it runs before the parser,
+// to refuse absurd nesting, and its places are used once the parser has accepted the text): the
+// line each element of the top-level array starts on, and the line of each key of an element that
+// is an object (raw, as written between the quotes). Keys are kept in order with repeats, which is
+// how a key given twice is found (the parser keeps one of them).
 struct ElementPlaces {
   int line = 0;
   std::vector<std::pair<std::string, int>> keys;
 };
 
-std::vector<ElementPlaces> FindElementPlaces(std::string_view text) {
-  std::vector<ElementPlaces> out;
+// A cameras file nests 4 levels (list, camera, M, row); far deeper is not a cameras file, and
+// printing or walking such a value recursively could exhaust the stack.
+constexpr int kMaxJsonDepth = 8;
+
+struct Places {
+  std::vector<ElementPlaces> elements;
+  int too_deep_line = 0;  // where the nesting first went past kMaxJsonDepth, or 0
+};
+
+Places FindPlaces(std::string_view text) {
+  Places places;
+  std::vector<ElementPlaces>& out = places.elements;
   int line = 1;
   int depth = 0;
   bool element_start = false;   // depth 1: the next value begins an element
@@ -85,6 +96,7 @@ std::vector<ElementPlaces> FindElementPlaces(std::string_view text) {
       case '{':
         begin_element();
         ++depth;
+        if (depth > kMaxJsonDepth && places.too_deep_line == 0) places.too_deep_line = line;
         if (depth == 1) element_start = true;
         if (depth == 2) {
           element_object = c == '{';
@@ -111,7 +123,7 @@ std::vector<ElementPlaces> FindElementPlaces(std::string_view text) {
         break;
     }
   }
-  return out;
+  return places;
 }
 
 // A raw key as the parser decodes it (escapes such as \u0064).
@@ -132,6 +144,14 @@ class CameraReader {
   void Read(std::string_view text) {
     if (const TextProblem bad = FindTextProblem(text); !bad.clean()) {
       Fail(bad.line, bad.column, bad.problem + ": not a text file");
+      return;
+    }
+    Places places = FindPlaces(text);
+    if (places.too_deep_line > 0) {
+      Fail(places.too_deep_line,
+           0,
+           "nested deeper than " + std::to_string(kMaxJsonDepth) +
+               " levels: a cameras file is a list of objects whose arrays hold numbers or rows");
       return;
     }
     json doc;
@@ -163,7 +183,7 @@ class CameraReader {
                std::to_string(doc.size()) + ")");
       return;
     }
-    places_ = FindElementPlaces(text);
+    places_ = std::move(places.elements);
     std::map<std::string, int> line_of_id;
     std::vector<TriangulationCamera> cameras;
     for (std::size_t k = 0; k < doc.size(); ++k) {

@@ -565,6 +565,17 @@ class JsonMutator {
       Add(out, InsertSpace());
     }
     Add(out, Mutant{"empty list", "[]\n", Expect::kRefuse});
+    // A value nested far deeper than the format: a reader that walks it recursively would
+    // exhaust its stack.
+    for (const std::size_t depth : {10, 100000}) {
+      if (const auto t = TokenOf(JsonToken::kNumber)) {
+        Add(out,
+            Replace(*t,
+                    std::string(depth, '[') + "1" + std::string(depth, ']'),
+                    "number nested " + std::to_string(depth) + " deep for " + Where(*t),
+                    Expect::kRefuse));
+      }
+    }
     Add(out, Mutant{"empty file", "", Expect::kRefuse});
     Add(out, EmptyId());
     std::string crlf;
