@@ -2,14 +2,15 @@
 # peers separated by "|": they may not use each other. A library may link and include only
 # libraries on lower levels; "idl" is the generated topic types (headers "lvt/<topic>.h").
 # lvt_add_library checks links at configure time; cmake/CheckLayerIncludes.cmake checks every
-# #include of common/ against the same table (test architecture/layers).
+# #include of common/ against the same table (test architecture/layers). evaluation judges
+# results against the virtual lab's truth (lvt demo and the accuracy tests).
 set(LVT_LAYERS
   geometry
   photogrammetry
   calibration
   config
   "sim|io"
-  idl
+  "evaluation|idl"
   "wire|dds"
   runtime)
 
