@@ -30,7 +30,8 @@ add_dependencies(test_integration_restart lvt lvt-labsim lvt-camera-gateway lvt-
 set_tests_properties(integration/restart PROPERTIES RUN_SERIAL TRUE)
 
 # Mutants of valid inputs through the real `lvt` (issue 11): each refused naming its file and
-# line, or harmless; no crash, hang or nonsense accepted. About 450 short runs, two at a time.
+# line, or harmless; no crash, hang or nonsense accepted. About 580 short runs, two at a time
+# (~15 s on two cores).
 lvt_add_test(NAME integration/mutation
   SOURCES mutation_test.cpp
   LIBS lvt::runtime nlohmann_json::nlohmann_json

@@ -1,7 +1,8 @@
 // Mutation test of the file readers behind the lvt CLI (issue 11, "nothing nonsensical
 // accepted"). From valid inputs found in the tree (a calibration-data file written by
 // `lvt sim calibration-data` here, the `lvt triangulate` fixture, the DLT cube, a resection
-// set made from the triangulate fixture) the test makes a few hundred mutants with fixed
+// set made from the triangulate fixture, the lab configs of deploy/labs and tests/config,
+// checked by `lvt check-config`) the test makes a few hundred mutants with fixed
 // seeds and runs each through the real `lvt` (build/bin/lvt) as a user would, with a time
 // limit. Each mutant is made with an expectation:
 //
