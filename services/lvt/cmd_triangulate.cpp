@@ -1,6 +1,7 @@
 // `lvt triangulate`: 3D marker positions from image observations of calibrated cameras, for
 // researchers with their own cameras (docs/cli-triangulate.md). All maths is in
-// lvt::photogrammetry; this file only reads CAMS.json and OBS.csv and writes POINTS.csv.
+// lvt::photogrammetry and the files are read (and checked) by io/triangulation_input.h; this
+// file only joins the two, reports what was refused and writes POINTS.csv.
 #include <cstdint>
 #include <fstream>
 #include <iomanip>
