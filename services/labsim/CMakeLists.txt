@@ -8,7 +8,7 @@ lvt_set_warnings(labsim_options)
 
 add_library(labsim_core STATIC labsim.cpp)
 target_include_directories(labsim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(labsim_core PUBLIC lvt::sim lvt::dds)
+target_link_libraries(labsim_core PUBLIC lvt::sim lvt::dds lvt::geometry)
 lvt_set_warnings(labsim_core)
 
 add_executable(lvt-labsim main.cpp)

@@ -12,13 +12,22 @@
 #include <span>
 
 #include "dds/sample_util.h"
-#include "dds/unit_calibration_sample.h"
-#include "io/unit_calibration.h"
+#include "geometry/row_major.h"
 
 namespace lvt::mirror_controller {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// The controller takes its own unit's calibrations; the others' on the shared topic are
+// passed over.
+wire::CalibrationFeedSetup FeedSetup(const config::LabConfig& lab, int unit_id) {
+  wire::CalibrationFeedSetup setup;
+  setup.units = {unit_id};
+  for (const config::UnitConfig& u : lab.units) setup.lab_units.push_back(u.id);
+  setup.metric_prefix = "lvt_mirror";
+  return setup;
+}
 
 bool UsableStatus(lvt_MarkerStatus status) {
   // Pointing needs a direction, not accuracy: a weak or saturated spot still says where the
@@ -28,106 +37,6 @@ bool UsableStatus(lvt_MarkerStatus status) {
 }
 
 }  // namespace
-
-void ReadServiceConfig(const config::LabConfig& lab,
-                       const config::UnitConfig& unit,
-                       const std::string& service_name,
-                       ServiceConfig& out,
-                       std::vector<std::string>& errors) {
-  config::ServiceKeys keys(lab, service_name);
-  const std::string prefix = lab.path.string() + ": services." + service_name + ".";
-  out.unit_id = unit.id;
-  out.encoder_rate_hz = unit.encoder_rate_hz;
-  out.limits.max_speed_rad_s = unit.mirror_drive.max_speed_rad_s;
-  out.limits.max_accel_rad_s2 = unit.mirror_drive.max_accel_rad_s2;
-  out.limits.soft_limit_min_rad = unit.mirror_drive.soft_limit_min_rad;
-  out.limits.soft_limit_max_rad = unit.mirror_drive.soft_limit_max_rad;
-  out.limits.encoder_counts_per_rev = unit.mirror_drive.encoder_counts_per_rev;
-  std::string why;
-  if (!out.limits.IsValid(&why)) {
-    errors.push_back(lab.path.string() + ": unit id " + std::to_string(unit.id) + ": " + why);
-  }
-
-  ControllerParams& p = out.params;
-  const ControllerParams d;
-  p.frame_rate_hz = unit.frame_rate_hz;
-  const std::string start = keys.String("start_mode", "track");
-  if (start == "track") {
-    p.start_mode = Mode::kTrack;
-  } else if (start == "hold") {
-    p.start_mode = Mode::kHold;
-  } else if (start == "idle") {
-    p.start_mode = Mode::kIdle;
-  } else if (start == "search") {
-    p.start_mode = Mode::kSearch;
-  } else {
-    errors.push_back(prefix +
-                     "start_mode: expected \"track\", \"hold\", \"idle\" or \"search\", got \"" +
-                     start + "\"");
-  }
-  const std::string centre = keys.String("track_centre", "field");
-  if (centre == "field") {
-    p.track_centre = ControllerParams::Centre::kExtent;
-  } else if (centre == "mean") {
-    p.track_centre = ControllerParams::Centre::kMean;
-  } else {
-    errors.push_back(prefix + "track_centre: expected \"field\" or \"mean\", got \"" + centre +
-                     "\"");
-  }
-  p.field_half_width = keys.Number("field_half_width", d.field_half_width, 0.01, 1.0);
-  p.track_gain_per_s = keys.Number("track_gain_per_s", d.track_gain_per_s, 0.01, 200.0);
-  p.dead_band_rad = keys.Number("dead_band_rad", d.dead_band_rad, 0.0, 0.2);
-  p.feedforward_gain = keys.Number("feedforward_gain", d.feedforward_gain, 0.0, 2.0);
-  p.feedforward_window_s = keys.Number("feedforward_window_s", d.feedforward_window_s, 0.005, 1.0);
-  p.feedforward_max_age_s =
-      keys.Number("feedforward_max_age_s", d.feedforward_max_age_s, 0.001, 1.0);
-  p.image_rate_window_s = keys.Number("image_rate_window_s", d.image_rate_window_s, 0.0, 1.0);
-  p.frame_max_age_s = keys.Number("frame_max_age_s", d.frame_max_age_s, 0.001, 1.0);
-  p.accel_limit_fraction = keys.Number("accel_limit_fraction", d.accel_limit_fraction, 0.05, 1.0);
-  p.position_gain_per_s = keys.Number("position_gain_per_s", d.position_gain_per_s, 0.1, 500.0);
-  p.brake_accel_fraction = keys.Number("brake_accel_fraction", d.brake_accel_fraction, 0.05, 1.0);
-  p.in_position_tolerance_rad =
-      keys.Number("in_position_tolerance_rad", d.in_position_tolerance_rad, 1e-6, 0.1);
-  p.settle_velocity_rad_s =
-      keys.Number("settle_velocity_rad_s", d.settle_velocity_rad_s, 1e-4, 1.0);
-  p.settle_time_s = keys.Number("settle_time_s", d.settle_time_s, 0.0, 5.0);
-  p.frame_deadline_periods =
-      keys.Number("frame_deadline_periods", d.frame_deadline_periods, 1.0, 100.0);
-  p.frame_latency_s = keys.Number("frame_latency_s", d.frame_latency_s, 0.0, 1.0);
-  p.encoder_timeout_s = keys.Number("encoder_timeout_s", d.encoder_timeout_s, 0.002, 10.0);
-  p.search_after_s = keys.Number("search_after_s", d.search_after_s, 0.0, 10.0);
-  p.search_coast_s = keys.Number("search_coast_s", d.search_coast_s, 0.0, 10.0);
-  p.search_hold_s = keys.Number("search_hold_s", d.search_hold_s, 0.0, 60.0);
-  p.search_3d_max_age_s = keys.Number("search_3d_max_age_s", d.search_3d_max_age_s, 0.0, 60.0);
-  p.search_predict_max_s = keys.Number("search_predict_max_s", d.search_predict_max_s, 0.0, 5.0);
-  p.search_sweep_speed_rad_s =
-      keys.Number("search_sweep_speed_rad_s", d.search_sweep_speed_rad_s, 0.01, 12.0);
-  p.search_sweep_half_width_rad =
-      keys.Number("search_sweep_half_width_rad", d.search_sweep_half_width_rad, 0.01, 3.2);
-  p.search_timeout_s = keys.Number("search_timeout_s", d.search_timeout_s, 0.0, 3600.0);
-  const bool use_calibration = keys.Bool("use_calibration", true);
-  out.use_calibration = use_calibration;
-  keys.RejectUnknownKeys();
-  for (const auto& e : keys.errors()) errors.push_back(e.ToString());
-  if (keys.errors().empty() && !p.IsValid(&why)) errors.push_back(prefix + why);
-
-  if (!use_calibration) {
-    out.calibration_note = "calibration not used (use_calibration = false): no 3D feed-forward";
-  } else if (unit.lvt_calibration.empty()) {
-    out.calibration_note = "no lvt_calibration for this unit: no 3D feed-forward";
-  } else if (!std::filesystem::exists(unit.lvt_calibration)) {
-    out.calibration_note =
-        unit.lvt_calibration.string() + " does not exist (yet): no 3D feed-forward";
-  } else {
-    const io::LvtUnitCalibrationFileResult file = io::ReadLvtUnitCalibration(unit.lvt_calibration);
-    if (!file.usable()) {
-      out.calibration_note = "calibration refused, no 3D feed-forward: " + file.status.message;
-    } else {
-      out.unit_model = dds::ToUnitModel(file.data);
-      out.calibration_note = "LVT calibration " + unit.lvt_calibration.string();
-    }
-  }
-}
 
 struct MirrorControllerService::Metrics {
   prometheus::Gauge* mode = nullptr;
@@ -162,7 +71,7 @@ struct MirrorControllerService::Metrics {
 MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, ServiceConfig config)
     : ctx_(ctx),
       config_(std::move(config)),
-      controller_(config_.params, config_.limits, config_.unit_model),
+      controller_(config_.params, config_.limits, std::nullopt),
       encoder_topic_(ctx.participant()),
       frame_topic_(ctx.participant()),
       markers_topic_(ctx.participant()),
@@ -196,7 +105,8 @@ MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, S
                           calibration_topic_,
                           dds::QosOptions{},
                           ctx.DdsEvents("UnitCalibration")),
-      metrics_(std::make_unique<Metrics>()) {
+      metrics_(std::make_unique<Metrics>()),
+      calibrations_(FeedSetup(ctx.lab(), config_.unit_id), ctx.log(), ctx.metrics()) {
   prometheus::Registry& r = ctx.metrics();
   auto gauge = [&](const std::string& name, const std::string& help) {
     return &prometheus::BuildGauge().Name(name).Help(help).Register(r).Add({});
@@ -379,9 +289,7 @@ void MirrorControllerService::TakeMarkers3D() {
     in.t_ns = s.data.t_ns;
     for (const lvt_Marker3D& m : dds::ViewSequence(s.data.markers)) {
       if (m.quality != lvt_POINT_OK) continue;
-      in.markers.push_back({m.marker_id,
-                            Eigen::Vector3d(m.position_m[0], m.position_m[1], m.position_m[2]),
-                            m.t_sample_ns});
+      in.markers.push_back({m.marker_id, geometry::FromArray(m.position_m), m.t_sample_ns});
     }
     const std::uint64_t bad = controller_.counters().points3d_rejected;
     controller_.OnMarkers3D(in);
@@ -390,22 +298,33 @@ void MirrorControllerService::TakeMarkers3D() {
   }
 }
 
+std::string MirrorControllerService::LoadCalibrationFile(const config::UnitConfig& unit) {
+  if (!config_.use_calibration)
+    return "calibration not used (use_calibration = false): no 3D feed-forward";
+  if (unit.lvt_calibration.empty()) return "no lvt_calibration for this unit: no 3D feed-forward";
+  std::error_code ec;
+  if (!std::filesystem::exists(unit.lvt_calibration, ec))
+    return unit.lvt_calibration.string() + " does not exist (yet): no 3D feed-forward";
+  const wire::CalibrationOffer offer = calibrations_.OfferFiles(unit.id, "", unit.lvt_calibration);
+  if (!offer.taken()) {
+    // Not fatal: the controller points from its own frames without the 3D feed-forward.
+    metrics_->bad_input["calibration"]->Increment();
+    return "calibration refused (" + std::string(wire::ToString(offer.reason)) +
+           "), no 3D feed-forward: " + offer.detail;
+  }
+  controller_.SetUnitModel(offer.data.lvt.model);
+  return "LVT calibration " + unit.lvt_calibration.string();
+}
+
 void MirrorControllerService::TakeCalibrations() {
   for (const auto& s : calibration_reader_.Take(8)) {
-    if (!s.valid() || s.data.unit_id != config_.unit_id) continue;
-    if (!config_.use_calibration) continue;
-    dds::UnitCalibrationData data;
-    std::string error;
-    if (!dds::FromSample(s.data, data, error)) {
+    if (!s.valid() || !config_.use_calibration) continue;
+    const wire::CalibrationOffer offer = calibrations_.OfferSample(s.data);
+    if (offer.taken()) {
+      controller_.SetUnitModel(offer.data.lvt.model);
+    } else if (offer.refused() && wire::IsBadInput(offer.reason)) {
       metrics_->bad_input["calibration"]->Increment();
-      WarnBadInput("UnitCalibration for unit " + std::to_string(config_.unit_id) +
-                   " refused, keeping the previous one: " + error);
-      continue;
     }
-    controller_.SetUnitModel(dds::ToUnitModel(data.lvt));
-    ctx_.log().info("UnitCalibration version {} taken ({}): 3D feed-forward on",
-                    data.version,
-                    data.lvt_calibration_file);
   }
 }
 

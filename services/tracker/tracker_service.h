@@ -23,22 +23,11 @@
 #include "dds/topics.h"
 #include "runtime/service.h"
 #include "tracker_core.h"
+#include "tracker_options.h"
+#include "tracker_wire.h"
+#include "wire/calibration_feed.h"
 
 namespace lvt::tracker {
-
-struct TrackerServiceOptions {
-  TrackerOptions core;
-  // A unit whose last frame is older than this many of its frame periods is stale (a
-  // backstop to the DEADLINE event, per unit at its own rate).
-  double stale_after_periods = 2.0;
-  // How often a summary line is logged, s.
-  double summary_period_s = 5.0;
-};
-
-// [services.tracker] keys (docs/tracker.md lists them); problems are appended to `errors`,
-// each naming the file and key.
-TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
-                                                std::vector<config::ConfigError>& errors);
 
 class TrackerService {
  public:
@@ -47,8 +36,9 @@ class TrackerService {
   TrackerService(const TrackerService&) = delete;
   TrackerService& operator=(const TrackerService&) = delete;
 
-  // Loads every [[unit]]'s calibration files as version 1. Returns the number of units
-  // calibrated; problems are logged and counted (the unit waits for a UnitCalibration).
+  // Offers every [[unit]]'s calibration files to the calibration feed as version 1. Returns
+  // the number of units calibrated; problems are logged and counted (the unit waits for a
+  // UnitCalibration).
   int LoadCalibrationFiles();
   // One pass: waits up to `timeout` for data, takes everything, solves and publishes.
   void Step(std::chrono::nanoseconds timeout);
@@ -76,12 +66,15 @@ class TrackerService {
     prometheus::Counter* stale_events = nullptr;
   };
   void TakeCalibrations();
+  bool UseCalibration(const wire::UnitCalibrationData& data);
+  void CountRefusal(wire::CalibrationRefusal reason);
   void TakeMirrorStates();
   void TakeFrames(std::int64_t now_ns);
   void CheckStale(std::int64_t now_ns);
   void SetStale(UnitLink& unit, bool stale, const char* why, std::int64_t now_ns);
   void Publish(const std::vector<Solution>& solutions);
   void ExportCounters();
+  void CountBad(const std::string& reason);  // counted only (the caller logged)
   void CountBad(const std::string& reason, const std::string& detail);
 
   runtime::ServiceContext& ctx_;
@@ -94,6 +87,7 @@ class TrackerService {
   dds::Topic<lvt_UnitCalibration> calibration_topic_;
   dds::Topic<lvt_Markers3D> markers_topic_;
   dds::Topic<lvt_RigidBodyPose> pose_topic_;
+  wire::CalibrationFeed calibrations_;
   std::unique_ptr<dds::Reader<lvt_CameraFrame>> frame_reader_;
   std::unique_ptr<dds::Reader<lvt_MirrorState>> mirror_reader_;
   std::unique_ptr<dds::Reader<lvt_UnitCalibration>> calibration_reader_;
@@ -121,6 +115,7 @@ class TrackerService {
   std::map<std::string, prometheus::Counter*> bad_input_;
   std::map<std::string, std::uint64_t> exported_;  // core counters already exported
 
+  SolutionSamples samples_;  // reused for every solution published
   std::uint64_t published_ = 0;
   std::int64_t next_summary_ns_ = 0;
   std::vector<double> recent_latency_us_;

@@ -1,32 +1,27 @@
-#include "dds/unit_calibration_sample.h"
+#include "wire/unit_calibration.h"
 
 #include <Eigen/Dense>
 #include <cmath>
 #include <limits>
 
 #include "dds/sample_util.h"
+#include "geometry/row_major.h"
 
-namespace lvt::dds {
+namespace lvt::wire {
 namespace {
+
+using dds::BorrowSequence;
+using dds::GetString;
+using dds::SetString;
+using dds::Status;
+using dds::ViewSequence;
+using geometry::FromArray;
+using geometry::FromRowMajor;
+using geometry::ToArray;
+using geometry::ToRowMajor;
 
 using Table = photogrammetry::InternalCorrectionTable;
 constexpr int kNodes = Table::kNodesPerAxis;
-
-// Row-major 3x3 <-> Eigen, the IDL's layout for rotations.
-void PutMatrix(const Eigen::Matrix3d& m, double (&out)[9]) {
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) out[3 * r + c] = m(r, c);
-}
-Eigen::Matrix3d GetMatrix(const double (&in)[9]) {
-  Eigen::Matrix3d m;
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) m(r, c) = in[3 * r + c];
-  return m;
-}
-void PutVector(const Eigen::Vector3d& v, double (&out)[3]) {
-  for (int i = 0; i < 3; ++i) out[i] = v[i];
-}
-Eigen::Vector3d GetVector(const double (&in)[3]) { return {in[0], in[1], in[2]}; }
 
 bool AllFinite(const double* values, int n) {
   for (int i = 0; i < n; ++i)
@@ -47,32 +42,6 @@ bool Fail(std::string& error, const std::string& text) {
 }
 
 }  // namespace
-
-calibration::UnitModel ToUnitModel(const io::LvtUnitCalibrationFile& lvt) {
-  calibration::UnitModel model;
-  model.M_cm = lvt.M_cm;
-  model.x_cm = lvt.x_cm;
-  model.M_om = lvt.M_om;
-  model.x_om = lvt.x_om;
-  model.gamma_rad = lvt.gamma_rad;
-  model.encoder_zero_rad = lvt.encoder_zero_rad;
-  model.encoder_harmonic_cycles = lvt.harmonic_cycles_per_rev;
-  model.encoder_harmonic_cos_rad = lvt.harmonic_cos_rad;
-  model.encoder_harmonic_sin_rad = lvt.harmonic_sin_rad;
-  return model;
-}
-
-void SetUnitModel(io::LvtUnitCalibrationFile& lvt, const calibration::UnitModel& model) {
-  lvt.M_cm = model.M_cm;
-  lvt.x_cm = model.x_cm;
-  lvt.M_om = model.M_om;
-  lvt.x_om = model.x_om;
-  lvt.gamma_rad = model.gamma_rad;
-  lvt.encoder_zero_rad = model.encoder_zero_rad;
-  lvt.harmonic_cycles_per_rev = model.encoder_harmonic_cycles;
-  lvt.harmonic_cos_rad = model.encoder_harmonic_cos_rad;
-  lvt.harmonic_sin_rad = model.encoder_harmonic_sin_rad;
-}
 
 bool ToSample(const UnitCalibrationData& data, UnitCalibrationSample& out, std::string& error) {
   if (data.unit_id < 1) return Fail(error, "unit_id " + std::to_string(data.unit_id) + " < 1");
@@ -117,18 +86,19 @@ bool ToSample(const UnitCalibrationData& data, UnitCalibrationSample& out, std::
   s.internal_rms_su = in.fit.rms_su;
 
   const io::LvtUnitCalibrationFile& lvt = data.lvt;
-  PutMatrix(lvt.M_cm, s.mirror_from_camera_rotation);
-  PutVector(lvt.x_cm, s.x_cm_m);
-  PutMatrix(lvt.M_om, s.mirror_from_global_rotation);
-  PutVector(lvt.x_om, s.x_om_m);
-  s.gamma_rad = lvt.gamma_rad;
-  s.encoder_zero_rad = lvt.encoder_zero_rad;
+  const calibration::UnitModel& model = lvt.model;
+  ToRowMajor(model.M_cm, s.mirror_from_camera_rotation);
+  ToArray(model.x_cm, s.x_cm_m);
+  ToRowMajor(model.M_om, s.mirror_from_global_rotation);
+  ToArray(model.x_om, s.x_om_m);
+  s.gamma_rad = model.gamma_rad;
+  s.encoder_zero_rad = model.encoder_zero_rad;
   out.harmonics_.clear();
-  if (lvt.harmonic_cos_rad != 0.0 || lvt.harmonic_sin_rad != 0.0) {
+  if (model.encoder_harmonic_cos_rad != 0.0 || model.encoder_harmonic_sin_rad != 0.0) {
     lvt_EncoderHarmonic h{};
-    h.order = static_cast<uint16_t>(lvt.harmonic_cycles_per_rev);
-    h.cos_rad = lvt.harmonic_cos_rad;
-    h.sin_rad = lvt.harmonic_sin_rad;
+    h.order = static_cast<uint16_t>(model.encoder_harmonic_cycles);
+    h.cos_rad = model.encoder_harmonic_cos_rad;
+    h.sin_rad = model.encoder_harmonic_sin_rad;
     out.harmonics_.push_back(h);
   }
   BorrowSequence(s.encoder_harmonics, std::span<const lvt_EncoderHarmonic>(out.harmonics_));
@@ -163,8 +133,8 @@ bool FromSample(const lvt_UnitCalibration& s, UnitCalibrationData& data, std::st
     return Fail(error, who + "principal_distance_su must be finite and > 0");
   if (!AllFinite(s.principal_point_su, 2))
     return Fail(error, who + "principal_point_su not finite");
-  const Eigen::Matrix3d m_cm = GetMatrix(s.mirror_from_camera_rotation);
-  const Eigen::Matrix3d m_om = GetMatrix(s.mirror_from_global_rotation);
+  const Eigen::Matrix3d m_cm = FromRowMajor(s.mirror_from_camera_rotation);
+  const Eigen::Matrix3d m_om = FromRowMajor(s.mirror_from_global_rotation);
   if (!AllFinite(s.mirror_from_camera_rotation, 9) || !Orthonormal(m_cm))
     return Fail(error, who + "mirror_from_camera_rotation is not an orthonormal matrix");
   if (!AllFinite(s.mirror_from_global_rotation, 9) || !Orthonormal(m_om))
@@ -204,16 +174,17 @@ bool FromSample(const lvt_UnitCalibration& s, UnitCalibrationData& data, std::st
     }
   }
   d.lvt.unit_id = s.unit_id;
-  d.lvt.M_cm = m_cm;
-  d.lvt.x_cm = GetVector(s.x_cm_m);
-  d.lvt.M_om = m_om;
-  d.lvt.x_om = GetVector(s.x_om_m);
-  d.lvt.gamma_rad = s.gamma_rad;
-  d.lvt.encoder_zero_rad = s.encoder_zero_rad;
+  calibration::UnitModel& model = d.lvt.model;
+  model.M_cm = m_cm;
+  model.x_cm = FromArray(s.x_cm_m);
+  model.M_om = m_om;
+  model.x_om = FromArray(s.x_om_m);
+  model.gamma_rad = s.gamma_rad;
+  model.encoder_zero_rad = s.encoder_zero_rad;
   if (!harmonics.empty()) {
-    d.lvt.harmonic_cycles_per_rev = harmonics[0].order;
-    d.lvt.harmonic_cos_rad = harmonics[0].cos_rad;
-    d.lvt.harmonic_sin_rad = harmonics[0].sin_rad;
+    model.encoder_harmonic_cycles = harmonics[0].order;
+    model.encoder_harmonic_cos_rad = harmonics[0].cos_rad;
+    model.encoder_harmonic_sin_rad = harmonics[0].sin_rad;
     d.lvt.harmonic_estimated = true;
   }
   d.lvt.rms_su = s.lvt_rms_su;
@@ -257,6 +228,7 @@ LoadedUnitCalibration LoadUnitCalibrationFiles(int unit_id,
   }
   const auto wrong_unit = [&](const char* what, const std::string& path, int id) {
     out.ok = false;
+    out.wrong_unit = true;
     out.error = std::string(what) + " calibration file " + path + " is for unit " +
                 std::to_string(id) + ", not unit " + std::to_string(unit_id);
   };
@@ -267,4 +239,4 @@ LoadedUnitCalibration LoadUnitCalibrationFiles(int unit_id,
   return out;
 }
 
-}  // namespace lvt::dds
+}  // namespace lvt::wire

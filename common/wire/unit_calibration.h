@@ -14,11 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "calibration/mirror_model.h"
 #include "io/unit_calibration.h"
 #include "lvt/calibration.h"
 
-namespace lvt::dds {
+namespace lvt::wire {
 
 // One unit's calibration as the services use it.
 struct UnitCalibrationData {
@@ -31,11 +30,6 @@ struct UnitCalibrationData {
   io::InternalCalibrationFile internal;
   io::LvtUnitCalibrationFile lvt;
 };
-
-// The LVT part as the mirror model takes it (calibration::UnitModel), and back: SetUnitModel
-// fills the model's fields of a file and leaves the rest (covariance, residuals, verdict).
-calibration::UnitModel ToUnitModel(const io::LvtUnitCalibrationFile& lvt);
-void SetUnitModel(io::LvtUnitCalibrationFile& lvt, const calibration::UnitModel& model);
 
 // A UnitCalibration sample ready for Writer::Write. It owns the storage its sequences point
 // at (dds::BorrowSequence), so it is neither copied nor moved.
@@ -72,10 +66,11 @@ struct LoadedUnitCalibration {
   bool has_internal = false;
   bool has_lvt = false;
   bool ok = true;
-  std::string error;  // names the file and key when !ok
+  bool wrong_unit = false;  // !ok because a file says it is another unit's
+  std::string error;        // names the file and key when !ok
 };
 LoadedUnitCalibration LoadUnitCalibrationFiles(int unit_id,
                                                const std::string& internal_path,
                                                const std::string& lvt_path);
 
-}  // namespace lvt::dds
+}  // namespace lvt::wire
