@@ -1,6 +1,7 @@
 # lvt::io — file formats shared between tools: the calibration-data observations and the
 # simulated truth beside them (docs/calibration-data.md), the unit calibration files (a unit's
-# file holds a calibration::UnitModel, hence lvt::calibration) and the raw frame log.
+# file holds a calibration::UnitModel, hence lvt::calibration), the raw frame log, and the
+# cameras and observations of `lvt triangulate` (docs/cli-triangulate.md).
 lvt_add_library(NAME io
   SOURCES calibration_data.cpp calibration_truth.cpp text_fields.cpp csv.cpp unit_calibration.cpp raw_frame_log.cpp
     triangulation_input.cpp
