@@ -829,9 +829,14 @@ std::vector<TomlLine> ClassifyToml(const std::vector<std::string>& lines) {
       }
     }
     t.table = table;
-    // Only labsim's own keys of the [services.*] tables are checked without starting the
-    // service (lvt check-config); the others are each service's, read when it starts.
-    t.checked = table.rfind("services.", 0) != 0 || table.rfind("services.labsim", 0) == 0;
+    // lvt check-config checks the keys of these services' [services.*] tables as each would
+    // at start; the others' keys (calibrator, recorder, ...) are read only by their program.
+    t.checked = true;
+    if (table.rfind("services.", 0) == 0) {
+      const std::string service = table.substr(9, table.find('.', 9) - 9);
+      t.checked = service == "labsim" || service == "tracker" || service == "camera_gateway" ||
+                  service == "mirror_controller";
+    }
     out.push_back(t);
   }
   return out;
