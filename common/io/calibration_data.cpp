@@ -14,6 +14,7 @@
 
 #include "config/nearest_word.h"
 #include "io/text_fields.h"
+#include "photogrammetry/lut_correction.h"
 
 namespace lvt::io {
 
@@ -67,8 +68,8 @@ constexpr double kMaxStructureCoordinateM = 10.0;
 constexpr double kMaxDistanceM = 100.0;  // plotter distances, structure distances
 constexpr double kMaxPlotterTargetM = 10.0;
 constexpr std::int64_t kMaxDistanceIndex = 99;
-constexpr std::int64_t kMaxPlotterNode = 50;  // 51 x 51 grid (4.2.1)
-constexpr std::int64_t kPlotterGridNodes = 51;
+constexpr std::int64_t kPlotterGridNodes = photogrammetry::InternalCorrectionTable::kNodesPerAxis;
+constexpr std::int64_t kMaxPlotterNode = kPlotterGridNodes - 1;  // 51 x 51 grid (4.2.1)
 constexpr std::int64_t kMaxPlacement = 9999;
 constexpr std::int64_t kMaxRevolutions = 100;  // table steps and encoder counts, either way
 constexpr std::size_t kMaxTextLength = 255;

@@ -154,7 +154,8 @@ struct InternalArgs {
   int unit = 0;  // 0: every unit with plotter rows
   std::string output;
   std::string output_dir;
-  std::vector<double> principal_point_su = {2048.0, 2048.0};
+  std::vector<double> principal_point_su = {lvt::photogrammetry::kSelspotCentreSu,
+                                            lvt::photogrammetry::kSelspotCentreSu};
 };
 
 std::vector<lvt::calibration::PlotterSample> PlotterSamples(const lvt::io::CalibrationData& data,
@@ -297,7 +298,8 @@ struct LvtArgs {
   std::string output_dir = ".";
   std::vector<std::string> internal;
   double principal_distance_su = 0.0;
-  std::vector<double> principal_point_su = {2048.0, 2048.0};
+  std::vector<double> principal_point_su = {lvt::photogrammetry::kSelspotCentreSu,
+                                            lvt::photogrammetry::kSelspotCentreSu};
   int reference_placement = 0;
   double image_sigma_su = 0.0;
   std::string harmonic = "auto";

@@ -71,7 +71,7 @@ lvt::io::CalibrationData ToObservations(const lvt::sim::LabSpec& spec,
     row.table_angle_rad =
         lvt::calibration::TableAngleFromStep(r.table_step, spec.structure.table_steps_per_rev);
     row.encoder_count = r.encoder_count;
-    std::int64_t counts = 655360;
+    std::int64_t counts = lvt::calibration::kThesisEncoderCountsPerRev;
     for (const lvt::sim::UnitSpec& u : spec.units) {
       if (u.id == r.unit_id) counts = u.encoder.counts_per_rev;
     }
@@ -120,10 +120,12 @@ lvt::io::CalibrationTruth ToTruth(const Lab& lab, const lvt::sim::CalibrationRun
       u.camera_from_plotter_translation_m.push_back(
           lab.PlotterTranslation(id, static_cast<int>(d)));
     }
-    const int n = 51;
+    // The true distortion on the correction table's grid, so the two compare node by node.
+    constexpr int n = lvt::photogrammetry::InternalCorrectionTable::kNodesPerAxis;
+    constexpr double max_su = lvt::photogrammetry::kSelspotMaxSu;
     for (int j = 0; j < n; ++j) {
       for (int i = 0; i < n; ++i) {
-        const Eigen::Vector2d ideal(4095.0 * i / (n - 1), 4095.0 * j / (n - 1));
+        const Eigen::Vector2d ideal(max_su * i / (n - 1), max_su * j / (n - 1));
         u.distortion.push_back({ideal, unit.sensor().Distortion(ideal)});
       }
     }
