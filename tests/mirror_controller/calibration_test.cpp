@@ -1,5 +1,5 @@
 // lvt-mirror-controller takes calibrations through the calibration feed (wire/calibration_feed.h),
-// as a process on DDS domain 124 (loopback): the lab config gives unit 1 a calibration file
+// as a process on DDS domain 86 (loopback): the lab config gives unit 1 a calibration file
 // that is unit 2's, which is refused (the controller used to take it unchecked); a newer
 // UnitCalibration is taken; an older one is refused (the controller used to take any version);
 // another [[unit]]'s sample is passed over and a unit the lab does not have is refused. Every
@@ -23,7 +23,7 @@ namespace lvt::test {
 namespace {
 
 using std::chrono::milliseconds;
-constexpr int kDomain = 124;
+constexpr int kDomain = 86;  // mirror controller range 85-89 (docs/architecture.md)
 
 std::string LabToml() {
   std::string t =
