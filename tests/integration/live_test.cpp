@@ -43,10 +43,7 @@ using nlohmann::json;
 using namespace std::chrono_literals;
 
 fs::path ScratchFolder(const std::string& name) {
-  const fs::path dir = BinaryDir() / "tests" / "integration-live" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return lvt::test::ScratchFolder("integration-live", name);
 }
 
 // Runs `lvt demo` to completion (bounded) and returns its report, read where the demo

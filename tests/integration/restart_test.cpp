@@ -44,10 +44,7 @@ using nlohmann::json;
 using namespace std::chrono_literals;
 
 fs::path ScratchFolder(const std::string& name) {
-  const fs::path dir = BinaryDir() / "tests" / "integration-restart" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return lvt::test::ScratchFolder("integration-restart", name);
 }
 
 std::string Lab(const char* name) { return (SourceDir() / "deploy" / "labs" / name).string(); }

@@ -50,6 +50,15 @@ inline std::filesystem::path TreeFromEnvironment(const char* name) {
 inline std::filesystem::path BinaryDir() { return TreeFromEnvironment("LVT_BINARY_DIR"); }
 inline std::filesystem::path SourceDir() { return TreeFromEnvironment("LVT_SOURCE_DIR"); }
 
+// An emptied folder build/tests/<group>/<name> that is kept after the test, so that its logs
+// can be read when a real-process test fails.
+inline std::filesystem::path ScratchFolder(const std::string& group, const std::string& name) {
+  const std::filesystem::path dir = BinaryDir() / "tests" / group / name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
 // A fresh folder under the build tree, removed with the object.
 class ScratchDir {
  public:
@@ -132,7 +141,6 @@ inline std::optional<double> MetricValue(const std::string& scrape, const std::s
   return std::nullopt;
 }
 
-// A datagram socket standing in for systemd's NOTIFY_SOCKET.
 // A datagram socket standing in for systemd's notify socket. A unix socket path holds at
 // most 107 bytes (sockaddr_un::sun_path), and a clone deep in the file system would exceed
 // that with any path under its build tree, so the socket lives in a fresh short folder under
