@@ -3,6 +3,7 @@
 # model every service, the launcher and the virtual lab read (lab_config.h). No DDS.
 lvt_add_library(NAME config
   SOURCES
+    number_text.cpp
     toml_reader.cpp
     nearest_word.cpp
     lab_config.cpp

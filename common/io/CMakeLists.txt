@@ -5,5 +5,5 @@
 lvt_add_library(NAME io
   SOURCES calibration_data.cpp calibration_truth.cpp text_fields.cpp csv.cpp unit_calibration.cpp raw_frame_log.cpp
     triangulation_input.cpp
-  PUBLIC_LIBS Eigen3::Eigen lvt::calibration lvt::photogrammetry
-  PRIVATE_LIBS lvt::config nlohmann_json::nlohmann_json)
+  PUBLIC_LIBS Eigen3::Eigen lvt::calibration lvt::photogrammetry lvt::config
+  PRIVATE_LIBS nlohmann_json::nlohmann_json)

@@ -1,42 +1,9 @@
 #include "io/text_fields.h"
 
-#include <array>
-#include <charconv>
-#include <cmath>
 #include <fstream>
 #include <sstream>
-#include <system_error>
 
 namespace lvt::io {
-
-bool ParseInt(std::string_view text, std::int64_t& value) {
-  if (text.empty()) return false;
-  const char* first = text.data();
-  // from_chars does not accept a leading '+'; the writer never emits one, but people do.
-  if (*first == '+') ++first;
-  const auto [ptr, ec] = std::from_chars(first, text.data() + text.size(), value);
-  return ec == std::errc() && ptr == text.data() + text.size();
-}
-
-bool ParseDouble(std::string_view text, double& value) {
-  if (text.empty()) return false;
-  const char* first = text.data();
-  if (*first == '+') ++first;
-  const auto [ptr, ec] =
-      std::from_chars(first, text.data() + text.size(), value, std::chars_format::general);
-  return ec == std::errc() && ptr == text.data() + text.size() && std::isfinite(value);
-}
-
-void AppendDouble(std::string& out, double value) {
-  std::array<char, 32> buffer{};
-  const auto [ptr, ec] = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
-  // 32 characters hold any double in shortest form; failure would be a library bug.
-  if (ec != std::errc()) {
-    out += "nan";
-    return;
-  }
-  out.append(buffer.data(), ptr);
-}
 
 FieldReader::FieldReader(std::string_view line, int expected_count) : expected_(expected_count) {
   std::size_t start = 0;

@@ -1,6 +1,4 @@
-// Small text helpers shared by the io readers and writers, and by lvt's option checks
-// (services/lvt/number_option.h), so that a number is read the same way in a file and on a
-// command line.
+// Small text helpers shared by the io readers and writers.
 #pragma once
 
 #include <cstdint>
@@ -9,18 +7,16 @@
 #include <string_view>
 #include <vector>
 
+#include "config/number_text.h"
 #include "io/calibration_data.h"
 
 namespace lvt::io {
 
-// Whole-string integer and finite-double parsing: trailing characters, empty text, inf and
-// nan are refused, so a truncated or merged field is an error rather than a wrong number.
-bool ParseInt(std::string_view text, std::int64_t& value);
-bool ParseDouble(std::string_view text, double& value);
-
-// Shortest text that reads back as exactly the same double (std::to_chars), so output is
-// byte-for-byte repeatable and lossless.
-void AppendDouble(std::string& out, double value);
+// The project's one way of reading and writing numbers (config/number_text.h), under the
+// names the readers have always used.
+using config::AppendDouble;
+using config::ParseDouble;
+using config::ParseInt;
 
 // One CSV row split on ','; fields are not quoted (the format has no text with commas).
 class FieldReader {

@@ -4,6 +4,7 @@ lvt_add_library(NAME runtime
   SOURCES
     logging.cpp
     metrics.cpp
+    number_option.cpp
     service.cpp
     shutdown.cpp
     subprocess.cpp

@@ -15,6 +15,7 @@
 #include "dds/service_status.h"
 #include "runtime/logging.h"
 #include "runtime/metrics.h"
+#include "runtime/number_option.h"
 #include "runtime/systemd_notify.h"
 
 #ifndef LVT_PROJECT_VERSION
@@ -323,7 +324,8 @@ std::optional<int> ServiceStartup::ParseCommandLine(
   app.add_option("-i,--instance",
                  instance_,
                  info_.per_unit ? "unit id this instance serves (a [[unit]] id)"
-                                : "instance number (default 0)");
+                                : "instance number (default 0)")
+      ->check(IntegerIn(0, 65535, "give a [[unit]] id of the lab config (instance 0..65535)"));
   app.add_option("--name",
                  name_,
                  "service name: selects [services.NAME] and the ServiceStatus name (default " +
@@ -333,7 +335,8 @@ std::optional<int> ServiceStartup::ParseCommandLine(
                  "trace|debug|info|warn|error|critical|off (overrides LVT_LOG_LEVEL and the "
                  "config's log_level)");
   app.add_option("--domain", domain_, "DDS domain id (overrides lab.dds_domain)")
-      ->check(CLI::Range(0, config::kMaxDomainId));
+      ->check(IntegerIn(
+          0, config::kMaxDomainId, "give a DDS domain id, or leave it out to use lab.dds_domain"));
   app.set_version_flag("--version", version_);
   if (add_options) add_options(app);
   try {

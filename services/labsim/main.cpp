@@ -8,6 +8,7 @@
 #include "config/lab_config.h"
 #include "labsim.h"
 #include "labsim_options.h"
+#include "runtime/number_option.h"
 #include "runtime/service.h"
 
 namespace {
@@ -38,7 +39,8 @@ int main(int argc, char** argv) {
         app.add_option("--duration-s",
                        options->duration_s,
                        "stop after this much sim time (0: run until stopped)")
-            ->check(CLI::Range(0.0, 1e7));
+            ->check(lvt::runtime::NumberIn(
+                0.0, 1e7, "give the sim time in seconds, e.g. 20 (0: run until stopped)"));
         app.add_flag("--lockstep",
                      options->lockstep,
                      "run as fast as possible instead of at wall-clock rate");
@@ -46,7 +48,7 @@ int main(int argc, char** argv) {
             ->check(CLI::IsMember(std::vector<std::string>(lvt::labsim::ScenarioNames().begin(),
                                                            lvt::labsim::ScenarioNames().end())));
         app.add_option("--seed", options->seed, "override [sim] seed")
-            ->check(CLI::Range(std::int64_t{0}, INT64_MAX));
+            ->check(lvt::runtime::IntegerIn(0, INT64_MAX, "give a seed >= 0, e.g. 1"));
       },
       [options](lvt::runtime::ServiceContext& ctx) {
         // [services.labsim] scenario / seed / realtime and [sim]; the command line wins.

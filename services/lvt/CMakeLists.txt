@@ -10,7 +10,6 @@ add_executable(lvt
   cmd_status.cpp
   cmd_up.cpp
   cmd_triangulate.cpp
-  number_option.cpp
   # `lvt demo` (docs/demo.md, "Code")
   demo/cmd_demo.cpp
   demo/calibration_commands.cpp

@@ -28,8 +28,8 @@
 #include "io/eigen_json.h"
 #include "io/text_fields.h"
 #include "io/unit_calibration.h"
-#include "number_option.h"
 #include "photogrammetry/lut_correction.h"
+#include "runtime/number_option.h"
 
 namespace {
 
@@ -564,8 +564,8 @@ int RunLvt(const LvtArgs& args) {
   return 0;
 }
 
-using lvt::cli::IntegerIn;
-using lvt::cli::NumberIn;
+using lvt::runtime::IntegerIn;
+using lvt::runtime::NumberIn;
 
 // u_p, v_p of a SELSPOT unit: on the 12-bit detector (4.2.1 holds it at the centre, 2048).
 CLI::Validator PixelOnDetector() {

@@ -15,7 +15,7 @@
 #include "command_registry.h"
 #include "io/calibration_data.h"
 #include "io/calibration_truth.h"
-#include "number_option.h"
+#include "runtime/number_option.h"
 #include "sim/calibration_run.h"
 #include "sim/lab.h"
 #include "sim/scene.h"
@@ -166,9 +166,9 @@ std::function<int()> SetupSim(CLI::App& app) {
   data->add_option("--out", options->out, "calibration-data file to write")->required();
   data->add_option("--truth", options->truth, "truth file (default: OUT.truth.json)");
   data->add_option("--seed", options->seed, "override [sim].seed")
-      ->check(lvt::cli::IntegerIn(0, INT64_MAX, "give a seed as [sim].seed takes it"));
+      ->check(lvt::runtime::IntegerIn(0, INT64_MAX, "give a seed as [sim].seed takes it"));
   data->add_option("--frames", options->frames, "override frames averaged per observation")
-      ->check(lvt::cli::IntegerIn(1, 100000, "give the frames to average, e.g. 100 (4.2.1)"));
+      ->check(lvt::runtime::IntegerIn(1, 100000, "give the frames to average, e.g. 100 (4.2.1)"));
   data->add_flag("--no-plotter", options->no_plotter, "skip the internal (plotter) run");
   data->add_flag("--no-lvt", options->no_lvt, "skip the LVT (structure) run");
   return [options, data]() -> int {

@@ -20,7 +20,7 @@
 #include "dds/entities.h"
 #include "dds/profile.h"
 #include "dds/service_status.h"
-#include "number_option.h"
+#include "runtime/number_option.h"
 
 namespace {
 
@@ -135,8 +135,8 @@ LVT_REGISTER_COMMAND(status, [](CLI::App& app) {
   app.add_option("--config", opt->config_path, "lab config (TOML): domain, DDS profile, units")
       ->check(CLI::ExistingFile);
   app.add_option("--domain", opt->domain, "DDS domain id (default: [lab] dds_domain or 0)")
-      ->check(lvt::cli::IntegerIn(0, lvt::config::kMaxDomainId, "give a DDS domain id"));
+      ->check(lvt::runtime::IntegerIn(0, lvt::config::kMaxDomainId, "give a DDS domain id"));
   app.add_option("--wait", opt->wait_s, "seconds to listen before printing")
-      ->check(lvt::cli::NumberIn(0.0, 600.0, "give seconds, e.g. 2"));
+      ->check(lvt::runtime::NumberIn(0.0, 600.0, "give seconds, e.g. 2"));
   return [opt] { return RunStatus(*opt); };
 });

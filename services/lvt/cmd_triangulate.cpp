@@ -12,9 +12,9 @@
 
 #include "command_registry.h"
 #include "io/triangulation_input.h"
-#include "number_option.h"
 #include "photogrammetry/camera_model.h"
 #include "photogrammetry/triangulation.h"
+#include "runtime/number_option.h"
 
 namespace lvt::cli {
 namespace {
@@ -131,7 +131,7 @@ LVT_REGISTER_COMMAND(triangulate, [](CLI::App& app) {
                  options->max_skew_normalized,
                  "largest accepted normalised skew: skew / mean range of the worst pair of rays")
       ->capture_default_str()
-      ->check(lvt::cli::NumberIn(
+      ->check(lvt::runtime::NumberIn(
           0.0,
           1.0,
           "give the largest normalised skew to accept, e.g. the default 0.0015 (~11 SU at "

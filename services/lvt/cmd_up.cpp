@@ -8,8 +8,8 @@
 
 #include "command_registry.h"
 #include "config/lab_config.h"
-#include "number_option.h"
 #include "own_folder.h"
+#include "runtime/number_option.h"
 #include "runtime/service.h"
 #include "runtime/supervisor.h"
 
@@ -31,7 +31,7 @@ LVT_REGISTER_COMMAND(up, [](CLI::App& app) {
   auto options = std::make_shared<Options>();
   app.add_option("config", options->config, "lab config file (TOML)")->required();
   app.add_option("--domain", options->domain, "DDS domain for every service (overrides the lab's)")
-      ->check(lvt::cli::IntegerIn(0, lvt::config::kMaxDomainId, "give a DDS domain id"));
+      ->check(lvt::runtime::IntegerIn(0, lvt::config::kMaxDomainId, "give a DDS domain id"));
   app.add_option("--log-level", options->log_level, "log level for every service")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   app.add_option("--only", options->only, "start only these services (repeatable)");
@@ -39,15 +39,15 @@ LVT_REGISTER_COMMAND(up, [](CLI::App& app) {
                  options->bin_dir,
                  "where service executables are looked up first (default: lvt's own folder)");
   app.add_option("--grace-ms", options->grace_ms, "SIGTERM to SIGKILL grace period")
-      ->check(lvt::cli::IntegerIn(0, 600000, "give milliseconds, e.g. the default 5000"));
+      ->check(lvt::runtime::IntegerIn(0, 600000, "give milliseconds, e.g. the default 5000"));
   app.add_option("--restart-delay-ms",
                  options->restart_delay_ms,
                  "first restart delay; it doubles per failure up to 5 s")
-      ->check(lvt::cli::IntegerIn(0, 60000, "give milliseconds, e.g. the default 100"));
+      ->check(lvt::runtime::IntegerIn(0, 60000, "give milliseconds, e.g. the default 100"));
   app.add_option("--max-restarts",
                  options->max_restarts,
                  "consecutive failures after which a service is given up")
-      ->check(lvt::cli::IntegerIn(0, 1000, "give a count, e.g. the default 5"));
+      ->check(lvt::runtime::IntegerIn(0, 1000, "give a count, e.g. the default 5"));
   app.add_flag("--dry-run", options->dry_run, "print the command of every process and exit");
   return [options] {
     namespace rt = lvt::runtime;

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Every numeric option of every lvt subcommand has a documented range (docs/cli-triangulate.md,
-# docs/calibration.md, docs/virtual-lab.md, docs/demo.md, docs/operations.md), checked when the
+# Every numeric option of every lvt subcommand and of every service has a documented range (docs/cli-triangulate.md,
+# docs/calibration.md, docs/virtual-lab.md, docs/demo.md, docs/operations.md),
+# checked when the
 # command line is read: each value below is outside its option's range (or not a decimal
 # number at all) and must be refused before the command runs, by a message that names the
 # option, the value and the range: `--max-skew: 'nan' is not a number in (0, 1]; give ...`.
@@ -10,6 +11,8 @@
 # message. Every run is bounded by `timeout`.
 set -uo pipefail
 lvt="$1"
+bin="$(dirname "$lvt")"
+program="$lvt"  # the program probe() runs; the services' probes at the end change it
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 : > "$work/empty.toml"
@@ -26,7 +29,7 @@ probe() {
     probes=$((probes + 1))
     local rc=0
     # shellcheck disable=SC2086 # the command is a list of words
-    timeout 20 "$lvt" $command "$option" $value > "$work/out" 2>&1 || rc=$?
+    timeout 20 "$program" $command "$option" $value > "$work/out" 2>&1 || rc=$?
     # A two-value option names whichever of its values is bad.
     local shown="(${value%% *}|${value##* })"
     if [ "$rc" -eq 0 ] || ! grep -Eq -- "^$option: '$shown' is not .* (in|with) " "$work/out"; then
@@ -68,6 +71,16 @@ probe "$up" --restart-delay-ms -1 nan 60001
 probe "$up" --max-restarts -1 nan 1001
 probe "status --config $work/empty.toml --wait 0" --domain -1 233 nan
 probe "status --config $work/empty.toml" --wait nan inf -1 601
+
+# Every service takes --domain and --instance (runtime::RunService); labsim also its own two.
+for service in lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker; do
+  program="$bin/$service"
+  probe "--config $work/empty.toml" --domain -1 233 nan 1e3 0x10
+  probe "--config $work/empty.toml" --instance -1 65536 nan 1.5
+done
+program="$bin/lvt-labsim"
+probe "--config $work/empty.toml" --duration-s nan inf -1 1e8
+probe "--config $work/empty.toml" --seed -1 nan 1e3 18446744073709551616
 
 if [ "$failures" -ne 0 ]; then
   echo "cli_options: $failures of $probes out-of-range option values not refused as documented"

@@ -6,7 +6,7 @@
 
 #include "command_registry.h"
 #include "demo/demo.h"
-#include "number_option.h"
+#include "runtime/number_option.h"
 
 namespace {
 
@@ -43,35 +43,36 @@ std::function<int()> SetupDemo(CLI::App& app) {
                  "run folder: calibration, run config, logs, report (default: new one under "
                  "$TMPDIR)");
   app.add_option("--seed", options->seed, "override [sim].seed")
-      ->check(lvt::cli::IntegerIn(0, INT64_MAX, "give a seed as [sim].seed takes it"));
+      ->check(lvt::runtime::IntegerIn(0, INT64_MAX, "give a seed as [sim].seed takes it"));
   app.add_option("--calibration-frames",
                  options->calibration_frames,
                  "frames averaged per calibration observation (default: the lab's)")
-      ->check(lvt::cli::IntegerIn(1, 100000, "give the frames to average, e.g. 100"));
+      ->check(lvt::runtime::IntegerIn(1, 100000, "give the frames to average, e.g. 100"));
   app.add_option(
          "--duration", options->live.duration_s, "live: seconds of lab time (0: the whole pass)")
-      ->check(lvt::cli::NumberIn(0.0, 3600.0, "give seconds of lab time, or 0 for one pass"));
+      ->check(lvt::runtime::NumberIn(0.0, 3600.0, "give seconds of lab time, or 0 for one pass"));
   app.add_option("--track-bodies",
                  options->live.track_bodies,
                  "live: bodies whose markers the mirrors track and are judged on (default: all)")
       ->delimiter(',');
   app.add_option("--domain", options->live.domain, "live: DDS domain (default: the lab's)")
-      ->check(lvt::cli::IntegerIn(0, 230, "give a free DDS domain id"));
+      ->check(lvt::runtime::IntegerIn(0, 230, "give a free DDS domain id"));
   app.add_option("--metrics-base-port",
                  options->live.metrics_base_port,
                  "live: services' metrics ports from here, 10 apart (default: the lab's)")
-      ->check(lvt::cli::IntegerIn(1024, 65000, "give a free port; the services use 10 from it"));
+      ->check(
+          lvt::runtime::IntegerIn(1024, 65000, "give a free port; the services use 10 from it"));
   app.add_option("--static-frames",
                  options->static_map.frames_per_position,
                  "static: frames averaged per static-map position")
-      ->check(lvt::cli::IntegerIn(1, 100000, "give the frames to average, e.g. 10"));
+      ->check(lvt::runtime::IntegerIn(1, 100000, "give the frames to average, e.g. 10"));
   app.add_flag("--floor-mat",
                options->static_map.floor_mat,
                "static: cover the floor with an absorbing mat during the map (3.2)");
   app.add_option("--positions",
                  options->static_map.positions,
                  "static: use this many of the static positions, spread over the area (0: all)")
-      ->check(lvt::cli::IntegerIn(0, 1000, "give the number of positions, or 0 for all"));
+      ->check(lvt::runtime::IntegerIn(0, 1000, "give the number of positions, or 0 for all"));
   return [options, lab_option] {
     if (lab_option->count() == 0) options->lab = DefaultLabPath();
     return options->scenario == "static" ? lvt::demo::RunStaticDemo(*options)

@@ -1,10 +1,10 @@
-#include "number_option.h"
+#include "runtime/number_option.h"
 
 #include <utility>
 
-#include "io/text_fields.h"
+#include "config/number_text.h"
 
-namespace lvt::cli {
+namespace lvt::runtime {
 namespace {
 
 std::string Shortened(const std::string& text) {
@@ -15,19 +15,19 @@ std::string Shortened(const std::string& text) {
 
 CLI::Validator NumberIn(double lo, double hi, std::string advice, bool lo_open) {
   std::string range = lo_open ? "(" : "[";
-  io::AppendDouble(range, lo);
+  config::AppendDouble(range, lo);
   range += ", ";
-  io::AppendDouble(range, hi);
+  config::AppendDouble(range, hi);
   range += "]";
   return CLI::Validator(
       [lo, hi, lo_open, range, advice = std::move(advice)](std::string& text) -> std::string {
         double value = 0.0;
-        if (!io::ParseDouble(text, value) || (lo_open ? !(value > lo) : !(value >= lo)) ||
+        if (!config::ParseDouble(text, value) || (lo_open ? !(value > lo) : !(value >= lo)) ||
             !(value <= hi)) {
           return "'" + Shortened(text) + "' is not a number in " + range + "; " + advice;
         }
         text.clear();
-        io::AppendDouble(text, value);
+        config::AppendDouble(text, value);
         return {};
       },
       "in " + range);
@@ -38,7 +38,7 @@ CLI::Validator IntegerIn(std::int64_t lo, std::int64_t hi, std::string advice) {
   return CLI::Validator(
       [lo, hi, range, advice = std::move(advice)](std::string& text) -> std::string {
         std::int64_t value = 0;
-        if (!io::ParseInt(text, value) || value < lo || value > hi) {
+        if (!config::ParseInt(text, value) || value < lo || value > hi) {
           return "'" + Shortened(text) + "' is not an integer in " + range + "; " + advice;
         }
         text = std::to_string(value);
@@ -47,4 +47,4 @@ CLI::Validator IntegerIn(std::int64_t lo, std::int64_t hi, std::string advice) {
       "integer in " + range);
 }
 
-}  // namespace lvt::cli
+}  // namespace lvt::runtime
