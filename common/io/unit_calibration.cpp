@@ -2,8 +2,11 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdint>
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <utility>
 
 #include "io/eigen_json.h"
 #include "io/text_fields.h"
@@ -13,6 +16,22 @@ namespace {
 
 using nlohmann::json;
 using Table = photogrammetry::InternalCorrectionTable;
+
+// The documented ranges (docs/calibration.md, "Unit calibration files").
+constexpr int kMaxUnitId = 65535;                // as [[unit]] id of the lab config
+constexpr int kMaxCount = 1'000'000'000;         // rays, observations, residuals used
+constexpr double kDetectorSu = 4096.0;           // residual statistics: at most the detector
+constexpr double kMaxPrincipalDistanceSu = 1e7;  // as --principal-distance-su
+constexpr double kMaxPixelSu = 4095.0;           // principal point on the 12-bit detector
+// A node's correction: the thesis' tables stay within tens of SU (4.2.3); a quarter of the
+// detector is far beyond any lens and still refuses a table of another sensor or garbage.
+constexpr double kMaxCorrectionSu = 1024.0;
+constexpr double kMaxLabM = 1000.0;  // positions and offsets, as lvt triangulate's
+constexpr double kPi = 3.14159265358979323846;
+// The encoder harmonic's amplitude: the Dynaserv's +-30 arcsec is 1.5e-4 rad; 0.1 rad
+// (5.7 degrees) is no encoder.
+constexpr double kMaxHarmonicRad = 0.1;
+constexpr int kMaxHarmonicCycles = 64;  // as --harmonic-cycles
 
 // Thrown only inside this file and turned into an IoStatus at the API boundary, so the
 // reader stays a flat walk over the keys; `key` is the JSON path of the offending value.
@@ -41,6 +60,52 @@ int Integer(const json& j, const std::string& path) {
   return j.get<int>();
 }
 
+// Every number of the two formats has a documented range (docs/calibration.md, "Unit
+// calibration files"): a value far outside what a SELSPOT unit and a lab can produce (a
+// correction of 1e308 SU, a negative ray count) is refused here, not carried into a model.
+double InRange(double v, const std::string& path, double lo, double hi) {
+  if (!(v >= lo && v <= hi)) {
+    std::string what;
+    AppendDouble(what, v);
+    what += " is outside [";
+    AppendDouble(what, lo);
+    what += ", ";
+    AppendDouble(what, hi);
+    throw KeyError(path, what + "]");
+  }
+  return v;
+}
+
+double NumberIn(const json& j, const std::string& path, double lo, double hi) {
+  return InRange(Number(j, path), path, lo, hi);
+}
+
+int IntegerIn(const json& j, const std::string& path, int lo, int hi) {
+  if (!j.is_number_integer()) throw KeyError(path, "not an integer");
+  // Compared as the JSON's own 64-bit value: 2^40 must not wrap into range as an int.
+  const std::int64_t v = j.get<std::int64_t>();
+  if (v < lo || v > hi) {
+    throw KeyError(
+        path, std::to_string(v) + " is outside " + std::to_string(lo) + ".." + std::to_string(hi));
+  }
+  return static_cast<int>(v);
+}
+
+// The formats are versioned (format_version): a key this version does not define is a typo or
+// a file of another program, refused rather than ignored.
+void OnlyKeys(const json& j, const std::string& path, std::initializer_list<const char*> keys) {
+  if (!j.is_object()) return;  // Key() reports the wrong type where it is first read
+  for (const auto& item : j.items()) {
+    bool known = false;
+    for (const char* k : keys) known = known || item.key() == k;
+    if (!known) {
+      throw KeyError(path.empty() ? item.key() : path + "." + item.key(),
+                     "unknown key (this is format_version " +
+                         std::to_string(kUnitCalibrationFormatVersion) + ")");
+    }
+  }
+}
+
 std::string Text(const json& j, const std::string& path) {
   if (!j.is_string()) throw KeyError(path, "not a string");
   return j.get<std::string>();
@@ -66,12 +131,12 @@ Eigen::MatrixXd Matrix(const json& j, const std::string& path, int rows, int col
   return m;
 }
 
-Eigen::VectorXd Vector(const json& j, const std::string& path, int n) {
+Eigen::VectorXd Vector(const json& j, const std::string& path, int n, double lo, double hi) {
   if (!j.is_array() || static_cast<int>(j.size()) != n)
     throw KeyError(path, "expected an array of " + std::to_string(n) + " numbers");
   Eigen::VectorXd v(n);
   for (int i = 0; i < n; ++i)
-    v(i) = Number(j[static_cast<std::size_t>(i)], path + "[" + std::to_string(i) + "]");
+    v(i) = NumberIn(j[static_cast<std::size_t>(i)], path + "[" + std::to_string(i) + "]", lo, hi);
   return v;
 }
 
@@ -80,12 +145,11 @@ json ToJson(const ResidualStatistics& s) {
 }
 ResidualStatistics Statistics(const json& j, const std::string& path) {
   ResidualStatistics s;
-  s.used = Integer(Key(j, path, "used"), path + ".used");
-  s.rms_su = Number(Key(j, path, "rms_su"), path + ".rms_su");
-  s.max_su = Number(Key(j, path, "max_su"), path + ".max_su");
-  s.std_su = Number(Key(j, path, "std_su"), path + ".std_su");
-  if (s.used < 0 || s.rms_su < 0.0 || s.max_su < 0.0 || s.std_su < 0.0)
-    throw KeyError(path, "negative count or statistic");
+  OnlyKeys(j, path, {"used", "rms_su", "max_su", "std_su"});
+  s.used = IntegerIn(Key(j, path, "used"), path + ".used", 0, kMaxCount);
+  s.rms_su = NumberIn(Key(j, path, "rms_su"), path + ".rms_su", 0.0, kDetectorSu);
+  s.max_su = NumberIn(Key(j, path, "max_su"), path + ".max_su", 0.0, kDetectorSu);
+  s.std_su = NumberIn(Key(j, path, "std_su"), path + ".std_su", 0.0, kDetectorSu);
   return s;
 }
 
@@ -136,22 +200,52 @@ Result ParseWith(std::string_view text, std::string_view source_name, Parse pars
   return out;
 }
 
+double PrincipalDistance(const json& root) {
+  const double d = NumberIn(Key(root, "", "principal_distance_su"),
+                            "principal_distance_su",
+                            0.0,
+                            kMaxPrincipalDistanceSu);
+  if (!(d > 0.0)) throw KeyError("principal_distance_su", "must be > 0");
+  return d;
+}
+
 void ParseInternal(const json& root, InternalCalibrationFile& f) {
   CheckHeader(root, kInternalCalibrationFormat);
-  f.unit_id = Integer(Key(root, "", "unit_id"), "unit_id");
-  if (f.unit_id < 1) throw KeyError("unit_id", "must be >= 1");
+  OnlyKeys(root,
+           "",
+           {"format",
+            "format_version",
+            "unit_id",
+            "camera",
+            "source",
+            "principal_distance_su",
+            "principal_point_su",
+            "centre_of_projection_plotter_m",
+            "ray_convergence_rms_m",
+            "rays",
+            "correction_table",
+            "residuals"});
+  f.unit_id = IntegerIn(Key(root, "", "unit_id"), "unit_id", 1, kMaxUnitId);
   f.camera = Text(Key(root, "", "camera"), "camera");
   f.source = Text(Key(root, "", "source"), "source");
-  f.principal_distance_su = Number(Key(root, "", "principal_distance_su"), "principal_distance_su");
-  if (!(f.principal_distance_su > 0.0)) throw KeyError("principal_distance_su", "must be > 0");
-  f.principal_point_su = Vector(Key(root, "", "principal_point_su"), "principal_point_su", 2);
-  f.centre_in_plotter_m =
-      Vector(Key(root, "", "centre_of_projection_plotter_m"), "centre_of_projection_plotter_m", 3);
-  f.ray_convergence_rms_m = Number(Key(root, "", "ray_convergence_rms_m"), "ray_convergence_rms_m");
-  f.rays = Integer(Key(root, "", "rays"), "rays");
+  f.principal_distance_su = PrincipalDistance(root);
+  f.principal_point_su =
+      Vector(Key(root, "", "principal_point_su"), "principal_point_su", 2, 0.0, kMaxPixelSu);
+  f.centre_in_plotter_m = Vector(Key(root, "", "centre_of_projection_plotter_m"),
+                                 "centre_of_projection_plotter_m",
+                                 3,
+                                 -kMaxLabM,
+                                 kMaxLabM);
+  f.ray_convergence_rms_m =
+      NumberIn(Key(root, "", "ray_convergence_rms_m"), "ray_convergence_rms_m", 0.0, kMaxLabM);
+  f.rays = IntegerIn(Key(root, "", "rays"), "rays", 0, kMaxCount);
 
   const std::string t = "correction_table";
   const json& table = Key(root, "", "correction_table");
+  OnlyKeys(
+      table,
+      t,
+      {"nodes_per_axis", "first_node_su", "node_spacing_su", "layout", "du_su", "dv_su", "valid"});
   if (Integer(Key(table, t, "nodes_per_axis"), t + ".nodes_per_axis") != Table::kNodesPerAxis ||
       Number(Key(table, t, "first_node_su"), t + ".first_node_su") != Table::kBorderSu ||
       Number(Key(table, t, "node_spacing_su"), t + ".node_spacing_su") != Table::kSquareSu) {
@@ -168,31 +262,65 @@ void ParseInternal(const json& root, InternalCalibrationFile& f) {
       if (flag != 0.0 && flag != 1.0) throw KeyError(at, "must be 0 or 1");
       if (flag == 1.0 && OuterRing(iu, iv))
         throw KeyError(at, "the outer two rings of the table are never valid (4.2.1)");
+      // Checked here rather than in Matrix() so that the common path builds no key strings.
+      for (const auto& [name, value] : {std::pair{"du_su", du(iv, iu)}, {"dv_su", dv(iv, iu)}}) {
+        if (!(std::abs(value) <= kMaxCorrectionSu)) {
+          const std::string node = "[" + std::to_string(iv) + "][" + std::to_string(iu) + "]";
+          InRange(value, t + "." + name + node, -kMaxCorrectionSu, kMaxCorrectionSu);
+        }
+      }
       f.table.SetNode(iu, iv, Eigen::Vector2d(du(iv, iu), dv(iv, iu)), flag == 1.0);
     }
   }
   const json& res = Key(root, "", "residuals");
+  OnlyKeys(res, "residuals", {"fit", "validation"});
   f.fit = Statistics(Key(res, "residuals", "fit"), "residuals.fit");
   f.validation = Statistics(Key(res, "residuals", "validation"), "residuals.validation");
 }
 
 void ParseLvt(const json& root, LvtUnitCalibrationFile& f) {
   CheckHeader(root, kLvtUnitCalibrationFormat);
-  f.unit_id = Integer(Key(root, "", "unit_id"), "unit_id");
-  if (f.unit_id < 1) throw KeyError("unit_id", "must be >= 1");
+  OnlyKeys(root,
+           "",
+           {"format",
+            "format_version",
+            "unit_id",
+            "M_cm",
+            "x_cm",
+            "M_om",
+            "x_om",
+            "gamma_rad",
+            "encoder_zero_rad",
+            "encoder_harmonic",
+            "covariance_parameters",
+            "covariance",
+            "rms_su",
+            "num_observations",
+            "num_outliers",
+            "verdict",
+            "principal_distance_su",
+            "principal_point_su",
+            "internal_calibration",
+            "num_rejected_by_table"});
+  f.unit_id = IntegerIn(Key(root, "", "unit_id"), "unit_id", 1, kMaxUnitId);
   calibration::UnitModel& m = f.model;
   m.M_cm = Orthonormal(Key(root, "", "M_cm"), "M_cm");
-  m.x_cm = Vector(Key(root, "", "x_cm"), "x_cm", 3);
+  m.x_cm = Vector(Key(root, "", "x_cm"), "x_cm", 3, -kMaxLabM, kMaxLabM);
   m.M_om = Orthonormal(Key(root, "", "M_om"), "M_om");
-  m.x_om = Vector(Key(root, "", "x_om"), "x_om", 3);
-  m.gamma_rad = Number(Key(root, "", "gamma_rad"), "gamma_rad");
-  m.encoder_zero_rad = Number(Key(root, "", "encoder_zero_rad"), "encoder_zero_rad");
+  m.x_om = Vector(Key(root, "", "x_om"), "x_om", 3, -kMaxLabM, kMaxLabM);
+  // gamma: the mirror's tilt from its turning axis (5.17), 45 degrees by design.
+  m.gamma_rad = NumberIn(Key(root, "", "gamma_rad"), "gamma_rad", 0.0, kPi / 2.0);
+  m.encoder_zero_rad =
+      NumberIn(Key(root, "", "encoder_zero_rad"), "encoder_zero_rad", -2.0 * kPi, 2.0 * kPi);
   const std::string h = "encoder_harmonic";
   const json& harmonic = Key(root, "", "encoder_harmonic");
-  m.encoder_harmonic_cycles = Integer(Key(harmonic, h, "cycles_per_rev"), h + ".cycles_per_rev");
-  if (m.encoder_harmonic_cycles < 1) throw KeyError(h + ".cycles_per_rev", "must be >= 1");
-  m.encoder_harmonic_cos_rad = Number(Key(harmonic, h, "cos_rad"), h + ".cos_rad");
-  m.encoder_harmonic_sin_rad = Number(Key(harmonic, h, "sin_rad"), h + ".sin_rad");
+  OnlyKeys(harmonic, h, {"cycles_per_rev", "cos_rad", "sin_rad", "estimated"});
+  m.encoder_harmonic_cycles =
+      IntegerIn(Key(harmonic, h, "cycles_per_rev"), h + ".cycles_per_rev", 1, kMaxHarmonicCycles);
+  m.encoder_harmonic_cos_rad =
+      NumberIn(Key(harmonic, h, "cos_rad"), h + ".cos_rad", -kMaxHarmonicRad, kMaxHarmonicRad);
+  m.encoder_harmonic_sin_rad =
+      NumberIn(Key(harmonic, h, "sin_rad"), h + ".sin_rad", -kMaxHarmonicRad, kMaxHarmonicRad);
   f.harmonic_estimated = Bool(Key(harmonic, h, "estimated"), h + ".estimated");
   const json& names = Key(root, "", "covariance_parameters");
   if (!names.is_array()) throw KeyError("covariance_parameters", "not an array");
@@ -204,20 +332,26 @@ void ParseLvt(const json& root, LvtUnitCalibrationFile& f) {
   f.covariance = Matrix(Key(root, "", "covariance"), "covariance", p, p);
   if (!f.covariance.isApprox(f.covariance.transpose(), 1e-9) && p > 0)
     throw KeyError("covariance", "not symmetric");
-  f.rms_su = Number(Key(root, "", "rms_su"), "rms_su");
-  f.num_observations = Integer(Key(root, "", "num_observations"), "num_observations");
-  f.num_outliers = Integer(Key(root, "", "num_outliers"), "num_outliers");
+  for (int i = 0; i < p; ++i) {
+    if (f.covariance(i, i) < 0.0)
+      throw KeyError("covariance[" + std::to_string(i) + "][" + std::to_string(i) + "]",
+                     "a variance must be >= 0");
+  }
+  f.rms_su = NumberIn(Key(root, "", "rms_su"), "rms_su", 0.0, kDetectorSu);
+  f.num_observations =
+      IntegerIn(Key(root, "", "num_observations"), "num_observations", 0, kMaxCount);
+  f.num_outliers = IntegerIn(Key(root, "", "num_outliers"), "num_outliers", 0, f.num_observations);
   f.verdict = Text(Key(root, "", "verdict"), "verdict");
   if (f.verdict != "good" && f.verdict != "marginal")
     throw KeyError("verdict", "must be \"good\" or \"marginal\" (got \"" + f.verdict + "\")");
   // Files of the first CLI (before the internal correction was applied) lack the intrinsics;
   // they cannot be used without knowing d, so they are refused rather than guessed.
-  f.principal_distance_su = Number(Key(root, "", "principal_distance_su"), "principal_distance_su");
-  if (!(f.principal_distance_su > 0.0)) throw KeyError("principal_distance_su", "must be > 0");
-  f.principal_point_su = Vector(Key(root, "", "principal_point_su"), "principal_point_su", 2);
+  f.principal_distance_su = PrincipalDistance(root);
+  f.principal_point_su =
+      Vector(Key(root, "", "principal_point_su"), "principal_point_su", 2, 0.0, kMaxPixelSu);
   f.internal_calibration = Text(Key(root, "", "internal_calibration"), "internal_calibration");
   f.num_rejected_by_table =
-      Integer(Key(root, "", "num_rejected_by_table"), "num_rejected_by_table");
+      IntegerIn(Key(root, "", "num_rejected_by_table"), "num_rejected_by_table", 0, kMaxCount);
 }
 
 }  // namespace

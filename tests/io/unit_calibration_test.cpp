@@ -254,6 +254,68 @@ TEST(UnitCalibration, DamagedValuesAreRefused) {
   EXPECT_NE(r.status.message.find("'covariance'"), std::string::npos) << r.status.ToString();
 }
 
+// Every number of both formats has a documented range (docs/calibration.md, "Unit calibration
+// files"); each value below is outside it and refused naming the key and the value. Found by a
+// hostile probe of `lvt calib lvt --internal`: a correction of 1e308 SU at one node, a
+// negative ray count and ray_convergence_rms_m 1e308 were used as a calibration.
+TEST(UnitCalibration, ValuesOutsideTheirRangeAreRefused) {
+  std::mt19937 rng(10);
+  const auto internal =
+      nlohmann::json::parse(lvt::io::FormatInternalCalibration(RandomInternal(rng)));
+  const auto lvt = nlohmann::json::parse(lvt::io::FormatLvtUnitCalibration(RandomLvt(rng)));
+  struct Case {
+    bool lvt_file;
+    const char* pointer;  // JSON pointer of the value
+    nlohmann::json value;
+    const char* key;  // the key path the message must name
+  };
+  const Case cases[] = {
+      {false, "/unit_id", 65536, "'unit_id'"},
+      {false, "/principal_distance_su", 1e308, "'principal_distance_su'"},
+      {false, "/principal_distance_su", 0.0, "'principal_distance_su'"},
+      {false, "/principal_point_su/1", 4096.0, "'principal_point_su[1]'"},
+      {false, "/centre_of_projection_plotter_m/2", -1e4, "'centre_of_projection_plotter_m[2]'"},
+      {false, "/ray_convergence_rms_m", 1e308, "'ray_convergence_rms_m'"},
+      {false, "/ray_convergence_rms_m", -1.0, "'ray_convergence_rms_m'"},
+      {false, "/rays", -1, "'rays'"},
+      {false, "/correction_table/du_su/20/30", 1e308, "'correction_table.du_su[20][30]'"},
+      {false, "/correction_table/dv_su/2/2", -2000.0, "'correction_table.dv_su[2][2]'"},
+      {false, "/residuals/validation/max_su", 5000.0, "'residuals.validation.max_su'"},
+      {false, "/residuals/fit/used", -3, "'residuals.fit.used'"},
+      {false, "/extra", 1, "'extra': unknown key"},
+      {false, "/correction_table/du", 1, "'correction_table.du': unknown key"},
+      {true, "/unit_id", 0, "'unit_id'"},
+      {true, "/x_cm/0", 1e308, "'x_cm[0]'"},
+      {true, "/x_om/1", -2000.0, "'x_om[1]'"},
+      {true, "/gamma_rad", 2.0, "'gamma_rad'"},
+      {true, "/gamma_rad", -0.1, "'gamma_rad'"},
+      {true, "/encoder_zero_rad", 7.0, "'encoder_zero_rad'"},
+      {true, "/encoder_harmonic/cycles_per_rev", 65, "'encoder_harmonic.cycles_per_rev'"},
+      {true, "/encoder_harmonic/cos_rad", 0.5, "'encoder_harmonic.cos_rad'"},
+      {true, "/covariance/1/1", -1.0, "'covariance[1][1]'"},
+      {true, "/rms_su", 1e308, "'rms_su'"},
+      {true, "/num_observations", -1, "'num_observations'"},
+      {true, "/num_outliers", 1001, "'num_outliers'"},
+      {true, "/num_rejected_by_table", -1, "'num_rejected_by_table'"},
+      {true, "/principal_distance_su", 2e7, "'principal_distance_su'"},
+      {true, "/principal_point_su/0", -1.0, "'principal_point_su[0]'"},
+      {true, "/encoder_harmonic/typo", true, "'encoder_harmonic.typo': unknown key"},
+  };
+  for (const Case& c : cases) {
+    nlohmann::json damaged = c.lvt_file ? lvt : internal;
+    damaged[nlohmann::json::json_pointer(c.pointer)] = c.value;
+    // The covariance must stay symmetric for its diagonal check to be the one that speaks.
+    if (std::string(c.pointer) == "/covariance/1/1") damaged["covariance"][1][1] = c.value;
+    const lvt::io::IoStatus status =
+        c.lvt_file ? lvt::io::ParseLvtUnitCalibration(damaged.dump(), "u.json").status
+                   : lvt::io::ParseInternalCalibration(damaged.dump(), "u.json").status;
+    EXPECT_FALSE(status.ok) << c.pointer << " = " << c.value.dump();
+    EXPECT_NE(status.ToString().find("u.json"), std::string::npos);
+    EXPECT_NE(status.message.find(c.key), std::string::npos)
+        << c.pointer << ": " << status.ToString();
+  }
+}
+
 // Truncations and byte damage at random places: never a crash; any read that succeeds must
 // be a complete file (every truncation of a JSON object is invalid JSON).
 TEST(UnitCalibration, TruncatedAndGarbledTextNeverCrashes) {
