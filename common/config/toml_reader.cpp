@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "config/number_text.h"
+
 namespace lvt::config {
 
 std::string ConfigError::ToString() const {
@@ -57,6 +59,8 @@ std::string Range::Text() const {
 
 int LineOf(const toml::node& node) { return static_cast<int>(node.source().begin.line); }
 
+// The value as the error message shows it: on one line, numbers in shortest form (0.003, not
+// TOML++'s 0.0030000000000000001), long strings and arrays shortened.
 std::string Describe(const toml::node& node) {
   if (node.is_table()) return "a table";
   if (const auto* text = node.as_string()) {
@@ -68,13 +72,24 @@ std::string Describe(const toml::node& node) {
     quoted += "\"";
     return quoted.size() > 62 ? quoted.substr(0, 58) + "...\"" : quoted;
   }
-  if (const auto* array = node.as_array(); array != nullptr && array->size() > 8) {
-    return "an array of " + std::to_string(array->size()) + " elements";
+  if (const auto* number = node.as_floating_point()) {
+    std::string shown;
+    AppendDouble(shown, number->get());
+    return shown;
+  }
+  if (const auto* array = node.as_array()) {
+    if (array->size() > 8) return "an array of " + std::to_string(array->size()) + " elements";
+    std::string shown = "[";
+    for (std::size_t i = 0; i < array->size(); ++i) {
+      shown += (i == 0 ? "" : ", ") + Describe(*array->get(i));
+    }
+    shown += "]";
+    return shown.size() > 60 ? "an array" : shown;
   }
   std::ostringstream os;
   node.visit([&os](auto&& value) { os << value; });
   std::string text = os.str();
-  if (text.size() > 60) text = node.is_array() ? "an array" : text.substr(0, 57) + "...";
+  if (text.size() > 60) text = text.substr(0, 57) + "...";
   return text;
 }
 

@@ -252,7 +252,7 @@ TEST(LabConfig, WrongTypesAndRangesNameKeyAndValue) {
       {3,
        "frame_rate_hz",
        "-200.0",
-       "lab.toml: unit[1].frame_rate_hz: expected a number in (0, 10000], got -200.0"},
+       "lab.toml: unit[1].frame_rate_hz: expected a number in (0, 10000], got -200"},
       // The review's values (accepted at 40abead; the tracker then logged an incompatible
       // QoS for the 1e-300 Hz deadline).
       {3,
