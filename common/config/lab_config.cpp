@@ -89,15 +89,6 @@ constexpr std::size_t kMaxMarkersPerLab = 128;
 constexpr std::size_t kMaxUnits = 16;
 constexpr std::size_t kMaxBodies = 32;
 
-std::string Join(const std::vector<std::string>& items) {
-  std::string text;
-  for (const std::string& item : items) {
-    if (!text.empty()) text += ", ";
-    text += item;
-  }
-  return text;
-}
-
 void ParseLab(TableReader& root, LabConfig& lab) {
   TableReader table = root.Table("lab", true);
   table.String("name", lab.name, true);
@@ -326,15 +317,15 @@ std::optional<ConfigError> CheckInstance(const LabConfig& lab,
   if (!per_unit || lab.FindUnit(instance) != nullptr) return std::nullopt;
   std::vector<std::string> ids;
   for (const UnitConfig& unit : lab.units) ids.push_back(std::to_string(unit.id));
-  return ConfigError{
-      lab.path.string(),
-      "--instance",
-      std::string(service) +
-          " runs once per unit, but there is no [[unit]] with "
-          "id = " +
-          std::to_string(instance) +
-          (ids.empty() ? " (the file has no units)" : " (units in the file: " + Join(ids) + ")"),
-      0};
+  return ConfigError{lab.path.string(),
+                     "--instance",
+                     std::string(service) +
+                         " runs once per unit, but there is no [[unit]] with "
+                         "id = " +
+                         std::to_string(instance) +
+                         (ids.empty() ? " (the file has no units)"
+                                      : " (units in the file: " + CommaList(ids) + ")"),
+                     0};
 }
 
 ServiceKeys::ServiceKeys(const LabConfig& lab, std::string_view service) {

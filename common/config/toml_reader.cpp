@@ -35,15 +35,6 @@ std::string Short(double v) {
   return out.str();
 }
 
-std::string Join(const std::vector<std::string>& items) {
-  std::string text;
-  for (const std::string& item : items) {
-    if (!text.empty()) text += ", ";
-    text += item;
-  }
-  return text;
-}
-
 // A TOML integer is accepted where a number is expected: `frame_rate_hz = 200` is fine.
 std::optional<double> AsNumber(const toml::node& node) {
   if (const auto* f = node.as_floating_point()) return f->get();
@@ -90,6 +81,15 @@ std::string Describe(const toml::node& node) {
   node.visit([&os](auto&& value) { os << value; });
   std::string text = os.str();
   if (text.size() > 60) text = text.substr(0, 57) + "...";
+  return text;
+}
+
+std::string CommaList(const std::vector<std::string>& items) {
+  std::string text;
+  for (const std::string& item : items) {
+    if (!text.empty()) text += ", ";
+    text += item;
+  }
   return text;
 }
 
@@ -439,7 +439,7 @@ void TableReader::RejectUnknownKeys() const {
     const std::string nearest = NearestWord(key.str(), known);
     std::string message = "unknown key";
     if (!nearest.empty()) message += " (did you mean " + nearest + "?)";
-    message += known.empty() ? "; this table takes no keys" : "; known keys: " + Join(known);
+    message += known.empty() ? "; this table takes no keys" : "; known keys: " + CommaList(known);
     sink_.Add(KeyPath(key.str()), message, LineOf(node));
   }
 }

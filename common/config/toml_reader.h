@@ -44,6 +44,9 @@ struct Range {
 
 // The text of a value as the operator would write it in TOML ("fast" quoted, 1e+308, ...).
 std::string Describe(const toml::node& node);
+
+// "a, b, c": the known keys, choices or ids an error message lists.
+std::string CommaList(const std::vector<std::string>& items);
 int LineOf(const toml::node& node);
 
 class TableReader {
