@@ -1,9 +1,10 @@
 # build/bin/lvt: the command-line tool. Each subcommand is one cmd_*.cpp that registers
-# itself (command_registry.h); list new ones here and link the library they use. `lvt demo`
-# is the folder demo/.
+# itself (command_registry.h); list new ones here and link the library they use. `lvt calib`
+# is two (cmd_calib_lvt.cpp: `lvt calib lvt`), `lvt demo` the folder demo/.
 add_executable(lvt
   main.cpp
   cmd_calib.cpp
+  cmd_calib_lvt.cpp
   cmd_check_config.cpp
   cmd_version.cpp
   cmd_sim.cpp
