@@ -3,7 +3,8 @@
 # file holds a calibration::UnitModel, hence lvt::calibration), the raw frame log, and the
 # cameras and observations of `lvt triangulate` (docs/cli-triangulate.md).
 lvt_add_library(NAME io
-  SOURCES calibration_data.cpp calibration_truth.cpp text_fields.cpp csv.cpp unit_calibration.cpp raw_frame_log.cpp
+  SOURCES calibration_data.cpp calibration_data_rows.cpp calibration_data_writer.cpp
+    calibration_truth.cpp text_fields.cpp csv.cpp unit_calibration.cpp raw_frame_log.cpp
     triangulation_input.cpp
   PUBLIC_LIBS Eigen3::Eigen lvt::calibration lvt::photogrammetry lvt::config
   PRIVATE_LIBS nlohmann_json::nlohmann_json)
