@@ -354,6 +354,202 @@ class CameraReader {
   std::string id_text_;
 };
 
+// Field `i` of an observation line without its blanks. Fields past the end read as empty (the
+// count is refused after frame and marker).
+std::string_view TrimmedField(const FieldReader& fields, int i) {
+  return i < fields.count() ? Trim(fields.Text(i)) : std::string_view();
+}
+
+// The column of field `i`'s first character that is not a blank.
+int FieldColumn(const FieldReader& fields, int i) {
+  const std::string_view t = fields.Text(i);
+  const auto lead = t.find_first_not_of(" \t\r");
+  return fields.Column(i) + static_cast<int>(lead == std::string_view::npos ? 0 : lead);
+}
+
+// The cameras' ids for a message about an unknown one, cut short after about 80 characters.
+std::string KnownCameraIds(const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras) {
+  std::string known;
+  for (const auto& [id, unused] : cameras) {
+    if (known.size() > 80) {
+      known += ", ...";
+      break;
+    }
+    known += (known.empty() ? "" : ", ") + id;
+  }
+  return known;
+}
+
+// OBS.csv: the header, then one observation per line. A bad header stops the reading; a bad
+// line is refused (and its point, when its frame and marker could be read) and the reading
+// goes on.
+class ObservationReader {
+ public:
+  ObservationReader(std::string_view source,
+                    const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras,
+                    ImageObservationsResult& out)
+      : file_(source), cameras_(cameras), out_(out) {}
+
+  void Read(std::string_view text) {
+    bool have_header = false;
+    int line_no = 0;
+    std::size_t pos = 0;
+    while (pos < text.size()) {
+      const std::size_t nl = text.find('\n', pos);
+      const std::size_t end = nl == std::string_view::npos ? text.size() : nl;
+      const std::string_view raw = text.substr(pos, end - pos);
+      pos = end + 1;
+      ++line_no;
+      const TextProblem bad = FindTextProblem(raw);
+      const std::string_view line = Trim(raw);
+      if (!have_header) {
+        if (!bad.clean()) {
+          out_.status =
+              IoStatus::Error(file_, line_no, bad.column, bad.problem + ": not a text file");
+          return;
+        }
+        if (line.empty() || line.front() == '#') continue;
+        if (const IoStatus header = CheckHeader(line, line_no); !header.ok) {
+          out_.status = header;
+          return;
+        }
+        have_header = true;
+        continue;
+      }
+      if (bad.clean() && (line.empty() || line.front() == '#')) continue;
+      ReadLine(raw, bad, line_no);
+    }
+    if (!have_header)
+      out_.status = IoStatus::Error(
+          file_, 0, 0, "no header line: the first line must be 'frame,marker,camera,u,v'");
+  }
+
+ private:
+  IoStatus CheckHeader(std::string_view line, int line_no) const {
+    std::string header;
+    const FieldReader names(line, 5);
+    for (int i = 0; i < names.count(); ++i)
+      header += (i > 0 ? "," : "") + std::string(Trim(names.Text(i)));
+    if (header != kObservationsHeader) {
+      return IoStatus::Error(
+          file_,
+          line_no,
+          0,
+          "header must be frame,marker,camera,u,v, got '" + Shortened(std::string(line)) + "'");
+    }
+    return IoStatus::Ok();
+  }
+
+  void Refuse(RefusedObservation refused, int line_no, int column, std::string message) {
+    refused.error = IoStatus::Error(file_, line_no, column, std::move(message));
+    if (refused.has_point) out_.refused_points.insert(refused.point);
+    out_.refused_lines.push_back(refused);
+  }
+
+  void ReadLine(std::string_view raw, const TextProblem& bad, int line_no) {
+    RefusedObservation refused;
+    const FieldReader fields(raw, 5);
+    // Frame and marker first, so that whatever else is wrong with the line refuses its point.
+    ImageObservation o;
+    o.line = line_no;
+    const bool frame_ok =
+        ParseInt(TrimmedField(fields, 0), o.frame) && o.frame >= 0 && o.frame <= kMaxFrame;
+    const bool marker_ok =
+        ParseInt(TrimmedField(fields, 1), o.marker) && o.marker >= 0 && o.marker <= kMaxMarker;
+    if (frame_ok && marker_ok) {
+      refused.has_point = true;
+      refused.point = {o.frame, o.marker};
+    }
+    if (!bad.clean()) {
+      Refuse(refused, line_no, bad.column, bad.problem + ": not a text line");
+      return;
+    }
+    if (!fields.count_ok()) {
+      Refuse(refused, line_no, 0, fields.CountMessage() + " (frame,marker,camera,u,v)");
+      return;
+    }
+    if (!frame_ok) {
+      Refuse(refused,
+             line_no,
+             FieldColumn(fields, 0),
+             "frame must be an integer in 0..1000000000000, got '" +
+                 Shortened(std::string(TrimmedField(fields, 0))) + "'");
+      return;
+    }
+    if (!marker_ok) {
+      Refuse(refused,
+             line_no,
+             FieldColumn(fields, 1),
+             "marker must be an integer in 0..2147483647, got '" +
+                 Shortened(std::string(TrimmedField(fields, 1))) + "'");
+      return;
+    }
+    o.camera = std::string(TrimmedField(fields, 2));
+    const auto cam = cameras_.find(o.camera);
+    if (cam == cameras_.end()) {
+      Refuse(refused,
+             line_no,
+             FieldColumn(fields, 2),
+             "camera '" + Shortened(o.camera) +
+                 "' is not in the cameras file (ids: " + KnownCameraIds(cameras_) + ")");
+      return;
+    }
+    if (!ReadImagePoint(fields, cam->second, refused, o)) return;
+    const auto [it, inserted] =
+        first_line_.emplace(std::make_pair(refused.point, o.camera), line_no);
+    if (!inserted) {
+      Refuse(refused,
+             line_no,
+             FieldColumn(fields, 2),
+             "camera '" + o.camera + "' already observed frame " + std::to_string(o.frame) +
+                 " marker " + std::to_string(o.marker) + " on line " + std::to_string(it->second) +
+                 ": one observation per camera and point");
+      return;
+    }
+    out_.observations.push_back(std::move(o));
+  }
+
+  // u and v of `o`'s line into o.uv: finite, and within 10 principal distances of the
+  // camera's principal point. False when the line was refused.
+  bool ReadImagePoint(const FieldReader& fields,
+                      const photogrammetry::CameraIntrinsics& in,
+                      const RefusedObservation& refused,
+                      ImageObservation& o) {
+    for (int i = 0; i < 2; ++i) {
+      const char* name = i == 0 ? "u" : "v";
+      const std::string_view text = TrimmedField(fields, 3 + i);
+      double value = 0.0;
+      if (!ParseDouble(text, value) || std::abs(value) > kMaxImageCoordinate) {
+        Refuse(refused,
+               o.line,
+               FieldColumn(fields, 3 + i),
+               std::string(name) + " must be a finite number in [-1e7, 1e7], got '" +
+                   Shortened(std::string(text)) + "'");
+        return false;
+      }
+      const double normalised = (value - in.principal_point_su(i)) / in.principal_distance_su;
+      if (std::abs(normalised) > kMaxNormalisedCoordinate) {
+        Refuse(refused,
+               o.line,
+               FieldColumn(fields, 3 + i),
+               std::string(name) + " = " + std::string(text) + " is " +
+                   std::to_string(std::abs(normalised)) +
+                   " principal distances from the principal point of camera '" + o.camera +
+                   "' (at most 10, 84 deg off axis): wrong camera or units?");
+        return false;
+      }
+      o.uv(i) = value;
+    }
+    return true;
+  }
+
+  const std::string file_;
+  const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras_;
+  ImageObservationsResult& out_;
+  // (frame, marker, camera) -> the line that gave it.
+  std::map<std::pair<PointKey, std::string>, int> first_line_;
+};
+
 }  // namespace
 
 TriangulationCamerasResult ParseTriangulationCameras(std::string_view text,
@@ -379,143 +575,7 @@ ImageObservationsResult ParseImageObservations(
     std::string_view source_name,
     const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras) {
   ImageObservationsResult out;
-  const std::string file(source_name);
-  bool have_header = false;
-  // (frame, marker, camera) -> the line that gave it.
-  std::map<std::pair<PointKey, std::string>, int> first_line;
-  int line_no = 0;
-  std::size_t pos = 0;
-  while (pos < text.size()) {
-    const std::size_t nl = text.find('\n', pos);
-    const std::size_t end = nl == std::string_view::npos ? text.size() : nl;
-    const std::string_view raw = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
-    const TextProblem bad = FindTextProblem(raw);
-    const std::string_view line = Trim(raw);
-    if (!have_header) {
-      if (!bad.clean()) {
-        out.status = IoStatus::Error(file, line_no, bad.column, bad.problem + ": not a text file");
-        return out;
-      }
-      if (line.empty() || line.front() == '#') continue;
-      std::string header;
-      const FieldReader names(line, 5);
-      for (int i = 0; i < names.count(); ++i)
-        header += (i > 0 ? "," : "") + std::string(Trim(names.Text(i)));
-      if (header != kObservationsHeader) {
-        out.status = IoStatus::Error(
-            file,
-            line_no,
-            0,
-            "header must be frame,marker,camera,u,v, got '" + Shortened(std::string(line)) + "'");
-        return out;
-      }
-      have_header = true;
-      continue;
-    }
-    if (bad.clean() && (line.empty() || line.front() == '#')) continue;
-
-    RefusedObservation refused;
-    const auto refuse = [&](int column, std::string message) {
-      refused.error = IoStatus::Error(file, line_no, column, std::move(message));
-      if (refused.has_point) out.refused_points.insert(refused.point);
-      out.refused_lines.push_back(refused);
-    };
-    const FieldReader fields(raw, 5);
-    // Fields past the end read as empty (the count is refused below, after frame and marker).
-    const auto field = [&](int i) {
-      return i < fields.count() ? Trim(fields.Text(i)) : std::string_view();
-    };
-    const auto column = [&](int i) {
-      const std::string_view t = fields.Text(i);
-      const auto lead = t.find_first_not_of(" \t\r");
-      return fields.Column(i) + static_cast<int>(lead == std::string_view::npos ? 0 : lead);
-    };
-    // Frame and marker first, so that whatever else is wrong with the line refuses its point.
-    ImageObservation o;
-    o.line = line_no;
-    const bool frame_ok = ParseInt(field(0), o.frame) && o.frame >= 0 && o.frame <= kMaxFrame;
-    const bool marker_ok = ParseInt(field(1), o.marker) && o.marker >= 0 && o.marker <= kMaxMarker;
-    if (frame_ok && marker_ok) {
-      refused.has_point = true;
-      refused.point = {o.frame, o.marker};
-    }
-    if (!bad.clean()) {
-      refuse(bad.column, bad.problem + ": not a text line");
-      continue;
-    }
-    if (!fields.count_ok()) {
-      refuse(0, fields.CountMessage() + " (frame,marker,camera,u,v)");
-      continue;
-    }
-    if (!frame_ok) {
-      refuse(column(0),
-             "frame must be an integer in 0..1000000000000, got '" +
-                 Shortened(std::string(field(0))) + "'");
-      continue;
-    }
-    if (!marker_ok) {
-      refuse(column(1),
-             "marker must be an integer in 0..2147483647, got '" +
-                 Shortened(std::string(field(1))) + "'");
-      continue;
-    }
-    o.camera = std::string(field(2));
-    const auto cam = cameras.find(o.camera);
-    if (cam == cameras.end()) {
-      std::string known;
-      for (const auto& [id, unused] : cameras) {
-        if (known.size() > 80) {
-          known += ", ...";
-          break;
-        }
-        known += (known.empty() ? "" : ", ") + id;
-      }
-      refuse(
-          column(2),
-          "camera '" + Shortened(o.camera) + "' is not in the cameras file (ids: " + known + ")");
-      continue;
-    }
-    bool uv_ok = true;
-    for (int i = 0; i < 2 && uv_ok; ++i) {
-      const char* name = i == 0 ? "u" : "v";
-      double value = 0.0;
-      if (!ParseDouble(field(3 + i), value) || std::abs(value) > kMaxImageCoordinate) {
-        refuse(column(3 + i),
-               std::string(name) + " must be a finite number in [-1e7, 1e7], got '" +
-                   Shortened(std::string(field(3 + i))) + "'");
-        uv_ok = false;
-        break;
-      }
-      const photogrammetry::CameraIntrinsics& in = cam->second;
-      const double normalised = (value - in.principal_point_su(i)) / in.principal_distance_su;
-      if (std::abs(normalised) > kMaxNormalisedCoordinate) {
-        refuse(column(3 + i),
-               std::string(name) + " = " + std::string(field(3 + i)) + " is " +
-                   std::to_string(std::abs(normalised)) +
-                   " principal distances from the principal point of camera '" + o.camera +
-                   "' (at most 10, 84 deg off axis): wrong camera or units?");
-        uv_ok = false;
-        break;
-      }
-      o.uv(i) = value;
-    }
-    if (!uv_ok) continue;
-    const auto [it, inserted] =
-        first_line.emplace(std::make_pair(refused.point, o.camera), line_no);
-    if (!inserted) {
-      refuse(column(2),
-             "camera '" + o.camera + "' already observed frame " + std::to_string(o.frame) +
-                 " marker " + std::to_string(o.marker) + " on line " + std::to_string(it->second) +
-                 ": one observation per camera and point");
-      continue;
-    }
-    out.observations.push_back(std::move(o));
-  }
-  if (!have_header)
-    out.status = IoStatus::Error(
-        file, 0, 0, "no header line: the first line must be 'frame,marker,camera,u,v'");
+  ObservationReader(source_name, cameras, out).Read(text);
   return out;
 }
 
