@@ -62,6 +62,12 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
       pose_topic_(ctx.participant()),
       calibrations_(FeedSetup(ctx.lab()), ctx.log(), ctx.metrics()) {
   prometheus::Registry& registry = ctx.metrics();
+  RegisterMetrics(registry);
+  AddUnitLinks(registry);
+  OpenEntities();
+}
+
+void TrackerService::RegisterMetrics(prometheus::Registry& registry) {
   // Exposure (mid-exposure of the instant, lab clock) to the return of the Markers3D write.
   latency_ = &prometheus::BuildHistogram()
                   .Name("lvt_tracker_latency_seconds")
@@ -130,6 +136,9 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
                            .Name("lvt_tracker_bad_input_total")
                            .Help("input refused, by reason (never fatal)")
                            .Register(registry);
+}
+
+void TrackerService::AddUnitLinks(prometheus::Registry& registry) {
   auto& stale = prometheus::BuildGauge()
                     .Name("lvt_tracker_unit_stale")
                     .Help("1 while the unit is stale (frames stopped or writer gone)")
@@ -142,7 +151,7 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
                            .Name("lvt_tracker_unit_stale_events_total")
                            .Help("times a unit turned stale")
                            .Register(registry);
-  for (const config::UnitConfig& u : ctx.lab().units) {
+  for (const config::UnitConfig& u : ctx_.lab().units) {
     UnitLink link;
     link.config = &u;
     link.period_ns = u.frame_rate_hz > 0.0
@@ -154,36 +163,38 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
     link.stale_events = &stale_events.Add({{"unit", id}});
     units_[u.id] = link;
   }
+}
 
+void TrackerService::OpenEntities() {
   // Requested deadline: 1.5 periods of the slowest unit, so it is compatible with every
   // gateway's offer (a request stricter than an offer never matches); faster units are
   // checked against their own period in CheckStale.
   dds::QosOptions frame_qos;
-  frame_qos.rate_hz = MinFrameRate(ctx.lab());
+  frame_qos.rate_hz = MinFrameRate(ctx_.lab());
   frame_reader_ = std::make_unique<dds::Reader<lvt_CameraFrame>>(
-      ctx.participant(),
+      ctx_.participant(),
       frame_topic_,
       frame_qos,
-      ctx.DdsEvents(frame_topic_.name(), [this](const dds::Event& e) {
+      ctx_.DdsEvents(frame_topic_.name(), [this](const dds::Event& e) {
         if (e.kind == dds::EventKind::kDeadlineMissed && e.on_reader) {
           std::lock_guard<std::mutex> lock(deadline_mutex_);
           deadline_instances_.push_back(e.handle);
         }
       }));
   mirror_reader_ = std::make_unique<dds::Reader<lvt_MirrorState>>(
-      ctx.participant(), mirror_topic_, dds::QosOptions{}, ctx.DdsEvents(mirror_topic_.name()));
+      ctx_.participant(), mirror_topic_, dds::QosOptions{}, ctx_.DdsEvents(mirror_topic_.name()));
   calibration_reader_ =
-      std::make_unique<dds::Reader<lvt_UnitCalibration>>(ctx.participant(),
+      std::make_unique<dds::Reader<lvt_UnitCalibration>>(ctx_.participant(),
                                                          calibration_topic_,
                                                          dds::QosOptions{},
-                                                         ctx.DdsEvents(calibration_topic_.name()));
+                                                         ctx_.DdsEvents(calibration_topic_.name()));
   dds::QosOptions out_qos;
-  out_qos.rate_hz = MaxFrameRate(ctx.lab());
+  out_qos.rate_hz = MaxFrameRate(ctx_.lab());
   markers_writer_ = std::make_unique<dds::Writer<lvt_Markers3D>>(
-      ctx.participant(), markers_topic_, out_qos, ctx.DdsEvents(markers_topic_.name()));
+      ctx_.participant(), markers_topic_, out_qos, ctx_.DdsEvents(markers_topic_.name()));
   pose_writer_ = std::make_unique<dds::Writer<lvt_RigidBodyPose>>(
-      ctx.participant(), pose_topic_, out_qos, ctx.DdsEvents(pose_topic_.name()));
-  waitset_ = std::make_unique<dds::WaitSet>(ctx.participant());
+      ctx_.participant(), pose_topic_, out_qos, ctx_.DdsEvents(pose_topic_.name()));
+  waitset_ = std::make_unique<dds::WaitSet>(ctx_.participant());
   waitset_->AttachDataAvailable(*frame_reader_, kFrameToken);
   waitset_->AttachDataAvailable(*mirror_reader_, kMirrorToken);
   waitset_->AttachDataAvailable(*calibration_reader_, kCalibrationToken);

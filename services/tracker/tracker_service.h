@@ -9,6 +9,7 @@
 #include <prometheus/family.h>
 #include <prometheus/gauge.h>
 #include <prometheus/histogram.h>
+#include <prometheus/registry.h>
 
 #include <chrono>
 #include <cstdint>
@@ -65,6 +66,11 @@ class TrackerService {
     prometheus::Gauge* version_gauge = nullptr;
     prometheus::Counter* stale_events = nullptr;
   };
+  // The constructor's stages, in this order: the metrics (docs/tracker.md "Metrics"), one
+  // UnitLink per [[unit]] with its per-unit metrics, then the readers, writers and wait set.
+  void RegisterMetrics(prometheus::Registry& registry);
+  void AddUnitLinks(prometheus::Registry& registry);
+  void OpenEntities();
   void TakeCalibrations();
   bool UseCalibration(const wire::UnitCalibrationData& data);
   void CountRefusal(wire::CalibrationRefusal reason);
