@@ -370,19 +370,23 @@ double StructureRig::TableAngle() const {
          static_cast<double>(spec_.table_steps_per_rev);
 }
 
-Eigen::Matrix3d StructureRig::RotationAtZero() const {
+Eigen::Matrix3d StructureRig::SquareRotationAtZero() const {
   // Columns: x_s = f x up, y_s = up (table axis), z_s = -f, with f the LED facing direction.
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d facing(std::cos(placement_.yaw_rad), std::sin(placement_.yaw_rad), 0.0);
-  Eigen::Matrix3d nominal;
-  nominal.col(0) = facing.cross(up);
-  nominal.col(1) = up;
-  nominal.col(2) = -facing;
+  Eigen::Matrix3d square;
+  square.col(0) = facing.cross(up);
+  square.col(1) = up;
+  square.col(2) = -facing;
+  return square;
+}
+
+Eigen::Matrix3d StructureRig::RotationAtZero() const {
   Eigen::Matrix3d level = Eigen::Matrix3d::Identity();
   if (level_tilt_.norm() > 0.0) {
     level = Eigen::AngleAxisd(level_tilt_.norm(), level_tilt_.normalized()).toRotationMatrix();
   }
-  return level * nominal;
+  return level * SquareRotationAtZero();
 }
 
 Eigen::Vector3d StructureRig::TableAxis() const { return RotationAtZero().col(1); }

@@ -106,6 +106,9 @@ class StructureRig {
   double TableAngle() const;
   // Structure frame to global at table step 0, and the table axis (unit, global).
   Eigen::Matrix3d RotationAtZero() const;
+  // The same as the placement intends it: square to the floor axes, without the levelling
+  // error (the nominal pose the thesis scored its floor placements against, 6.2.2).
+  Eigen::Matrix3d SquareRotationAtZero() const;
   Eigen::Vector3d Origin() const;
   Eigen::Vector3d TableAxis() const;
   // Structure frame to global at the current step.

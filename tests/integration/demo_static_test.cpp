@@ -115,6 +115,21 @@ void CheckRun(const json& r) {
   ASSERT_TRUE(std::isfinite(rot));
   EXPECT_LE(pos, 10.0);
   EXPECT_LE(rot, 0.6);
+
+  // Scored as the thesis did (6.2.2): against the floor placements, no sim truth. At the
+  // reflection-free positions it must agree with the truth-based figure above to within the
+  // floor's own placement errors (levelling bubble), and stay within the thesis' accuracy.
+  const auto& floor = r["thesis_scoring"]["estimated_calibration_positions_free_of_reflections"];
+  if (!floor.is_null() && floor["placements_scored"].get<int>() >= 3) {
+    const double floor_pos = floor["position_error_mm"]["mean"].get<double>();
+    const double floor_rot = floor["orientation_error_deg"]["mean"].get<double>();
+    std::cout << "[measured] floor-referenced, reflection-free: " << floor_pos << " mm, "
+              << floor_rot << " deg; adjustment "
+              << floor["reference_adjustment_deg"]["about_z"].get<double>() << " deg about Z\n";
+    EXPECT_LE(floor_pos, 10.0);
+    EXPECT_LE(floor_rot, 0.6);
+  }
+  ASSERT_TRUE(r["thesis_scoring"].contains("estimated_calibration"));
 }
 
 TEST(DemoStatic, CalibratesAndMapsWithinTheThesisAccuracy) {

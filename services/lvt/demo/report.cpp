@@ -58,6 +58,49 @@ json CalibrationJson(const StaticCalibration& calibration,
           {"units", units}};
 }
 
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+// The figures the thesis gives for its floor-referenced map (6.2.2, figures 6.6-6.11).
+struct FloorFigures {
+  Stats position_mm, orientation_deg;
+  Eigen::Vector3d mean_abs_axis_mm = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Vector3d mean_abs_axis_deg = Eigen::Vector3d::Constant(std::nan(""));
+};
+
+FloorFigures Figures(const evaluation::FloorScore& score) {
+  FloorFigures f;
+  if (!score.usable) return f;
+  std::vector<double> position, orientation;
+  Eigen::Vector3d sum_mm = Eigen::Vector3d::Zero(), sum_deg = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < score.position_error_m.size(); ++i) {
+    position.push_back(1000.0 * score.position_error_m[i].norm());
+    orientation.push_back(kRadToDeg * score.orientation_error_angle_rad[i]);
+    sum_mm += 1000.0 * score.position_error_m[i].cwiseAbs();
+    sum_deg += kRadToDeg * score.orientation_error_rad[i].cwiseAbs();
+  }
+  f.position_mm = Summarise(position);
+  f.orientation_deg = Summarise(orientation);
+  if (!position.empty()) {
+    f.mean_abs_axis_mm = sum_mm / static_cast<double>(position.size());
+    f.mean_abs_axis_deg = sum_deg / static_cast<double>(position.size());
+  }
+  return f;
+}
+
+json FloorScoreJson(const evaluation::FloorScore& score) {
+  if (!score.usable) return nullptr;
+  const FloorFigures f = Figures(score);
+  const auto axes = [](const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); };
+  return {{"placements_scored", f.position_mm.n},
+          {"reference_adjustment_deg",
+           {{"about_z", kRadToDeg * score.adjustment_z_rad},
+            {"about_y", kRadToDeg * score.adjustment_y_rad}}},
+          {"position_error_mm", StatsJson(f.position_mm)},
+          {"position_error_mean_abs_xyz_mm", axes(f.mean_abs_axis_mm)},
+          {"orientation_error_deg", StatsJson(f.orientation_deg)},
+          {"orientation_error_mean_abs_alpha_beta_gamma_deg", axes(f.mean_abs_axis_deg)}};
+}
+
 void AddStaticMap(const StaticMapResult& map, json& report) {
   report["frames"] = map.frames_per_unit;
   report["static_positions"] = map.positions;
@@ -79,6 +122,16 @@ void AddStaticMap(const StaticMapResult& map, json& report) {
       StatsJson(Summarise(map.body_position_true_mm));
   report["body_orientation_error_deg_true_calibration"] =
       StatsJson(Summarise(map.body_orientation_true_deg));
+  report["thesis_scoring"] = {
+      {"method",
+       "6.2.2: structure poses against their floor placements (square, levelled, floor height), "
+       "relative to the position nearest figure 6.4's location 11, after a reference-orientation "
+       "adjustment about global Z and Y; no simulator truth"},
+      {"reference_position_m", {map.floor_reference_m.x(), map.floor_reference_m.y()}},
+      {"estimated_calibration", FloorScoreJson(map.floor_score)},
+      {"true_calibration", FloorScoreJson(map.floor_score_true)},
+      {"estimated_calibration_positions_free_of_reflections",
+       FloorScoreJson(map.floor_score_clean)}};
 }
 
 void AddMarkerCounts(const MarkerCounts& c, json& r) {
@@ -237,6 +290,8 @@ void PrintStaticSummary(const StaticMapResult& map,
   const Stats rot_true = Summarise(map.body_orientation_true_deg);
   const Stats pos_clean = Summarise(map.body_position_clean_mm);
   const Stats rot_clean = Summarise(map.body_orientation_clean_deg);
+  const FloorFigures floor = Figures(map.floor_score), floor_true = Figures(map.floor_score_true);
+  const FloorFigures floor_clean = Figures(map.floor_score_clean);
   PrintTable(
       "static map, " + std::to_string(map.positions) + " positions (" + std::to_string(pos.n) +
           " poses solved)",
@@ -252,6 +307,19 @@ void PrintStaticSummary(const StaticMapResult& map,
         Figure(pos_clean.mean, 2)},
        {"  at the " + std::to_string(rot_clean.n) + " positions free of reflections (deg)",
         Figure(rot_clean.mean, 3)},
+       {"  floor-referenced, as 6.2.2 scored it (mm)",
+        Figure(floor.position_mm.mean, 2),
+        Figure(floor_true.position_mm.mean, 2),
+        kThesisPosition},
+       {"  floor-referenced, as 6.2.2 scored it (deg)",
+        Figure(floor.orientation_deg.mean, 3),
+        Figure(floor_true.orientation_deg.mean, 3),
+        kThesisOrientation},
+       {"    reflection-free, " +
+            std::to_string(floor_clean.position_mm.n + (floor_clean.position_mm.n > 0 ? 1 : 0)) +
+            " positions (mm)",
+        Figure(floor_clean.position_mm.mean, 2)},
+       {"    reflection-free (deg)", Figure(floor_clean.orientation_deg.mean, 3)},
        {"3D marker error, mean (mm)", Figure(error.mean, 2), Figure(error_true.mean, 2)},
        {"3D marker error, p95 (mm)", Figure(error.p95, 2), Figure(error_true.p95, 2)},
        {"3D marker error, no reflection, mean (mm)",

@@ -144,19 +144,35 @@ Triangulated TriangulateMarkers(const sim::Lab& lab,
   return out;
 }
 
+// The structure poses both ways with the placement's floor pose, for the thesis' scoring.
+struct FloorPoses {
+  std::vector<evaluation::FloorPlacement> estimated, true_calibration, clean;
+  std::vector<Eigen::Vector2d> position_estimated, position_true, position_clean;
+};
+
 // The structure's pose (2.3, TRACK's Schut solver) both ways, against the true pose of the
-// body as its nominal marker model defines it (evaluation/truth_fit.h).
+// body as its nominal marker model defines it (evaluation/truth_fit.h), and kept with the
+// floor placement for the thesis' scoring.
 void ScoreStructurePose(const StaticLab& static_lab,
                         const geometry::RigidTransform& estimated_from_sim,
                         const PositionCapture& c,
                         const Triangulated& t,
-                        StaticMapResult& map) {
+                        const geometry::RigidTransform& floor_nominal,
+                        const Eigen::Vector2d& position,
+                        StaticMapResult& map,
+                        FloorPoses& floor) {
   const auto sim_from_body = evaluation::FitModelToTruth(static_lab.structure_nominal, c.truth_sim);
   if (!sim_from_body) return;
   const geometry::RigidTransform estimated_from_body = estimated_from_sim * *sim_from_body;
   const photogrammetry::RigidBodyResult est =
       photogrammetry::SolveSchut(t.body_points, t.estimated_points);
   if (est.usable()) {
+    floor.estimated.push_back({floor_nominal, est.global_from_body});
+    floor.position_estimated.push_back(position);
+    if (c.reflected.empty()) {
+      floor.clean.push_back(floor.estimated.back());
+      floor.position_clean.push_back(position);
+    }
     map.body_position_mm.push_back(
         DistanceMm(est.global_from_body.translation, estimated_from_body.translation));
     map.body_orientation_deg.push_back(
@@ -169,11 +185,26 @@ void ScoreStructurePose(const StaticLab& static_lab,
   const photogrammetry::RigidBodyResult tru =
       photogrammetry::SolveSchut(t.body_points_true, t.true_points);
   if (tru.usable()) {
+    floor.true_calibration.push_back({floor_nominal, tru.global_from_body});
+    floor.position_true.push_back(position);
     map.body_position_true_mm.push_back(
         DistanceMm(tru.global_from_body.translation, sim_from_body->translation));
     map.body_orientation_true_deg.push_back(
         AngleDeg(tru.global_from_body.rotation, sim_from_body->rotation));
   }
+}
+
+// The thesis referenced every placement to the structure at location 11 (figure 6.4; the
+// 11th of the lab's 42 positions); with a subset of positions, the one nearest to it.
+int NearestTo(const std::vector<Eigen::Vector2d>& positions, const Eigen::Vector2d& target) {
+  int best = -1;
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    if (best < 0 || (positions[i] - target).norm() <
+                        (positions[static_cast<std::size_t>(best)] - target).norm()) {
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
 }
 
 }  // namespace
@@ -201,12 +232,17 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
   lab.EnableSubject(false);
   // 3.2: an absorbing mat removes floor reflections; without it they bias some centroids.
   lab.CoverFloor(options.floor_mat);
+  FloorPoses floor;
   for (std::size_t p = 0; p < positions.size(); ++p) {
     const PositionCapture capture = CapturePosition(lab, positions[p], frames);
     map.frames_per_unit += frames;
     const Triangulated points =
         TriangulateMarkers(lab, static_lab, calibration, estimated_from_sim, capture, frames, map);
-    ScoreStructurePose(static_lab, estimated_from_sim, capture, points, map);
+    // As placed: square to the floor and at the floor height a laser level gives (6.2.2).
+    const geometry::RigidTransform floor_nominal = {lab.structure().SquareRotationAtZero(),
+                                                    lab.structure().Origin()};
+    ScoreStructurePose(
+        static_lab, estimated_from_sim, capture, points, floor_nominal, positions[p], map, floor);
     if ((p + 1) % 6 == 0 || p + 1 == positions.size()) {
       std::cout << "      " << (p + 1) << "/" << positions.size() << " positions, "
                 << map.markers_triangulated << " markers triangulated (" << clock.Elapsed() << ")"
@@ -214,6 +250,19 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
     }
   }
   lab.RemoveStructure();
+  constexpr std::size_t kThesisReference = 10;  // location 11 of figure 6.4
+  const std::vector<Eigen::Vector2d>& all = static_lab.spec.static_positions_m;
+  if (all.size() > kThesisReference) {
+    map.floor_reference_m = all[kThesisReference];
+  } else if (!positions.empty()) {
+    map.floor_reference_m = positions.front();
+  }
+  map.floor_score = evaluation::ScoreAgainstFloor(
+      floor.estimated, NearestTo(floor.position_estimated, map.floor_reference_m));
+  map.floor_score_true = evaluation::ScoreAgainstFloor(
+      floor.true_calibration, NearestTo(floor.position_true, map.floor_reference_m));
+  map.floor_score_clean = evaluation::ScoreAgainstFloor(
+      floor.clean, NearestTo(floor.position_clean, map.floor_reference_m));
   return map;
 }
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "demo/static_calibration.h"
+#include "evaluation/floor_scoring.h"
 
 namespace lvt::demo {
 
@@ -26,6 +27,13 @@ struct StaticMapResult {
   std::vector<double> body_position_true_mm = {}, body_orientation_true_deg = {};
   // Positions where no reflection reached any marker's image.
   std::vector<double> body_position_clean_mm = {}, body_orientation_clean_deg = {};
+  // Scored as the thesis scored (6.2.2, evaluation/floor_scoring.h): the structure poses
+  // against their floor placements, relative to the position nearest figure 6.4's
+  // location 11, after the reference-orientation adjustment; no simulator truth involved.
+  // `clean`: only the positions free of reflections (the reference among them), so that a
+  // reflection at the reference does not turn every other position.
+  evaluation::FloorScore floor_score = {}, floor_score_true = {}, floor_score_clean = {};
+  Eigen::Vector2d floor_reference_m = Eigen::Vector2d::Zero();
 };
 
 // `count` of `all`, spread over the whole area rather than the first rows (0: all).
