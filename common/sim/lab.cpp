@@ -221,12 +221,13 @@ void Lab::CollectSpots(const UnitRuntime& runtime,
   const OpticalPath direct = unit.ThroughMirror(source.position_m, mirror_angle_rad);
   if (direct.valid) {
     truth.ideal_su = direct.ideal_su;
+    truth.range_m = direct.point_in_camera.z();
     const double intensity = SpotIntensity(
         unit, source, direct.first_bounce_m, direct.unfolded_length_m, mirror_reflectance);
     truth.in_reach =
         intensity > 0.0 && !Blocked(scene, source.position_m, direct.first_bounce_m, source.body);
     if (truth.in_reach && SelspotSensor::InField(direct.ideal_su)) {
-      spots.push_back({direct.ideal_su, intensity});
+      spots.push_back({direct.ideal_su, intensity, direct.point_in_camera.z()});
       truth.direct_path_visible = true;
     }
   }
@@ -256,7 +257,7 @@ void Lab::CollectSpots(const UnitRuntime& runtime,
         Blocked(scene, bounce, path.first_bounce_m, -2)) {
       continue;
     }
-    spots.push_back({path.ideal_su, intensity});
+    spots.push_back({path.ideal_su, intensity, path.point_in_camera.z()});
     ++truth.reflections;
   }
 }
@@ -311,10 +312,11 @@ CameraFrame Lab::CaptureFrame(int unit_id,
         const OpticalPath path = unit.Direct(led.position_m);
         if (path.valid) {
           truth.ideal_su = path.ideal_su;
+          truth.range_m = path.point_in_camera.z();
           const double intensity =
               SpotIntensity(unit, led, unit.camera_centre_m(), path.unfolded_length_m, 1.0);
           if (intensity > 0.0 && SelspotSensor::InField(path.ideal_su)) {
-            spots.push_back({path.ideal_su, intensity});
+            spots.push_back({path.ideal_su, intensity, path.point_in_camera.z()});
             truth.direct_path_visible = true;
           }
         }

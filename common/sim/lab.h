@@ -95,7 +95,8 @@ struct SampleTruth {
   bool in_reach = false;
   int reflections = 0;  // extra paths via floor / panels that reached the camera
   Eigen::Vector2d ideal_su = Eigen::Vector2d::Zero();  // direct path's pinhole image
-  Eigen::Vector2d mean_su = Eigen::Vector2d::Zero();   // expected reading before noise
+  double range_m = 0.0;  // direct path's depth along the camera axis (z_c of the mirror image)
+  Eigen::Vector2d mean_su = Eigen::Vector2d::Zero();  // expected reading before noise
   Eigen::Vector2d noise_std_su = Eigen::Vector2d::Zero();
   double continuous_intensity = 0.0;
   bool saturated = false;

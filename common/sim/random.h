@@ -17,6 +17,7 @@ enum class Stream : std::uint64_t {
   kPlotterError = 5,
   kBlindWalk = 6,
   kDistanceMeasurement = 7,
+  kDetectorNonlinearity = 8,  // keyed by the camera's nonlinearity_seed, not the lab seed
 };
 
 // SplitMix64 finaliser (Steele, Lea, Flood 2014): a bijective 64-bit mixer.

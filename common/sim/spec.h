@@ -29,6 +29,26 @@ struct CameraSpec {
   double distortion_tangential_su = 1.5;  // decentring
   double distortion_ripple_su = 1.2;      // low-order waves of the detector's linearity
   double distortion_phase_rad = 0.7;      // makes each camera's field its own
+  // Range dependence of the lens' radial term (4.2.1 "Further Work": calibration changes with
+  // distance from the camera): the radial coefficient at depth z_c = z is
+  // distortion_radial_su (1 + k (z_ref / z - 1)), k = radial_range_coefficient, z_ref =
+  // radial_reference_range_m (Brown 1971's variation of distortion with object distance, linear
+  // in 1/z). The default z_ref is the harmonic mean of the plotter's 1.5 and 2.5 m, so a table
+  // averaged over the two plotter distances is exact at z_ref and nowhere else.
+  double radial_range_coefficient = 0.1;
+  double radial_reference_range_m = 1.875;
+  // Residual non-linearity of the lateral-effect photodiode (resistive-layer non-uniformity,
+  // figures 4.2-4.7's rough surfaces; 4.2.1 "aside from a field of view border of 250 camera
+  // units ... 2.5 camera units ... +-0.7"): a random field, a sum of plane waves with
+  // wavelengths log-uniform in nonlinearity_wavelength_su, rms nonlinearity_rms_su per axis,
+  // fixed per camera by nonlinearity_seed (independent of the lab's run seed). Within
+  // nonlinearity_border_su of a detector edge it grows linearly to (1 + border_gain) times
+  // at the edge (the thesis' "poor data" border).
+  double nonlinearity_rms_su = 0.7;
+  Eigen::Vector2d nonlinearity_wavelength_su = {100.0, 500.0};  // [shortest, longest]
+  std::int64_t nonlinearity_seed = 145;  // the thesis' camera 1 serial number
+  double nonlinearity_border_su = 250.0;
+  double nonlinearity_border_gain = 2.0;
   // Intensity-dependent bias (3.3.1): shift of the mean at the lowest intensity, near the
   // centre and at the edge; zero at full scale, growing linearly as intensity falls.
   double intensity_bias_centre_su = 1.5;

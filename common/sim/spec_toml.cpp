@@ -36,6 +36,22 @@ void ReadCamera(TableReader r, CameraSpec& c) {
   r.Number("distortion_tangential_su", c.distortion_tangential_su, Range::Closed(-100.0, 100.0));
   r.Number("distortion_ripple_su", c.distortion_ripple_su, Range::Closed(-100.0, 100.0));
   r.Number("distortion_phase_rad", c.distortion_phase_rad, Range::Closed(-100.0, 100.0));
+  // k = 1 would make the radial term vanish at infinity; a real lens' distortion changes by
+  // tens of percent at most between near and far (Brown 1971).
+  r.Number("radial_range_coefficient", c.radial_range_coefficient, Range::Closed(-1.0, 1.0));
+  r.Number("radial_reference_range_m", c.radial_reference_range_m, Range::Closed(0.1, kLabExtentM));
+  // The thesis' residual is ~1 SU; 20 SU would be a broken detector.
+  r.Number("nonlinearity_rms_su", c.nonlinearity_rms_su, Range::Closed(0.0, 20.0));
+  // From a few SU (the spot size) to the whole detector.
+  if (r.Vector2("nonlinearity_wavelength_su",
+                c.nonlinearity_wavelength_su,
+                Range::Closed(10.0, 4096.0)) &&
+      c.nonlinearity_wavelength_su.x() > c.nonlinearity_wavelength_su.y()) {
+    r.Error("nonlinearity_wavelength_su", "expected [shortest, longest] with shortest <= longest");
+  }
+  r.Int("nonlinearity_seed", c.nonlinearity_seed, 0, INT64_MAX);
+  r.Number("nonlinearity_border_su", c.nonlinearity_border_su, Range::Closed(0.0, 2048.0));
+  r.Number("nonlinearity_border_gain", c.nonlinearity_border_gain, Range::Closed(0.0, 100.0));
   r.Number("intensity_bias_centre_su", c.intensity_bias_centre_su, Range::Closed(-100.0, 100.0));
   r.Number("intensity_bias_edge_su", c.intensity_bias_edge_su, Range::Closed(-100.0, 100.0));
   r.Number("saturation_bias_su", c.saturation_bias_su, Range::Closed(-100.0, 100.0));
@@ -142,6 +158,11 @@ void ReadPanels(TableReader& sim, LabSpec& spec) {
       panel.name = kind;
       r.String("name", panel.name);
       const Range extent = Range::Closed(-kLabExtentM, kLabExtentM);
+      // A panel has no default place: an element without one (a [[sim.reflector]] header
+      // written twice) is refused rather than put at the origin.
+      for (const char* required : {"centre_m", "normal"}) {
+        if (r.Raw(required) == nullptr) r.Error(required, "required: where the panel is");
+      }
       r.Vector3("centre_m", panel.centre_m, extent);
       r.Vector3("normal", panel.normal, extent);
       r.Vector3("up", panel.up, extent);

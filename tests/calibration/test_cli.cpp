@@ -165,13 +165,16 @@ TEST(CalibCli, InternalThenLvtOnVirtualLabData) {
     internal_files += " " + path;
     const nlohmann::json f = nlohmann::json::parse(Slurp(path));
     // The principal distance is recovered to a fraction of a percent, and the hold-out
-    // validation (nodes not used for the table) is at the noise level, not the distortion's.
+    // validation (nodes not used for the table) is at the level of the detector's residual
+    // non-linearity, not the distortion's (~10 SU): thesis-sized (4.2.1, docs/virtual-lab.md),
+    // measured rms 1.13 / 1.07 SU on the default lab (0.37 SU with nonlinearity_rms_su = 0;
+    // the bound was 1.0 then).
     EXPECT_NEAR(f["principal_distance_su"].get<double>(),
                 u["principal_distance_su"].get<double>(),
                 0.005 * u["principal_distance_su"].get<double>())
         << "unit " << id;
     EXPECT_GT(f["residuals"]["validation"]["used"].get<int>(), 1000) << "unit " << id;
-    EXPECT_LT(f["residuals"]["validation"]["rms_su"].get<double>(), 1.0) << "unit " << id;
+    EXPECT_LT(f["residuals"]["validation"]["rms_su"].get<double>(), 1.5) << "unit " << id;
   }
 
   const std::string corr_dir = Tmp("vlab2-corrected");

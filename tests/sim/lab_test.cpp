@@ -277,9 +277,10 @@ TEST(CalibrationRun, ObservationsAgreeWithTruth) {
     const double angle = 2.0 * kPi * static_cast<double>(r.encoder_count) / 655360.0;
     const VirtualCameraTruth v = lab.TrueVirtualCamera(r.unit_id, angle);
     const SelspotSensor& sensor = lab.unit(r.unit_id).sensor();
-    const Eigen::Vector2d ideal = sensor.IdealImage(v.M * (marker - v.x_oc));
-    const Eigen::Vector2d expected =
-        ideal + sensor.Distortion(ideal) + sensor.IntensityBias(ideal, r.image.intensity);
+    const Eigen::Vector3d in_camera = v.M * (marker - v.x_oc);
+    const Eigen::Vector2d ideal = sensor.IdealImage(in_camera);
+    const Eigen::Vector2d expected = ideal + sensor.Distortion(ideal, in_camera.z()) +
+                                     sensor.IntensityBias(ideal, r.image.intensity);
     // Encoder error (<= 30 arcsec ~ 1.1 SU), intensity rounding in the bias, noise / sqrt(12).
     const double residual = (r.image.mean_su - expected).norm();
     const double noise_of_mean =

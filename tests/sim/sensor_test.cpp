@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <numbers>
 #include <random>
@@ -69,8 +70,15 @@ TEST(SelspotSensor, BelowThresholdNothingAndAboveFullScaleSaturates) {
   EXPECT_FALSE(sensor.Read({{{4300, 2000}, 10.0}}, 0.0, 0.0).detected);
 }
 
+// The smooth part of the distortion alone (the rough residual non-linearity is tested below).
+CameraSpec SmoothOnly() {
+  CameraSpec spec;
+  spec.nonlinearity_rms_su = 0.0;
+  return spec;
+}
+
 TEST(SelspotSensor, DistortionMagnitudeSmoothnessAndAnisotropy) {
-  const SelspotSensor sensor{CameraSpec{}};
+  const SelspotSensor sensor{SmoothOnly()};
   double max_edge = 0.0;
   double max_centre = 0.0;
   double max_step = 0.0;
@@ -101,16 +109,19 @@ TEST(SelspotSensor, DistortionMagnitudeSmoothnessAndAnisotropy) {
   EXPECT_GT(asymmetry, 1.0);
 }
 
-// The true correction undoes the distortion: its result, distorted again, is the raw reading.
+// The true correction undoes the distortion, non-linearity and border included: its result,
+// distorted again, is the raw reading, at the reference range and at a given one.
 TEST(SelspotSensor, TrueUndistortedInvertsTheDistortion) {
   const SelspotSensor sensor{CameraSpec{}};
   double worst = 0.0;
-  for (double u = 0.0; u <= 4095.0; u += 455.0) {
-    for (double v = 0.0; v <= 4095.0; v += 455.0) {
-      const Eigen::Vector2d raw(u, v);
-      const Eigen::Vector2d ideal = sensor.TrueUndistortedSu(raw);
-      worst = std::max(worst, (ideal + sensor.Distortion(ideal) - raw).norm());
-      EXPECT_GT((ideal - raw).norm(), 0.0) << "the distortion is not zero anywhere here";
+  for (double range : {0.0, 1.5, 6.0}) {
+    for (double u = 0.0; u <= 4095.0; u += 455.0) {
+      for (double v = 0.0; v <= 4095.0; v += 455.0) {
+        const Eigen::Vector2d raw(u, v);
+        const Eigen::Vector2d ideal = sensor.TrueUndistortedSu(raw, range);
+        worst = std::max(worst, (ideal + sensor.Distortion(ideal, range) - raw).norm());
+        EXPECT_GT((ideal - raw).norm(), 0.0) << "the distortion is not zero anywhere here";
+      }
     }
   }
   EXPECT_LT(worst, 1e-6);
@@ -120,6 +131,149 @@ TEST(SelspotSensor, TrueUndistortedInvertsTheDistortion) {
       n.x(),
       (ideal.x() - sensor.spec().principal_point_su.x()) / sensor.spec().principal_distance_su,
       1e-15);
+}
+
+// Residual non-linearity (resistive-layer non-uniformity, 4.2.1): fixed per camera by its
+// own seed, its own field in each camera, the configured rms, and rough at the table scale.
+double AxisRms(const SelspotSensor& sensor, int axis, double min_edge_su) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> where(min_edge_su, 4095.0 - min_edge_su);
+  double sum_sq = 0.0;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k) {
+    sum_sq += std::pow(sensor.Nonlinearity({where(rng), where(rng)})[axis], 2);
+  }
+  return std::sqrt(sum_sq / n);
+}
+
+TEST(SelspotSensor, NonlinearityIsFixedPerCameraAndDiffersBetweenCameras) {
+  CameraSpec a;
+  CameraSpec b;
+  b.nonlinearity_seed = 178;
+  const SelspotSensor first(a), again(a), other(b);
+  double dot = 0.0, aa = 0.0, bb = 0.0;
+  for (double u = 300.0; u < 3800.0; u += 37.0) {
+    for (double v = 300.0; v < 3800.0; v += 41.0) {
+      const Eigen::Vector2d p(u, v);
+      EXPECT_EQ(first.Nonlinearity(p), again.Nonlinearity(p));
+      dot += first.Nonlinearity(p).dot(other.Nonlinearity(p));
+      aa += first.Nonlinearity(p).squaredNorm();
+      bb += other.Nonlinearity(p).squaredNorm();
+    }
+  }
+  // Two independent fields: their correlation is near zero (one field with itself gives 1).
+  EXPECT_LT(std::abs(dot / std::sqrt(aa * bb)), 0.15);
+  // In the default lab each unit has its own field, and the lab's run seed does not change it.
+  LabSpec spec = testing::DefaultLab2();
+  const Lab lab(spec);
+  spec.seed = 99;
+  const Lab reseeded(spec);
+  const Eigen::Vector2d p(1234.0, 2345.0);
+  EXPECT_EQ(lab.unit(1).sensor().Nonlinearity(p), reseeded.unit(1).sensor().Nonlinearity(p));
+  EXPECT_GT((lab.unit(1).sensor().Nonlinearity(p) - lab.unit(2).sensor().Nonlinearity(p)).norm(),
+            1e-3);
+}
+
+TEST(SelspotSensor, NonlinearityHasTheConfiguredRms) {
+  for (double rms : {0.7, 2.0}) {
+    CameraSpec spec;
+    spec.nonlinearity_rms_su = rms;
+    const SelspotSensor sensor(spec);
+    for (int axis = 0; axis < 2; ++axis) {
+      EXPECT_NEAR(AxisRms(sensor, axis, 250.0) / rms, 1.0, 0.08) << "axis " << axis;
+    }
+  }
+  CameraSpec off;
+  off.nonlinearity_rms_su = 0.0;
+  EXPECT_EQ(SelspotSensor(off).Nonlinearity({1000.0, 1000.0}), Eigen::Vector2d::Zero());
+}
+
+// Wavelengths of 100-500 SU: smooth over a few SU (a 20 SU grid follows it), rough at the
+// correction table's 81 SU spacing (4.2.1: nodes at 23 + 81 i): bilinear interpolation of the
+// field from the table's nodes leaves a large part of its variance.
+TEST(SelspotSensor, NonlinearityIsCorrelatedBelowAndRoughAtTheTableSpacing) {
+  const SelspotSensor sensor{CameraSpec{}};
+  const auto left_over = [&](double first, double spacing) {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> where(600.0, 3400.0);
+    double field = 0.0, residual = 0.0;
+    for (int k = 0; k < 5000; ++k) {
+      const Eigen::Vector2d p(where(rng), where(rng));
+      const double i = std::floor((p.x() - first) / spacing);
+      const double j = std::floor((p.y() - first) / spacing);
+      const double r = (p.x() - first) / spacing - i;
+      const double s = (p.y() - first) / spacing - j;
+      const auto node = [&](double di, double dj) {
+        return sensor.Nonlinearity({first + (i + di) * spacing, first + (j + dj) * spacing});
+      };
+      const Eigen::Vector2d interpolated = (1 - r) * (1 - s) * node(0, 0) +
+                                           r * (1 - s) * node(1, 0) + (1 - r) * s * node(0, 1) +
+                                           r * s * node(1, 1);
+      field += sensor.Nonlinearity(p).squaredNorm();
+      residual += (sensor.Nonlinearity(p) - interpolated).squaredNorm();
+    }
+    return residual / field;
+  };
+  const double table = left_over(23.0, 81.0);
+  const double fine = left_over(0.0, 20.0);
+  std::printf(
+      "variance left by bilinear interpolation: 81 SU table %.2f, 20 SU grid %.3f\n", table, fine);
+  // Even from exact node values the table leaves ~40 % (the calibration's table, fitted from
+  // neighbouring samples, leaves more than the whole field: docs/virtual-lab.md); a smooth
+  // field like the lens' leaves < 1 %.
+  EXPECT_GT(table, 0.3);
+  EXPECT_LT(fine, 0.05);  // but it is a correlated field, not noise
+}
+
+TEST(SelspotSensor, NonlinearityGrowsInTheBorder) {
+  CameraSpec spec;
+  const SelspotSensor sensor(spec);
+  spec.nonlinearity_border_gain = 0.0;
+  const SelspotSensor flat(spec);
+  EXPECT_DOUBLE_EQ(sensor.BorderGain({2048.0, 2048.0}), 1.0);
+  EXPECT_DOUBLE_EQ(sensor.BorderGain({250.0, 2048.0}), 1.0);
+  EXPECT_DOUBLE_EQ(sensor.BorderGain({0.0, 2048.0}), 3.0);
+  EXPECT_DOUBLE_EQ(sensor.BorderGain({2048.0, 4095.0 - 125.0}), 2.0);
+  EXPECT_DOUBLE_EQ(flat.BorderGain({0.0, 0.0}), 1.0);
+  for (const Eigen::Vector2d& p :
+       {Eigen::Vector2d(10.0, 1500.0), Eigen::Vector2d(3000.0, 4050.0)}) {
+    EXPECT_LT((sensor.Nonlinearity(p) - sensor.BorderGain(p) * flat.Nonlinearity(p)).norm(), 1e-12);
+  }
+  // Over the outer 100 SU the residual is about 2.6 times the interior's.
+  double outer = 0.0;
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> along(0.0, 4095.0), in(0.0, 100.0);
+  for (int k = 0; k < 20000; ++k) outer += sensor.Nonlinearity({in(rng), along(rng)}).squaredNorm();
+  const double outer_rms = std::sqrt(outer / 20000 / 2);
+  EXPECT_NEAR(outer_rms / spec.nonlinearity_rms_su, 2.6, 0.4);
+}
+
+// The lens' radial term depends on the source's depth: unchanged at the reference range, the
+// mean of the plotter's two distances is the reference (the table's view), and off it the
+// change is k (z_ref / z - 1) of the radial term.
+TEST(SelspotSensor, RangeDependenceIsZeroAtTheReferenceRange) {
+  CameraSpec spec;
+  const SelspotSensor sensor(spec);
+  const Eigen::Vector2d corner(300.0, 3800.0);
+  EXPECT_EQ(sensor.Distortion(corner, spec.radial_reference_range_m), sensor.Distortion(corner));
+  EXPECT_DOUBLE_EQ(sensor.RadialRangeFactor(spec.radial_reference_range_m), 1.0);
+  EXPECT_DOUBLE_EQ(sensor.RadialRangeFactor(0.0), 1.0);
+  EXPECT_LT((0.5 * (sensor.Distortion(corner, 1.5) + sensor.Distortion(corner, 2.5)) -
+             sensor.Distortion(corner))
+                .norm(),
+            1e-12);
+  const Eigen::Vector2d st = (corner - Eigen::Vector2d(2048, 2048)) / 2048.0;
+  const Eigen::Vector2d radial = spec.distortion_radial_su * 0.5 * st.squaredNorm() * st;
+  const Eigen::Vector2d change = sensor.Distortion(corner, 6.0) - sensor.Distortion(corner);
+  EXPECT_LT((change - spec.radial_range_coefficient * (1.875 / 6.0 - 1.0) * radial).norm(), 1e-12);
+  EXPECT_GT(change.norm(), 0.3);
+  // A reading of a spot at 6 m carries that range's distortion.
+  const SensorReading r = sensor.Read({{corner, 15.0, 6.0}}, 0.0, 0.0);
+  EXPECT_DOUBLE_EQ(r.range_m, 6.0);
+  EXPECT_LT((r.mean_su - corner - sensor.Distortion(corner, 6.0)).norm(), 1e-12);
+  spec.radial_range_coefficient = 0.0;
+  const SelspotSensor fixed(spec);
+  EXPECT_EQ(fixed.Distortion(corner, 6.0), fixed.Distortion(corner));
 }
 
 TEST(SelspotSensor, IntensityBiasOrderAndSaturationPull) {

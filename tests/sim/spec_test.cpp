@@ -83,6 +83,48 @@ TEST(LabSpec, ErrorsNameTheKey) {
        "measured_distances = [[1, 17],",
        "sim.calibration.measured_distances"},
       {"distance_std_m = 0.0001", "distance_std_m = -1", "sim.calibration.distance_std_m"},
+      // A [[sim.reflector]] header twice: an element without a place is refused.
+      {"[[sim.reflector]]", "[[sim.reflector]]\n[[sim.reflector]]", "sim.reflector[0].centre_m"},
+      // The detector's non-linearity and the lens' range dependence (docs/virtual-lab.md).
+      {"radial_range_coefficient = 0.1",
+       "radial_range_coefficient = 1.5",
+       "sim.camera.radial_range_coefficient"},
+      {"radial_range_coefficient = 0.1",
+       "radial_range_coefficient = -1.01",
+       "sim.camera.radial_range_coefficient"},
+      {"radial_reference_range_m = 1.875",
+       "radial_reference_range_m = 0.05",
+       "sim.camera.radial_reference_range_m"},
+      {"radial_reference_range_m = 1.875",
+       "radial_reference_range_m = 2000.0",
+       "sim.camera.radial_reference_range_m"},
+      {"nonlinearity_rms_su = 0.7", "nonlinearity_rms_su = -0.1", "sim.camera.nonlinearity_rms_su"},
+      {"nonlinearity_rms_su = 0.7", "nonlinearity_rms_su = 21.0", "sim.camera.nonlinearity_rms_su"},
+      {"nonlinearity_wavelength_su = [100.0, 500.0]",
+       "nonlinearity_wavelength_su = [5.0, 500.0]",
+       "sim.camera.nonlinearity_wavelength_su"},
+      {"nonlinearity_wavelength_su = [100.0, 500.0]",
+       "nonlinearity_wavelength_su = [100.0, 5000.0]",
+       "sim.camera.nonlinearity_wavelength_su"},
+      {"nonlinearity_wavelength_su = [100.0, 500.0]",
+       "nonlinearity_wavelength_su = [500.0, 100.0]",
+       "sim.camera.nonlinearity_wavelength_su"},
+      {"nonlinearity_border_su = 250.0",
+       "nonlinearity_border_su = -1.0",
+       "sim.camera.nonlinearity_border_su"},
+      {"nonlinearity_border_su = 250.0",
+       "nonlinearity_border_su = 2049.0",
+       "sim.camera.nonlinearity_border_su"},
+      {"nonlinearity_border_gain = 2.0",
+       "nonlinearity_border_gain = -0.5",
+       "sim.camera.nonlinearity_border_gain"},
+      {"nonlinearity_border_gain = 2.0",
+       "nonlinearity_border_gain = 101.0",
+       "sim.camera.nonlinearity_border_gain"},
+      {"nonlinearity_seed = 145", "nonlinearity_seed = -1", "sim.unit[0].camera.nonlinearity_seed"},
+      {"nonlinearity_seed = 145",
+       "nonlinearity_seed = 1.5",
+       "sim.unit[0].camera.nonlinearity_seed"},
   };
   for (const Case& c : cases) {
     const LabSpecResult result =
@@ -144,6 +186,13 @@ TEST(LabSpec, MissingKeysTakeTheDocumentedDefaults) {
   EXPECT_NEAR(unit.encoder.periodic_amplitude_rad * 206264.806, 30.0, 1e-9);
   EXPECT_NEAR(unit.servo.max_speed_rad_s, 4.0 * std::numbers::pi, 1e-3);
   EXPECT_EQ(result.spec.plotter.grid_nodes, 51);
+  // 4.2.1's residual non-linearity, 250 SU border and the plotter's reference range.
+  EXPECT_EQ(unit.camera_model.nonlinearity_rms_su, 0.7);
+  EXPECT_EQ(unit.camera_model.nonlinearity_wavelength_su, Eigen::Vector2d(100.0, 500.0));
+  EXPECT_EQ(unit.camera_model.nonlinearity_border_su, 250.0);
+  EXPECT_EQ(unit.camera_model.nonlinearity_border_gain, 2.0);
+  EXPECT_EQ(unit.camera_model.radial_range_coefficient, 0.1);
+  EXPECT_EQ(unit.camera_model.radial_reference_range_m, 1.875);
   EXPECT_EQ(result.spec.structure.table_steps_per_rev, 36000);
 }
 
