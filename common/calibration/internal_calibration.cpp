@@ -158,11 +158,17 @@ InternalCalibrationResult CalibrateInternal(const std::vector<PlotterSample>& sa
 
 InternalValidation ValidateInternal(const InternalCalibrationResult& calibration,
                                     const std::vector<Eigen::Vector3d>& plotter_points_m,
-                                    const std::vector<Eigen::Vector2d>& raw_su) {
+                                    const std::vector<Eigen::Vector2d>& raw_su,
+                                    double min_edge_distance_su) {
   InternalValidation v;
   double sum = 0.0;
   double sum_sq = 0.0;
+  const double lo = min_edge_distance_su;
+  const double hi = photogrammetry::kSelspotMaxSu - min_edge_distance_su;
   for (size_t i = 0; i < plotter_points_m.size() && i < raw_su.size(); ++i) {
+    if (min_edge_distance_su > 0.0 &&
+        !(raw_su[i].x() >= lo && raw_su[i].x() <= hi && raw_su[i].y() >= lo && raw_su[i].y() <= hi))
+      continue;
     const photogrammetry::CorrectionResult c = calibration.table.Correct(raw_su[i]);
     if (!c.usable()) continue;
     const Eigen::Vector3d p = plotter_points_m[i] - calibration.centre_in_plotter_m;
@@ -177,6 +183,7 @@ InternalValidation ValidateInternal(const InternalCalibrationResult& calibration
   if (v.used > 0) {
     v.rms_su = std::sqrt(sum_sq / v.used);
     const double mean = sum / v.used;
+    v.mean_su = mean;
     v.std_su = std::sqrt(std::max(0.0, sum_sq / v.used - mean * mean));
   }
   return v;

@@ -60,14 +60,22 @@ InternalCalibrationResult CalibrateInternal(const std::vector<PlotterSample>& sa
 // The thesis' validation: for plotter points (bed frame, z = distance) and their raw images,
 // the difference (SU) between the corrected image and the image predicted from the calibrated
 // centre and principal distance. Points the table rejects are skipped (count in `used`).
+// Statistics of the norm e = |corrected - predicted| of that 2D difference: rms, max, mean
+// and standard deviation of e.
 struct InternalValidation {
   int used = 0;
   double rms_su = 0.0;
   double max_su = 0.0;
   double std_su = 0.0;
+  double mean_su = 0.0;
 };
+// With `min_edge_distance_su` > 0 only points whose raw image is at least that far from
+// every detector edge (0 and 4095 SU) count: 4.2.1 validated "aside from a field of view
+// border of 250 camera units" (kThesisValidationBorderSu).
+inline constexpr double kThesisValidationBorderSu = 250.0;
 InternalValidation ValidateInternal(const InternalCalibrationResult& calibration,
                                     const std::vector<Eigen::Vector3d>& plotter_points_m,
-                                    const std::vector<Eigen::Vector2d>& raw_su);
+                                    const std::vector<Eigen::Vector2d>& raw_su,
+                                    double min_edge_distance_su = 0.0);
 
 }  // namespace lvt::calibration

@@ -6,6 +6,7 @@
 #include "cmd_calib.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -179,14 +180,29 @@ lvt::io::ResidualStatistics Statistics(const lvt::calibration::InternalValidatio
   return {v.used, v.rms_su, v.max_su, v.std_su};
 }
 
+// A validation over the whole field beside the same restricted to the interior: points whose
+// raw image is at least 250 SU from every detector edge, as 4.2.1 reports its figures
+// ("aside from a field of view border of 250 camera units").
+struct FieldValidation {
+  lvt::calibration::InternalValidation whole;
+  lvt::calibration::InternalValidation interior;
+};
+
+FieldValidation Validate(const lvt::calibration::InternalCalibrationResult& calibration,
+                         const std::vector<Eigen::Vector3d>& points_m,
+                         const std::vector<Eigen::Vector2d>& raw_su) {
+  return {lvt::calibration::ValidateInternal(calibration, points_m, raw_su),
+          lvt::calibration::ValidateInternal(
+              calibration, points_m, raw_su, lvt::calibration::kThesisValidationBorderSu)};
+}
+
 // The thesis validated its table on plotter positions it had not been built from (4.2.1:
 // random positions, averaged samples). The data file has only the grid, so the same idea is
 // applied as a hold-out: a table built from the nodes with (i + j) even is validated on the
 // nodes with (i + j) odd, which lie between the fitted ones in the image.
-lvt::io::ResidualStatistics HoldOutValidation(
-    const std::vector<lvt::io::PlotterObservation>& rows,
-    int unit_id,
-    const lvt::calibration::InternalCalibrationOptions& options) {
+FieldValidation HoldOutValidation(const std::vector<lvt::io::PlotterObservation>& rows,
+                                  int unit_id,
+                                  const lvt::calibration::InternalCalibrationOptions& options) {
   std::vector<lvt::calibration::PlotterSample> fit;
   std::vector<Eigen::Vector3d> check_points_m;
   std::vector<Eigen::Vector2d> check_raw_su;
@@ -202,12 +218,21 @@ lvt::io::ResidualStatistics HoldOutValidation(
   const lvt::calibration::InternalCalibrationResult half =
       lvt::calibration::CalibrateInternal(fit, options);
   if (!half.usable()) return {};
-  return Statistics(lvt::calibration::ValidateInternal(half, check_points_m, check_raw_su));
+  return Validate(half, check_points_m, check_raw_su);
 }
 
-void PrintStatistics(const char* what, const lvt::io::ResidualStatistics& s) {
-  std::cout << "    " << what << ": rms " << s.rms_su << " SU, max " << s.max_su << " SU, std "
-            << s.std_su << " SU over " << s.used << " points\n";
+// Statistics of the norm of the 2D difference; "per axis" is rms / sqrt(2), the standard
+// deviation of one coordinate's difference when the mean difference is near zero (the table
+// removes the mean). docs/calibration.md says how they compare with the thesis' figures.
+void PrintStatistics(const char* what, const lvt::calibration::InternalValidation& s) {
+  std::cout << "    " << what << ": rms " << s.rms_su << " SU, mean " << s.mean_su << " SU, max "
+            << s.max_su << " SU, std " << s.std_su << " SU, per axis " << s.rms_su / std::sqrt(2.0)
+            << " SU over " << s.used << " points\n";
+}
+
+void PrintStatistics(const char* what, const FieldValidation& v) {
+  PrintStatistics(what, v.whole);
+  PrintStatistics("  interior (>= 250 SU from every edge, as 4.2.1)", v.interior);
 }
 
 int RunInternal(const InternalArgs& args) {
@@ -276,8 +301,10 @@ int RunInternal(const InternalArgs& args) {
       points_m.emplace_back(s.target_m.x(), s.target_m.y(), s.distance_m);
       raw_su.push_back(s.raw_su);
     }
-    file.fit = Statistics(lvt::calibration::ValidateInternal(r, points_m, raw_su));
-    file.validation = HoldOutValidation(data.plotter, u->unit_id, options);
+    const FieldValidation fit = Validate(r, points_m, raw_su);
+    const FieldValidation validation = HoldOutValidation(data.plotter, u->unit_id, options);
+    file.fit = Statistics(fit.whole);
+    file.validation = Statistics(validation.whole);
     const std::filesystem::path path =
         args.output.empty() ? std::filesystem::path(args.output_dir) /
                                   ("unit" + std::to_string(u->unit_id) + "-internal.json")
@@ -291,8 +318,8 @@ int RunInternal(const InternalArgs& args) {
               << r.centre_in_plotter_m.transpose() << ") m in the plotter frame, " << r.rays
               << " rays meeting to " << r.ray_convergence_rms_m * 1e3 << " mm rms, "
               << r.valid_nodes << " valid nodes -> " << path.string() << "\n";
-    PrintStatistics("fit (all plotter samples)", file.fit);
-    PrintStatistics("validation (hold-out: odd nodes vs table from even)", file.validation);
+    PrintStatistics("fit (all plotter samples)", fit);
+    PrintStatistics("validation (hold-out: odd nodes vs table from even)", validation);
   }
   return failures == 0 ? 0 : 2;
 }
