@@ -69,6 +69,10 @@ std::function<int()> SetupDemo(CLI::App& app) {
   app.add_flag("--floor-mat",
                options->static_map.floor_mat,
                "static: cover the floor with an absorbing mat during the map (3.2)");
+  app.add_flag("--thesis-calibration",
+               options->static_map.thesis_calibration,
+               "static: calibrate as the thesis did (nominal structure, no encoder harmonic, no "
+               "measured distances)");
   app.add_option("--positions",
                  options->static_map.positions,
                  "static: use this many of the static positions, spread over the area (0: all)")

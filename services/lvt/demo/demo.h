@@ -21,6 +21,10 @@ struct StaticMapOptions {
   int frames_per_position = 10;  // frames averaged per position
   int positions = 0;             // 0: all of the lab's static positions
   bool floor_mat = false;        // absorbing mat on the floor during the map (3.2)
+  // The LVT calibration as the thesis made it (6.2.1-6.2.2): the structure held at its nominal
+  // geometry, no encoder harmonic, no measured marker distances; otherwise the project's full
+  // method (structure refined, harmonic where the data carry it, distances fixing the scale).
+  bool thesis_calibration = false;
 };
 
 struct LiveOptions {

@@ -223,6 +223,7 @@ json StaticReport(const StaticReportFacts& facts,
   report["not_built"] = json::array({"calibrator service", "recorder service"});
   report["frames_per_position"] = facts.frames_per_position;
   report["floor_mat"] = facts.floor_mat;
+  report["calibration_method"] = facts.thesis_calibration ? "thesis" : "full";
   if (map != nullptr) AddStaticMap(*map, report);
   return report;
 }

@@ -41,6 +41,7 @@ struct StaticReportFacts {
   std::uint64_t seed = 0;
   int frames_per_position = 0;
   bool floor_mat = false;
+  bool thesis_calibration = false;
 };
 nlohmann::json StaticReport(const StaticReportFacts& facts,
                             const StaticCalibration& calibration,

@@ -51,7 +51,8 @@ bool CalibrateInternalPerUnit(const sim::Lab& lab,
 // The structure records as `lvt calib lvt` maps them. The global frame is the structure frame
 // of placement 0 at table step 0 (the thesis referenced its location 11 the same way, 6.2.2).
 calibration::LvtProblemBuild BuildProblem(const StaticLab& static_lab,
-                                          const StaticCalibration& calibration) {
+                                          const StaticCalibration& calibration,
+                                          bool with_measured_distances) {
   calibration::LvtProblemInput input;
   input.structure_m = static_lab.structure_nominal;
   input.table_steps_per_rev = static_lab.spec.structure.table_steps_per_rev;
@@ -63,6 +64,7 @@ calibration::LvtProblemBuild BuildProblem(const StaticLab& static_lab,
                            &m.internal.table});
   }
   for (const sim::DistanceRecord& d : calibration.run.distances) {
+    if (!with_measured_distances) break;
     input.measured_distances.push_back({sim::Lab::kStructureFirstId + d.marker_a - 1,
                                         sim::Lab::kStructureFirstId + d.marker_b - 1,
                                         d.distance_m,
@@ -122,6 +124,7 @@ std::optional<StaticLab> LoadStaticLab(const DemoOptions& options, std::string& 
 
 bool CalibrateInProcess(sim::Lab& lab,
                         const StaticLab& static_lab,
+                        bool thesis_method,
                         const Stopwatch& clock,
                         StaticCalibration& out,
                         std::string& error) {
@@ -133,7 +136,7 @@ bool CalibrateInProcess(sim::Lab& lab,
             << " structure observations (" << clock.Elapsed() << ")" << std::endl;
   if (!CalibrateInternalPerUnit(lab, static_lab, out, error)) return false;
 
-  const calibration::LvtProblemBuild build = BuildProblem(static_lab, out);
+  const calibration::LvtProblemBuild build = BuildProblem(static_lab, out, !thesis_method);
   if (!build.usable()) {
     error = "calibration records: " + build.error;
     return false;
@@ -143,7 +146,17 @@ bool CalibrateInProcess(sim::Lab& lab,
   std::cout << "      LVT calibration on " << build.problem.observations.size()
             << " internally corrected observations (" << refused
             << " refused by the correction table)" << std::endl;
-  out.lvt = calibration::CalibrateLvt(build.problem);
+  calibration::LvtOptions lvt_options;
+  if (thesis_method) {
+    lvt_options.refine_structure = false;
+    lvt_options.harmonic = calibration::HarmonicMode::kOff;
+  }
+  std::cout << "      method: "
+            << (thesis_method ? "the thesis' (nominal structure, no encoder harmonic, no "
+                                "measured distances)"
+                              : "full (structure refined, encoder harmonic, measured distances)")
+            << std::endl;
+  out.lvt = calibration::CalibrateLvt(build.problem, lvt_options);
   std::cout << "      verdict " << calibration::ToString(out.lvt.verdict) << ", rms "
             << Fixed(out.lvt.rms_su, 3) << " SU, " << out.lvt.num_outliers << " outliers"
             << (out.lvt.reason.empty() ? "" : ": " + out.lvt.reason) << " (" << clock.Elapsed()

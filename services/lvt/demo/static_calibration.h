@@ -53,8 +53,10 @@ struct StaticCalibration {
 // The calibration run, then per unit the internal calibration and the LVT calibration of
 // every unit together; progress on stdout. False with `error` (exit code 1) when a step
 // fails; a rejected LVT calibration is not a failure here (`lvt.usable()` says it).
+// `thesis_method`: as StaticMapOptions::thesis_calibration.
 bool CalibrateInProcess(sim::Lab& lab,
                         const StaticLab& static_lab,
+                        bool thesis_method,
                         const Stopwatch& clock,
                         StaticCalibration& out,
                         std::string& error);

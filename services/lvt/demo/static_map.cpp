@@ -290,10 +290,12 @@ int RunStaticDemo(const DemoOptions& options) {
   const StaticReportFacts facts = {static_lab->config.name,
                                    static_lab->spec.seed,
                                    options.static_map.frames_per_position,
-                                   options.static_map.floor_mat};
+                                   options.static_map.floor_mat,
+                                   options.static_map.thesis_calibration};
 
   StaticCalibration calibration;
-  if (!CalibrateInProcess(lab, *static_lab, clock, calibration, error)) {
+  if (!CalibrateInProcess(
+          lab, *static_lab, options.static_map.thesis_calibration, clock, calibration, error)) {
     std::cerr << "lvt demo: " << error << "\n";
     return 1;
   }
