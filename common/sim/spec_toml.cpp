@@ -249,6 +249,9 @@ void ReadCalibrationRun(TableReader& sim, LabSpec& spec) {
   }
   for (TableReader& p : calibration.TableArray("placement", 1000)) {
     PlacementSpec placement;
+    // No default place (as for a panel): a [[sim.calibration.placement]] header written twice
+    // is refused rather than put at the origin.
+    if (p.Raw("position_m") == nullptr) p.Error("position_m", "required: where the table stands");
     p.Vector2("position_m", placement.position_m, Range::Closed(-kLabExtentM, kLabExtentM));
     Angle(p, "yaw_deg", placement.yaw_rad, 720.0);
     p.RejectUnknownKeys();

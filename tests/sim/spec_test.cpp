@@ -85,6 +85,9 @@ TEST(LabSpec, ErrorsNameTheKey) {
       {"distance_std_m = 0.0001", "distance_std_m = -1", "sim.calibration.distance_std_m"},
       // A [[sim.reflector]] header twice: an element without a place is refused.
       {"[[sim.reflector]]", "[[sim.reflector]]\n[[sim.reflector]]", "sim.reflector[0].centre_m"},
+      {"[[sim.calibration.placement]]",
+       "[[sim.calibration.placement]]\n[[sim.calibration.placement]]",
+       "sim.calibration.placement[0].position_m"},
       // The detector's non-linearity and the lens' range dependence (docs/virtual-lab.md).
       {"radial_range_coefficient = 0.1",
        "radial_range_coefficient = 1.5",
