@@ -190,8 +190,9 @@ void ObserveStructure(Lab& lab,
     const std::int64_t t = start + f * period;
     lab.Step(t + period);
     for (int unit_id : lab.unit_ids()) {
-      encoder_sum[unit_id] += static_cast<double>(lab.ReadEncoder(unit_id, t).count);
       const CameraFrame frame = lab.CaptureFrame(unit_id, t);
+      // The count the sync interrupt latched for the frame (appendix C), as the thesis read it.
+      encoder_sum[unit_id] += static_cast<double>(frame.sync_encoder.count);
       for (const RawPoint& point : frame.points) per_unit[unit_id][point.marker_id].Add(point);
     }
   }

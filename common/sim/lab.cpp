@@ -174,6 +174,17 @@ EncoderReading Lab::ReadEncoder(int unit_id, std::int64_t t_ns) const {
   return reading;
 }
 
+EncoderReading Lab::FrameSyncEncoder(int unit_id, std::int64_t frame_start_ns) const {
+  const EncoderSpec& e = Unit(unit_id).unit->spec().encoder;
+  const double jitter = StandardNormal(HashKeys(spec_.seed,
+                                                Stream::kEncoderLatchJitter,
+                                                static_cast<std::uint64_t>(unit_id),
+                                                static_cast<std::uint64_t>(frame_start_ns)));
+  const double delay_s =
+      std::max(0.0, e.frame_latch_latency_s + e.frame_latch_jitter_std_s * jitter);
+  return ReadEncoder(unit_id, frame_start_ns + SecondsToNs(delay_s));
+}
+
 SceneState Lab::SceneAt(std::int64_t t_ns) const {
   SceneState scene;
   const double t_s = static_cast<double>(t_ns) * 1e-9;
@@ -286,6 +297,7 @@ CameraFrame Lab::CaptureFrame(int unit_id,
   CameraFrame frame;
   frame.unit_id = unit_id;
   frame.frame_start_ns = frame_start_ns;
+  frame.sync_encoder = FrameSyncEncoder(unit_id, frame_start_ns);
   if (samples) samples->clear();
   const std::vector<int> ids = PulseOrder(frame_start_ns);
   const bool plotter_here = plotter_unit_ == unit_id;
@@ -326,7 +338,20 @@ CameraFrame Lab::CaptureFrame(int unit_id,
       const double angle = TrueMirrorAngle(unit_id, t_ns);
       truth.mirror_angle_rad = angle;
       for (const LightSource& source : scene.sources) {
-        if (source.marker_id == id) CollectSpots(runtime, source, scene, angle, spots, truth);
+        if (source.marker_id != id) continue;
+        // 3.3.2: the LED seems to emit from a point that depends on where it is seen from;
+        // here, from this unit's mirror (every path of this unit uses that point).
+        LightSource seen = source;
+        const Eigen::Matrix3d global_from_body =
+            source.body >= 0
+                ? scene.bodies[static_cast<std::size_t>(source.body)].global_from_body_rotation
+                : Eigen::Matrix3d::Identity();
+        seen.position_m = LedEmissionPoint(source,
+                                           global_from_body,
+                                           unit.MirrorCentreAt(angle),
+                                           spec_.led.emission_shift_max_m,
+                                           spec_.seed);
+        CollectSpots(runtime, seen, scene, angle, spots, truth);
       }
     }
     const auto key_unit = static_cast<std::uint64_t>(unit_id);

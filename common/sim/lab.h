@@ -33,16 +33,19 @@ struct RawPoint {
   int intensity = 0;  // 1..15
 };
 
-struct CameraFrame {
-  int unit_id = 0;
-  std::int64_t frame_start_ns = 0;
-  std::vector<RawPoint> points;  // detected markers only, in pulse order
-};
-
 struct EncoderReading {
   int unit_id = 0;
   std::int64_t t_ns = 0;
   std::int64_t count = 0;  // absolute, multi-turn
+};
+
+struct CameraFrame {
+  int unit_id = 0;
+  std::int64_t frame_start_ns = 0;
+  std::vector<RawPoint> points;  // detected markers only, in pulse order
+  // The count the frame sync interrupt read (Lab::FrameSyncEncoder): what the thesis' system
+  // attached to this frame (appendix C). Its t_ns is the true latch instant.
+  EncoderReading sync_encoder;
 };
 
 struct MarkerTruth {
@@ -127,6 +130,11 @@ class Lab {
   // The true physical mirror angle at t (now - history <= t <= now), interpolated.
   double TrueMirrorAngle(int unit_id, std::int64_t t_ns) const;
   EncoderReading ReadEncoder(int unit_id, std::int64_t t_ns) const;
+  // The count latched for the frame whose sync (first pulse) is at frame_start_ns, as the
+  // thesis read it (appendix C): at the sync plus [sim.encoder] frame_latch_latency_us plus a
+  // normal jitter of frame_latch_jitter_us (never before the sync), one draw per unit and
+  // frame. The latch instant must be <= now.
+  EncoderReading FrameSyncEncoder(int unit_id, std::int64_t frame_start_ns) const;
   // When the frame whose first pulse is at frame_start_ns has pulsed its last LED (one LED
   // per pulse period, every LED of the lab in turn): a camera's frame is complete then.
   std::int64_t FrameExposureEndNs(std::int64_t frame_start_ns) const;

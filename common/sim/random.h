@@ -13,7 +13,10 @@ enum class Stream : std::uint64_t {
   kCameraNoiseU = 1,
   kCameraNoiseV = 2,
   kEncoderNoise = 3,
+  kEncoderLatchJitter = 20,  // frame-sync encoder read
   kStructureError = 4,
+  kTableError = 21,      // rotary table angle
+  kEmissionCentre = 22,  // LED in-face shift direction
   kPlotterError = 5,
   kBlindWalk = 6,
   kDistanceMeasurement = 7,

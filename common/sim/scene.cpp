@@ -365,9 +365,27 @@ void StructureRig::Place(const Eigen::Vector2d& floor_xy_m, double yaw_rad) {
       spec_.level_error_rad * Eigen::Vector3d(std::cos(direction), std::sin(direction), 0.0);
 }
 
-double StructureRig::TableAngle() const {
+double StructureRig::NominalTableAngle() const {
   return 2.0 * kPi * static_cast<double>(placement_.table_step) /
          static_cast<double>(spec_.table_steps_per_rev);
+}
+
+double StructureRig::TableAngleError(std::int64_t step) const {
+  // One physical table wherever the structure stands: its phases come from the lab seed only.
+  // Keyed by the step modulo a revolution: the same tooth gives the same error.
+  const std::int64_t n = spec_.table_steps_per_rev;
+  const auto tooth = static_cast<std::uint64_t>(((step % n) + n) % n);
+  const double a = 2.0 * kPi * static_cast<double>(step) / static_cast<double>(n);
+  const double p1 = 2.0 * kPi * Uniform01(HashKeys(seed_, Stream::kTableError, 1));
+  const double p2 = 2.0 * kPi * Uniform01(HashKeys(seed_, Stream::kTableError, 2));
+  return spec_.table_error_once_rad * std::sin(a + p1) +
+         spec_.table_error_twice_rad * std::sin(2.0 * a + p2) +
+         spec_.table_error_step_std_rad *
+             StandardNormal(HashKeys(seed_, Stream::kTableError, 3, tooth));
+}
+
+double StructureRig::TableAngle() const {
+  return NominalTableAngle() + TableAngleError(placement_.table_step);
 }
 
 Eigen::Matrix3d StructureRig::SquareRotationAtZero() const {
@@ -423,6 +441,34 @@ void StructureRig::Evaluate(int first_id, SceneState& scene) const {
     source.body = body_index;
     scene.sources.push_back(source);
   }
+}
+
+Eigen::Vector3d LedEmissionPoint(const LightSource& source,
+                                 const Eigen::Matrix3d& global_from_body,
+                                 const Eigen::Vector3d& towards_m,
+                                 double shift_max_m,
+                                 std::uint64_t seed) {
+  if (shift_max_m <= 0.0) return source.position_m;
+  // The LED's fixed in-face direction d, in its body frame: an angle drawn per marker from
+  // the body axis least parallel to the LED axis, so it turns with the body.
+  const Eigen::Vector3d axis_in_body = global_from_body.transpose() * source.normal;
+  Eigen::Index least = 0;
+  axis_in_body.cwiseAbs().minCoeff(&least);
+  const Eigen::Vector3d reference = Eigen::Vector3d::Unit(least);
+  const Eigen::Vector3d e1 = (reference - reference.dot(axis_in_body) * axis_in_body).normalized();
+  const Eigen::Vector3d e2 = axis_in_body.cross(e1);
+  const double beta =
+      2.0 * kPi *
+      Uniform01(
+          HashKeys(seed, Stream::kEmissionCentre, static_cast<std::uint64_t>(source.marker_id)));
+  const Eigen::Vector3d d = global_from_body * (std::cos(beta) * e1 + std::sin(beta) * e2);
+  // The view direction's component across the LED axis has length sin(alpha); its part along
+  // d moves the point, so the shift is +-shift_max_m sin(alpha) and changes sign across the
+  // axis (an LED of a multi-LED marker, or a die off its lens axis, outshining the rest on
+  // one side, 3.3.2).
+  const Eigen::Vector3d w = (towards_m - source.position_m).normalized();
+  const Eigen::Vector3d across = w - w.dot(source.normal) * source.normal;
+  return source.position_m + shift_max_m * across.dot(d) * d;
 }
 
 }  // namespace lvt::sim

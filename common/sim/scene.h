@@ -103,7 +103,12 @@ class StructureRig {
   void Remove() { placement_.placed = false; }
   void SetTableStep(std::int64_t step) { placement_.table_step = step; }
   const StructurePlacement& placement() const { return placement_; }
+  // The table's true angle: the nominal step angle plus its error (TableAngleError).
   double TableAngle() const;
+  double NominalTableAngle() const;
+  // Angular error of the table at a step (4.2.2: 3.0 arcmin accuracy): once- and twice-per-rev
+  // harmonics with phases from the seed plus a fixed random error per step.
+  double TableAngleError(std::int64_t step) const;
   // Structure frame to global at table step 0, and the table axis (unit, global).
   Eigen::Matrix3d RotationAtZero() const;
   // The same as the placement intends it: square to the floor axes, without the levelling
@@ -126,5 +131,15 @@ class StructureRig {
   std::vector<Eigen::Vector3d> emission_centres_;
   Eigen::Vector3d level_tilt_ = Eigen::Vector3d::Zero();
 };
+
+// The point an LED seems to emit from, seen from towards_m (3.3.2): its emission centre plus
+// shift_max_m (t . d) d, t the unit view direction's part across the LED axis (|t| = sin of
+// the view angle off the axis) and d a unit direction in the LED's face, fixed per marker
+// (seed, marker id) in its body frame. So at most shift_max_m sin(alpha); 0 switches it off.
+Eigen::Vector3d LedEmissionPoint(const LightSource& source,
+                                 const Eigen::Matrix3d& global_from_body,
+                                 const Eigen::Vector3d& towards_m,
+                                 double shift_max_m,
+                                 std::uint64_t seed);
 
 }  // namespace lvt::sim

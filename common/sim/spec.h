@@ -87,6 +87,11 @@ struct EncoderSpec {
   int periodic_cycles_per_rev = 2;
   double periodic_phase_rad = 0.0;
   double noise_std_rad = 1.0 / 206264.806;  // +-2 arcsec read as 2 sigma
+  // The count a camera frame gets (appendix C): the SELSPOT sync interrupt makes M133A send
+  // a position read command to the Creonics MCC, so it is latched at the frame sync plus a
+  // latency with jitter (Lab::FrameSyncEncoder). The drive's own 1 kHz feed is not delayed.
+  double frame_latch_latency_s = 50e-6;
+  double frame_latch_jitter_std_s = 5e-6;
 };
 
 // One camera/mirror unit as built. The camera looks up (+z) along the mirror axis into a
@@ -149,6 +154,21 @@ struct StructureSpec {
   double level_error_rad = 0.0015;  // table axis tilt after levelling with a bubble
   std::int64_t table_steps_per_rev = 36000;
   double led_power = 1.0;
+  // Rotary table angular error (4.2.2: Daedal Series 2000, accuracy 3.0 arcmin, repeatability
+  // 0.2 arcmin): true angle = nominal + A1 sin(a + p1) + A2 sin(2 a + p2) + s N(step), a the
+  // nominal angle, p1, p2 fixed by the seed (the worm wheel's eccentricity and ovality), N a
+  // fixed draw per step (tooth-to-tooth irregularity, the same on every visit).
+  double table_error_once_rad = 110.0 / 206264.806;
+  double table_error_twice_rad = 40.0 / 206264.806;
+  double table_error_step_std_rad = 10.0 / 206264.806;
+};
+
+// Every LED of the lab (3.3.2): the effective emission point moves with the direction it is
+// seen from. Seen at angle alpha off its axis, it lies shifted by
+// emission_shift_max_m sin(alpha) along a direction in the LED's face fixed per LED
+// (LedEmissionPoint in scene.h).
+struct LedSpec {
+  double emission_shift_max_m = 0.00025;
 };
 
 // X-Y plotter for the internal calibration (4.2.1).
@@ -183,7 +203,11 @@ struct CalibrationRunSpec {
   // these give it. Default: the four diameters of each circle.
   std::vector<std::pair<int, int>> measured_distances = {
       {1, 5}, {2, 6}, {3, 7}, {4, 8}, {9, 13}, {10, 14}, {11, 15}, {12, 16}};
-  double distance_std_m = 0.0001;  // of one such measurement (a 0.1 mm caliper reading)
+  // Std of one such measurement. Not the caliper's 0.1 mm: its jaws touch the LED domes, not
+  // the emission centres 1 mm above the surface and within 0.25 mm of the axis (3.3.2), so
+  // each end is found by eye to ~0.25 mm: 0.25 sqrt 2 = 0.35 mm, plus the 0.6-1.3 m span of a
+  // beam caliper, ~0.4 mm.
+  double distance_std_m = 0.0004;
 };
 
 // A moving or static subject (chapter 6 uses cases).
@@ -221,6 +245,7 @@ struct LabSpec {
   PlotterSpec plotter;
   CalibrationRunSpec calibration;
   SubjectSpec subject;
+  LedSpec led;
   std::vector<BodyMarkers> bodies;
   // The 42 static positions of figure 6.4 (floor x, y).
   std::vector<Eigen::Vector2d> static_positions_m;

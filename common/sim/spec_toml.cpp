@@ -84,6 +84,16 @@ void ReadEncoder(TableReader r, EncoderSpec& e) {
   if (r.Number("noise_std_arcsec", noise_arcsec, Range::Closed(0.0, 3600.0))) {
     e.noise_std_rad = noise_arcsec * kArcsecToRad;
   }
+  // Frame-sync latch (appendix C): an interrupt and a VMEbus command take microseconds to a
+  // fraction of a millisecond; 10 ms would be two frames late.
+  double latency_us = e.frame_latch_latency_s * 1e6;
+  if (r.Number("frame_latch_latency_us", latency_us, Range::Closed(0.0, 10000.0))) {
+    e.frame_latch_latency_s = latency_us * 1e-6;
+  }
+  double jitter_us = e.frame_latch_jitter_std_s * 1e6;
+  if (r.Number("frame_latch_jitter_us", jitter_us, Range::Closed(0.0, 1000.0))) {
+    e.frame_latch_jitter_std_s = jitter_us * 1e-6;
+  }
   r.RejectUnknownKeys();
 }
 
@@ -197,7 +207,22 @@ void ReadFloorAndStructure(TableReader& sim, LabSpec& spec) {
   Angle(structure, "level_error_deg", spec.structure.level_error_rad, 10.0);
   structure.Int("table_steps_per_rev", spec.structure.table_steps_per_rev, 1, 1 << 30);
   structure.Number("led_power", spec.structure.led_power, Range::Closed(0.0, 1000.0));
+  // Rotary table error terms: 0 switches each off; a degree would be no positioning table.
+  for (auto [key, value] :
+       {std::pair{"table_error_once_arcsec", &spec.structure.table_error_once_rad},
+        std::pair{"table_error_twice_arcsec", &spec.structure.table_error_twice_rad},
+        std::pair{"table_error_step_std_arcsec", &spec.structure.table_error_step_std_rad}}) {
+    double arcsec = *value / kArcsecToRad;
+    if (structure.Number(key, arcsec, Range::Closed(0.0, 3600.0))) *value = arcsec * kArcsecToRad;
+  }
   structure.RejectUnknownKeys();
+}
+
+void ReadLeds(TableReader& sim, LabSpec& spec) {
+  TableReader led = sim.Table("led");
+  // 3.3.2 bounds the shift by 0.25 mm; 5 mm is the size of the LED package itself.
+  led.Number("emission_shift_max_m", spec.led.emission_shift_max_m, Range::Closed(0.0, 0.005));
+  led.RejectUnknownKeys();
 }
 
 void ReadPlotter(TableReader& sim, LabSpec& spec) {
@@ -325,6 +350,7 @@ LabSpecResult LabSpecFromConfig(const config::LabConfig& lab, const SpecOverride
   ReadPlotter(sim, spec);
   ReadCalibrationRun(sim, spec);
   ReadSubject(sim, overrides, spec);
+  ReadLeds(sim, spec);
   sim.RejectUnknownKeys();
   spec.static_positions_m =
       DefaultStaticPositions(spec.subject.area_min_m, spec.subject.area_max_m);

@@ -188,11 +188,13 @@ TEST(CalibCli, InternalThenLvtOnVirtualLabData) {
   EXPECT_NE(corr_report["verdict"].get<std::string>(), "rejected");
   EXPECT_TRUE(corr_report["internal_correction"].get<bool>());
   // The lab's measured diameters (the data file's [structure_distances]) gave the scale, and
-  // the refined structure meets each to well under a millimetre.
+  // the refined structure meets each within 3 of their std (0.4 mm, docs/virtual-lab.md:
+  // LED centres found by eye): measured |refined - measured| <= 0.63 mm (pair 4-8); 0.15 mm
+  // when the lab measured them to 0.1 mm (the bound was 0.5 mm then).
   EXPECT_TRUE(corr_report["structure"]["scale_from_measured_distances"].get<bool>());
   ASSERT_EQ(corr_report["structure"]["measured_distances"].size(), 8u);
   for (const auto& d : corr_report["structure"]["measured_distances"]) {
-    EXPECT_NEAR(d["refined_m"].get<double>(), d["measured_m"].get<double>(), 5e-4) << d.dump();
+    EXPECT_NEAR(d["refined_m"].get<double>(), d["measured_m"].get<double>(), 1.2e-3) << d.dump();
   }
   const double raw_rms = raw_report["rms_su"].get<double>();
   const double corr_rms = corr_report["rms_su"].get<double>();

@@ -196,7 +196,9 @@ int TrialCount(int fallback) {
 // are on, so the errors against the truth must be consistent with the reported covariance:
 // structure built to nominal (plus the LED standoff, a translation), no encoder periodic
 // error, no intensity-dependent centroid bias (3.3.1; it is a systematic error in the image
-// that no LVT parameter can absorb, see the next test).
+// that no LVT parameter can absorb, see the next test), an exact rotary table (4.2.2: the
+// solver takes the nominal step angles) and emission centres that do not move with the view
+// angle (3.3.2: no parameter for them either).
 TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
   const sim::LabSpec base = LoadLab();
   const int trials = TrialCount(50);
@@ -214,6 +216,10 @@ TEST(LvtVirtualLab, RandomMisalignmentsConvergeWithConsistentCovariance) {
     sim::LabSpec spec = base;
     spec.structure.as_built = "nominal";
     spec.calibration.frames_per_observation = 30;
+    spec.structure.table_error_once_rad = 0.0;
+    spec.structure.table_error_twice_rad = 0.0;
+    spec.structure.table_error_step_std_rad = 0.0;
+    spec.led.emission_shift_max_m = 0.0;
     for (sim::UnitSpec& u : spec.units) {
       u.encoder.periodic_amplitude_rad = 0.0;
       u.camera_model.intensity_bias_centre_su = 0.0;

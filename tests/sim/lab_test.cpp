@@ -84,6 +84,10 @@ TEST(Lab, SameSeedSameBytesDifferentSeedDifferentNoise) {
 
 TEST(Lab, WalkerIsSeenOccludedAndReflected) {
   LabSpec spec = testing::DefaultLab2();
+  // The rays of the two ideal images must meet at the emission centre to 1e-6 m: the
+  // geometry is exact. The view-dependent emission point (3.3.2) moves each camera's source
+  // by up to 0.25 mm on purpose, so it is off here (tests/sim/references_test.cpp checks it).
+  spec.led.emission_shift_max_m = 0.0;
   Lab lab(spec);
   std::map<int, int> seen;  // unit 1, by marker
   std::map<int, int> pulsed;

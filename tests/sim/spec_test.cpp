@@ -82,7 +82,8 @@ TEST(LabSpec, ErrorsNameTheKey) {
       {"measured_distances = [[1, 5],",
        "measured_distances = [[1, 17],",
        "sim.calibration.measured_distances"},
-      {"distance_std_m = 0.0001", "distance_std_m = -1", "sim.calibration.distance_std_m"},
+      {"distance_std_m = 0.0004", "distance_std_m = -1", "sim.calibration.distance_std_m"},
+      {"distance_std_m = 0.0004", "distance_std_m = 0.011", "sim.calibration.distance_std_m"},
       // A [[sim.reflector]] header twice: an element without a place is refused.
       {"[[sim.reflector]]", "[[sim.reflector]]\n[[sim.reflector]]", "sim.reflector[0].centre_m"},
       {"[[sim.calibration.placement]]",
@@ -128,6 +129,44 @@ TEST(LabSpec, ErrorsNameTheKey) {
       {"nonlinearity_seed = 145",
        "nonlinearity_seed = 1.5",
        "sim.unit[0].camera.nonlinearity_seed"},
+      // The calibration references and the frame's encoder latch (docs/virtual-lab.md).
+      {"table_error_once_arcsec = 110.0",
+       "table_error_once_arcsec = -1.0",
+       "sim.structure.table_error_once_arcsec"},
+      {"table_error_once_arcsec = 110.0",
+       "table_error_once_arcsec = 3601.0",
+       "sim.structure.table_error_once_arcsec"},
+      {"table_error_twice_arcsec = 40.0",
+       "table_error_twice_arcsec = -0.1",
+       "sim.structure.table_error_twice_arcsec"},
+      {"table_error_twice_arcsec = 40.0",
+       "table_error_twice_arcsec = 3600.5",
+       "sim.structure.table_error_twice_arcsec"},
+      {"table_error_step_std_arcsec = 10.0",
+       "table_error_step_std_arcsec = -1.0",
+       "sim.structure.table_error_step_std_arcsec"},
+      {"table_error_step_std_arcsec = 10.0",
+       "table_error_step_std_arcsec = 4000.0",
+       "sim.structure.table_error_step_std_arcsec"},
+      {"emission_shift_max_m = 0.00025",
+       "emission_shift_max_m = -0.00001",
+       "sim.led.emission_shift_max_m"},
+      {"emission_shift_max_m = 0.00025",
+       "emission_shift_max_m = 0.0051",
+       "sim.led.emission_shift_max_m"},
+      {"[sim.led]", "[sim.led]\nemission_shift_m = 0.0", "sim.led.emission_shift_m"},
+      {"frame_latch_latency_us = 50.0",
+       "frame_latch_latency_us = -1.0",
+       "sim.encoder.frame_latch_latency_us"},
+      {"frame_latch_latency_us = 50.0",
+       "frame_latch_latency_us = 10001.0",
+       "sim.encoder.frame_latch_latency_us"},
+      {"frame_latch_jitter_us = 5.0",
+       "frame_latch_jitter_us = -0.5",
+       "sim.encoder.frame_latch_jitter_us"},
+      {"frame_latch_jitter_us = 5.0",
+       "frame_latch_jitter_us = 1000.5",
+       "sim.encoder.frame_latch_jitter_us"},
   };
   for (const Case& c : cases) {
     const LabSpecResult result =
@@ -197,6 +236,15 @@ TEST(LabSpec, MissingKeysTakeTheDocumentedDefaults) {
   EXPECT_EQ(unit.camera_model.radial_range_coefficient, 0.1);
   EXPECT_EQ(unit.camera_model.radial_reference_range_m, 1.875);
   EXPECT_EQ(result.spec.structure.table_steps_per_rev, 36000);
+  // 4.2.2's 3.0 arcmin table, 3.3.2's 0.25 mm emission centre, appendix C's frame latch and a
+  // distance measured between LED centres to 0.4 mm.
+  EXPECT_NEAR(result.spec.structure.table_error_once_rad * 206264.806, 110.0, 1e-9);
+  EXPECT_NEAR(result.spec.structure.table_error_twice_rad * 206264.806, 40.0, 1e-9);
+  EXPECT_NEAR(result.spec.structure.table_error_step_std_rad * 206264.806, 10.0, 1e-9);
+  EXPECT_EQ(result.spec.led.emission_shift_max_m, 0.00025);
+  EXPECT_EQ(unit.encoder.frame_latch_latency_s, 50e-6);
+  EXPECT_EQ(unit.encoder.frame_latch_jitter_std_s, 5e-6);
+  EXPECT_EQ(result.spec.calibration.distance_std_m, 0.0004);
 }
 
 }  // namespace
