@@ -1,21 +1,15 @@
 #include "evaluation/floor_scoring.h"
 
 #include <Eigen/Dense>
-#include <Eigen/Geometry>
+
+#include "geometry/rotation.h"
 
 namespace lvt::evaluation {
 namespace {
 
+// The reference-orientation adjustment: about the floor's Z, then Y (6.2.2).
 Eigen::Matrix3d Adjustment(double z_rad, double y_rad) {
-  return (Eigen::AngleAxisd(z_rad, Eigen::Vector3d::UnitZ()) *
-          Eigen::AngleAxisd(y_rad, Eigen::Vector3d::UnitY()))
-      .toRotationMatrix();
-}
-
-// The rotation vector of a small rotation (its axis times angle).
-Eigen::Vector3d RotationVector(const Eigen::Matrix3d& r) {
-  const Eigen::AngleAxisd aa(r);
-  return aa.angle() * aa.axis();
+  return geometry::RotationZ(z_rad) * geometry::RotationY(y_rad);
 }
 
 }  // namespace
@@ -54,7 +48,7 @@ FloorScore ScoreAgainstFloor(const std::vector<FloorPlacement>& placements, int 
   for (int iteration = 0; iteration < 10; ++iteration) {
     const Eigen::Matrix3d a = Adjustment(z, y);
     const Eigen::Vector3d z_axis = Eigen::Vector3d::UnitZ();
-    const Eigen::Vector3d y_axis = Eigen::AngleAxisd(z, z_axis) * Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d y_axis = geometry::RotationZ(z) * Eigen::Vector3d::UnitY();
     Eigen::Matrix2d jtj = Eigen::Matrix2d::Zero();
     Eigen::Vector2d jte = Eigen::Vector2d::Zero();
     for (std::size_t i = 0; i < measured.size(); ++i) {
@@ -84,8 +78,8 @@ FloorScore ScoreAgainstFloor(const std::vector<FloorPlacement>& placements, int 
     // applied here: a misorientation common to every placement (the thesis' finding) cancels
     // in the orientation relative to the reference, while it turns the relative positions.
     const Eigen::Matrix3d floor_error = measured_rotation[i] * s.transpose();
-    score.orientation_error_rad.push_back(RotationVector(floor_error));
-    score.orientation_error_angle_rad.push_back(Eigen::AngleAxisd(floor_error).angle());
+    score.orientation_error_rad.push_back(geometry::VectorFromRotation(floor_error));
+    score.orientation_error_angle_rad.push_back(score.orientation_error_rad.back().norm());
   }
   score.usable = true;
   return score;

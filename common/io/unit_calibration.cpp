@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <stdexcept>
 #include <utility>
 
@@ -27,7 +28,7 @@ constexpr double kMaxPixelSu = 4095.0;           // principal point on the 12-bi
 // detector is far beyond any lens and still refuses a table of another sensor or garbage.
 constexpr double kMaxCorrectionSu = 1024.0;
 constexpr double kMaxLabM = 1000.0;  // positions and offsets, as lvt triangulate's
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = std::numbers::pi;
 // The encoder harmonic's amplitude: the Dynaserv's +-30 arcsec is 1.5e-4 rad; 0.1 rad
 // (5.7 degrees) is no encoder.
 constexpr double kMaxHarmonicRad = 0.1;

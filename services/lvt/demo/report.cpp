@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <numbers>
 #include <sstream>
 
 #include "calibration/lvt_calibration.h"
@@ -58,7 +59,7 @@ json CalibrationJson(const StaticCalibration& calibration,
           {"units", units}};
 }
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 // The figures the thesis gives for its floor-referenced map (6.2.2, figures 6.6-6.11).
 struct FloorFigures {
