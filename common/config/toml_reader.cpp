@@ -30,9 +30,9 @@ bool Range::Holds(double v) const {
 
 namespace {
 std::string Short(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
+  std::string out;
+  AppendDouble(out, v);
+  return out;
 }
 
 // A TOML integer is accepted where a number is expected: `frame_rate_hz = 200` is fine.
@@ -237,9 +237,10 @@ bool ReadVector(const toml::node& node,
 }
 }  // namespace
 
-bool TableReader::Vector2(std::string_view key, Eigen::Vector2d& value, Range range, double scale) {
+bool TableReader::Vector2(
+    std::string_view key, Eigen::Vector2d& value, Range range, double scale, bool required) {
   const std::string expected = "an array of 2 numbers in " + range.Text();
-  const toml::node* node = Find(key, false, expected);
+  const toml::node* node = Find(key, required, expected);
   if (node == nullptr) return false;
   Eigen::Vector2d v;
   if (!ReadVector<2>(*node, range, scale, v)) {
@@ -250,9 +251,10 @@ bool TableReader::Vector2(std::string_view key, Eigen::Vector2d& value, Range ra
   return true;
 }
 
-bool TableReader::Vector3(std::string_view key, Eigen::Vector3d& value, Range range, double scale) {
+bool TableReader::Vector3(
+    std::string_view key, Eigen::Vector3d& value, Range range, double scale, bool required) {
   const std::string expected = "an array of 3 numbers in " + range.Text();
-  const toml::node* node = Find(key, false, expected);
+  const toml::node* node = Find(key, required, expected);
   if (node == nullptr) return false;
   Eigen::Vector3d v;
   if (!ReadVector<3>(*node, range, scale, v)) {

@@ -83,8 +83,16 @@ class TableReader {
              const std::vector<std::string_view>& choices,
              bool required = false);
   // Fixed-size numeric arrays, each element in `range` (after `scale`).
-  bool Vector2(std::string_view key, Eigen::Vector2d& value, Range range, double scale = 1.0);
-  bool Vector3(std::string_view key, Eigen::Vector3d& value, Range range, double scale = 1.0);
+  bool Vector2(std::string_view key,
+               Eigen::Vector2d& value,
+               Range range,
+               double scale = 1.0,
+               bool required = false);
+  bool Vector3(std::string_view key,
+               Eigen::Vector3d& value,
+               Range range,
+               double scale = 1.0,
+               bool required = false);
   // Arrays of at most `max_size` elements: a longer one is refused before any element is
   // looked at, so a check costs the same however long the list.
   bool NumberList(std::string_view key,

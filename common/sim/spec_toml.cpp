@@ -170,11 +170,8 @@ void ReadPanels(TableReader& sim, LabSpec& spec) {
       const Range extent = Range::Closed(-kLabExtentM, kLabExtentM);
       // A panel has no default place: an element without one (a [[sim.reflector]] header
       // written twice) is refused rather than put at the origin.
-      for (const char* required : {"centre_m", "normal"}) {
-        if (r.Raw(required) == nullptr) r.Error(required, "required: where the panel is");
-      }
-      r.Vector3("centre_m", panel.centre_m, extent);
-      r.Vector3("normal", panel.normal, extent);
+      r.Vector3("centre_m", panel.centre_m, extent, 1.0, true);
+      r.Vector3("normal", panel.normal, extent, 1.0, true);
       r.Vector3("up", panel.up, extent);
       r.Number("half_width_m", panel.half_width_m, Range::Closed(0.0, 100.0));
       r.Number("half_height_m", panel.half_height_m, Range::Closed(0.0, 100.0));
@@ -276,8 +273,8 @@ void ReadCalibrationRun(TableReader& sim, LabSpec& spec) {
     PlacementSpec placement;
     // No default place (as for a panel): a [[sim.calibration.placement]] header written twice
     // is refused rather than put at the origin.
-    if (p.Raw("position_m") == nullptr) p.Error("position_m", "required: where the table stands");
-    p.Vector2("position_m", placement.position_m, Range::Closed(-kLabExtentM, kLabExtentM));
+    p.Vector2(
+        "position_m", placement.position_m, Range::Closed(-kLabExtentM, kLabExtentM), 1.0, true);
     Angle(p, "yaw_deg", placement.yaw_rad, 720.0);
     p.RejectUnknownKeys();
     c.placements.push_back(placement);
