@@ -144,7 +144,13 @@ Eigen::Vector2d SelspotSensor::TrueUndistortedSu(const Eigen::Vector2d& raw_su,
   // The slope of the distortion is below ~0.1 (smooth part ~0.01, non-linearity
   // 2 pi rms / wavelength times the border gain), so 12 steps reach far below 1e-6 SU.
   Eigen::Vector2d ideal = raw_su;
-  for (int i = 0; i < 12; ++i) ideal = raw_su - Distortion(ideal, range_m);
+  for (int i = 0; i < 12; ++i) {
+    const Eigen::Vector2d next = raw_su - Distortion(ideal, range_m);
+    // Converged: each further step costs the whole residual field again.
+    const bool done = (next - ideal).squaredNorm() < 1e-18;
+    ideal = next;
+    if (done) break;
+  }
   return ideal;
 }
 
