@@ -5,16 +5,7 @@
 #include "io/text_fields.h"
 
 namespace lvt::io {
-namespace {
-
-std::string_view Trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return s.substr(b, e - b + 1);
-}
-
-}  // namespace
+namespace {}  // namespace
 
 CsvColumnsResult ParseCsvColumns(std::string_view text,
                                  std::string_view source_name,

@@ -5,6 +5,13 @@
 
 namespace lvt::io {
 
+std::string_view Trim(std::string_view s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string_view::npos) return {};
+  const auto e = s.find_last_not_of(" \t\r");
+  return s.substr(b, e - b + 1);
+}
+
 FieldReader::FieldReader(std::string_view line, int expected_count) : expected_(expected_count) {
   std::size_t start = 0;
   while (true) {

@@ -18,6 +18,9 @@ using config::AppendDouble;
 using config::ParseDouble;
 using config::ParseInt;
 
+// `s` without leading and trailing blanks, tabs and carriage returns (a CRLF file's '\r').
+std::string_view Trim(std::string_view s);
+
 // One CSV row split on ','; fields are not quoted (the format has no text with commas).
 class FieldReader {
  public:

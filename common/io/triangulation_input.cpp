@@ -23,13 +23,6 @@ std::string Shortened(std::string text) {
   return text;
 }
 
-std::string_view Trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return s.substr(b, e - b + 1);
-}
-
 // Where the cameras and their keys are in the text. nlohmann::json keeps no positions, so
 // this walks the text once, following only strings and nesting (it runs before the parser,
 // to refuse absurd nesting, and its places are used once the parser has accepted the text): the

@@ -23,7 +23,6 @@ constexpr int kMaxUnitId = 65535;                // as [[unit]] id of the lab co
 constexpr int kMaxCount = 1'000'000'000;         // rays, observations, residuals used
 constexpr double kDetectorSu = 4096.0;           // residual statistics: at most the detector
 constexpr double kMaxPrincipalDistanceSu = 1e7;  // as --principal-distance-su
-constexpr double kMaxPixelSu = 4095.0;           // principal point on the 12-bit detector
 // A node's correction: the thesis' tables stay within tens of SU (4.2.3); a quarter of the
 // detector is far beyond any lens and still refuses a table of another sensor or garbage.
 constexpr double kMaxCorrectionSu = 1024.0;
@@ -230,8 +229,11 @@ void ParseInternal(const json& root, InternalCalibrationFile& f) {
   f.camera = Text(Key(root, "", "camera"), "camera");
   f.source = Text(Key(root, "", "source"), "source");
   f.principal_distance_su = PrincipalDistance(root);
-  f.principal_point_su =
-      Vector(Key(root, "", "principal_point_su"), "principal_point_su", 2, 0.0, kMaxPixelSu);
+  f.principal_point_su = Vector(Key(root, "", "principal_point_su"),
+                                "principal_point_su",
+                                2,
+                                0.0,
+                                photogrammetry::kSelspotMaxSu);
   f.centre_in_plotter_m = Vector(Key(root, "", "centre_of_projection_plotter_m"),
                                  "centre_of_projection_plotter_m",
                                  3,
@@ -348,8 +350,11 @@ void ParseLvt(const json& root, LvtUnitCalibrationFile& f) {
   // Files of the first CLI (before the internal correction was applied) lack the intrinsics;
   // they cannot be used without knowing d, so they are refused rather than guessed.
   f.principal_distance_su = PrincipalDistance(root);
-  f.principal_point_su =
-      Vector(Key(root, "", "principal_point_su"), "principal_point_su", 2, 0.0, kMaxPixelSu);
+  f.principal_point_su = Vector(Key(root, "", "principal_point_su"),
+                                "principal_point_su",
+                                2,
+                                0.0,
+                                photogrammetry::kSelspotMaxSu);
   f.internal_calibration = Text(Key(root, "", "internal_calibration"), "internal_calibration");
   f.num_rejected_by_table =
       IntegerIn(Key(root, "", "num_rejected_by_table"), "num_rejected_by_table", 0, kMaxCount);

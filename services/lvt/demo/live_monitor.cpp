@@ -9,6 +9,7 @@
 #include "dds/profile.h"
 #include "dds/sample_util.h"
 #include "dds/topics.h"
+#include "geometry/row_major.h"
 #include "runtime/service.h"
 #include "tracker_wire.h"
 
@@ -41,7 +42,7 @@ TruthInstant FromGroundTruth(const lvt_GroundTruth& g, const sim::SubjectSpec& a
   TruthInstant t;
   t.t_ns = g.t_ns;
   for (const auto& m : dds::ViewSequence(g.markers)) {
-    t.markers[m.marker_id] = {m.position_m[0], m.position_m[1], m.position_m[2]};
+    t.markers[m.marker_id] = geometry::FromArray(m.position_m);
     t.pulse_ns[m.marker_id] = m.t_sample_ns;
   }
   for (const auto& v : dds::ViewSequence(g.views)) {
@@ -71,7 +72,7 @@ SolvedInstant FromMarkers3D(const lvt_Markers3D& s) {
   for (const auto& m : dds::ViewSequence(s.markers)) {
     solved.pulse_ns[m.marker_id] = m.t_sample_ns;
     if (m.quality == lvt_POINT_OK) {
-      solved.markers[m.marker_id] = {m.position_m[0], m.position_m[1], m.position_m[2]};
+      solved.markers[m.marker_id] = geometry::FromArray(m.position_m);
     } else {
       solved.not_ok[m.marker_id] = m.quality == lvt_POINT_HIGH_SKEW ? "high_skew" : "extrapolated";
     }
