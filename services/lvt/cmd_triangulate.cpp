@@ -59,17 +59,19 @@ int Run(const std::string& cams_path,
     if (obs_read.refused_points.count({o.frame, o.marker}) == 0)
       points[{o.frame, o.marker}].push_back(&o);
   }
-  // Each refused point once, with the lines that refused it.
+  // Each refused point once, with the lines that refused it: the lines are grouped in one
+  // pass, so a file of a million bad lines costs one walk, not one per printed point.
+  std::map<io::PointKey, std::string> lines_of;
+  for (const io::RefusedObservation& r : obs_read.refused_lines) {
+    if (!r.has_point) continue;
+    std::string& lines = lines_of[r.point];
+    lines += (lines.empty() ? "" : ", ") + std::to_string(r.error.line);
+  }
   std::size_t printed = 0;
   for (const io::PointKey& key : obs_read.refused_points) {
     if (++printed > kMaxPrintedErrors) break;
-    std::string lines;
-    for (const io::RefusedObservation& r : obs_read.refused_lines) {
-      if (r.has_point && r.point == key)
-        lines += (lines.empty() ? "" : ", ") + std::to_string(r.error.line);
-    }
     std::cerr << "frame " << key.first << " marker " << key.second << ": refused (" << obs_path
-              << " line " << lines << ")\n";
+              << " line " << lines_of[key] << ")\n";
   }
 
   std::ofstream out(out_path);
