@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "sim/optics.h"
 #include "sim/random.h"
 
 namespace lvt::sim {
@@ -38,14 +39,15 @@ Lab::Lab(LabSpec spec) : spec_(std::move(spec)) {
   structure_ = std::make_unique<StructureRig>(spec_.structure, spec_.floor, spec_.seed);
   // Reflecting surfaces: the floor's mean plane (its few mm of relief do not matter to where a
   // reflection appears) and each panel.
-  if (spec_.floor.reflectance > 0.0) {
+  if (spec_.floor.gloss > 0.0) {
     Reflector floor;
     const Eigen::Vector2d centre = 0.5 * (spec_.floor.min_m + spec_.floor.max_m);
     floor.plane.point_m = {centre.x(), centre.y(), 0.0};
     floor.plane.normal = Eigen::Vector3d::UnitZ();
     floor.half_u_m = 0.5 * (spec_.floor.max_m.x() - spec_.floor.min_m.x());
     floor.half_v_m = 0.5 * (spec_.floor.max_m.y() - spec_.floor.min_m.y());
-    floor.reflectance = spec_.floor.reflectance;
+    floor.reflectance = spec_.floor.gloss;
+    floor.refractive_index = spec_.floor.refractive_index;
     floor.is_floor = true;
     reflectors_.push_back(floor);
   }
@@ -261,8 +263,12 @@ void Lab::CollectSpots(const UnitRuntime& runtime,
         std::abs(offset.dot(r.v_axis)) > r.half_v_m) {
       continue;
     }
-    const double intensity = SpotIntensity(
-        unit, source, bounce, path.unfolded_length_m, mirror_reflectance * r.reflectance);
+    const double intensity =
+        SpotIntensity(unit,
+                      source,
+                      bounce,
+                      path.unfolded_length_m,
+                      mirror_reflectance * SurfaceReflectance(r, source.position_m, bounce));
     if (intensity <= 0.0) continue;
     if (Blocked(scene, source.position_m, bounce, source.body) ||
         Blocked(scene, bounce, path.first_bounce_m, -2)) {
@@ -271,6 +277,40 @@ void Lab::CollectSpots(const UnitRuntime& runtime,
     spots.push_back({path.ideal_su, intensity, path.point_in_camera.z()});
     ++truth.reflections;
   }
+}
+
+double Lab::SurfaceReflectance(const Reflector& r,
+                               const Eigen::Vector3d& source_m,
+                               const Eigen::Vector3d& bounce_m) const {
+  if (r.refractive_index <= 0.0) return r.reflectance;
+  // Specular: the angle of incidence equals the angle of reflection, so the source side alone
+  // gives it.
+  const double cos_incidence = std::abs((source_m - bounce_m).normalized().dot(r.plane.normal));
+  return r.reflectance * Fresnel(cos_incidence, r.refractive_index).unpolarised;
+}
+
+std::optional<LightSpot> Lab::BackgroundSpot(int unit_id, double mirror_angle_rad) const {
+  const BackgroundSpec& b = spec_.background;
+  if (b.intensity <= 0.0) return std::nullopt;
+  const MirrorUnit& unit = *Unit(unit_id).unit;
+  // The bright direction, seen through the mirror: a distant source has no parallax, so only
+  // the virtual camera's rotation M matters (x_c = M (x_o - x_oc), x_o at infinity).
+  const Eigen::Vector3d towards_in_global(std::cos(b.elevation_rad) * std::cos(b.azimuth_rad),
+                                          std::cos(b.elevation_rad) * std::sin(b.azimuth_rad),
+                                          std::sin(b.elevation_rad));
+  const Eigen::Vector3d towards_in_camera =
+      TrueVirtualCamera(unit_id, mirror_angle_rad).M * towards_in_global;
+  if (towards_in_camera.z() <= 0.0) return std::nullopt;  // behind the view
+  const double off_axis_rad = std::acos(std::min(1.0, towards_in_camera.z()));
+  const double lobe = std::exp(-0.5 * off_axis_rad * off_axis_rad / (b.width_rad * b.width_rad));
+  LightSpot spot;
+  spot.intensity = b.intensity * unit.sensor().spec().mirror_reflectance * lobe;
+  // A broad patch centred on the direction's image; beyond the field only its part on the
+  // detector is sensed, whose centroid lies at the nearest edge.
+  const Eigen::Vector2d image = unit.sensor().IdealImage(towards_in_camera);
+  spot.ideal_su = image.cwiseMax(0.0).cwiseMin(static_cast<double>(kMaxSu));
+  spot.range_m = 0.0;  // no single range: the reference range's distortion
+  return spot;
 }
 
 std::vector<int> Lab::PulseOrder(std::int64_t frame_start_ns) const {
@@ -352,6 +392,9 @@ CameraFrame Lab::CaptureFrame(int unit_id,
                                            spec_.led.emission_shift_max_m,
                                            spec_.seed);
         CollectSpots(runtime, seen, scene, angle, spots, truth);
+      }
+      if (const std::optional<LightSpot> background = BackgroundSpot(unit_id, angle)) {
+        spots.push_back(*background);
       }
     }
     const auto key_unit = static_cast<std::uint64_t>(unit_id);

@@ -168,6 +168,10 @@ class Lab {
   Eigen::Vector3d PlotterTranslation(int unit_id, int distance_index) const;
   // Subjects on/off (static calibration runs switch the walker off).
   void EnableSubject(bool on) { subject_enabled_ = on; }
+  // The residual background light on unit `unit_id`'s detector with its mirror at
+  // `mirror_angle_rad` (BackgroundSpec), added to every pulse reading; none if switched off or
+  // the bright direction is behind the view.
+  std::optional<LightSpot> BackgroundSpot(int unit_id, double mirror_angle_rad) const;
   // Covers the floor with an absorbing mat (no floor reflections) or uncovers it.
   void CoverFloor(bool covered) { floor_covered_ = covered; }
 
@@ -216,7 +220,13 @@ class Lab {
     double half_v_m = 0.0;
     double reflectance = 0.0;
     bool is_floor = false;
+    // > 0: the reflectance is `reflectance` x the unpolarised Fresnel reflectance of a
+    // dielectric of this index at the angle of incidence (the floor: gloss x Fresnel).
+    double refractive_index = 0.0;
   };
+  double SurfaceReflectance(const Reflector& r,
+                            const Eigen::Vector3d& source_m,
+                            const Eigen::Vector3d& bounce_m) const;
   std::vector<Reflector> reflectors_;  // the specular floor and panels
   std::vector<Reflector> baffles_;     // light blockers
   bool Blocked(const SceneState& scene,

@@ -138,7 +138,13 @@ struct ReflectorSpec {
 struct FloorSpec {
   double height_amplitude_m = 0.003;
   double height_wavelength_m = 3.0;
-  double reflectance = 0.04;  // specular linoleum at grazing incidence
+  // Specular reflectance = gloss x Fresnel(angle of incidence, refractive_index), unpolarised
+  // (optics.h). n = 1.5 (linoleum, vinyl, floor wax: 1.45-1.55) gives 0.04 straight on and
+  // 0.22-0.51 at the 73-83 deg of the lab's floor reflections; gloss is the fraction of that
+  // which stays in the mirror direction (a polished floor's 85 deg sheen relative to the black
+  // glass gloss standard). gloss = 0: a matt floor, no floor reflections.
+  double refractive_index = 1.5;
+  double gloss = 0.95;
   Eigen::Vector2d min_m = {-3.0, -4.0};
   Eigen::Vector2d max_m = {10.3, 7.0};
 };
@@ -196,8 +202,9 @@ struct CalibrationRunSpec {
   std::vector<std::int64_t> table_steps = {-3000, 0, 3000};
   std::vector<double> mirror_offsets_rad = {-0.0873, 0.0, 0.0873};
   // A light-absorbing mat over the floor during the run (3.2: "applying a light absorptive
-  // material to the surface"), so floor reflections do not bias the averaged points.
-  bool floor_covered = true;
+  // material to the surface"), so floor reflections do not bias the averaged points. Off by
+  // default: the thesis' calibration (6.2.2) had none.
+  bool floor_covered = false;  // the thesis calibrated on its bare floor (6.2.2)
   // Distances the lab measures on the as-built structure (caliper between LED centres): pairs
   // of structure marker numbers (1..16, table 4.2). No camera sees the structure's scale;
   // these give it. Default: the four diameters of each circle.
@@ -230,6 +237,23 @@ struct BodyMarkers {
   std::vector<Eigen::Vector3d> markers_m;  // body frame
 };
 
+// Background light (3.2: "general background illumination ... the most insidious"): the part
+// of the ambient light that the SELSPOT-II's subtraction of the level measured between LED
+// pulses leaves in a pulse reading (lamp ripple between the ambient sample and the pulse,
+// people and objects moving in the lit room). It enters through the unit mirror like the
+// markers' light and lands as a broad patch on the detector, so it pulls every reading toward
+// the patch's centroid by background / (signal + background). Modelled as light from one
+// distant bright direction (a window or a lamp bank): residual intensity at the detector
+// = intensity x mirror reflectance x exp(-a^2 / (2 width^2)), a the angle between the virtual
+// camera's axis and that direction; the patch's centroid is that direction's pinhole image,
+// moved onto the detector's nearest edge when the direction is outside the field.
+struct BackgroundSpec {
+  double intensity = 0.03;  // 4-bit intensity units (15 = full scale) when looking straight at it
+  double azimuth_rad = 1.0471975511965976;  // 60 deg: a window on the far (+y) wall, to the +x side
+  double elevation_rad = 0.2617993877991494;  // 15 deg above the horizontal
+  double width_rad = 0.5235987755982988;      // 30 deg: how far off the axis it still reaches
+};
+
 struct LabSpec {
   std::string lab_name = "virtual-lab";
   std::uint64_t seed = 1;
@@ -241,6 +265,7 @@ struct LabSpec {
   // (same geometry fields as a reflector; reflectance unused).
   std::vector<ReflectorSpec> baffles;
   FloorSpec floor;
+  BackgroundSpec background;
   StructureSpec structure;
   PlotterSpec plotter;
   CalibrationRunSpec calibration;

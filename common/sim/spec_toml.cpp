@@ -190,7 +190,10 @@ void ReadFloorAndStructure(TableReader& sim, LabSpec& spec) {
   TableReader floor = sim.Table("floor");
   floor.Number("height_amplitude_m", spec.floor.height_amplitude_m, Range::Closed(0.0, 0.1));
   floor.Number("height_wavelength_m", spec.floor.height_wavelength_m, Range::Closed(0.1, 100.0));
-  floor.Number("reflectance", spec.floor.reflectance, Range::Closed(0.0, 1.0));
+  // Real floor finishes (waxes, vinyls, varnish, stone) have n of 1.3-2.0; 3 covers any
+  // dielectric a lab would lay.
+  floor.Number("refractive_index", spec.floor.refractive_index, Range::Closed(1.0, 3.0));
+  floor.Number("gloss", spec.floor.gloss, Range::Closed(0.0, 1.0));
   floor.Vector2("min_m", spec.floor.min_m, Range::Closed(-kLabExtentM, kLabExtentM));
   floor.Vector2("max_m", spec.floor.max_m, Range::Closed(-kLabExtentM, kLabExtentM));
   floor.RejectUnknownKeys();
@@ -220,6 +223,20 @@ void ReadLeds(TableReader& sim, LabSpec& spec) {
   // 3.3.2 bounds the shift by 0.25 mm; 5 mm is the size of the LED package itself.
   led.Number("emission_shift_max_m", spec.led.emission_shift_max_m, Range::Closed(0.0, 0.005));
   led.RejectUnknownKeys();
+}
+
+void ReadBackground(TableReader& sim, LabSpec& spec) {
+  TableReader background = sim.Table("background");
+  BackgroundSpec& b = spec.background;
+  // 15 is full scale: a residual as bright as a marker would be no subtraction at all.
+  background.Number("intensity", b.intensity, Range::Closed(0.0, 15.0));
+  Angle(background, "azimuth_deg", b.azimuth_rad, 360.0);
+  Angle(background, "elevation_deg", b.elevation_rad, 90.0);
+  double width_deg = b.width_rad / kDegToRad;
+  if (background.Number("width_deg", width_deg, Range::Closed(0.1, 180.0))) {
+    b.width_rad = width_deg * kDegToRad;
+  }
+  background.RejectUnknownKeys();
 }
 
 void ReadPlotter(TableReader& sim, LabSpec& spec) {
@@ -344,6 +361,7 @@ LabSpecResult LabSpecFromConfig(const config::LabConfig& lab, const SpecOverride
   ReadUnits(sim, lab, camera_defaults, servo_defaults, encoder_defaults, spec);
   ReadFloorAndStructure(sim, spec);
   ReadPanels(sim, spec);
+  ReadBackground(sim, spec);
   ReadPlotter(sim, spec);
   ReadCalibrationRun(sim, spec);
   ReadSubject(sim, overrides, spec);

@@ -306,8 +306,9 @@ TEST(SelspotSensor, CentroidOfTwoSpotsIsIntensityWeighted) {
 TEST(LabCamera, MeasuredNoiseMatchesModelAcrossRanges) {
   LabSpec spec = testing::DefaultLab2();
   spec.subject.scenario = "none";
-  spec.floor.reflectance = 0.0;
+  spec.floor.gloss = 0.0;
   spec.reflectors.clear();
+  spec.background.intensity = 0.0;
   Lab lab(spec);
   const MirrorUnit& unit = lab.unit(1);
   std::map<double, double> intensity_at_range;

@@ -167,6 +167,22 @@ TEST(LabSpec, ErrorsNameTheKey) {
       {"frame_latch_jitter_us = 5.0",
        "frame_latch_jitter_us = 1000.5",
        "sim.encoder.frame_latch_jitter_us"},
+      // Floor optics and background light (docs/virtual-lab.md, "Reflections and background").
+      {"refractive_index = 1.5", "refractive_index = 0.99", "sim.floor.refractive_index"},
+      {"refractive_index = 1.5", "refractive_index = 3.01", "sim.floor.refractive_index"},
+      {"gloss = 0.95", "gloss = -0.01", "sim.floor.gloss"},
+      {"gloss = 0.95", "gloss = 1.01", "sim.floor.gloss"},
+      // The fixed reflectance of before is no longer a floor key.
+      {"gloss = 0.95", "gloss = 0.95\nreflectance = 0.04", "sim.floor.reflectance"},
+      {"intensity = 0.03", "intensity = -0.01", "sim.background.intensity"},
+      {"intensity = 0.03", "intensity = 15.01", "sim.background.intensity"},
+      {"azimuth_deg = 60.0", "azimuth_deg = 360.5", "sim.background.azimuth_deg"},
+      {"azimuth_deg = 60.0", "azimuth_deg = -360.5", "sim.background.azimuth_deg"},
+      {"elevation_deg = 15.0", "elevation_deg = 90.5", "sim.background.elevation_deg"},
+      {"elevation_deg = 15.0", "elevation_deg = -90.5", "sim.background.elevation_deg"},
+      {"width_deg = 30.0", "width_deg = 0.05", "sim.background.width_deg"},
+      {"width_deg = 30.0", "width_deg = 180.5", "sim.background.width_deg"},
+      {"width_deg = 30.0", "width_deg = 30.0\nbrightness = 1.0", "sim.background.brightness"},
   };
   for (const Case& c : cases) {
     const LabSpecResult result =
@@ -245,6 +261,14 @@ TEST(LabSpec, MissingKeysTakeTheDocumentedDefaults) {
   EXPECT_EQ(unit.encoder.frame_latch_latency_s, 50e-6);
   EXPECT_EQ(unit.encoder.frame_latch_jitter_std_s, 5e-6);
   EXPECT_EQ(result.spec.calibration.distance_std_m, 0.0004);
+  // The thesis lab: a polished n = 1.5 floor, no mat during calibration, background on.
+  EXPECT_EQ(result.spec.floor.refractive_index, 1.5);
+  EXPECT_EQ(result.spec.floor.gloss, 0.95);
+  EXPECT_FALSE(result.spec.calibration.floor_covered);
+  EXPECT_EQ(result.spec.background.intensity, 0.03);
+  EXPECT_NEAR(result.spec.background.azimuth_rad * 180.0 / std::numbers::pi, 60.0, 1e-12);
+  EXPECT_NEAR(result.spec.background.elevation_rad * 180.0 / std::numbers::pi, 15.0, 1e-12);
+  EXPECT_NEAR(result.spec.background.width_rad * 180.0 / std::numbers::pi, 30.0, 1e-12);
 }
 
 }  // namespace
