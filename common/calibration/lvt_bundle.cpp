@@ -465,7 +465,7 @@ void LvtBundle::Extract() {
 // so with each reading's estimated error.
 void LvtBundle::ComputeResiduals() {
   const StructureRefinement& st = result_->structure;
-  const double outlier_su = 5.0 * options_.robust_scale_su;
+  const double outlier_su = options_.outlier_scales * options_.robust_scale_su;
   double inlier_sq = 0.0;
   int inliers = 0;
   double start_sq = 0.0;

@@ -175,6 +175,7 @@ MirrorFramesByPlacement ClosedFormUnit(const LvtProblem& problem,
                                        int u,
                                        const Eigen::Matrix3d& m_nominal,
                                        double g,
+                                       double outlier_su,
                                        LvtClosedFormResult* out,
                                        std::ostringstream* problems) {
   std::map<std::pair<int, double>, Group> groups;
@@ -199,7 +200,11 @@ MirrorFramesByPlacement ClosedFormUnit(const LvtProblem& problem,
     }
     ResectionOptions ropt;
     ropt.handedness = Handedness::kImproper;
-    const ResectionResult r = Resect(pts, uv, ropt);
+    // The start must not inherit a reflection's pull (3.2): points beyond the bundle's own
+    // outlier threshold are left out of it; the bundle then down-weights them by itself.
+    const double gate = outlier_su / problem.units[u].principal_distance_su;
+    const int min_points = std::max(6, static_cast<int>(pts.size() + 1) / 2);
+    const ResectionResult r = ResectLeavingOutOutliers(pts, uv, gate, min_points, ropt).resection;
     if (!r.usable()) continue;
     grp.pose = r.pose;
     grp.resected = true;
@@ -348,7 +353,13 @@ LvtClosedFormResult LvtClosedForm(const LvtProblem& problem, const LvtOptions& o
   std::vector<MirrorFramesByPlacement> local(num_units);
   std::ostringstream problems;
   for (int u = 0; u < num_units; ++u) {
-    local[u] = ClosedFormUnit(problem, u, m_nominal, g, &out, &problems);
+    local[u] = ClosedFormUnit(problem,
+                              u,
+                              m_nominal,
+                              g,
+                              options.outlier_scales * options.robust_scale_su,
+                              &out,
+                              &problems);
   }
   std::vector<bool> placement_known;
   std::vector<bool> unit_known;

@@ -118,6 +118,9 @@ struct LvtOptions {
   double min_harmonic_span_rad = 3.14159265358979323846;
   // Cauchy loss scale in SU (reflections are gross outliers: 5.2, 6.2.1).
   double robust_scale_su = 2.0;
+  // A residual above outlier_scales x robust_scale_su is an outlier: counted in the report,
+  // and left out of the closed-form start's resections.
+  double outlier_scales = 5.0;
   // Image noise for the covariance; <= 0 estimates it from the residuals. Given, it also
   // judges the fit (max_rms_over_image_sigma).
   double image_sigma_su = 0.0;

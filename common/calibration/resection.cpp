@@ -322,4 +322,38 @@ ResectionResult Resect(const std::vector<Eigen::Vector3d>& points_global,
   return result;
 }
 
+OutlierResistantResection ResectLeavingOutOutliers(
+    const std::vector<Eigen::Vector3d>& points_global,
+    const std::vector<Eigen::Vector2d>& normalized,
+    double gate,
+    int min_points,
+    const ResectionOptions& options) {
+  OutlierResistantResection out;
+  out.kept.assign(points_global.size(), true);
+  std::vector<Eigen::Vector3d> points = points_global;
+  std::vector<Eigen::Vector2d> image = normalized;
+  std::vector<std::size_t> index(points.size());
+  for (std::size_t i = 0; i < index.size(); ++i) index[i] = i;
+  for (;;) {
+    out.resection = Resect(points, image, options);
+    if (!out.resection.usable() || static_cast<int>(points.size()) <= min_points) return out;
+    std::size_t worst = 0;
+    double worst_residual = -1.0;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3d c = out.resection.pose.M * (points[i] - out.resection.pose.x_oc);
+      const double r = (c.head<2>() / c.z() - image[i]).norm();
+      if (r > worst_residual) {
+        worst_residual = r;
+        worst = i;
+      }
+    }
+    if (!(worst_residual > gate)) return out;
+    out.kept[index[worst]] = false;
+    ++out.num_left_out;
+    points.erase(points.begin() + static_cast<std::ptrdiff_t>(worst));
+    image.erase(image.begin() + static_cast<std::ptrdiff_t>(worst));
+    index.erase(index.begin() + static_cast<std::ptrdiff_t>(worst));
+  }
+}
+
 }  // namespace lvt::calibration

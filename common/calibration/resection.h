@@ -71,6 +71,24 @@ ResectionResult Resect(const std::vector<Eigen::Vector3d>& points_global,
                        const std::vector<Eigen::Vector2d>& normalized,
                        const ResectionOptions& options = {});
 
+// Resection that leaves gross outliers out, one at a time (a reflection merged into a marker's
+// image moves it by tens to hundreds of SU, thesis 3.2): after each solve the point with the
+// largest reprojection residual is dropped while that residual exceeds `gate` (normalised
+// image units) and more than `min_points` remain, then the rest is solved again. With one
+// outlier among many the worst residual is almost always the outlier's; several are found in
+// turn as long as they do not outnumber the good points.
+struct OutlierResistantResection {
+  ResectionResult resection;  // of the points kept
+  std::vector<bool> kept;     // per input point
+  int num_left_out = 0;
+};
+OutlierResistantResection ResectLeavingOutOutliers(
+    const std::vector<Eigen::Vector3d>& points_global,
+    const std::vector<Eigen::Vector2d>& normalized,
+    double gate,
+    int min_points,
+    const ResectionOptions& options = {});
+
 // RMS normalised reprojection residual of a pose; +inf when a point is not in front.
 double ReprojectionRms(const photogrammetry::CameraPose& pose,
                        const std::vector<Eigen::Vector3d>& points_global,

@@ -248,7 +248,11 @@ struct BodyMarkers {
 // camera's axis and that direction; the patch's centroid is that direction's pinhole image,
 // moved onto the detector's nearest edge when the direction is outside the field.
 struct BackgroundSpec {
-  double intensity = 0.03;  // 4-bit intensity units (15 = full scale) when looking straight at it
+  // 4-bit intensity units (15 = full scale) when looking straight at it. Sized by what 3.2
+  // reports: moving objects outside the view shifted the calibrated origin "a few
+  // millimeters", the blinds behind the cameras "significantly"; switched off entirely, this
+  // background moves the LVT calibration's x_om by 6-12 mm (0.03 moved it ~5 cm).
+  double intensity = 0.01;
   double azimuth_rad = 1.0471975511965976;  // 60 deg: a window on the far (+y) wall, to the +x side
   double elevation_rad = 0.2617993877991494;  // 15 deg above the horizontal
   double width_rad = 0.5235987755982988;      // 30 deg: how far off the axis it still reaches

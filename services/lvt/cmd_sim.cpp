@@ -13,6 +13,7 @@
 
 #include "calibration/lvt_problem_builder.h"
 #include "command_registry.h"
+#include "effect_option.h"
 #include "io/calibration_data.h"
 #include "io/calibration_truth.h"
 #include "runtime/number_option.h"
@@ -158,6 +159,7 @@ std::function<int()> SetupSim(CLI::App& app) {
     std::optional<int> frames;
     bool no_plotter = false;
     bool no_lvt = false;
+    std::vector<std::string> without;
   };
   auto options = std::make_shared<Options>();
   data->add_option("--lab", options->lab, "lab config (TOML), e.g. deploy/labs/virtual-lab-2.toml")
@@ -171,6 +173,7 @@ std::function<int()> SetupSim(CLI::App& app) {
       ->check(lvt::runtime::IntegerIn(1, 100000, "give the frames to average, e.g. 100 (4.2.1)"));
   data->add_flag("--no-plotter", options->no_plotter, "skip the internal (plotter) run");
   data->add_flag("--no-lvt", options->no_lvt, "skip the LVT (structure) run");
+  lvt::AddWithoutEffectsOption(*data, options->without, "");
   return [options, data]() -> int {
     if (!data->parsed()) return 1;
     const lvt::config::ConfigResult config = lvt::config::LoadLabConfig(options->lab);
@@ -186,6 +189,9 @@ std::function<int()> SetupSim(CLI::App& app) {
       return 2;
     }
     if (options->frames) spec.spec.calibration.frames_per_observation = *options->frames;
+    for (const std::string& effect : options->without) {
+      lvt::sim::SwitchOffEffect(spec.spec, effect);  // names checked by the option
+    }
     Lab lab(spec.spec);
     lvt::sim::CalibrationRunOptions run_options;
     run_options.plotter = !options->no_plotter;

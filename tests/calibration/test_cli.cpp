@@ -132,13 +132,18 @@ UnitErrors Errors(const nlohmann::json& truth_unit, const nlohmann::json& est) {
 //   uncorrected: `lvt calib lvt --principal-distance-su <nominal d>`;
 //   corrected:   `lvt calib internal` per unit, then `lvt calib lvt --internal ...`.
 // The internal correction must make the LVT residual clearly smaller and the parameters
-// closer to the truth.
+// closer to the truth. The lab's background light is switched off (`--without background`):
+// its field-wide pull, which no term of the LVT model carries, trades into x_cm by ~5 cm
+// (docs/virtual-lab.md, "Effects"); the floor's reflections stay, so the robust start and the
+// bundle's outlier handling are part of what is tested.
 TEST(CalibCli, InternalThenLvtOnVirtualLabData) {
   const std::string lab =
       std::string(std::getenv("LVT_SOURCE_DIR")) + "/deploy/labs/virtual-lab-2.toml";
   ASSERT_TRUE(std::ifstream(lab).good()) << "missing " << lab;
   const std::string data = Tmp("vlab2.txt");
-  ASSERT_EQ(RunLvt("sim calibration-data --lab " + lab + " --out " + data, Tmp("sim.log")), 0)
+  ASSERT_EQ(RunLvt("sim calibration-data --without background --lab " + lab + " --out " + data,
+                   Tmp("sim.log")),
+            0)
       << Slurp(Tmp("sim.log"));
   const nlohmann::json truth = nlohmann::json::parse(Slurp(data + ".truth.json"));
   ASSERT_GE(truth["units"].size(), 1u);

@@ -147,6 +147,37 @@ TEST(Resection, UnconvergedRefinementIsRefusedWithItsReason) {
   EXPECT_EQ(accepted_default, trials);
 }
 
+// Reflections merged into a few markers' images (thesis 3.2) pull a plain resection off; the
+// leave-worst-out resection finds exactly those points and recovers the pose to the noise.
+TEST(Resection, LeavesOutGrossOutliers) {
+  std::mt19937 rng(16);
+  std::uniform_int_distribution<int> pick(0, 15);
+  std::uniform_real_distribution<double> shift(0.005, 0.03);  // ~40-230 SU at d = 7650 SU
+  const double sigma = 1.5e-4;                                // ~1.1 SU
+  const double gate = 10.0 / 7650.0;                          // the LVT bundle's 10 SU
+  int plain_off = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    const bool planar = trial % 2 == 0;
+    Scene s = MakeScene(rng, planar, true, sigma, 16);
+    std::vector<bool> bad(16, false);
+    for (int k = 0; k < 1 + trial % 4; ++k) bad[static_cast<std::size_t>(pick(rng))] = true;
+    for (std::size_t i = 0; i < 16; ++i) {
+      if (bad[i]) s.uv[i].y() -= shift(rng);  // floor images lie below: one-sided pull
+    }
+    ResectionOptions options;
+    options.handedness = Handedness::kImproper;
+    const OutlierResistantResection r = ResectLeavingOutOutliers(s.points, s.uv, gate, 8, options);
+    ASSERT_TRUE(r.resection.usable()) << r.resection.reason;
+    std::vector<bool> good(16);
+    for (std::size_t i = 0; i < 16; ++i) good[i] = !bad[i];
+    EXPECT_EQ(r.kept, good) << "trial " << trial;
+    EXPECT_LT(AngleBetween(r.resection.pose.M, s.truth.M), 5e-3) << "trial " << trial;
+    const ResectionResult plain = Resect(s.points, s.uv, options);
+    if (plain.usable() && plain.rms_residual > gate / 2.0) ++plain_off;
+  }
+  EXPECT_GT(plain_off, 90);  // the outliers do move a plain resection
+}
+
 TEST(Resection, RefusesDegenerateInput) {
   std::vector<Eigen::Vector3d> pts = {{0, 0, 5}, {1, 0, 5}, {2, 0, 5}, {3, 0, 5}, {4, 0, 5}};
   std::vector<Eigen::Vector2d> uv = {{0, 0}, {0.2, 0}, {0.4, 0}, {0.6, 0}, {0.8, 0}};

@@ -6,6 +6,7 @@ lvt_add_test(NAME sim/servo_encoder SOURCES servo_encoder_test.cpp LIBS lvt::sim
 lvt_add_test(NAME sim/lab SOURCES lab_test.cpp LIBS lvt::sim TIMEOUT 240)
 lvt_add_test(NAME sim/references SOURCES references_test.cpp LIBS lvt::sim TIMEOUT 120)
 lvt_add_test(NAME sim/reflection SOURCES reflection_test.cpp LIBS lvt::sim TIMEOUT 60)
+lvt_add_test(NAME sim/effects SOURCES effects_test.cpp LIBS lvt::sim TIMEOUT 120)
 if(TARGET labsim_core)
   lvt_add_test(NAME sim/labsim SOURCES labsim_test.cpp LIBS labsim_core TIMEOUT 120 REAL_TIME)
 endif()

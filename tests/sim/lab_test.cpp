@@ -255,7 +255,11 @@ TEST(CalibrationRun, ObservationsAgreeWithTruth) {
   spec.plotter.grid_nodes = 9;
   spec.calibration.frames_per_observation = 12;
   spec.calibration.placements.resize(2);
+  // Reflections and the background light's pull are not in the expected image below (their
+  // physics is tested in sim/reflection); the walls are reflectors too.
   spec.reflectors.clear();
+  spec.calibration.floor_covered = true;
+  spec.background.intensity = 0.0;
   Lab lab(spec);
   const CalibrationRun run = RunCalibration(lab, {});
   EXPECT_EQ(run.plotter.size(), 2u * 2u * 81u);

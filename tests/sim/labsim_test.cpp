@@ -27,9 +27,27 @@ namespace {
 constexpr int kDomain = 50;
 using namespace std::chrono_literals;
 
+// The pulses of unit `unit_id`'s frame starting at `t_exposure_start_ns` that an extra light
+// path (floor, panel, wall) reached: the lab's own per-sample truth for that frame (captures
+// are pure functions of time and seed), the oracle for "this raw point is a reflection".
+std::set<std::pair<int, std::int64_t>> ReflectedPulses(const sim::Lab& lab,
+                                                       int unit_id,
+                                                       std::int64_t t_exposure_start_ns) {
+  std::vector<sim::SampleTruth> samples;
+  (void)lab.CaptureFrame(unit_id, t_exposure_start_ns, &samples);
+  std::set<std::pair<int, std::int64_t>> reflected;
+  for (const sim::SampleTruth& sample : samples) {
+    if (sample.reflections > 0) reflected.insert({sample.marker_id, sample.sample_time_ns});
+  }
+  return reflected;
+}
+
 TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
   dds::Participant participant(kDomain);
   sim::LabSpec spec = sim::testing::DefaultLab2();
+  // The background light's pull (tested in sim/reflection) is left out so that the oracle's
+  // undoing of distortion and bias leaves image noise alone on reflection-free points.
+  spec.background.intensity = 0.0;
   LabSim labsim(participant, spec, {});
   dds::Topic<lvt_CameraRaw> camera_topic(participant);
   dds::Topic<lvt_EncoderSample> encoder_topic(participant);
@@ -63,6 +81,7 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
   std::map<std::int64_t, lvt_TruthMirror> unit1_truth;
   int truths = 0;
   int compared = 0;
+  int reflected_points = 0;
   double worst = 0.0;
   for (int step = 0; step < 100; ++step) {  // 0.5 s of sim time in 5 ms steps
     labsim.AdvanceTo((step + 1) * 5000000LL);
@@ -87,8 +106,14 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
         if (m.detected) raw_points[{m.marker_id, m.t_sample_ns}][s.data.unit_id] = m;
       }
       const sim::SelspotSensor& sensor = labsim.lab().unit(s.data.unit_id).sensor();
+      const auto reflected =
+          ReflectedPulses(labsim.lab(), s.data.unit_id, s.data.t_exposure_start_ns);
       for (const auto& m : dds::ViewSequence(s.data.markers)) {
         if (!m.detected) continue;
+        if (reflected.count({m.marker_id, m.t_sample_ns})) {
+          ++reflected_points;
+          continue;
+        }
         // Truth at the marker's own pulse time, through the true virtual camera then.
         const sim::GroundTruth truth = labsim.lab().Truth(m.t_sample_ns);
         const double angle = labsim.lab().TrueMirrorAngle(s.data.unit_id, m.t_sample_ns);
@@ -113,11 +138,15 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
   EXPECT_NEAR(unit1_truth.rbegin()->second.angle_rad, 0.2 * 0.495, 0.01);
   EXPECT_NEAR(
       unit1_truth.rbegin()->second.encoder_angle_rad, unit1_truth.rbegin()->second.angle_rad, 2e-4);
-  // Raw points sit on the truth within distortion + bias (<= ~12 + 10 SU) + noise; a floor
-  // reflection could move a point more, so allow the occasional outlier by bounding the
-  // worst generously and counting enough comparisons.
+  // Raw points no reflection reached sit on the truth within distortion + bias (<= ~12 + 10
+  // SU) + background pull (<= ~10 SU, docs/virtual-lab.md) + noise; the bound is generous,
+  // the count makes it mean something.
   EXPECT_GT(compared, 200);
   EXPECT_LT(worst, 60.0);
+  std::printf("phase 1: %d raw points compared with truth, worst %.1f SU, %d reflected left out\n",
+              compared,
+              worst,
+              reflected_points);
 
   // Phase 2: both drives in position mode aimed at the middle of the walker's pass; collect
   // the raw points while the walker crosses (sim time 2-3.5 s).
@@ -140,13 +169,7 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
       for (const auto& m : dds::ViewSequence(s.data.markers)) {
         if (m.detected) raw_points[{m.marker_id, m.t_sample_ns}][s.data.unit_id] = m;
       }
-      // Which pulses an extra light path (floor, panel) reached: the lab's own per-sample
-      // truth for the same frame (captures are pure functions of time and seed).
-      std::vector<sim::SampleTruth> samples;
-      (void)labsim.lab().CaptureFrame(s.data.unit_id, s.data.t_exposure_start_ns, &samples);
-      for (const sim::SampleTruth& sample : samples) {
-        if (sample.reflections > 0) reflected.insert({sample.marker_id, sample.sample_time_ns});
-      }
+      reflected.merge(ReflectedPulses(labsim.lab(), s.data.unit_id, s.data.t_exposure_start_ns));
     }
     (void)encoder_reader.Take(4000);
     (void)truth_reader.Take(4000);
@@ -199,11 +222,12 @@ TEST(LabSim, PublishesHardwareTopicsConsistentWithTruth) {
               errors_mm.size(),
               median_mm,
               errors_mm[errors_mm.size() * 9 / 10]);
-  EXPECT_LT(median_mm, 5.0);
-  EXPECT_LT(errors_mm[errors_mm.size() * 9 / 10], 30.0);
-  // The tail above is light merged in from reflections (the centroid shift of 3.2). Without
-  // it, what is left is image noise: ~1-5 SU at 3-8 m and a 4.3 m baseline is a few mm.
+  // The tail is light merged in from reflections (the centroid shift of 3.2): at the floor's
+  // grazing angles (Fresnel, docs/virtual-lab.md) a good part of the walker's pass is reached.
+  // Without it, what is left is image noise: ~1-5 SU at 3-8 m and a 4.3 m baseline is a few mm.
   ASSERT_GT(reflection_free_mm.size(), errors_mm.size() / 2);
+  EXPECT_GT(errors_mm.size() - reflection_free_mm.size(), errors_mm.size() / 10);
+  EXPECT_GT(errors_mm[errors_mm.size() * 9 / 10], 2.0 * median_mm);
   std::sort(reflection_free_mm.begin(), reflection_free_mm.end());
   const double clean_p90_mm = reflection_free_mm[reflection_free_mm.size() * 9 / 10];
   std::printf("reflection-free %zu pairs: median %.2f mm, 90%% %.2f mm, max %.2f mm\n",
@@ -295,8 +319,10 @@ TEST(LabSim, FourUnitLabPublishesEveryUnit) {
       if (!s.valid()) continue;
       ++frames[s.data.unit_id];
       const sim::SelspotSensor& sensor = labsim.lab().unit(s.data.unit_id).sensor();
+      const auto reflected =
+          ReflectedPulses(labsim.lab(), s.data.unit_id, s.data.t_exposure_start_ns);
       for (const auto& m : dds::ViewSequence(s.data.markers)) {
-        if (!m.detected) continue;
+        if (!m.detected || reflected.count({m.marker_id, m.t_sample_ns})) continue;
         const double angle = labsim.lab().TrueMirrorAngle(s.data.unit_id, m.t_sample_ns);
         const sim::VirtualCameraTruth v = labsim.lab().TrueVirtualCamera(s.data.unit_id, angle);
         for (const sim::MarkerTruth& t : labsim.lab().Truth(m.t_sample_ns).markers) {
@@ -318,7 +344,8 @@ TEST(LabSim, FourUnitLabPublishesEveryUnit) {
   }
   int total_compared = 0;
   for (const auto& [unit_id, n] : compared) total_compared += n;
-  // Same bound as the 2-unit test: distortion + bias + noise, an occasional reflection.
+  // Same bound as the 2-unit test on the points no reflection reached: distortion + bias +
+  // background pull + noise.
   EXPECT_GT(total_compared, 200);
   EXPECT_LT(worst_su, 60.0);
   std::printf(

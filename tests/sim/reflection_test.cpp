@@ -62,6 +62,7 @@ LabSpec FloorOnlyLab(double gloss) {
   spec.reflectors.clear();
   spec.baffles.clear();
   spec.background.intensity = 0.0;
+  spec.led.emission_shift_max_m = 0.0;  // the source is then the marker's truth position
   spec.floor.gloss = gloss;
   return spec;
 }
@@ -133,8 +134,8 @@ TEST(LabReflections, DefaultLabsHaveWallsAndThePanel) {
     }
     EXPECT_EQ(walls, 4);
     EXPECT_EQ(spec.reflectors.size(), 5u);
-    // The labs keep the mat for now: without it their LVT calibration is rejected.
-    EXPECT_TRUE(spec.calibration.floor_covered);
+    // The labs calibrate on the bare floor, as the thesis did (6.2.2).
+    EXPECT_FALSE(spec.calibration.floor_covered);
   }
 }
 

@@ -174,8 +174,8 @@ TEST(LabSpec, ErrorsNameTheKey) {
       {"gloss = 0.95", "gloss = 1.01", "sim.floor.gloss"},
       // The fixed reflectance of before is no longer a floor key.
       {"gloss = 0.95", "gloss = 0.95\nreflectance = 0.04", "sim.floor.reflectance"},
-      {"intensity = 0.03", "intensity = -0.01", "sim.background.intensity"},
-      {"intensity = 0.03", "intensity = 15.01", "sim.background.intensity"},
+      {"intensity = 0.01", "intensity = -0.01", "sim.background.intensity"},
+      {"intensity = 0.01", "intensity = 15.01", "sim.background.intensity"},
       {"azimuth_deg = 60.0", "azimuth_deg = 360.5", "sim.background.azimuth_deg"},
       {"azimuth_deg = 60.0", "azimuth_deg = -360.5", "sim.background.azimuth_deg"},
       {"elevation_deg = 15.0", "elevation_deg = 90.5", "sim.background.elevation_deg"},
@@ -265,7 +265,7 @@ TEST(LabSpec, MissingKeysTakeTheDocumentedDefaults) {
   EXPECT_EQ(result.spec.floor.refractive_index, 1.5);
   EXPECT_EQ(result.spec.floor.gloss, 0.95);
   EXPECT_FALSE(result.spec.calibration.floor_covered);
-  EXPECT_EQ(result.spec.background.intensity, 0.03);
+  EXPECT_EQ(result.spec.background.intensity, 0.01);
   EXPECT_NEAR(result.spec.background.azimuth_rad * 180.0 / std::numbers::pi, 60.0, 1e-12);
   EXPECT_NEAR(result.spec.background.elevation_rad * 180.0 / std::numbers::pi, 15.0, 1e-12);
   EXPECT_NEAR(result.spec.background.width_rad * 180.0 / std::numbers::pi, 30.0, 1e-12);

@@ -6,6 +6,7 @@
 
 #include "command_registry.h"
 #include "demo/demo.h"
+#include "effect_option.h"
 #include "runtime/number_option.h"
 
 namespace {
@@ -73,6 +74,7 @@ std::function<int()> SetupDemo(CLI::App& app) {
                options->static_map.thesis_calibration,
                "static: calibrate as the thesis did (nominal structure, no encoder harmonic, no "
                "measured distances)");
+  lvt::AddWithoutEffectsOption(app, options->static_map.without_effects, "static: ");
   app.add_option("--positions",
                  options->static_map.positions,
                  "static: use this many of the static positions, spread over the area (0: all)")

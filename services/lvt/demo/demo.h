@@ -25,6 +25,9 @@ struct StaticMapOptions {
   // geometry, no encoder harmonic, no measured marker distances; otherwise the project's full
   // method (structure refined, harmonic where the data carry it, distances fixing the scale).
   bool thesis_calibration = false;
+  // Effects of the virtual lab switched off for this run (sim/effects.h; "all": every one),
+  // to measure what each does to the map (docs/virtual-lab.md, "Effects").
+  std::vector<std::string> without_effects = {};
 };
 
 struct LiveOptions {

@@ -225,6 +225,7 @@ json StaticReport(const StaticReportFacts& facts,
   report["frames_per_position"] = facts.frames_per_position;
   report["floor_mat"] = facts.floor_mat;
   report["calibration_method"] = facts.thesis_calibration ? "thesis" : "full";
+  report["effects_switched_off"] = facts.without_effects;
   if (map != nullptr) AddStaticMap(*map, report);
   return report;
 }

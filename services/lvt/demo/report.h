@@ -42,6 +42,7 @@ struct StaticReportFacts {
   int frames_per_position = 0;
   bool floor_mat = false;
   bool thesis_calibration = false;
+  std::vector<std::string> without_effects = {};
 };
 nlohmann::json StaticReport(const StaticReportFacts& facts,
                             const StaticCalibration& calibration,

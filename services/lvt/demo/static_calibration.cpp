@@ -6,6 +6,7 @@
 #include "calibration/lvt_problem_builder.h"
 #include "evaluation/truth_fit.h"
 #include "photogrammetry/camera_model.h"
+#include "sim/effects.h"
 #include "sim/spec_toml.h"
 
 namespace lvt::demo {
@@ -100,6 +101,12 @@ std::optional<StaticLab> LoadStaticLab(const DemoOptions& options, std::string& 
     return std::nullopt;
   }
   lab.spec = spec.spec;
+  for (const std::string& effect : options.static_map.without_effects) {
+    if (!sim::SwitchOffEffect(lab.spec, effect)) {
+      error = "unknown effect '" + effect + "': give one of " + sim::EffectNames() + ", or all";
+      return std::nullopt;
+    }
+  }
   if (options.calibration_frames) {
     lab.spec.calibration.frames_per_observation = *options.calibration_frames;
   }

@@ -291,7 +291,8 @@ int RunStaticDemo(const DemoOptions& options) {
                                    static_lab->spec.seed,
                                    options.static_map.frames_per_position,
                                    options.static_map.floor_mat,
-                                   options.static_map.thesis_calibration};
+                                   options.static_map.thesis_calibration,
+                                   options.static_map.without_effects};
 
   StaticCalibration calibration;
   if (!CalibrateInProcess(
