@@ -5,5 +5,6 @@ lvt_add_library(NAME photogrammetry
     triangulation.cpp
     rigid_body.cpp
     direct_pose.cpp
+    robust_rigid_body.cpp
   PUBLIC_LIBS lvt::geometry
 )

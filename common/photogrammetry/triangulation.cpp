@@ -130,6 +130,24 @@ Fit FitSubset(const std::vector<RayObservation>& rays,
   return fit;
 }
 
+// TriangulatedPoint::covariance_per_image_variance.
+Eigen::Matrix3d PointCovariancePerImageVariance(const std::vector<RayObservation>& rays,
+                                                const std::vector<int>& subset,
+                                                const Eigen::Vector3d& x) {
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
+  for (int i : subset) {
+    const Eigen::Vector3d to_point = x - rays[i].pose.x_oc;
+    const double range_sq = to_point.squaredNorm();
+    if (!(range_sq > 0.0)) continue;
+    const Eigen::Vector3d d = to_point / std::sqrt(range_sq);
+    information += rays[i].weight / range_sq * (Eigen::Matrix3d::Identity() - d * d.transpose());
+  }
+  const Eigen::FullPivLU<Eigen::Matrix3d> lu(information);
+  if (!lu.isInvertible())
+    return Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  return lu.inverse();
+}
+
 // Smallest angle between any two ray directions of the subset, to spot parallel rays.
 double LargestPairAngle(const std::vector<RayObservation>& rays, const std::vector<int>& subset) {
   double best = 0.0;
@@ -284,6 +302,7 @@ TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
   }
   out.x_o = fit.x;
   out.mean_range_m = fit.mean_range_m;
+  out.covariance_per_image_variance = PointCovariancePerImageVariance(rays, subset, fit.x);
   out.skew_m = fit.max_skew_m;
   // The gated quantity itself, so that a refused point never reports a value under the gate.
   out.skew_normalized = fit.max_normalized;

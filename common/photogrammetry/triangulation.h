@@ -61,6 +61,13 @@ struct TriangulatedPoint {
   // (TriangulationOptions::max_skew_normalized). It does not depend on the weights.
   double skew_normalized = std::numeric_limits<double>::quiet_NaN();
   double mean_range_m = std::numeric_limits<double>::quiet_NaN();
+  // First-order covariance of x_o per unit image variance: for rays whose normalised image
+  // error has variance sigma^2 / weight, Cov(x_o) = sigma^2 times this. Ray i at range r_i
+  // misses the point by its image error times r_i in both directions across it, so the
+  // information is sum_i weight_i / r_i^2 (I - d_i d_i^T), d_i its unit direction
+  // (docs/photogrammetry.md, "Point covariance"). NaN when the point is not determined.
+  Eigen::Matrix3d covariance_per_image_variance =
+      Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
   std::vector<int> rays_used;      // indices into the input
   std::vector<int> rays_rejected;  // dropped by validation or leave-one-out
   PointStatus status = PointStatus::kTooFewRays;

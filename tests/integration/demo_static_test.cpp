@@ -130,6 +130,17 @@ void CheckRun(const json& r) {
     EXPECT_LE(floor_rot, 0.6);
   }
   ASSERT_TRUE(r["thesis_scoring"].contains("estimated_calibration"));
+
+  // The structure's robust fit leaves out markers its geometry contradicts: the lab's own
+  // record says those are the ones a reflection reached (the tracker's decision is not the
+  // oracle), bar good markers beyond the gate: single frames of dim markers are noisier than
+  // the noise model's full-intensity 0.5 SU says (measured 21 of 27, 22 of 22, 19 of 24).
+  const int left_out = r["markers_left_out_by_body"].get<int>();
+  const int left_out_reflected = r["markers_left_out_by_body_reflected"].get<int>();
+  std::cout << "[measured] markers left out by the body: " << left_out << ", reflected "
+            << left_out_reflected << "; invalid poses " << r["poses_invalid"].get<int>() << "\n";
+  EXPECT_GE(left_out_reflected, left_out * 3 / 4);
+  EXPECT_LE(r["poses_invalid"].get<int>(), 14 / 2);
 }
 
 TEST(DemoStatic, CalibratesAndMapsWithinTheThesisAccuracy) {

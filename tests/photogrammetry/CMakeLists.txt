@@ -2,6 +2,7 @@ lvt_add_test(NAME photogrammetry/camera_model SOURCES camera_model_test.cpp LIBS
 lvt_add_test(NAME photogrammetry/lut_correction SOURCES lut_correction_test.cpp LIBS lvt::photogrammetry TIMEOUT 60)
 lvt_add_test(NAME photogrammetry/triangulation SOURCES triangulation_test.cpp LIBS lvt::photogrammetry TIMEOUT 120)
 lvt_add_test(NAME photogrammetry/rigid_body SOURCES rigid_body_test.cpp LIBS lvt::photogrammetry TIMEOUT 120)
+lvt_add_test(NAME photogrammetry/robust_rigid_body SOURCES robust_rigid_body_test.cpp LIBS lvt::photogrammetry TIMEOUT 120)
 lvt_add_test(NAME photogrammetry/direct_pose SOURCES direct_pose_test.cpp LIBS lvt::photogrammetry TIMEOUT 300)
 
 # Benchmarks: build/bin/bench_photogrammetry. OpenCV (benchmark-only, optional) runs the same

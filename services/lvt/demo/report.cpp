@@ -114,6 +114,10 @@ void AddStaticMap(const StaticMapResult& map, json& report) {
   report["error_mm_true_calibration"] = StatsJson(Summarise(map.error_true_mm));
   report["error_mm_no_reflection"] = StatsJson(Summarise(map.error_clean_mm));
   report["error_mm_no_reflection_true_calibration"] = StatsJson(Summarise(map.error_true_clean_mm));
+  report["markers_left_out_by_body"] = map.markers_left_out_by_body;
+  report["markers_left_out_by_body_reflected"] = map.markers_left_out_reflected;
+  report["poses_invalid"] = map.poses_invalid;
+  report["poses_invalid_true_calibration"] = map.poses_invalid_true;
   report["body_position_error_mm"] = StatsJson(Summarise(map.body_position_mm));
   report["body_orientation_error_deg"] = StatsJson(Summarise(map.body_orientation_deg));
   report["body_position_error_mm_no_reflection"] = StatsJson(Summarise(map.body_position_clean_mm));
@@ -297,7 +301,8 @@ void PrintStaticSummary(const StaticMapResult& map,
   const FloorFigures floor_clean = Figures(map.floor_score_clean);
   PrintTable(
       "static map, " + std::to_string(map.positions) + " positions (" + std::to_string(pos.n) +
-          " poses solved)",
+          " valid poses, " + std::to_string(map.poses_invalid) + " invalid; " +
+          std::to_string(map.markers_left_out_by_body) + " markers left out by the body)",
       {{"structure position error, mean (mm)",
         Figure(pos.mean, 2),
         Figure(pos_true.mean, 2),

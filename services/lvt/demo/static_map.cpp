@@ -10,7 +10,7 @@
 #include "evaluation/truth_fit.h"
 #include "photogrammetry/camera_model.h"
 #include "photogrammetry/lut_correction.h"
-#include "photogrammetry/rigid_body.h"
+#include "photogrammetry/robust_rigid_body.h"
 #include "photogrammetry/triangulation.h"
 
 namespace lvt::demo {
@@ -78,7 +78,28 @@ PositionCapture CapturePosition(sim::Lab& lab, const Eigen::Vector2d& position, 
 struct Triangulated {
   std::vector<Eigen::Vector3d> body_points, estimated_points;
   std::vector<Eigen::Vector3d> body_points_true, true_points;
+  // Per point: the triangulation's covariance per unit image variance (normalised units).
+  std::vector<Eigen::Matrix3d> estimated_covariance, true_covariance;
+  std::vector<int> marker_ids, marker_ids_true;
 };
+
+// The image error the map's points carry, per axis in normalised units for a ray of weight 1:
+// what the LVT calibration left in its own images (its rms residual: everything its model does
+// not carry, systematic, so averaging does not remove it) and the detector noise of a
+// full-intensity image averaged over the frames (photogrammetry::IntensityNoiseModel). Part of
+// the calibration's error moves every marker of a pose alike, which a rigid fit's residuals
+// cannot see: at far positions, where the structure spans little of the field, the fit's
+// chi-square is then a fraction of its degrees of freedom (docs/tracker.md, "Robust rigid
+// bodies"). The internal table's residual alone (0.75 SU) refused good poses near the units.
+double MapImageSigma(const StaticCalibration& calibration, int frames) {
+  double d = 0.0;
+  for (const auto& [id, unit] : calibration.units) d += unit.internal.principal_distance_su;
+  d /= static_cast<double>(std::max<std::size_t>(1, calibration.units.size()));
+  const double noise_su = photogrammetry::IntensityNoiseModel{}.sigma_full_su;
+  const double su = std::sqrt(calibration.lvt.rms_su * calibration.lvt.rms_su +
+                              noise_su * noise_su / static_cast<double>(frames));
+  return su / d;
+}
 
 Triangulated TriangulateMarkers(const sim::Lab& lab,
                                 const StaticLab& static_lab,
@@ -132,6 +153,8 @@ Triangulated TriangulateMarkers(const sim::Lab& lab,
       if (clean) map.error_clean_mm.push_back(map.error_mm.back());
       out.body_points.push_back(nominal);
       out.estimated_points.push_back(est.x_o);
+      out.estimated_covariance.push_back(est.covariance_per_image_variance);
+      out.marker_ids.push_back(marker_id);
     }
     if (tru.usable()) {
       ++map.markers_triangulated_true;
@@ -139,6 +162,8 @@ Triangulated TriangulateMarkers(const sim::Lab& lab,
       if (clean) map.error_true_clean_mm.push_back(map.error_true_mm.back());
       out.body_points_true.push_back(nominal);
       out.true_points.push_back(tru.x_o);
+      out.true_covariance.push_back(tru.covariance_per_image_variance);
+      out.marker_ids_true.push_back(marker_id);
     }
   }
   return out;
@@ -150,13 +175,26 @@ struct FloorPoses {
   std::vector<Eigen::Vector2d> position_estimated, position_true, position_clean;
 };
 
-// The structure's pose (2.3, TRACK's Schut solver) both ways, against the true pose of the
-// body as its nominal marker model defines it (evaluation/truth_fit.h), and kept with the
-// floor placement for the thesis' scoring.
+// A robust fit (photogrammetry/robust_rigid_body.h) of the structure to its triangulated
+// markers, their covariances scaled by the image variance.
+photogrammetry::RobustRigidBodyResult FitStructure(const std::vector<Eigen::Vector3d>& body,
+                                                   const std::vector<Eigen::Vector3d>& points,
+                                                   const std::vector<Eigen::Matrix3d>& per_variance,
+                                                   double image_sigma) {
+  std::vector<Eigen::Matrix3d> covariance;
+  for (const Eigen::Matrix3d& c : per_variance) covariance.push_back(image_sigma * image_sigma * c);
+  return photogrammetry::SolveRigidBodyRobust(body, points, covariance);
+}
+
+// The structure's pose (2.3) both ways, markers its own geometry contradicts left out and a
+// pose whose residuals do not fit the noise marked invalid, against the true pose of the body
+// as its nominal marker model defines it (evaluation/truth_fit.h), and kept with the floor
+// placement for the thesis' scoring.
 void ScoreStructurePose(const StaticLab& static_lab,
                         const geometry::RigidTransform& estimated_from_sim,
                         const PositionCapture& c,
                         const Triangulated& t,
+                        double image_sigma,
                         const geometry::RigidTransform& floor_nominal,
                         const Eigen::Vector2d& position,
                         StaticMapResult& map,
@@ -164,33 +202,40 @@ void ScoreStructurePose(const StaticLab& static_lab,
   const auto sim_from_body = evaluation::FitModelToTruth(static_lab.structure_nominal, c.truth_sim);
   if (!sim_from_body) return;
   const geometry::RigidTransform estimated_from_body = estimated_from_sim * *sim_from_body;
-  const photogrammetry::RigidBodyResult est =
-      photogrammetry::SolveSchut(t.body_points, t.estimated_points);
-  if (est.usable()) {
-    floor.estimated.push_back({floor_nominal, est.global_from_body});
+  const photogrammetry::RobustRigidBodyResult est =
+      FitStructure(t.body_points, t.estimated_points, t.estimated_covariance, image_sigma);
+  for (std::size_t i = 0; i < est.kept.size(); ++i) {
+    if (est.kept[i]) continue;
+    ++map.markers_left_out_by_body;
+    if (c.reflected.contains(t.marker_ids[i])) ++map.markers_left_out_reflected;
+  }
+  if (est.fit.usable() && !est.consistent) ++map.poses_invalid;
+  if (est.fit.usable() && est.consistent) {
+    floor.estimated.push_back({floor_nominal, est.fit.global_from_body});
     floor.position_estimated.push_back(position);
     if (c.reflected.empty()) {
       floor.clean.push_back(floor.estimated.back());
       floor.position_clean.push_back(position);
     }
     map.body_position_mm.push_back(
-        DistanceMm(est.global_from_body.translation, estimated_from_body.translation));
+        DistanceMm(est.fit.global_from_body.translation, estimated_from_body.translation));
     map.body_orientation_deg.push_back(
-        AngleDeg(est.global_from_body.rotation, estimated_from_body.rotation));
+        AngleDeg(est.fit.global_from_body.rotation, estimated_from_body.rotation));
     if (c.reflected.empty()) {
       map.body_position_clean_mm.push_back(map.body_position_mm.back());
       map.body_orientation_clean_deg.push_back(map.body_orientation_deg.back());
     }
   }
-  const photogrammetry::RigidBodyResult tru =
-      photogrammetry::SolveSchut(t.body_points_true, t.true_points);
-  if (tru.usable()) {
-    floor.true_calibration.push_back({floor_nominal, tru.global_from_body});
+  const photogrammetry::RobustRigidBodyResult tru =
+      FitStructure(t.body_points_true, t.true_points, t.true_covariance, image_sigma);
+  if (tru.fit.usable() && !tru.consistent) ++map.poses_invalid_true;
+  if (tru.fit.usable() && tru.consistent) {
+    floor.true_calibration.push_back({floor_nominal, tru.fit.global_from_body});
     floor.position_true.push_back(position);
     map.body_position_true_mm.push_back(
-        DistanceMm(tru.global_from_body.translation, sim_from_body->translation));
+        DistanceMm(tru.fit.global_from_body.translation, sim_from_body->translation));
     map.body_orientation_true_deg.push_back(
-        AngleDeg(tru.global_from_body.rotation, sim_from_body->rotation));
+        AngleDeg(tru.fit.global_from_body.rotation, sim_from_body->rotation));
   }
 }
 
@@ -227,6 +272,7 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
                                    const Stopwatch& clock) {
   const geometry::RigidTransform estimated_from_sim = sim_from_estimated.Inverse();
   const int frames = options.frames_per_position;
+  const double image_sigma = MapImageSigma(calibration, frames);
   StaticMapResult map;
   map.positions = static_cast<int>(positions.size());
   lab.EnableSubject(false);
@@ -241,8 +287,15 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
     // As placed: square to the floor and at the floor height a laser level gives (6.2.2).
     const geometry::RigidTransform floor_nominal = {lab.structure().SquareRotationAtZero(),
                                                     lab.structure().Origin()};
-    ScoreStructurePose(
-        static_lab, estimated_from_sim, capture, points, floor_nominal, positions[p], map, floor);
+    ScoreStructurePose(static_lab,
+                       estimated_from_sim,
+                       capture,
+                       points,
+                       image_sigma,
+                       floor_nominal,
+                       positions[p],
+                       map,
+                       floor);
     if ((p + 1) % 6 == 0 || p + 1 == positions.size()) {
       std::cout << "      " << (p + 1) << "/" << positions.size() << " positions, "
                 << map.markers_triangulated << " markers triangulated (" << clock.Elapsed() << ")"

@@ -23,6 +23,12 @@ struct StaticMapResult {
   // Markers whose image no extra light path (floor, metal panel) reached: two units cannot
   // reject a reflection merged into a centroid, which says nothing about calibration (3.2).
   std::vector<double> error_clean_mm = {}, error_true_clean_mm = {};
+  // The structure's robust fit (photogrammetry/robust_rigid_body.h): markers its geometry
+  // contradicted and left out (of them, how many a reflection had reached: the lab's truth),
+  // and poses refused because their residuals do not fit the stated noise; the pose figures
+  // below are of the valid poses only.
+  int markers_left_out_by_body = 0, markers_left_out_reflected = 0;
+  int poses_invalid = 0, poses_invalid_true = 0;
   std::vector<double> body_position_mm = {}, body_orientation_deg = {};
   std::vector<double> body_position_true_mm = {}, body_orientation_true_deg = {};
   // Positions where no reflection reached any marker's image.
