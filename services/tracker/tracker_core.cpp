@@ -6,6 +6,7 @@
 
 #include "photogrammetry/camera_model.h"
 #include "photogrammetry/rigid_body.h"
+#include "photogrammetry/robust_rigid_body.h"
 
 namespace lvt::tracker {
 namespace {
@@ -43,6 +44,8 @@ bool TrackerOptions::IsValid(std::string* why) const {
   if (min_rays < 2) return fail("min_rays must be >= 2 (one ray fixes no depth)");
   if (min_points_for_fit < 3) return fail("min_points_for_fit must be >= 3");
   if (!(max_point_fit_rms_m > 0.0)) return fail("max_point_fit_rms_m must be > 0");
+  if (!(body_marker_gate_chi2 > 0.0)) return fail("body_marker_gate_chi2 must be > 0");
+  if (!(body_consistency_sigmas > 0.0)) return fail("body_consistency_sigmas must be > 0");
   if (min_direct_observations < 4) return fail("min_direct_observations must be >= 4");
   if (!(max_direct_rms_m > 0.0)) return fail("max_direct_rms_m must be > 0");
   if (!(image_noise_normalized > 0.0)) return fail("image_noise_normalized must be > 0");
@@ -425,6 +428,10 @@ void TrackerCore::TriangulateMarkers(const std::vector<UnitRay>& rays,
       m.unit_ids.push_back(r.unit_id);
     }
     m.rms_ray_distance_m = used.empty() ? 0.0 : std::sqrt(sq / static_cast<double>(used.size()));
+    if (p.covariance_per_image_variance.allFinite()) {
+      m.covariance_m2 = options_.image_noise_normalized * options_.image_noise_normalized *
+                        p.covariance_per_image_variance;
+    }
     m.t_sample_ns = used.empty() ? instant.t_ref_ns
                                  : t_first + static_cast<std::int64_t>(std::llround(
                                                  t / static_cast<double>(used.size())));
@@ -477,57 +484,65 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
   return solution;
 }
 
-// 2.3: absolute orientation from three or more triangulated markers, with one retry without
-// the worst-fitting marker. False, with the reason in out.reason when a fit was refused, if the
-// points give no pose.
+// 2.3: absolute orientation from three or more triangulated markers, robustly
+// (photogrammetry/robust_rigid_body.h): markers the body's geometry contradicts are left out
+// and flagged kPointRejectedByBody, and the pose is valid only when the kept markers' residuals
+// fit their noise. False, with the reason in out.reason, if the points give no valid pose.
 bool TrackerCore::FitBodyToPoints(std::size_t b,
-                                  const std::map<int, const MarkerSolution*>& points,
-                                  BodySolution& out) {
+                                  const std::map<int, MarkerSolution*>& points,
+                                  BodySolution& out,
+                                  SolutionStats& stats) {
   const BodyDefinition& body = bodies_[b];
   std::vector<Eigen::Vector3d> body_pts;
   std::vector<Eigen::Vector3d> global_pts;
-  std::vector<int> ids;
+  std::vector<Eigen::Matrix3d> covariances;
+  std::vector<MarkerSolution*> markers;
   for (std::size_t k = 0; k < body.marker_ids.size() && k < body.markers_m.size(); ++k) {
     auto it = points.find(body.marker_ids[k]);
     if (it == points.end()) continue;
     body_pts.push_back(body.markers_m[k]);
     global_pts.push_back(it->second->position_m);
-    ids.push_back(body.marker_ids[k]);
+    covariances.push_back(it->second->covariance_m2);
+    markers.push_back(it->second);
   }
-  if (static_cast<int>(ids.size()) >= options_.min_points_for_fit) {
-    photogrammetry::RigidBodyResult fit = photogrammetry::SolveKabsch(body_pts, global_pts);
-    if (fit.usable() && fit.rms_residual_m > options_.max_point_fit_rms_m &&
-        static_cast<int>(ids.size()) > options_.min_points_for_fit) {
-      // One badly triangulated marker: drop the worst-fitting one and fit again.
-      std::size_t worst = 0;
-      double worst_d = -1.0;
-      for (std::size_t k = 0; k < ids.size(); ++k) {
-        const double d = (fit.global_from_body.Apply(body_pts[k]) - global_pts[k]).norm();
-        if (d > worst_d) {
-          worst_d = d;
-          worst = k;
-        }
-      }
-      body_pts.erase(body_pts.begin() + static_cast<std::ptrdiff_t>(worst));
-      global_pts.erase(global_pts.begin() + static_cast<std::ptrdiff_t>(worst));
-      ids.erase(ids.begin() + static_cast<std::ptrdiff_t>(worst));
-      fit = photogrammetry::SolveKabsch(body_pts, global_pts);
-    }
-    if (fit.usable() && fit.rms_residual_m <= options_.max_point_fit_rms_m) {
-      out.valid = true;
-      out.from_rays = false;
-      out.global_from_body = fit.global_from_body;
-      out.rms_residual_m = fit.rms_residual_m;
-      out.marker_ids = ids;
-      warm_start_[b] = fit.global_from_body;
-      return true;
-    }
-    out.reason = fit.usable() ? "point fit residual above max_point_fit_rms_m"
-                              : std::string("point fit: ") +
-                                    std::string(photogrammetry::ToString(fit.status));
+  if (static_cast<int>(markers.size()) < options_.min_points_for_fit) return false;
+  photogrammetry::RobustFitOptions robust;
+  robust.marker_gate_chi2 = options_.body_marker_gate_chi2;
+  robust.consistency_sigmas = options_.body_consistency_sigmas;
+  robust.min_points = options_.min_points_for_fit;
+  const photogrammetry::RobustRigidBodyResult fit =
+      photogrammetry::SolveRigidBodyRobust(body_pts, global_pts, covariances, robust);
+  if (!fit.fit.usable()) {
+    out.reason = std::string("point fit: ") + std::string(photogrammetry::ToString(fit.fit.status));
+    return false;
   }
-
-  return false;
+  std::vector<int> ids;
+  for (std::size_t k = 0; k < markers.size(); ++k) {
+    if (fit.kept[k]) {
+      ids.push_back(markers[k]->marker_id);
+    } else if (fit.consistent) {
+      // Only a consistent fit can say which markers are wrong.
+      markers[k]->quality = kPointRejectedByBody;
+      ++stats.markers_rejected_by_body;
+    }
+  }
+  if (!fit.consistent) {
+    out.reason = "point fit: residuals do not fit the image noise (chi-square " +
+                 std::to_string(fit.total_chi2) + " for " + std::to_string(fit.dof) +
+                 " degrees of freedom)";
+    return false;
+  }
+  if (fit.fit.rms_residual_m > options_.max_point_fit_rms_m) {
+    out.reason = "point fit residual above max_point_fit_rms_m";
+    return false;
+  }
+  out.valid = true;
+  out.from_rays = false;
+  out.global_from_body = fit.fit.global_from_body;
+  out.rms_residual_m = fit.fit.rms_residual_m;
+  out.marker_ids = ids;
+  warm_start_[b] = fit.fit.global_from_body;
+  return true;
 }
 
 // Appendix B: the pose directly from the image rays, which also uses markers one unit saw
@@ -605,14 +620,14 @@ void TrackerCore::FitBodyToRays(std::size_t b,
 void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
                               const std::map<int, std::vector<int>>& excluded,
                               Solution& solution) {
-  std::map<int, const MarkerSolution*> points;
-  for (const MarkerSolution& m : solution.markers)
+  std::map<int, MarkerSolution*> points;
+  for (MarkerSolution& m : solution.markers)
     if (m.quality != kPointHighSkew) points[m.marker_id] = &m;
 
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     BodySolution out;
     out.name = bodies_[b].name;
-    if (!FitBodyToPoints(b, points, out)) {
+    if (!FitBodyToPoints(b, points, out, solution.stats)) {
       if (options_.direct_pose) {
         FitBodyToRays(b, rays, excluded, out);
       } else if (out.reason.empty()) {

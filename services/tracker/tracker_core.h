@@ -26,7 +26,12 @@
 namespace lvt::tracker {
 
 // Values of lvt_Marker3DQuality (idl/lvt/tracking.idl), without the DDS header.
-enum MarkerQuality : int { kPointOk = 0, kPointHighSkew = 1, kPointExtrapolated = 2 };
+enum MarkerQuality : int {
+  kPointOk = 0,
+  kPointHighSkew = 1,
+  kPointExtrapolated = 2,
+  kPointRejectedByBody = 3,
+};
 
 struct MarkerObservation {
   int marker_id = -1;                                    // LED address 0..127
@@ -94,8 +99,13 @@ struct TrackerOptions {
   // Rigid bodies: a fit to points needs this many triangulated markers (absolute orientation
   // is determined by three non-colinear points, 2.3).
   int min_points_for_fit = 3;
-  // A fit whose rms marker residual exceeds this is refused (a wrongly triangulated marker).
+  // A fit whose rms marker residual exceeds this is refused, whatever its chi-square.
   double max_point_fit_rms_m = 0.010;
+  // The robust fit's gates (photogrammetry/robust_rigid_body.h): a marker whose squared
+  // Mahalanobis residual exceeds body_marker_gate_chi2 is left out (16.27: chi-square(3) at
+  // 0.001); a fit whose chi-square exceeds its quantile at body_consistency_sigmas is invalid.
+  double body_marker_gate_chi2 = 16.27;
+  double body_consistency_sigmas = 3.09;
   // Direct pose from rays (appendix B) when fewer points were triangulated.
   bool direct_pose = true;
   int min_direct_observations = 4;
@@ -122,6 +132,9 @@ struct MarkerSolution {
   std::int64_t t_sample_ns = 0;  // mean sample time of the rays used
   std::vector<int> unit_ids;     // units whose rays were used
   int rays_rejected = 0;         // by leave-one-out
+  // First-order covariance of position_m from the image noise (image_noise_normalized and the
+  // rays' weights), m^2: what the rigid-body fit judges its residual against.
+  Eigen::Matrix3d covariance_m2 = Eigen::Matrix3d::Identity();
 };
 
 struct BodySolution {
@@ -141,6 +154,7 @@ struct SolutionStats {
   int rays_no_mirror_angle = 0;  // dropped: no encoder sample near enough
   int markers_single_ray = 0;    // seen by one unit only (still used by direct poses)
   int markers_high_skew = 0;
+  int markers_rejected_by_body = 0;  // left out by their body's robust fit (kPointRejectedByBody)
   int markers_three_rays = 0;  // triangulated from three or more rays (leave-one-out possible)
   bool forced = false;         // solved because its wait expired or newer frames overtook it
 };
@@ -263,8 +277,9 @@ class TrackerCore {
                           std::map<int, std::vector<int>>& excluded,
                           Solution& solution) const;
   bool FitBodyToPoints(std::size_t b,
-                       const std::map<int, const MarkerSolution*>& points,
-                       BodySolution& out);
+                       const std::map<int, MarkerSolution*>& points,
+                       BodySolution& out,
+                       SolutionStats& stats);
   void FitBodyToRays(std::size_t b,
                      const std::vector<UnitRay>& rays,
                      const std::map<int, std::vector<int>>& excluded,

@@ -46,6 +46,10 @@ TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
       static_cast<int>(keys.Int("min_points_for_fit", c.min_points_for_fit, 3, 128));
   c.max_point_fit_rms_m =
       keys.Number("max_point_fit_rms_mm", c.max_point_fit_rms_m * 1e3, 1e-3, 1000.0) * 1e-3;
+  c.body_marker_gate_chi2 =
+      keys.Number("body_marker_gate_chi2", c.body_marker_gate_chi2, 1e-3, 1e6);
+  c.body_consistency_sigmas =
+      keys.Number("body_consistency_sigmas", c.body_consistency_sigmas, 1e-3, 100.0);
   c.direct_pose = keys.Bool("direct_pose", c.direct_pose);
   c.min_direct_observations =
       static_cast<int>(keys.Int("min_direct_observations", c.min_direct_observations, 4, 1024));

@@ -109,6 +109,12 @@ void TrackerService::RegisterMetrics(prometheus::Registry& registry) {
                         .Help("rays rejected by leave-one-out (likely reflections)")
                         .Register(registry)
                         .Add({});
+  markers_rejected_by_body_ =
+      &prometheus::BuildCounter()
+           .Name("lvt_tracker_markers_rejected_by_body_total")
+           .Help("markers left out by their rigid body's robust fit (POINT_REJECTED_BY_BODY)")
+           .Register(registry)
+           .Add({});
   rays_extrapolated_ = &prometheus::BuildCounter()
                             .Name("lvt_tracker_rays_extrapolated_total")
                             .Help("rays whose mirror angle was extrapolated")
@@ -403,13 +409,14 @@ void TrackerService::Publish(const std::vector<Solution>& solutions) {
     }
     int tracked = 0;
     for (const MarkerSolution& m : s.markers) {
-      if (m.quality == kPointHighSkew) continue;
+      if (m.quality == kPointHighSkew || m.quality == kPointRejectedByBody) continue;
       ++tracked;
       skew_->Observe(m.skew_normalized);
     }
     markers_tracked_->Set(tracked);
     markers_total_->Increment(tracked);
     rays_rejected_->Increment(s.stats.rays_rejected);
+    markers_rejected_by_body_->Increment(s.stats.markers_rejected_by_body);
     rays_extrapolated_->Increment(s.stats.rays_extrapolated);
     (s.stats.forced ? instants_forced_ : instants_complete_)->Increment();
 

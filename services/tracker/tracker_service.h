@@ -110,6 +110,7 @@ class TrackerService {
   prometheus::Gauge* markers_tracked_ = nullptr;
   prometheus::Counter* markers_total_ = nullptr;
   prometheus::Counter* rays_rejected_ = nullptr;
+  prometheus::Counter* markers_rejected_by_body_ = nullptr;
   prometheus::Counter* instants_complete_ = nullptr;
   prometheus::Counter* instants_forced_ = nullptr;
   prometheus::Counter* rays_extrapolated_ = nullptr;

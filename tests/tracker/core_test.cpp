@@ -474,6 +474,46 @@ TEST(TrackerCore, BodyFromPointsAndFromRays) {
   EXPECT_FALSE(none[0].bodies[0].reason.empty());
 }
 
+// A reflection moving one marker's image along the epipolar line in both units gives a point
+// without skew, 3 cm off (thesis 3.2): the body's geometry finds it. It is flagged
+// POINT_REJECTED_BY_BODY and counted, and the pose comes from the other four, exact.
+TEST(TrackerCore, BodyLeavesOutTheMarkerItsGeometryContradicts) {
+  const auto units = TwoUnits();
+  const BodyDefinition wand = Wand();
+  const geometry::RigidTransform pose = WandPose();
+  std::vector<Eigen::Vector3d> global;
+  for (const Eigen::Vector3d& a : wand.markers_m) global.push_back(pose.Apply(a));
+  std::vector<Eigen::Vector3d> seen = global;
+  seen[3] += Eigen::Vector3d(0.0, 0.0, -0.03);
+  TrackerCore core = MakeCore(units, {}, {wand});
+  for (const SyntheticUnit& u : units) {
+    core.AddMirrorSamples(u.unit_id, EncoderSamples(u, -10'000'000, 30'000'000));
+    core.AddFrame(MakeFrame(u, 1, 0, wand.marker_ids, seen));
+  }
+  const std::vector<Solution> out = core.Poll(2'000'000);
+  ASSERT_EQ(out.size(), 1u);
+  const BodySolution& b = out[0].bodies[0];
+  EXPECT_TRUE(b.valid) << b.reason;
+  EXPECT_EQ(b.marker_ids, (std::vector<int>{10, 11, 12, 14}));
+  EXPECT_LT((b.global_from_body.translation - pose.translation).norm(), 1e-6);
+  EXPECT_EQ(out[0].stats.markers_rejected_by_body, 1);
+  for (const MarkerSolution& m : out[0].markers) {
+    EXPECT_LT(m.skew_normalized, 1e-9);  // the skew gate cannot see it
+    EXPECT_EQ(m.quality, m.marker_id == 13 ? kPointRejectedByBody : kPointOk) << m.marker_id;
+  }
+
+  // Two of five wrong the same way (one reflector, two markers): still found.
+  seen[1] += Eigen::Vector3d(0.0, 0.0, -0.03);
+  for (const SyntheticUnit& u : units) {
+    core.AddFrame(MakeFrame(u, 2, kFramePeriodNs, wand.marker_ids, seen));
+  }
+  const std::vector<Solution> two = core.Poll(kFramePeriodNs + 2'000'000);
+  ASSERT_EQ(two.size(), 1u);
+  EXPECT_TRUE(two[0].bodies[0].valid) << two[0].bodies[0].reason;
+  EXPECT_EQ(two[0].bodies[0].marker_ids, (std::vector<int>{10, 12, 14}));
+  EXPECT_EQ(two[0].stats.markers_rejected_by_body, 2);
+}
+
 TEST(TrackerCore, NearlyColinearBodyIsInvalidWithTheReason) {
   // Issue 10, item 8: a "stick" whose four markers are within 0.5 mm of a 0.3 m line fixes
   // no rotation about that line (conditioning ~3e-3). Neither route may publish a pose.

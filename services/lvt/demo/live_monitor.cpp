@@ -74,7 +74,9 @@ SolvedInstant FromMarkers3D(const lvt_Markers3D& s) {
     if (m.quality == lvt_POINT_OK) {
       solved.markers[m.marker_id] = geometry::FromArray(m.position_m);
     } else {
-      solved.not_ok[m.marker_id] = m.quality == lvt_POINT_HIGH_SKEW ? "high_skew" : "extrapolated";
+      solved.not_ok[m.marker_id] = m.quality == lvt_POINT_HIGH_SKEW          ? "high_skew"
+                                   : m.quality == lvt_POINT_REJECTED_BY_BODY ? "rejected_by_body"
+                                                                             : "extrapolated";
     }
   }
   return solved;
