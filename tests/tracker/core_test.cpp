@@ -424,6 +424,14 @@ BodyDefinition Wand() {
   return b;
 }
 
+// The body's markers at `pose`, global frame.
+std::vector<Eigen::Vector3d> Placed(const BodyDefinition& body,
+                                    const geometry::RigidTransform& pose) {
+  std::vector<Eigen::Vector3d> global;
+  for (const Eigen::Vector3d& a : body.markers_m) global.push_back(pose.Apply(a));
+  return global;
+}
+
 geometry::RigidTransform WandPose() {
   geometry::RigidTransform t;
   t.rotation = geometry::RotationFromVector(Eigen::Vector3d(0.3, -0.2, 0.5));
@@ -481,15 +489,10 @@ TEST(TrackerCore, BodyLeavesOutTheMarkerItsGeometryContradicts) {
   const auto units = TwoUnits();
   const BodyDefinition wand = Wand();
   const geometry::RigidTransform pose = WandPose();
-  std::vector<Eigen::Vector3d> global;
-  for (const Eigen::Vector3d& a : wand.markers_m) global.push_back(pose.Apply(a));
-  std::vector<Eigen::Vector3d> seen = global;
+  std::vector<Eigen::Vector3d> seen = Placed(wand, pose);
   seen[3] += Eigen::Vector3d(0.0, 0.0, -0.03);
   TrackerCore core = MakeCore(units, {}, {wand});
-  for (const SyntheticUnit& u : units) {
-    core.AddMirrorSamples(u.unit_id, EncoderSamples(u, -10'000'000, 30'000'000));
-    core.AddFrame(MakeFrame(u, 1, 0, wand.marker_ids, seen));
-  }
+  Feed(core, units, 1, 0, wand.marker_ids, seen, -10'000'000, 30'000'000);
   const std::vector<Solution> out = core.Poll(2'000'000);
   ASSERT_EQ(out.size(), 1u);
   const BodySolution& b = out[0].bodies[0];
@@ -523,13 +526,8 @@ TEST(TrackerCore, NearlyColinearBodyIsInvalidWithTheReason) {
   stick.marker_ids = {20, 21, 22, 23};
   stick.markers_m = {{0.0, 0.0, 0.0}, {0.1, 0.0005, 0.0}, {0.2, 0.0, 0.0005}, {0.3, 0.0, 0.0}};
   const geometry::RigidTransform pose = WandPose();
-  std::vector<Eigen::Vector3d> global;
-  for (const Eigen::Vector3d& a : stick.markers_m) global.push_back(pose.Apply(a));
   TrackerCore core = MakeCore(units, {}, {stick});
-  for (const SyntheticUnit& u : units) {
-    core.AddMirrorSamples(u.unit_id, EncoderSamples(u, -10'000'000, 30'000'000));
-    core.AddFrame(MakeFrame(u, 1, 0, stick.marker_ids, global));
-  }
+  Feed(core, units, 1, 0, stick.marker_ids, Placed(stick, pose), -10'000'000, 30'000'000);
   const std::vector<Solution> out = core.Poll(2'000'000);
   ASSERT_EQ(out.size(), 1u);
   ASSERT_EQ(out[0].markers.size(), 4u);
