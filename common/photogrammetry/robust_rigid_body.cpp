@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+
+#include "geometry/rotation.h"
 
 namespace lvt::photogrammetry {
 namespace {
@@ -16,14 +19,14 @@ struct Judged {
 Judged Judge(const geometry::RigidTransform& pose,
              const std::vector<Eigen::Vector3d>& body,
              const std::vector<Eigen::Vector3d>& global,
-             const std::vector<Eigen::LLT<Eigen::Matrix3d>>& information,
+             const std::vector<Eigen::Matrix3d>& information,
              double gate) {
   Judged j;
   j.chi2.resize(body.size());
   j.within.assign(body.size(), false);
   for (std::size_t i = 0; i < body.size(); ++i) {
     const Eigen::Vector3d e = global[i] - pose.Apply(body[i]);
-    const double m = e.dot(information[i].solve(e));
+    const double m = e.dot(information[i] * e);
     j.chi2[i] = m;
     if (m <= gate) {
       j.within[i] = true;
@@ -34,8 +37,44 @@ Judged Judge(const geometry::RigidTransform& pose,
   return j;
 }
 
+// Gauss-Newton on sum_i e_i^T C_i^-1 e_i from the Kabsch pose. A two-ray point is known ~10x
+// worse along the rays' bisector than across it; the unweighted fit lets those large errors
+// turn the body and so puts residuals into the well-known directions, where the gate then
+// sees them (a 4-marker body at 5 m: chi-square 25-40 for 6 degrees of freedom). With
+// e = p - (R a + t), R <- Exp(w) R: de/dw = [R a]x, de/dt = -I. Three steps: the start is
+// within the noise of the minimum, and each step converges quadratically from there.
+void RefineUnderCovariance(const std::vector<Eigen::Vector3d>& body,
+                           const std::vector<Eigen::Vector3d>& global,
+                           const std::vector<Eigen::Matrix3d>& information,
+                           const std::vector<bool>& use,
+                           geometry::RigidTransform& pose) {
+  for (int step = 0; step < 3; ++step) {
+    Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> gradient = Eigen::Matrix<double, 6, 1>::Zero();
+    for (std::size_t i = 0; i < body.size(); ++i) {
+      if (!use[i]) continue;
+      const Eigen::Vector3d ra = pose.rotation * body[i];
+      const Eigen::Vector3d e = global[i] - (ra + pose.translation);
+      Eigen::Matrix<double, 3, 6> j;
+      j.leftCols<3>() = geometry::Skew(ra);
+      j.rightCols<3>() = -Eigen::Matrix3d::Identity();
+      normal += j.transpose() * information[i] * j;
+      gradient += j.transpose() * information[i] * e;
+    }
+    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(normal);
+    if (ldlt.info() != Eigen::Success) return;
+    const Eigen::Matrix<double, 6, 1> delta = -ldlt.solve(gradient);
+    if (!delta.allFinite()) return;
+    pose.rotation = geometry::RotationFromVector(delta.head<3>()) * pose.rotation;
+    pose.translation += delta.tail<3>();
+  }
+}
+
+// SolveKabsch on the used markers (its checks: count, conditioning), then the covariance-
+// weighted refinement; the rms residual is of the refined pose.
 RigidBodyResult FitSubset(const std::vector<Eigen::Vector3d>& body,
                           const std::vector<Eigen::Vector3d>& global,
+                          const std::vector<Eigen::Matrix3d>& information,
                           const std::vector<bool>& use,
                           const RigidBodyOptions& options) {
   std::vector<Eigen::Vector3d> a, p;
@@ -44,13 +83,54 @@ RigidBodyResult FitSubset(const std::vector<Eigen::Vector3d>& body,
     a.push_back(body[i]);
     p.push_back(global[i]);
   }
-  return SolveKabsch(a, p, options);
+  RigidBodyResult fit = SolveKabsch(a, p, options);
+  if (!fit.usable()) return fit;
+  RefineUnderCovariance(body, global, information, use, fit.global_from_body);
+  double sq = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k)
+    sq += (p[k] - fit.global_from_body.Apply(a[k])).squaredNorm();
+  fit.rms_residual_m = std::sqrt(sq / static_cast<double>(a.size()));
+  return fit;
+}
+
+// An orthonormal frame on a triangle: its first edge, the normal, their cross product. Nothing
+// when the three points are (nearly) colinear.
+std::optional<Eigen::Matrix3d> TriangleFrame(const Eigen::Vector3d& a,
+                                             const Eigen::Vector3d& b,
+                                             const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a;
+  const Eigen::Vector3d normal = ab.cross(c - a);
+  // sin of the angle at a below 1e-2: a sliver, its frame is noise.
+  if (!(normal.norm() > 1e-2 * ab.norm() * (c - a).norm())) return std::nullopt;
+  Eigen::Matrix3d f;
+  f.col(0) = ab.normalized();
+  f.col(2) = normal.normalized();
+  f.col(1) = f.col(2).cross(f.col(0));
+  return f;
+}
+
+// A minimal set's pose, as a hypothesis only: the rotation that maps the body triangle's
+// frame onto the measured one, the translation that maps the centroids (exact for exact
+// points; cheaper than SolveKabsch's SVD and conditioning, which the refit then does).
+std::optional<geometry::RigidTransform> TripletPose(const std::vector<Eigen::Vector3d>& body,
+                                                    const std::vector<Eigen::Vector3d>& global,
+                                                    std::size_t i,
+                                                    std::size_t j,
+                                                    std::size_t k) {
+  const std::optional<Eigen::Matrix3d> fa = TriangleFrame(body[i], body[j], body[k]);
+  const std::optional<Eigen::Matrix3d> fp = TriangleFrame(global[i], global[j], global[k]);
+  if (!fa || !fp) return std::nullopt;
+  geometry::RigidTransform pose;
+  pose.rotation = *fp * fa->transpose();
+  pose.translation = (global[i] + global[j] + global[k]) / 3.0 -
+                     pose.rotation * ((body[i] + body[j] + body[k]) / 3.0);
+  return pose;
 }
 
 // Step 2: the kept set of the best minimal-set pose, or empty when no triplet gave a pose.
 std::vector<bool> Consensus(const std::vector<Eigen::Vector3d>& body,
                             const std::vector<Eigen::Vector3d>& global,
-                            const std::vector<Eigen::LLT<Eigen::Matrix3d>>& information,
+                            const std::vector<Eigen::Matrix3d>& information,
                             const RobustFitOptions& options) {
   const std::size_t n = body.size();
   const double gate = options.marker_gate_chi2 * options.consensus_inflation;
@@ -62,10 +142,9 @@ std::vector<bool> Consensus(const std::vector<Eigen::Vector3d>& body,
     for (std::size_t j = i + 1; j < n && tried < options.max_triplets; ++j) {
       for (std::size_t k = j + 1; k < n && tried < options.max_triplets; ++k) {
         ++tried;
-        const RigidBodyResult fit = SolveKabsch(
-            {body[i], body[j], body[k]}, {global[i], global[j], global[k]}, options.rigid);
-        if (!fit.usable()) continue;
-        const Judged judged = Judge(fit.global_from_body, body, global, information, gate);
+        const std::optional<geometry::RigidTransform> pose = TripletPose(body, global, i, j, k);
+        if (!pose) continue;
+        const Judged judged = Judge(*pose, body, global, information, gate);
         if (judged.count > best_count || (judged.count == best_count && judged.sum < best_sum)) {
           best = judged.within;
           best_count = judged.count;
@@ -99,17 +178,18 @@ RobustRigidBodyResult SolveRigidBodyRobust(const std::vector<Eigen::Vector3d>& b
     out.fit.status = RigidBodyStatus::kInvalidInput;
     return out;
   }
-  std::vector<Eigen::LLT<Eigen::Matrix3d>> information;
+  std::vector<Eigen::Matrix3d> information;  // C_i^-1
   information.reserve(n);
   for (const Eigen::Matrix3d& c : covariances) {
-    information.emplace_back(c);
-    if (!c.allFinite() || information.back().info() != Eigen::Success) {
+    const Eigen::LLT<Eigen::Matrix3d> llt(c);
+    if (!c.allFinite() || llt.info() != Eigen::Success) {
       out.fit.status = RigidBodyStatus::kInvalidInput;
       return out;
     }
+    information.push_back(llt.solve(Eigen::Matrix3d::Identity()));
   }
   std::vector<bool> use(n, true);
-  out.fit = FitSubset(body_points, global_points, use, options.rigid);
+  out.fit = FitSubset(body_points, global_points, information, use, options.rigid);
   if (!out.fit.usable()) return out;
   Judged judged = Judge(
       out.fit.global_from_body, body_points, global_points, information, options.marker_gate_chi2);
@@ -125,7 +205,8 @@ RobustRigidBodyResult SolveRigidBodyRobust(const std::vector<Eigen::Vector3d>& b
     // Step 3: refit on the kept set, re-judge all; stop when the set is stable.
     for (int pass = 0; pass < 4; ++pass) {
       if (std::count(use.begin(), use.end(), true) < options.min_points) break;
-      const RigidBodyResult refit = FitSubset(body_points, global_points, use, options.rigid);
+      const RigidBodyResult refit =
+          FitSubset(body_points, global_points, information, use, options.rigid);
       if (!refit.usable()) break;
       out.fit = refit;
       judged = Judge(refit.global_from_body,

@@ -99,8 +99,11 @@ struct TrackerOptions {
   // Rigid bodies: a fit to points needs this many triangulated markers (absolute orientation
   // is determined by three non-colinear points, 2.3).
   int min_points_for_fit = 3;
-  // A fit whose rms marker residual exceeds this is refused, whatever its chi-square.
-  double max_point_fit_rms_m = 0.010;
+  // A fit whose rms marker residual exceeds this is refused, whatever its chi-square: a safety
+  // cap only. The gate is the chi-square test, which scales with each point's own noise (a
+  // two-ray point at 8 m is known to ~10 mm along the rays' bisector; 10 mm refused good
+  // distant bodies once the fit weighted the points by their covariance).
+  double max_point_fit_rms_m = 0.025;
   // The robust fit's gates (photogrammetry/robust_rigid_body.h): a marker whose squared
   // Mahalanobis residual exceeds body_marker_gate_chi2 is left out (16.27: chi-square(3) at
   // 0.001); a fit whose chi-square exceeds its quantile at body_consistency_sigmas is invalid.

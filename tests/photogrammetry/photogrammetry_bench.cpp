@@ -14,6 +14,7 @@
 #include "photogrammetry/direct_pose.h"
 #include "photogrammetry/lut_correction.h"
 #include "photogrammetry/rigid_body.h"
+#include "photogrammetry/robust_rigid_body.h"
 #include "photogrammetry/triangulation.h"
 #include "scene.h"
 
@@ -168,6 +169,28 @@ void BM_RigidBody(benchmark::State& state) {
 BENCHMARK(BM_RigidBody<SolveSchut>)->Name("BM_RigidBodySchut")->Arg(4)->Arg(12);
 BENCHMARK(BM_RigidBody<SolveVeldpaus>)->Name("BM_RigidBodyVeldpaus")->Arg(4)->Arg(12);
 BENCHMARK(BM_RigidBody<SolveKabsch>)->Name("BM_RigidBodyKabsch")->Arg(4)->Arg(12);
+
+// The robust fit (robust_rigid_body.h) beside Kabsch: args (markers, outliers); an outlier is
+// one marker moved 3 cm, which sends the fit through its minimal-set consensus.
+void BM_RigidBodyRobust(benchmark::State& state) {
+  auto scenes = BodyScenes(static_cast<int>(state.range(0)));
+  for (auto& s : scenes) {
+    for (int k = 0; k < state.range(1); ++k) s.global[static_cast<size_t>(k)].z() += 0.03;
+  }
+  const std::vector<Eigen::Matrix3d> covariance(static_cast<size_t>(state.range(0)),
+                                                Eigen::Matrix3d::Identity() * 2.5e-7);
+  size_t i = 0;
+  for (auto _ : state) {
+    const auto& s = scenes[i++ % kScenes];
+    benchmark::DoNotOptimize(SolveRigidBodyRobust(s.body, s.global, covariance));
+  }
+}
+BENCHMARK(BM_RigidBodyRobust)
+    ->Args({4, 0})
+    ->Args({4, 1})
+    ->Args({12, 0})
+    ->Args({12, 2})
+    ->Args({16, 3});
 
 // ---- Direct 6-DOF ----
 // Pose of a 6-marker body in one camera (so OpenCV's single-view solvePnP does the same

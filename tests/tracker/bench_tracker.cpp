@@ -68,6 +68,7 @@ void BM_TrackerFrameSet(benchmark::State& state) {
   std::uint64_t seq = 1;
   std::int64_t solved = 0;
   std::int64_t markers = 0;
+  std::int64_t from_points = 0, from_rays = 0;  // which route solved the bodies
   std::vector<std::vector<FrameInput>> frames;
   for (int k = 0; k < 20; ++k) {
     std::vector<FrameInput> set;
@@ -92,12 +93,20 @@ void BM_TrackerFrameSet(benchmark::State& state) {
     }
     const std::vector<Solution> out = core.Poll(t + 4'000'000);
     solved += static_cast<std::int64_t>(out.size());
-    for (const Solution& s : out) markers += static_cast<std::int64_t>(s.markers.size());
+    for (const Solution& s : out) {
+      markers += static_cast<std::int64_t>(s.markers.size());
+      for (const BodySolution& b : s.bodies) {
+        from_points += b.valid && !b.from_rays;
+        from_rays += b.valid && b.from_rays;
+      }
+    }
     benchmark::DoNotOptimize(out);
     t += kFramePeriodNs;
     ++seq;
   }
   state.counters["instants"] = static_cast<double>(solved);
+  state.counters["bodies_from_points"] = static_cast<double>(from_points);
+  state.counters["bodies_from_rays"] = static_cast<double>(from_rays);
   state.counters["markers_per_instant"] =
       solved > 0 ? static_cast<double>(markers) / static_cast<double>(solved) : 0.0;
 }
