@@ -9,10 +9,13 @@
 // (R a_i + r) is judged by its squared Mahalanobis length m_i = e_i^T C_i^-1 e_i, chi-square
 // with 3 degrees of freedom if the marker is good (ignoring the pose's own share of the noise,
 // which only shrinks residuals: the gate errs on keeping). Then:
-//  1. fit all markers (SolveKabsch); if every m_i is within the marker gate, done;
+//  1. fit all markers: SolveKabsch, then Gauss-Newton on sum m_i (the covariance-weighted
+//     pose: a two-ray point is known far worse along its rays' bisector than across it); if
+//     every m_i is within the marker gate, done;
 //  2. otherwise, with four or more markers, a consensus over minimal sets: every triplet's pose
-//     (up to max_triplets) counts the markers within an inflated gate (a triplet's pose is
-//     noisier than the final one); the largest set wins, ties by its sum of m_i;
+//     (from the triangles' frames; up to max_triplets) counts the markers within an inflated
+//     gate (a triplet's pose is noisier than the final one); the largest set wins, ties by its
+//     sum of m_i;
 //  3. refit on the winners, re-judge every marker against that pose with the marker gate, and
 //     repeat until the kept set no longer changes (at most 4 times).
 // The result is consistent when at least min_points markers are kept and sum m_i over them is

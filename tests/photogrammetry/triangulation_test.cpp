@@ -209,6 +209,42 @@ TEST(Triangulation, NoisyPointsAreWithinNoiseAndSkewFlagsIt) {
   EXPECT_GT(std::sqrt(sum_sq / n), 1e-4);
 }
 
+// The reported first-order covariance describes the scatter: for two and three rays of unequal
+// weight the squared Mahalanobis error averages 3 (its dof), and the covariance's largest axis
+// (along a pair's bisector) is far longer than its smallest.
+TEST(Triangulation, ReportedCovarianceMatchesTheScatter) {
+  std::mt19937_64 rng(32);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  const double sigma = 1.0 / kSelspotPrincipalDistanceSu;  // 1 SU for weight 1
+  for (int n_rays : {2, 3}) {
+    const std::vector<CameraPose> cams = RingOfCameras(rng, n_rays, false);
+    const Eigen::Vector3d x_o = RandomInBox(rng, 0.6);
+    double sum_chi2 = 0.0;
+    double elongation = 0.0;
+    const int trials = 20000;
+    for (int t = 0; t < trials; ++t) {
+      std::vector<RayObservation> rays;
+      for (int k = 0; k < n_rays; ++k) {
+        RayObservation r = Observe(cams[static_cast<std::size_t>(k)], x_o);
+        r.weight = 1.0 / (1.0 + k);  // image sigma^2 / weight
+        r.normalized += sigma / std::sqrt(r.weight) * Eigen::Vector2d(unit(rng), unit(rng));
+        rays.push_back(r);
+      }
+      const TriangulatedPoint p = Triangulate(rays);
+      ASSERT_TRUE(p.usable());
+      const Eigen::Matrix3d c = sigma * sigma * p.covariance_per_image_variance;
+      const Eigen::Vector3d e = p.x_o - x_o;
+      sum_chi2 += e.dot(c.inverse() * e);
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c);
+      elongation = std::sqrt(eig.eigenvalues()(2) / eig.eigenvalues()(0));
+    }
+    EXPECT_NEAR(sum_chi2 / trials, 3.0, 0.1) << n_rays << " rays";
+    if (n_rays == 2) {
+      EXPECT_GT(elongation, 1.5);
+    }
+  }
+}
+
 // A horizontal stereo pair 3.5 m apart converging on the origin, as in appendix B.
 std::vector<CameraPose> StereoPair(int n_cameras) {
   std::vector<CameraPose> cams;
