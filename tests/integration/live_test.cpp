@@ -119,6 +119,11 @@ TEST(Live, WalkerIsTrackedAsWellAsTheTrueCalibrationAllows) {
   EXPECT_LE(p, 1.3 * pt);
   EXPECT_LE(o, 1.3 * ot);
   EXPECT_GT(r["latency_us"]["n"].get<int>(), 500);
+  // Poses by outcome, per body: published valid, or withheld (valid = false).
+  int poses_valid = 0;
+  for (const auto& [name, n] : r["poses_valid"].items()) poses_valid += n.get<int>();
+  EXPECT_GT(poses_valid, 500);
+  EXPECT_TRUE(r["poses_withheld"].is_object());
   // The legs come from the writers' publication stamps: every one after what it follows on
   // the lab clock (a missing stamp would be 0, and the leg hugely negative or positive).
   for (const char* leg :

@@ -277,7 +277,11 @@ void LiveMonitor::AddLatency(std::int64_t last_pulse_ns,
 
 void LiveMonitor::TakePoses() {
   for (const auto& s : readers_->poses.Take(kTakeBatch)) {
-    if (!s.valid() || !s.data.valid) continue;
+    if (!s.valid()) continue;
+    if (!s.data.valid) {
+      score_.AddWithheldBody(std::string(dds::GetString(s.data.body_name)));
+      continue;
+    }
     score_.AddEstimatedBody(s.data.t_ns,
                             std::string(dds::GetString(s.data.body_name)),
                             tracker::GlobalFromBody(s.data));

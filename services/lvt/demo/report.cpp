@@ -248,6 +248,8 @@ json LiveReport(const LiveReportFacts& facts,
   r["camera_frames"] = facts.camera_frames;
   r["units"] = facts.units;
   AddMarkerCounts(scores.markers, r);
+  r["poses_valid"] = scores.poses_valid;
+  r["poses_withheld"] = scores.poses_withheld;
   r["error_mm"] = StatsJson(scores.error_mm);
   r["error_mm_true_calibration"] = StatsJson(scores.error_mm_true);
   r["error_mm_no_reflection"] = StatsJson(scores.error_mm_no_reflection);
@@ -374,6 +376,10 @@ void PrintLiveSummary(const LiveScores& s,
        std::string(kThesisOrientation) + " static"},
       {"latency exposure end -> Markers3D, p50 (ms)", Figure(l.median * 1e-3, 2)},
       {"latency exposure end -> Markers3D, p99 (ms)", Figure(l.p99 * 1e-3, 2)}};
+  int valid = 0, withheld = 0;
+  for (const auto& [name, n] : s.poses_valid) valid += n;
+  for (const auto& [name, n] : s.poses_withheld) withheld += n;
+  rows.push_back({"body poses withheld (valid = false) (%)", percent(withheld, valid + withheld)});
   for (const MirrorScore& m : s.mirrors) {
     rows.push_back({"mirror " + std::to_string(m.unit_id) + ": tracked markers in view (%)",
                     percent(m.frames_all_tracked_in_view, m.frames)});

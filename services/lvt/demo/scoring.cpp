@@ -46,6 +46,7 @@ void LiveScore::AddEstimatedBody(std::int64_t instant_ns,
                                  const std::string& name,
                                  const geometry::RigidTransform& pose) {
   pending_bodies_[instant_ns][name] = pose;
+  ++poses_valid_[name];
 }
 
 void LiveScore::AddTrue(SolvedInstant solved) { true_.push_back(std::move(solved)); }
@@ -74,6 +75,8 @@ LiveScores LiveScore::Score(const std::vector<int>& units) {
     if (const auto t = InstantOf(s)) true_at[*t] = &s;
   }
   LiveScores scores;
+  scores.poses_valid = poses_valid_;
+  scores.poses_withheld = poses_withheld_;
   ErrorSamples samples;
   for (const auto& [t, truth] : truths_) {
     const auto e = estimated_at.find(t);

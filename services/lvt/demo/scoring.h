@@ -80,6 +80,9 @@ struct LiveScores {
   evaluation::Stats body_position_mm = {}, body_position_mm_true = {};
   evaluation::Stats body_orientation_deg = {}, body_orientation_deg_true = {};
   std::vector<MirrorScore> mirrors = {};
+  // RigidBodyPose samples the tracker published, per body: valid, and withheld (valid = false:
+  // too few markers, or a fit whose residuals do not fit the noise, docs/tracker.md).
+  std::map<std::string, int> poses_valid = {}, poses_withheld = {};
 };
 
 // A body's nominal marker model: id -> body frame, m.
@@ -101,6 +104,8 @@ class LiveScore {
   void AddEstimatedBody(std::int64_t instant_ns,
                         const std::string& name,
                         const geometry::RigidTransform& pose);
+  // A RigidBodyPose published with valid = false.
+  void AddWithheldBody(const std::string& name) { ++poses_withheld_[name]; }
   void AddTrue(SolvedInstant solved);
 
   LiveScores Score(const std::vector<int>& units);
@@ -132,6 +137,7 @@ class LiveScore {
   std::map<std::int64_t, SolvedInstant> estimated_;                        // by Markers3D.t_ns
   std::map<std::int64_t, std::map<std::string, geometry::RigidTransform>> pending_bodies_;
   std::vector<SolvedInstant> true_;
+  std::map<std::string, int> poses_valid_, poses_withheld_;
   double running_error_sum_mm_ = 0.0;
   long long running_error_n_ = 0;
 };
