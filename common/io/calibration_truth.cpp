@@ -65,6 +65,7 @@ std::string FormatCalibrationTruth(const CalibrationTruth& truth) {
   root["format_version"] = 1;
   root["lab_name"] = truth.lab_name;
   root["seed"] = truth.seed;
+  root["effects_switched_off"] = truth.effects_switched_off;
   json units = json::array();
   for (const UnitTruth& u : truth.units) {
     json j;
@@ -157,6 +158,15 @@ CalibrationTruthResult ParseCalibrationTruth(std::string_view text, std::string_
     if (!seed.is_number_unsigned() && !seed.is_number_integer())
       Throw("$.seed", "expected an integer");
     t.seed = seed.get<std::uint64_t>();
+    if (root.contains("effects_switched_off")) {
+      const json& effects = root["effects_switched_off"];
+      if (!effects.is_array()) Throw("$.effects_switched_off", "expected an array of names");
+      for (std::size_t i = 0; i < effects.size(); ++i) {
+        const std::string p = "$.effects_switched_off[" + std::to_string(i) + "]";
+        if (!effects[i].is_string()) Throw(p, "expected a string");
+        t.effects_switched_off.push_back(effects[i].get<std::string>());
+      }
+    }
     const json& units = Key(root, "units", "$");
     if (!units.is_array()) Throw("$.units", "expected an array");
     for (std::size_t i = 0; i < units.size(); ++i) {

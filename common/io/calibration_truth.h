@@ -73,6 +73,9 @@ struct CalibrationTruth {
   // As built (manufacturing error included), structure frame, m.
   std::vector<StructureMarker> structure_true;
   std::vector<PlacementTruth> placements;
+  // The virtual lab's effects switched off for the run (sim/effects.h names; optional in the
+  // file, empty when none were).
+  std::vector<std::string> effects_switched_off;
 };
 
 std::string FormatCalibrationTruth(const CalibrationTruth& truth);

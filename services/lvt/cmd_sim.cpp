@@ -205,8 +205,9 @@ std::function<int()> SetupSim(CLI::App& app) {
     }
     const std::string truth_path =
         options->truth.empty() ? options->out + ".truth.json" : options->truth;
-    const lvt::io::IoStatus truth_written =
-        lvt::io::WriteCalibrationTruth(ToTruth(lab, run), truth_path);
+    lvt::io::CalibrationTruth truth = ToTruth(lab, run);
+    truth.effects_switched_off = options->without;
+    const lvt::io::IoStatus truth_written = lvt::io::WriteCalibrationTruth(truth, truth_path);
     if (!truth_written.usable()) {
       std::cerr << "lvt sim: " << truth_written.ToString() << "\n";
       return 1;

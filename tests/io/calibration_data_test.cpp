@@ -396,6 +396,7 @@ TEST(CalibrationTruth, RoundTrip) {
   CalibrationTruth truth;
   truth.lab_name = "virtual-lab-2";
   truth.seed = 42;
+  truth.effects_switched_off = {"background", "panel"};
   UnitTruth unit;
   unit.unit_id = 1;
   unit.camera_from_global << 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9;
@@ -416,7 +417,22 @@ TEST(CalibrationTruth, RoundTrip) {
   EXPECT_EQ(read.truth.units.at(0).camera_centre_m, unit.camera_centre_m);
   EXPECT_EQ(read.truth.units.at(0).distortion.at(0).distortion_su.y(), -2.5);
   EXPECT_EQ(read.truth.placements.at(0).global_from_structure_translation_m.z(), 0.9);
+  EXPECT_EQ(read.truth.effects_switched_off, truth.effects_switched_off);
   EXPECT_EQ(FormatCalibrationTruth(read.truth), text);
+  // Files written before the switches existed have no such key: none were switched off.
+  std::string older = text;
+  const std::size_t at = older.find(" \"effects_switched_off\"");
+  ASSERT_NE(at, std::string::npos);
+  older.erase(at, older.find('\n', older.find(']', at)) - at + 1);
+  const CalibrationTruthResult old_file = ParseCalibrationTruth(older, "t.json");
+  ASSERT_TRUE(old_file.usable()) << old_file.status.ToString() << "\n" << older;
+  EXPECT_TRUE(old_file.truth.effects_switched_off.empty());
+  std::string not_names = text;
+  not_names.replace(not_names.find("\"panel\""), 7, "7");
+  const CalibrationTruthResult n = ParseCalibrationTruth(not_names, "t.json");
+  ASSERT_FALSE(n.usable());
+  EXPECT_NE(n.status.message.find("effects_switched_off[1]"), std::string::npos)
+      << n.status.message;
   const CalibrationTruthResult bad = ParseCalibrationTruth("{\n \"format\": }", "t.json");
   ASSERT_FALSE(bad.usable());
   EXPECT_EQ(bad.status.line, 2);
