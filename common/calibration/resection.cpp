@@ -340,8 +340,8 @@ OutlierResistantResection ResectLeavingOutOutliers(
     std::size_t worst = 0;
     double worst_residual = -1.0;
     for (std::size_t i = 0; i < points.size(); ++i) {
-      const Eigen::Vector3d c = out.resection.pose.M * (points[i] - out.resection.pose.x_oc);
-      const double r = (c.head<2>() / c.z() - image[i]).norm();
+      const double r =
+          (photogrammetry::ProjectNormalized(out.resection.pose, points[i]) - image[i]).norm();
       if (r > worst_residual) {
         worst_residual = r;
         worst = i;

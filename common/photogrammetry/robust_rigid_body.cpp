@@ -218,9 +218,7 @@ RobustRigidBodyResult SolveRigidBodyRobust(const std::vector<Eigen::Vector3d>& b
       use = judged.within;
     }
   }
-  // Report against the final pose, on the set it was fitted to.
-  judged = Judge(
-      out.fit.global_from_body, body_points, global_points, information, options.marker_gate_chi2);
+  // `judged` is of out.fit's pose: the two change together above.
   out.chi2 = judged.chi2;
   int kept = 0;
   double sum = 0.0;

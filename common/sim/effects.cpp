@@ -110,6 +110,14 @@ bool SwitchOffEffect(LabSpec& spec, std::string_view name) {
   return found;
 }
 
+std::string UnknownEffectError(std::string_view name) {
+  if (name == "all") return {};
+  for (const LabEffect& e : LabEffects()) {
+    if (name == e.name) return {};
+  }
+  return "unknown effect '" + std::string(name) + "': give one of " + EffectNames() + ", or all";
+}
+
 std::string EffectNames() {
   std::string names;
   for (const LabEffect& e : LabEffects()) names += (names.empty() ? "" : ", ") + e.name;

@@ -29,4 +29,7 @@ bool SwitchOffEffect(LabSpec& spec, std::string_view name);
 // "a, b, c" of every effect name, for help texts and errors.
 std::string EffectNames();
 
+// Empty for a known name (or "all"), else the error that names it and lists the known ones.
+std::string UnknownEffectError(std::string_view name);
+
 }  // namespace lvt::sim

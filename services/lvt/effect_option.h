@@ -21,15 +21,8 @@ inline CLI::Option* AddWithoutEffectsOption(CLI::App& app,
                       "docs/virtual-lab.md): " +
                       sim::EffectNames())
       ->delimiter(',')
-      ->check(CLI::Validator(
-          [](std::string& name) {
-            sim::LabSpec probe;
-            return sim::SwitchOffEffect(probe, name)
-                       ? std::string()
-                       : "unknown effect '" + name + "': give one of " + sim::EffectNames() +
-                             ", or all";
-          },
-          "EFFECT"));
+      ->check(CLI::Validator([](std::string& name) { return sim::UnknownEffectError(name); },
+                             "EFFECT"));
 }
 
 }  // namespace lvt

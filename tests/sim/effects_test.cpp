@@ -91,6 +91,10 @@ TEST(LabEffects, UnknownNamesAreRefused) {
   EXPECT_FALSE(SwitchOffEffect(spec, "reflections"));
   EXPECT_FALSE(SwitchOffEffect(spec, ""));
   EXPECT_NE(EffectNames().find("floor-reflections"), std::string::npos);
+  EXPECT_TRUE(UnknownEffectError("all").empty());
+  EXPECT_TRUE(UnknownEffectError("panel").empty());
+  EXPECT_NE(UnknownEffectError("reflections").find("unknown effect 'reflections'"),
+            std::string::npos);
 }
 
 }  // namespace

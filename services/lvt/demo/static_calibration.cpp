@@ -102,10 +102,9 @@ std::optional<StaticLab> LoadStaticLab(const DemoOptions& options, std::string& 
   }
   lab.spec = spec.spec;
   for (const std::string& effect : options.static_map.without_effects) {
-    if (!sim::SwitchOffEffect(lab.spec, effect)) {
-      error = "unknown effect '" + effect + "': give one of " + sim::EffectNames() + ", or all";
-      return std::nullopt;
-    }
+    error = sim::UnknownEffectError(effect);
+    if (!error.empty()) return std::nullopt;
+    sim::SwitchOffEffect(lab.spec, effect);
   }
   if (options.calibration_frames) {
     lab.spec.calibration.frames_per_observation = *options.calibration_frames;
