@@ -11,8 +11,11 @@ set(LVT_IDL_FILES
   lvt/service.idl
   lvt/rig.idl
   lvt/sim.idl)
+# The file names and folder, for the recorder's embedded schemas (common/recording).
+set(LVT_IDL_NAMES ${LVT_IDL_FILES} PARENT_SCOPE)
 # Real path: idlc's BASE_DIR check compares resolved paths, so a symlinked tree would fail.
 file(REAL_PATH ${CMAKE_CURRENT_SOURCE_DIR} LVT_IDL_DIR)
+set(LVT_IDL_DIR ${LVT_IDL_DIR} PARENT_SCOPE)
 list(TRANSFORM LVT_IDL_FILES PREPEND ${LVT_IDL_DIR}/)
 
 # No WARNINGS override: idlc's no-implicit-extensibility warning stays on, and every type

@@ -15,30 +15,40 @@
 
 namespace lvt::dds {
 
-#define LVT_DDS_TOPIC(type, topic_name, profile)                                     \
+// The one list of topics: X(type, topic name, QoS profile). Hardware-level topics (the virtual
+// lab or drivers) follow the lvt-level ones.
+#define LVT_DDS_TOPICS(X)                              \
+  X(CameraFrame, "CameraFrame", kSensorStream)         \
+  X(MirrorState, "MirrorState", kSensorStream)         \
+  X(MirrorCommand, "MirrorCommand", kCommand)          \
+  X(Markers3D, "Markers3D", kSensorStream)             \
+  X(RigidBodyPose, "RigidBodyPose", kSensorStream)     \
+  X(UnitCalibration, "UnitCalibration", kDurableState) \
+  X(ServiceStatus, "ServiceStatus", kStatus)           \
+  X(CameraRaw, "CameraRaw", kSensorStream)             \
+  X(EncoderSample, "EncoderSample", kSensorStream)     \
+  X(ServoCommand, "ServoCommand", kCommand)            \
+  X(RigCommand, "RigCommand", kCommand)                \
+  X(RigState, "RigState", kDurableState)               \
+  X(GroundTruth, "GroundTruth", kSensorStream)
+
+#define LVT_DDS_TOPIC_TRAITS(type, topic_name, profile)                              \
   template <>                                                                        \
   struct TopicTraits<lvt_##type> {                                                   \
     static constexpr const char* kName = topic_name;                                 \
     static constexpr QosProfile kProfile = QosProfile::profile;                      \
     static const dds_topic_descriptor_t* Descriptor() { return &lvt_##type##_desc; } \
-  }
+  };
+LVT_DDS_TOPICS(LVT_DDS_TOPIC_TRAITS)
+#undef LVT_DDS_TOPIC_TRAITS
 
-// lvt level
-LVT_DDS_TOPIC(CameraFrame, "CameraFrame", kSensorStream);
-LVT_DDS_TOPIC(MirrorState, "MirrorState", kSensorStream);
-LVT_DDS_TOPIC(MirrorCommand, "MirrorCommand", kCommand);
-LVT_DDS_TOPIC(Markers3D, "Markers3D", kSensorStream);
-LVT_DDS_TOPIC(RigidBodyPose, "RigidBodyPose", kSensorStream);
-LVT_DDS_TOPIC(UnitCalibration, "UnitCalibration", kDurableState);
-LVT_DDS_TOPIC(ServiceStatus, "ServiceStatus", kStatus);
-// hardware level (the virtual lab or drivers)
-LVT_DDS_TOPIC(CameraRaw, "CameraRaw", kSensorStream);
-LVT_DDS_TOPIC(EncoderSample, "EncoderSample", kSensorStream);
-LVT_DDS_TOPIC(ServoCommand, "ServoCommand", kCommand);
-LVT_DDS_TOPIC(RigCommand, "RigCommand", kCommand);
-LVT_DDS_TOPIC(RigState, "RigState", kDurableState);
-LVT_DDS_TOPIC(GroundTruth, "GroundTruth", kSensorStream);
-
-#undef LVT_DDS_TOPIC
+// Calls `fn.template operator()<T>()` for every topic type, in the order of LVT_DDS_TOPICS:
+// for code that handles every topic alike (the recorder, replay).
+template <typename Fn>
+void ForEachTopicType(Fn&& fn) {
+#define LVT_DDS_TOPIC_VISIT(type, topic_name, profile) fn.template operator()<lvt_##type>();
+  LVT_DDS_TOPICS(LVT_DDS_TOPIC_VISIT)
+#undef LVT_DDS_TOPIC_VISIT
+}
 
 }  // namespace lvt::dds

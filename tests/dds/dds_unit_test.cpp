@@ -80,7 +80,8 @@ TEST(DdsQos, ProfilesHaveTheirContract) {
 }
 
 // The contract of docs/topics.md, checked against the generated type descriptors: every
-// topic type is @appendable and has exactly the documented key fields.
+// topic type is @final (XCDR1, the CDR Foxglove decodes) and has exactly the documented key
+// fields.
 template <typename T>
 void ExpectContract(const std::vector<std::string>& keys, QosProfile profile) {
   const dds_topic_descriptor_t* d = TopicTraits<T>::Descriptor();
@@ -90,7 +91,7 @@ void ExpectContract(const std::vector<std::string>& keys, QosProfile profile) {
   for (size_t i = 0; i < keys.size(); ++i) EXPECT_EQ(std::string(d->m_keys[i].m_name), keys[i]);
   enum ddsi_sertype_extensibility ext = DDSI_SERTYPE_EXT_FINAL;
   ASSERT_TRUE(dds_stream_extensibility(d->m_ops, &ext));
-  EXPECT_EQ(ext, DDSI_SERTYPE_EXT_APPENDABLE);
+  EXPECT_EQ(ext, DDSI_SERTYPE_EXT_FINAL);
 }
 
 TEST(DdsContract, KeysExtensibilityAndProfilesAsDocumented) {
@@ -183,7 +184,7 @@ TEST_F(DdsInProcess, RawCdrMatchesCodecAndDecodes) {
     std::vector<uint8_t> local;
     ASSERT_TRUE(EncodeCdr(frame, local).ok());
     EXPECT_EQ(raw[0].cdr, local) << "trial " << trial;
-    EXPECT_EQ(raw[0].cdr[1], 0x09) << "appendable types travel as XCDR2 D_CDR2_LE";
+    EXPECT_EQ(raw[0].cdr[1], 0x01) << "final types travel as XCDR1 CDR_LE";
     DecodedSample<lvt_CameraFrame> decoded;
     ASSERT_TRUE(decoded.Decode(raw[0].cdr).ok());
     const lvt_CameraFrame& d = decoded.get();
