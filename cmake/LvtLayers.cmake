@@ -3,16 +3,18 @@
 # libraries on lower levels; "idl" is the generated topic types (headers "lvt/<topic>.h").
 # lvt_add_library checks links at configure time; cmake/CheckLayerIncludes.cmake checks every
 # #include of common/ against the same table (test architecture/layers). evaluation judges
-# results against the virtual lab's truth (lvt demo and the accuracy tests).
+# results against the virtual lab's truth (lvt demo and the accuracy tests). mcap is the
+# recording container (the public MCAP specification): bytes and records only, no DDS.
 set(LVT_LAYERS
   geometry
   photogrammetry
   calibration
   config
-  "sim|io"
+  "sim|io|mcap"
   "evaluation|idl"
   dds
-  "wire|runtime")
+  "wire|runtime"
+  recording)
 
 # Includes a library may not use although their layer is lower, with the reason:
 #   sim: the virtual lab computes images physically and must not reuse the tracker's models,
