@@ -11,6 +11,7 @@ add_executable(lvt
   cmd_status.cpp
   cmd_up.cpp
   cmd_triangulate.cpp
+  cmd_record.cpp
   # `lvt demo` (docs/demo.md, "Code")
   demo/cmd_demo.cpp
   demo/calibration_commands.cpp
@@ -26,8 +27,9 @@ target_include_directories(lvt PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lvt PRIVATE CLI11::CLI11 Threads::Threads)
 target_link_libraries(lvt PRIVATE lvt::runtime)  # cmd_up
 target_link_libraries(lvt PRIVATE lvt::runtime labsim_options tracker_options camera_gateway_options
-                                  mirror_controller_options)  # cmd_check_config
+                                  mirror_controller_options recorder_core)  # cmd_check_config
 target_link_libraries(lvt PRIVATE lvt::dds lvt::config)  # cmd_status
+target_link_libraries(lvt PRIVATE lvt::recording lvt::mcap)  # cmd_record
 target_link_libraries(lvt PRIVATE lvt::photogrammetry nlohmann_json::nlohmann_json)  # cmd_triangulate
 target_link_libraries(lvt PRIVATE lvt::calibration lvt::io nlohmann_json::nlohmann_json)  # cmd_calib
 target_link_libraries(lvt PRIVATE lvt::sim lvt::io)  # cmd_sim

@@ -16,6 +16,7 @@
 #include "labsim_options.h"
 #include "mirror_controller_options.h"
 #include "own_folder.h"
+#include "recorder_options.h"
 #include "runtime/service.h"
 #include "runtime/supervisor.h"
 #include "tracker_options.h"
@@ -31,6 +32,7 @@ const std::map<std::string, ServiceCheck>& ServiceChecks() {
       {"camera_gateway", lvt::camera_gateway::CheckCameraGatewayConfig},
       {"labsim", lvt::labsim::CheckLabsimConfig},
       {"mirror_controller", lvt::mirror_controller::CheckMirrorControllerConfig},
+      {"recorder", lvt::recorder::CheckRecorderConfig},
       {"tracker", lvt::tracker::CheckTrackerConfig},
   };
   return kChecks;

@@ -3,6 +3,7 @@
 // score the run, stop everything and report.
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <set>
@@ -140,6 +141,15 @@ void WatchRun(LiveMonitor& monitor,
   }
 }
 
+// The recorder's summary (docs/recording.md "Summary"), or null when it wrote none or an
+// unreadable one (the report then says recording_ok false, and the log says why).
+nlohmann::json ReadRecordingSummary(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) return nullptr;
+  nlohmann::json summary = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  return summary.is_discarded() ? nlohmann::json(nullptr) : summary;
+}
+
 }  // namespace
 
 int RunLiveDemo(const DemoOptions& options) {
@@ -213,19 +223,22 @@ int RunLiveDemo(const DemoOptions& options) {
 
   // 5. Report.
   const LiveScores scores = score.Score(setup.unit_ids);
-  const nlohmann::json report = LiveReport({lab.name,
-                                            options.scenario,
-                                            folder.root.string(),
-                                            monitor.camera_frames(),
-                                            setup.unit_ids.size(),
-                                            monitor.deadline_missed(),
-                                            up_code,
-                                            not_built},
-                                           scores,
-                                           monitor.latency());
+  LiveReportFacts facts{lab.name,
+                        options.scenario,
+                        folder.root.string(),
+                        monitor.camera_frames(),
+                        setup.unit_ids.size(),
+                        monitor.deadline_missed(),
+                        up_code,
+                        not_built};
+  if (std::find(not_built.begin(), not_built.end(), "recorder") == not_built.end()) {
+    facts.recording = folder.recording().string();
+    facts.recording_summary = ReadRecordingSummary(folder.recording_summary());
+  }
+  const nlohmann::json report = LiveReport(facts, scores, monitor.latency());
   if (!WriteReport(report, report_path, error)) return Fail(error);
   std::cout << "\ndone in " << clock.Elapsed() << "\n";
-  PrintLiveSummary(scores, monitor.latency(), report_path, folder.logs());
+  PrintLiveSummary(scores, monitor.latency(), facts, report_path, folder.logs());
   return 0;
 }
 

@@ -234,6 +234,23 @@ json StaticReport(const StaticReportFacts& facts,
   return report;
 }
 
+// recording, recording_messages and recording_lost (per topic), recording_ok: from the
+// recorder's own summary, so the report says what the file holds, not what was published.
+void AddRecording(const LiveReportFacts& facts, json& r) {
+  r["recording"] = facts.recording.empty() ? json(nullptr) : json(facts.recording);
+  json messages = json::object(), lost = json::object();
+  const json& summary = facts.recording_summary;
+  if (summary.is_object() && summary.contains("topics") && summary["topics"].is_object()) {
+    for (const auto& [topic, t] : summary["topics"].items()) {
+      messages[topic] = t.value("messages", 0);
+      lost[topic] = t.value("lost", 0);
+    }
+  }
+  r["recording_messages"] = messages;
+  r["recording_lost"] = lost;
+  r["recording_ok"] = summary.is_object() && summary.value("ok", false);
+}
+
 json LiveReport(const LiveReportFacts& facts,
                 const LiveScores& scores,
                 const LatencySamples& latency) {
@@ -271,7 +288,7 @@ json LiveReport(const LiveReportFacts& facts,
       {"camera_frame_to_markers3d", StatsJson(Summarise(latency.to_markers3d))},
       {"markers3d_to_demo", StatsJson(Summarise(latency.to_demo))}};
   r["deadline_missed"] = facts.deadline_missed;
-  r["recording"] = nullptr;  // no recorder service yet
+  AddRecording(facts, r);
   r["lvt_up_exit"] = facts.lvt_up_exit;
   r["not_built"] = facts.not_built;
   return r;
@@ -348,8 +365,23 @@ void PrintStaticSummary(const StaticMapResult& map,
             << "report: " << report.string() << std::endl;
 }
 
+// Where the recording is, what it holds, and how to look into it.
+void PrintRecording(const LiveReportFacts& facts) {
+  if (facts.recording.empty()) return;
+  const json& summary = facts.recording_summary;
+  if (!summary.is_object()) {
+    std::cout << "recording: " << facts.recording
+              << " (the recorder wrote no summary: see lvt-up.log)" << std::endl;
+    return;
+  }
+  std::cout << "recording: " << facts.recording << " (" << summary.value("messages", 0)
+            << " messages, " << summary.value("lost", 0) << " lost)\n"
+            << "           inspect: lvt record info " << facts.recording << std::endl;
+}
+
 void PrintLiveSummary(const LiveScores& s,
                       const LatencySamples& latency,
+                      const LiveReportFacts& facts,
                       const std::filesystem::path& report,
                       const std::filesystem::path& logs) {
   const MarkerCounts& c = s.markers;
@@ -390,6 +422,7 @@ void PrintLiveSummary(const LiveScores& s,
             << "report: " << report.string() << "\n"
             << "logs:   " << logs.string() << " (calibration.log; lvt-up.log: every service)"
             << std::endl;
+  PrintRecording(facts);
 }
 
 }  // namespace lvt::demo

@@ -58,6 +58,10 @@ struct LiveReportFacts {
   std::uint64_t deadline_missed = 0;  // the demo's own CameraFrame reader
   int lvt_up_exit = 0;
   std::vector<std::string> not_built = {};
+  // The recorder's file ("" when the recorder did not run) and the summary it wrote when it
+  // stopped (docs/recording.md "Summary"; null when it wrote none).
+  std::string recording = {};
+  nlohmann::json recording_summary = nullptr;
 };
 nlohmann::json LiveReport(const LiveReportFacts& facts,
                           const LiveScores& scores,
@@ -74,6 +78,7 @@ void PrintStaticSummary(const StaticMapResult& map,
                         const std::filesystem::path& report);
 void PrintLiveSummary(const LiveScores& scores,
                       const LatencySamples& latency,
+                      const LiveReportFacts& facts,
                       const std::filesystem::path& report,
                       const std::filesystem::path& logs);
 

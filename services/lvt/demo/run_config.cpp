@@ -31,9 +31,16 @@ void PointUnitsAtCalibration(toml::table& root, const RunFolder& folder) {
 // metrics port when the run asks for a port range.
 void EnableLiveServices(toml::table& root,
                         const LiveOptions& options,
+                        const RunFolder& folder,
                         std::vector<std::string>& not_built) {
   if (root["services"].as_table() == nullptr) root.insert_or_assign("services", toml::table{});
   toml::table& services = *root["services"].as_table();
+  // The demo always records: a lab file without a recorder section gets one.
+  if (services["recorder"].as_table() == nullptr)
+    services.insert_or_assign("recorder", toml::table{});
+  toml::table& recorder = *services["recorder"].as_table();
+  recorder.erase("folder");
+  recorder.insert_or_assign("file", folder.recording().string());
   const fs::path bin_dir = runtime::SelfExecutable().parent_path();
   int offset = 0;
   for (auto& [name, node] : services) {
@@ -114,7 +121,7 @@ RunFolder MakeRunFolder(const std::string& requested) {
 
 const std::vector<std::string>& LiveServices() {
   static const std::vector<std::string> services = {
-      "labsim", "camera_gateway", "mirror_controller", "tracker"};
+      "labsim", "camera_gateway", "mirror_controller", "tracker", "recorder"};
   return services;
 }
 
@@ -151,7 +158,7 @@ bool WriteRunConfig(const config::LabConfig& lab,
   }
   if (options.live.domain >= 0) lab_table->insert_or_assign("dds_domain", options.live.domain);
   PointUnitsAtCalibration(root, folder);
-  EnableLiveServices(root, options.live, not_built);
+  EnableLiveServices(root, options.live, folder, not_built);
   SetScenario(root, options);
   std::ofstream file(folder.lab_config());
   file << "# Written by `lvt demo` for one run; the lab it came from is " << lab.path.string()

@@ -17,6 +17,9 @@ struct RunFolder {
   std::filesystem::path logs() const { return root / "logs"; }
   std::filesystem::path calibration_data() const { return root / "calibration-data.csv"; }
   std::filesystem::path lab_config() const { return root / "lab.toml"; }
+  // The recorder's file, and the summary it writes when it stops (docs/recording.md).
+  std::filesystem::path recording() const { return root / "recording.mcap"; }
+  std::filesystem::path recording_summary() const { return root / "recording.summary.json"; }
   // The report: `given` (--report), by default report.json here.
   std::filesystem::path report(const std::string& given) const {
     return given.empty() ? root / "report.json" : std::filesystem::path(given);
@@ -35,7 +38,8 @@ const std::vector<std::string>& LiveServices();
 std::string SimScenario(const std::string& scenario);
 
 // Writes folder.lab_config(): the lab as given (its file, [sim] included) with every unit
-// pointed at this run's calibration files, the live services enabled, the scenario chosen,
+// pointed at this run's calibration files, the live services enabled (the recorder writing
+// folder.recording(), whatever the lab file says about the recorder's file), the scenario chosen,
 // and, for parallel runs, the domain and metrics ports of `options`. The services whose
 // executable is not built are left disabled and listed in `not_built`.
 bool WriteRunConfig(const config::LabConfig& lab,

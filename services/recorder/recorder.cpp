@@ -1,0 +1,280 @@
+#include "recorder.h"
+
+#include <prometheus/registry.h>
+
+#include <algorithm>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "dds/topics.h"
+#include "recording/idl_texts.h"
+
+namespace lvt::recorder {
+
+struct Recorder::Channel {
+  std::string topic;
+  std::string type_name;
+  dds::QosProfile profile = dds::QosProfile::kSensorStream;
+  std::shared_ptr<void> dds_topic;  // the typed dds::Topic<T>, kept alive for the reader
+  std::shared_ptr<dds::ReaderBase> reader;
+  prometheus::Counter* messages = nullptr;
+  prometheus::Counter* bytes = nullptr;
+  prometheus::Counter* lost[3] = {};  // sample_lost, sample_rejected, dropped
+  std::uint64_t exported[5] = {};     // the values the counters above last saw
+};
+
+namespace {
+
+std::string ReadFileText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+template <typename T>
+std::unique_ptr<Recorder::Channel> MakeChannel(runtime::ServiceContext& ctx) {
+  auto c = std::make_unique<Recorder::Channel>();
+  auto topic = std::make_shared<dds::Topic<T>>(ctx.participant());
+  c->topic = topic->name();
+  c->type_name = dds::TopicTraits<T>::Descriptor()->m_typename;
+  c->profile = dds::TopicTraits<T>::kProfile;
+  // KEEP_ALL: nothing is replaced in the reader's history before it is taken. No deadline is
+  // requested (the recorder judges no rate), so it matches every writer's offer.
+  dds::QosOptions qos;
+  qos.keep_all = true;
+  c->reader = std::make_shared<dds::Reader<T>>(
+      ctx.participant(), *topic, qos, ctx.DdsEvents(topic->name()));
+  c->dds_topic = std::move(topic);
+  return c;
+}
+
+}  // namespace
+
+std::uint64_t RecordingSummary::messages() const {
+  std::uint64_t n = 0;
+  for (const TopicSummary& t : topics) n += t.messages;
+  return n;
+}
+
+std::uint64_t RecordingSummary::lost() const {
+  std::uint64_t n = 0;
+  for (const TopicSummary& t : topics) n += t.lost();
+  return n;
+}
+
+Recorder::Recorder(runtime::ServiceContext& ctx, RecorderOptions options)
+    : ctx_(ctx), options_(std::move(options)) {
+  OpenReaders();
+}
+
+Recorder::~Recorder() {
+  if (sink_ != nullptr) sink_->Finish(LostPerChannel());
+}
+
+void Recorder::OpenReaders() {
+  const auto wanted = [&](const char* name) {
+    return options_.topics.empty() ||
+           std::find(options_.topics.begin(), options_.topics.end(), name) != options_.topics.end();
+  };
+  dds::ForEachTopicType([&]<typename T>() {
+    if (wanted(dds::TopicTraits<T>::kName)) channels_.push_back(MakeChannel<T>(ctx_));
+  });
+  waitset_ = std::make_unique<dds::WaitSet>(ctx_.participant());
+  for (std::size_t i = 0; i < channels_.size(); ++i) {
+    const dds::Status s =
+        waitset_->AttachDataAvailable(*channels_[i]->reader, static_cast<dds_attach_t>(i));
+    if (!s.ok()) throw std::runtime_error(s.message());
+  }
+
+  prometheus::Registry& registry = ctx_.metrics();
+  auto& messages = prometheus::BuildCounter()
+                       .Name("lvt_recorder_messages_total")
+                       .Help("samples written to the recording, per topic")
+                       .Register(registry);
+  auto& bytes = prometheus::BuildCounter()
+                    .Name("lvt_recorder_bytes_total")
+                    .Help("CDR bytes written to the recording (before compression), per topic")
+                    .Register(registry);
+  auto& lost = prometheus::BuildCounter()
+                   .Name("lvt_recorder_lost_total")
+                   .Help(
+                       "samples the recording misses, per topic and reason (sample_lost, "
+                       "sample_rejected: DDS statuses; dropped: queue full or write error)")
+                   .Register(registry);
+  for (auto& c : channels_) {
+    c->messages = &messages.Add({{"topic", c->topic}});
+    c->bytes = &bytes.Add({{"topic", c->topic}});
+    c->lost[0] = &lost.Add({{"topic", c->topic}, {"reason", "sample_lost"}});
+    c->lost[1] = &lost.Add({{"topic", c->topic}, {"reason", "sample_rejected"}});
+    c->lost[2] = &lost.Add({{"topic", c->topic}, {"reason", "dropped"}});
+  }
+  auto gauge = [&](const char* name, const char* help) {
+    return &prometheus::BuildGauge().Name(name).Help(help).Register(registry).Add({});
+  };
+  queued_bytes_ = gauge("lvt_recorder_queue_bytes", "bytes taken from DDS, not yet on disk");
+  file_bytes_ = gauge("lvt_recorder_file_bytes", "bytes written to the recording's files");
+  files_ = gauge("lvt_recorder_files", "files of this recording so far (rotation)");
+}
+
+std::string Recorder::Start() {
+  std::vector<RecordedChannel> recorded;
+  for (const auto& c : channels_) {
+    const std::string_view idl = recording::SelfContainedIdlFor(c->type_name);
+    if (idl.empty()) return "no embedded IDL defines " + c->type_name + " (a build defect)";
+    recorded.push_back(
+        {c->topic, c->type_name, std::string(idl), std::string(dds::ProfileName(c->profile))});
+  }
+  const runtime::ServiceStatusReport status = ctx_.CurrentStatus();
+  std::map<std::string, std::string> session = {
+      {"lab", ctx_.lab().name},
+      {"lab_config", ctx_.lab().path.string()},
+      {"config_hash", ctx_.lab().hash},
+      {"software_version", status.version},
+      {"host", status.host},
+      {"recorder_pid", std::to_string(status.pid)},
+      {"t_started_ns", std::to_string(runtime::LabClockNs())},
+      {"dds_domain", std::to_string(ctx_.dds_domain())},
+  };
+  sink_ = std::make_unique<RecordingSink>(
+      options_, std::move(recorded), std::move(session), ReadFileText(ctx_.lab().path));
+  started_ = std::chrono::steady_clock::now();
+  return sink_->Start();
+}
+
+void Recorder::Step(std::chrono::nanoseconds timeout) {
+  waitset_->Wait(timeout);
+  TakeAll();
+  ExportMetrics();
+  ctx_.Heartbeat();
+}
+
+void Recorder::TakeAll() {
+  constexpr int32_t kBatch = 256;
+  for (std::size_t i = 0; i < channels_.size(); ++i) {
+    // Everything in the reader now. A take returns samples grouped by instance (key), not in
+    // the order they were written, so the whole backlog is taken before ordering it: what a
+    // writer sent arrives in order, so the backlog holds a prefix of each writer's samples,
+    // and sorting it by source timestamp (stable: equal stamps keep their order) restores
+    // the order of writing, which replay follows.
+    taken_.clear();
+    for (;;) {
+      const std::size_t before = taken_.size();
+      const dds::Status s = channels_[i]->reader->TakeRaw(taken_, kBatch);
+      if (!s.ok()) {
+        ctx_.log().warn("{}", s.message());
+        break;
+      }
+      if (taken_.size() - before < static_cast<std::size_t>(kBatch)) break;
+    }
+    // Reception time, one reading per take: the backlog was in the reader's cache together.
+    const std::int64_t log_time_ns = runtime::LabClockNs();
+    std::stable_sort(taken_.begin(), taken_.end(), [](const auto& a, const auto& b) {
+      return a.info.source_timestamp < b.info.source_timestamp;
+    });
+    for (dds::RawSample& sample : taken_) {
+      if (!sample.valid()) continue;  // an instance state change (dispose, writer gone)
+      sink_->Push(i, log_time_ns, sample.info.source_timestamp, std::move(sample.cdr));
+    }
+  }
+}
+
+std::vector<std::uint64_t> Recorder::LostPerChannel() const {
+  std::vector<std::uint64_t> lost;
+  for (const auto& c : channels_) {
+    const dds::EventCounters& counters = c->reader->counters();
+    lost.push_back(counters.sample_lost.load() + counters.sample_rejected.load());
+  }
+  return lost;
+}
+
+void Recorder::ExportMetrics() {
+  const SinkProgress p = sink_->Progress();
+  sink_->ReportLost(LostPerChannel());
+  for (std::size_t i = 0; i < channels_.size(); ++i) {
+    Channel& c = *channels_[i];
+    const dds::EventCounters& counters = c.reader->counters();
+    const std::uint64_t now[5] = {p.channels[i].messages,
+                                  p.channels[i].bytes,
+                                  counters.sample_lost.load(),
+                                  counters.sample_rejected.load(),
+                                  p.channels[i].dropped};
+    prometheus::Counter* targets[5] = {c.messages, c.bytes, c.lost[0], c.lost[1], c.lost[2]};
+    for (int k = 0; k < 5; ++k) {
+      if (now[k] > c.exported[k])
+        targets[k]->Increment(static_cast<double>(now[k] - c.exported[k]));
+      c.exported[k] = now[k];
+    }
+  }
+  queued_bytes_->Set(static_cast<double>(p.queued_bytes));
+  file_bytes_->Set(static_cast<double>(p.file_bytes));
+  files_->Set(static_cast<double>(p.files.size()));
+}
+
+RecordingSummary Recorder::Summary() const {
+  RecordingSummary summary;
+  if (sink_ == nullptr) return summary;
+  const SinkProgress p = sink_->Progress();
+  summary.files = p.files;
+  summary.file_bytes = p.file_bytes;
+  summary.error = p.error;
+  summary.duration_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  for (std::size_t i = 0; i < channels_.size(); ++i) {
+    const dds::EventCounters& counters = channels_[i]->reader->counters();
+    summary.topics.push_back({channels_[i]->topic,
+                              p.channels[i].messages,
+                              p.channels[i].bytes,
+                              counters.sample_lost.load(),
+                              counters.sample_rejected.load(),
+                              p.channels[i].dropped});
+  }
+  return summary;
+}
+
+RecordingSummary Recorder::Finish() {
+  if (sink_ == nullptr) return {};
+  TakeAll();
+  sink_->Finish(LostPerChannel());
+  ExportMetrics();
+  return Summary();
+}
+
+std::filesystem::path SummaryPath(const RecorderOptions& options) {
+  std::filesystem::path path = options.output;
+  path.replace_filename(options.output.stem().string() + ".summary.json");
+  return path;
+}
+
+std::string WriteSummaryJson(const RecordingSummary& summary, const std::filesystem::path& path) {
+  nlohmann::ordered_json j;
+  j["ok"] = summary.ok();
+  j["files"] = nlohmann::json::array();
+  for (const auto& f : summary.files) j["files"].push_back(f.string());
+  j["duration_s"] = summary.duration_s;
+  j["messages"] = summary.messages();
+  j["lost"] = summary.lost();
+  j["file_bytes"] = summary.file_bytes;
+  if (summary.duration_s > 0) {
+    j["messages_per_s"] = static_cast<double>(summary.messages()) / summary.duration_s;
+    j["file_mb_per_s"] = static_cast<double>(summary.file_bytes) / 1e6 / summary.duration_s;
+  }
+  if (!summary.error.empty()) j["error"] = summary.error;
+  nlohmann::ordered_json topics = nlohmann::ordered_json::object();
+  for (const TopicSummary& t : summary.topics) {
+    topics[t.topic] = {{"messages", t.messages},
+                       {"bytes", t.bytes},
+                       {"lost", t.lost()},
+                       {"sample_lost", t.sample_lost},
+                       {"sample_rejected", t.sample_rejected},
+                       {"dropped", t.dropped}};
+  }
+  j["topics"] = topics;
+  std::ofstream out(path);
+  out << j.dump(2) << "\n";
+  if (!out) return path.string() + ": cannot write the recording summary";
+  return {};
+}
+
+}  // namespace lvt::recorder
