@@ -72,8 +72,20 @@ int64_t DeadlineNs(const QosOptions& options) {
   return static_cast<int64_t>(std::llround(options.deadline_periods * 1e9 / options.rate_hz));
 }
 
+// A sensor-stream writer keeps more than its readers: its history is what a datagram lost on
+// the way (a receiver's socket buffer full while its process waited for a core) is sent
+// again from. 32 samples are 32 ms of a 1 kHz stream; on a loaded 2-core machine the recorder
+// saw longer stalls and the samples were gone, and Cyclone reports the resulting GAP to the
+// reader as nothing at all (not SAMPLE_LOST). 256 is a quarter of a second at 1 kHz, ~400 KB
+// per CameraFrame key. History is not matched between writer and reader (no RxO), so the
+// readers keep 32.
+constexpr int32_t kSensorWriterDepth = 256;
+
 Qos MakeWriterQos(QosProfile profile, const QosOptions& options) {
-  Qos qos = MakeCommon(profile, options);
+  QosOptions writer_options = options;
+  if (profile == QosProfile::kSensorStream && options.history_depth == 0 && !options.keep_all)
+    writer_options.history_depth = kSensorWriterDepth;
+  Qos qos = MakeCommon(profile, writer_options);
   // A writer that disappears (crash, SIGKILL, clean exit) leaves its instances
   // NOT_ALIVE_NO_WRITERS rather than DISPOSED: "the producer is gone" is not "the unit was
   // removed" (STACK-NOTES). Services dispose explicitly when a unit is really retired.

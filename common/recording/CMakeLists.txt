@@ -13,5 +13,5 @@ add_custom_command(OUTPUT ${LVT_IDL_TEXTS_CPP}
   VERBATIM)
 
 lvt_add_library(NAME recording
-  SOURCES idl_texts.cpp recording_file.cpp ${LVT_IDL_TEXTS_CPP}
-  PUBLIC_LIBS lvt::mcap lvt::dds lvt::idl)
+  SOURCES idl_texts.cpp recording_file.cpp recording_writer.cpp motion_from_recording.cpp ${LVT_IDL_TEXTS_CPP}
+  PUBLIC_LIBS lvt::mcap lvt::dds lvt::idl lvt::io lvt::config)

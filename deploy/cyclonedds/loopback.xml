@@ -30,5 +30,13 @@
         <Peer address="127.0.0.1"/>
       </Peers>
     </Discovery>
+    <Internal>
+      <!-- Room for bursts while a process waits for a core (2-core machines, 8 units at
+           1 kHz): a datagram dropped by a full socket buffer must be retransmitted from the
+           writer's history (KEEP_LAST 32 per key, docs/dds.md), and after 32 newer samples
+           it is gone. "default" minimum: where the kernel allows less (net.core.rmem_max),
+           Cyclone takes what it can get instead of refusing to start. -->
+      <SocketReceiveBufferSize min="default" max="4MiB"/>
+    </Internal>
   </Domain>
 </CycloneDDS>

@@ -12,6 +12,9 @@ add_executable(lvt
   cmd_up.cpp
   cmd_triangulate.cpp
   cmd_record.cpp
+  cmd_track.cpp
+  cmd_replay.cpp
+  cmd_export.cpp
   # `lvt demo` (docs/demo.md, "Code")
   demo/cmd_demo.cpp
   demo/calibration_commands.cpp
@@ -30,6 +33,8 @@ target_link_libraries(lvt PRIVATE lvt::runtime labsim_options tracker_options ca
                                   mirror_controller_options recorder_core)  # cmd_check_config
 target_link_libraries(lvt PRIVATE lvt::dds lvt::config)  # cmd_status
 target_link_libraries(lvt PRIVATE lvt::recording lvt::mcap)  # cmd_record
+target_link_libraries(lvt PRIVATE tracker_offline)  # cmd_track
+target_link_libraries(lvt PRIVATE lvt::recording lvt::io nlohmann_json::nlohmann_json)  # cmd_export
 target_link_libraries(lvt PRIVATE lvt::photogrammetry nlohmann_json::nlohmann_json)  # cmd_triangulate
 target_link_libraries(lvt PRIVATE lvt::calibration lvt::io nlohmann_json::nlohmann_json)  # cmd_calib
 target_link_libraries(lvt PRIVATE lvt::sim lvt::io)  # cmd_sim

@@ -1,16 +1,22 @@
-// `lvt record info FILE [--json]` and `lvt record repair FILE [--output OUT]`: what a recording
-// holds (docs/recording.md "Reading a recording"), and a rebuilt summary for a file the
-// recorder did not close (crash, SIGKILL, power loss).
+// `lvt record info FILE [--json]`, `lvt record repair FILE [--output OUT]` and `lvt record cut
+// FILE --output OUT [--topics A,B] [--from S] [--to S]`: what a recording holds
+// (docs/recording.md "Reading a recording"), a rebuilt summary for a file the recorder did not
+// close (crash, SIGKILL, power loss), and a part of a recording as a new one.
+#include <algorithm>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
 #include <string>
 
 #include "command_registry.h"
 #include "mcap/repair.h"
 #include "recording/conventions.h"
 #include "recording/recording_file.h"
+#include "recording/recording_writer.h"
 
 namespace {
 
@@ -143,6 +149,80 @@ int RunRepair(const std::string& path, std::string output) {
   return 0;
 }
 
+struct CutOptions {
+  std::string path;
+  std::string output;
+  std::string topics;  // comma-separated; empty = every decodable channel
+  double from_s = 0;
+  double to_s = 1e12;
+};
+
+// A shorter recording: the chosen topics between from_s and to_s (seconds after the first
+// message), with the source's session and lab config, e.g. a test recording cut from a run.
+int RunCut(const CutOptions& o) {
+  std::string error;
+  const auto file = lvt::recording::RecordingFile::Open(o.path, &error);
+  if (file == nullptr) {
+    std::cerr << "lvt record cut: " << error << "\n";
+    return 2;
+  }
+  std::vector<std::string> wanted;
+  std::stringstream list(o.topics);
+  for (std::string t; std::getline(list, t, ',');)
+    if (!t.empty()) wanted.push_back(t);
+  std::vector<lvt::recording::ChannelSpec> specs;
+  std::map<std::string, std::size_t> channel_of;
+  for (const lvt::recording::RecordedTopic& t : file->topics()) {
+    const bool asked =
+        wanted.empty() || std::find(wanted.begin(), wanted.end(), t.topic) != wanted.end();
+    if (!asked || !t.usable()) continue;
+    channel_of[t.topic] = specs.size();
+    specs.push_back(*lvt::recording::ChannelForTopic(t.topic));
+  }
+  for (const std::string& t : wanted) {
+    if (!channel_of.count(t)) {
+      std::cerr << "lvt record cut: " << o.path << ": no decodable channel " << t << "\n";
+      return 2;
+    }
+  }
+  lvt::mcap::StringMap session;
+  if (const auto* s = file->FindMetadata(lvt::recording::kSessionMetadata)) session = *s;
+  session["cut_from"] = o.path;
+  lvt::mcap::Status status;
+  auto out = lvt::recording::RecordingWriter::Open(
+      o.output, {}, specs, session, file->LabConfigText(), &status);
+  if (out == nullptr) {
+    std::cerr << "lvt record cut: " << status.message << "\n";
+    return 2;
+  }
+  std::optional<std::uint64_t> first_ns;
+  std::vector<std::uint32_t> sequence(specs.size(), 0);
+  lvt::mcap::StringMap totals;
+  const lvt::mcap::Status read = file->ForEach(
+      {}, [&](const lvt::recording::RecordedTopic& t, const lvt::mcap::MessageView& m) {
+        if (!first_ns) first_ns = m.log_time_ns;
+        const double at_s = static_cast<double>(m.log_time_ns - *first_ns) * 1e-9;
+        const auto c = channel_of.find(t.topic);
+        if (c == channel_of.end() || at_s < o.from_s || at_s > o.to_s) return at_s <= o.to_s;
+        status =
+            out->Write(c->second, sequence[c->second]++, m.log_time_ns, m.publish_time_ns, m.data);
+        return status.ok;
+      });
+  for (const auto& [topic, c] : channel_of)
+    totals[topic + ".messages"] = std::to_string(sequence[c]);
+  const lvt::mcap::Status closed = out->Close(totals);
+  for (const lvt::mcap::Status& s : {status, read, closed}) {
+    if (!s.ok) {
+      std::cerr << "lvt record cut: " << s.message << "\n";
+      return 2;
+    }
+  }
+  std::cout << "lvt record cut: " << o.output << ":";
+  for (const auto& [topic, c] : channel_of) std::cout << " " << topic << " " << sequence[c];
+  std::cout << "\n";
+  return 0;
+}
+
 }  // namespace
 
 LVT_REGISTER_COMMAND(record, [](CLI::App& app) {
@@ -158,8 +238,19 @@ LVT_REGISTER_COMMAND(record, [](CLI::App& app) {
       "repair", "rewrite a cut-off or damaged recording with a complete summary");
   repair->add_option("FILE", *path, "recording (.mcap)")->required();
   repair->add_option("--output", *output, "repaired file (default FILE-repaired.mcap)");
+  auto cut = std::make_shared<CutOptions>();
+  CLI::App* cut_app =
+      app.add_subcommand("cut", "copy some topics over a time window into a new recording");
+  cut_app->add_option("FILE", cut->path, "recording (.mcap)")->required();
+  cut_app->add_option("--output", cut->output, "new recording (.mcap)")->required();
+  cut_app->add_option("--topics", cut->topics, "comma-separated topics (default: all)");
+  cut_app->add_option("--from", cut->from_s, "seconds after the first message")
+      ->check(CLI::Range(0.0, 1e9));
+  cut_app->add_option("--to", cut->to_s, "seconds after the first message")
+      ->check(CLI::Range(0.0, 1e12));
   return [=]() {
     if (info->parsed()) return RunInfo(*path, *as_json);
+    if (cut_app->parsed()) return RunCut(*cut);
     return RunRepair(*path, *output);
   };
 });

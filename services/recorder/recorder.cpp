@@ -6,22 +6,26 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
+#include <type_traits>
 
 #include "dds/topics.h"
-#include "recording/idl_texts.h"
+#include "recording/recording_writer.h"
 
 namespace lvt::recorder {
 
 struct Recorder::Channel {
   std::string topic;
   std::string type_name;
-  dds::QosProfile profile = dds::QosProfile::kSensorStream;
   std::shared_ptr<void> dds_topic;  // the typed dds::Topic<T>, kept alive for the reader
   std::shared_ptr<dds::ReaderBase> reader;
   prometheus::Counter* messages = nullptr;
   prometheus::Counter* bytes = nullptr;
   prometheus::Counter* lost[3] = {};  // sample_lost, sample_rejected, dropped
   std::uint64_t exported[5] = {};     // the values the counters above last saw
+  std::optional<SequenceGaps> gaps;   // topics that carry a +1 counter per sample and key
+  prometheus::Counter* gap_counter = nullptr;
+  std::uint64_t gaps_exported = 0;
 };
 
 namespace {
@@ -33,13 +37,29 @@ std::string ReadFileText(const std::filesystem::path& path) {
   return text.str();
 }
 
+// The counter each topic carries, where it is +1 per sample of one writer and key. Not
+// CameraFrame: its frame_seq is copied from CameraRaw, so a frame the gateway refused leaves a
+// gap that is no loss of the recording.
+template <typename T>
+std::optional<SequenceGaps> CounterOf() {
+  if constexpr (std::is_same_v<T, lvt_CameraRaw>) {
+    return SequenceGaps::For(&T::unit_id, &T::frame_seq);
+  } else if constexpr (std::is_same_v<T, lvt_EncoderSample> || std::is_same_v<T, lvt_MirrorState> ||
+                       std::is_same_v<T, lvt_ServoCommand>) {
+    return SequenceGaps::For(&T::unit_id, &T::seq);
+  } else if constexpr (std::is_same_v<T, lvt_Markers3D> || std::is_same_v<T, lvt_GroundTruth>) {
+    return SequenceGaps::ForKeyless(&T::seq);
+  } else {
+    return std::nullopt;
+  }
+}
+
 template <typename T>
 std::unique_ptr<Recorder::Channel> MakeChannel(runtime::ServiceContext& ctx) {
   auto c = std::make_unique<Recorder::Channel>();
   auto topic = std::make_shared<dds::Topic<T>>(ctx.participant());
   c->topic = topic->name();
   c->type_name = dds::TopicTraits<T>::Descriptor()->m_typename;
-  c->profile = dds::TopicTraits<T>::kProfile;
   // KEEP_ALL: nothing is replaced in the reader's history before it is taken. No deadline is
   // requested (the recorder judges no rate), so it matches every writer's offer.
   dds::QosOptions qos;
@@ -47,6 +67,7 @@ std::unique_ptr<Recorder::Channel> MakeChannel(runtime::ServiceContext& ctx) {
   c->reader = std::make_shared<dds::Reader<T>>(
       ctx.participant(), *topic, qos, ctx.DdsEvents(topic->name()));
   c->dds_topic = std::move(topic);
+  c->gaps = CounterOf<T>();
   return c;
 }
 
@@ -103,7 +124,14 @@ void Recorder::OpenReaders() {
                        "samples the recording misses, per topic and reason (sample_lost, "
                        "sample_rejected: DDS statuses; dropped: queue full or write error)")
                    .Register(registry);
+  auto& gaps = prometheus::BuildCounter()
+                   .Name("lvt_recorder_sequence_gaps_total")
+                   .Help(
+                       "samples missing by the topic's own +1 counter (lost on the wire, which "
+                       "Cyclone does not report, or never written), per topic")
+                   .Register(registry);
   for (auto& c : channels_) {
+    if (c->gaps) c->gap_counter = &gaps.Add({{"topic", c->topic}});
     c->messages = &messages.Add({{"topic", c->topic}});
     c->bytes = &bytes.Add({{"topic", c->topic}});
     c->lost[0] = &lost.Add({{"topic", c->topic}, {"reason", "sample_lost"}});
@@ -121,10 +149,10 @@ void Recorder::OpenReaders() {
 std::string Recorder::Start() {
   std::vector<RecordedChannel> recorded;
   for (const auto& c : channels_) {
-    const std::string_view idl = recording::SelfContainedIdlFor(c->type_name);
-    if (idl.empty()) return "no embedded IDL defines " + c->type_name + " (a build defect)";
-    recorded.push_back(
-        {c->topic, c->type_name, std::string(idl), std::string(dds::ProfileName(c->profile))});
+    std::optional<recording::ChannelSpec> spec = recording::ChannelForTopic(c->topic);
+    if (!spec || spec->schema_text.empty())
+      return "no embedded IDL defines " + c->type_name + " (a build defect)";
+    recorded.push_back(std::move(*spec));
   }
   const runtime::ServiceStatusReport status = ctx_.CurrentStatus();
   std::map<std::string, std::string> session = {
@@ -144,15 +172,30 @@ std::string Recorder::Start() {
 }
 
 void Recorder::Step(std::chrono::nanoseconds timeout) {
-  waitset_->Wait(timeout);
-  TakeAll();
+  const std::vector<dds_attach_t> fired = waitset_->Wait(timeout);
+  std::vector<std::size_t> ready;
+  for (dds_attach_t token : fired)
+    if (token >= 0 && static_cast<std::size_t>(token) < channels_.size())
+      ready.push_back(static_cast<std::size_t>(token));
+  Take(ready);
+  // The recorder needs no low latency: letting samples gather for a few milliseconds turns
+  // thousands of wake-ups and takes per second into hundreds. Safe against loss, since the
+  // readers keep everything (KEEP_ALL) and kBatchingPause is far below what fills a writer's
+  // KEEP_LAST history (32 samples: 32 ms at 1 kHz per instance).
+  std::this_thread::sleep_for(kBatchingPause);
   ExportMetrics();
   ctx_.Heartbeat();
 }
 
 void Recorder::TakeAll() {
+  std::vector<std::size_t> all(channels_.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
+  Take(all);
+}
+
+void Recorder::Take(const std::vector<std::size_t>& channels) {
   constexpr int32_t kBatch = 256;
-  for (std::size_t i = 0; i < channels_.size(); ++i) {
+  for (std::size_t i : channels) {
     // Everything in the reader now. A take returns samples grouped by instance (key), not in
     // the order they were written, so the whole backlog is taken before ordering it: what a
     // writer sent arrives in order, so the backlog holds a prefix of each writer's samples,
@@ -175,6 +218,7 @@ void Recorder::TakeAll() {
     });
     for (dds::RawSample& sample : taken_) {
       if (!sample.valid()) continue;  // an instance state change (dispose, writer gone)
+      if (channels_[i]->gaps) channels_[i]->gaps->Observe(sample.cdr);
       sink_->Push(i, log_time_ns, sample.info.source_timestamp, std::move(sample.cdr));
     }
   }
@@ -184,7 +228,8 @@ std::vector<std::uint64_t> Recorder::LostPerChannel() const {
   std::vector<std::uint64_t> lost;
   for (const auto& c : channels_) {
     const dds::EventCounters& counters = c->reader->counters();
-    lost.push_back(counters.sample_lost.load() + counters.sample_rejected.load());
+    lost.push_back(counters.sample_lost.load() + counters.sample_rejected.load() +
+                   (c->gaps ? c->gaps->gaps() : 0));
   }
   return lost;
 }
@@ -207,6 +252,11 @@ void Recorder::ExportMetrics() {
       c.exported[k] = now[k];
     }
   }
+  for (auto& c : channels_) {
+    if (!c->gaps || c->gaps->gaps() == c->gaps_exported) continue;
+    c->gap_counter->Increment(static_cast<double>(c->gaps->gaps() - c->gaps_exported));
+    c->gaps_exported = c->gaps->gaps();
+  }
   queued_bytes_->Set(static_cast<double>(p.queued_bytes));
   file_bytes_->Set(static_cast<double>(p.file_bytes));
   files_->Set(static_cast<double>(p.files.size()));
@@ -228,7 +278,8 @@ RecordingSummary Recorder::Summary() const {
                               p.channels[i].bytes,
                               counters.sample_lost.load(),
                               counters.sample_rejected.load(),
-                              p.channels[i].dropped});
+                              p.channels[i].dropped,
+                              channels_[i]->gaps ? channels_[i]->gaps->gaps() : 0});
   }
   return summary;
 }
@@ -268,7 +319,8 @@ std::string WriteSummaryJson(const RecordingSummary& summary, const std::filesys
                        {"lost", t.lost()},
                        {"sample_lost", t.sample_lost},
                        {"sample_rejected", t.sample_rejected},
-                       {"dropped", t.dropped}};
+                       {"dropped", t.dropped},
+                       {"sequence_gaps", t.sequence_gaps}};
   }
   j["topics"] = topics;
   std::ofstream out(path);

@@ -18,6 +18,7 @@
 #include "recorder_options.h"
 #include "recording_sink.h"
 #include "runtime/service.h"
+#include "sequence_gaps.h"
 
 namespace lvt::recorder {
 
@@ -29,7 +30,10 @@ struct TopicSummary {
   std::uint64_t sample_lost = 0;      // DDS SAMPLE_LOST: never reached the reader
   std::uint64_t sample_rejected = 0;  // DDS SAMPLE_REJECTED: refused by resource limits
   std::uint64_t dropped = 0;          // taken but not written (queue full, write error)
-  std::uint64_t lost() const { return sample_lost + sample_rejected + dropped; }
+  // Missing by the topic's own counter (sequence_gaps.h): lost on the wire without a
+  // SAMPLE_LOST, or never written.
+  std::uint64_t sequence_gaps = 0;
+  std::uint64_t lost() const { return sample_lost + sample_rejected + dropped + sequence_gaps; }
 };
 
 struct RecordingSummary {
@@ -65,6 +69,8 @@ class Recorder {
  private:
   void OpenReaders();
   void TakeAll();
+  void Take(const std::vector<std::size_t>& channels);
+  static constexpr std::chrono::milliseconds kBatchingPause{4};
   std::vector<std::uint64_t> LostPerChannel() const;
   void ExportMetrics();
 

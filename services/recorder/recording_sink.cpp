@@ -4,14 +4,8 @@
 #include <span>
 #include <system_error>
 
-#include "recording/conventions.h"
-
 namespace lvt::recorder {
 namespace {
-
-std::span<const std::uint8_t> Bytes(const std::string& text) {
-  return {reinterpret_cast<const std::uint8_t*>(text.data()), text.size()};
-}
 
 std::uint64_t Unsigned(std::int64_t t_ns) {
   return t_ns < 0 ? 0 : static_cast<std::uint64_t>(t_ns);
@@ -59,32 +53,15 @@ bool RecordingSink::OpenFile() {
   ++file_index_;
   const std::filesystem::path path = FilePath(file_index_);
   mcap::WriterOptions writer_options;
-  writer_options.profile = recording::kProfile;
   writer_options.compression = options_.compression;
   writer_options.chunk_size_bytes = options_.chunk_size_bytes;
+  mcap::StringMap session = session_;
+  session["file_index"] = std::to_string(file_index_);
   mcap::Status status;
-  writer_ = mcap::Writer::Open(path, writer_options, &status);
+  writer_ = recording::RecordingWriter::Open(
+      path, writer_options, channels_, session, lab_config_text_, &status);
   if (writer_ == nullptr) {
     FailWrite(status.message);
-    return false;
-  }
-  channel_ids_.clear();
-  for (const RecordedChannel& c : channels_) {
-    const std::uint16_t schema =
-        writer_->AddSchema(c.type_name, recording::kSchemaEncoding, Bytes(c.schema_text));
-    channel_ids_.push_back(
-        writer_->AddChannel(schema,
-                            c.topic,
-                            recording::kMessageEncoding,
-                            {{recording::kChannelQosProfileKey, c.qos_profile}}));
-  }
-  std::map<std::string, std::string> session = session_;
-  session["file_index"] = std::to_string(file_index_);
-  mcap::Status s = writer_->WriteMetadata(recording::kSessionMetadata, session);
-  if (s.ok && !lab_config_text_.empty())
-    s = writer_->WriteMetadata(recording::kLabConfigMetadata, {{"text", lab_config_text_}});
-  if (!s.ok) {
-    FailWrite(s.message);
     return false;
   }
   std::fill(messages_in_file_.begin(), messages_in_file_.end(), 0);
@@ -96,7 +73,7 @@ bool RecordingSink::OpenFile() {
 
 void RecordingSink::CloseFile() {
   if (writer_ == nullptr) return;
-  std::map<std::string, std::string> totals;
+  mcap::StringMap totals;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (std::size_t i = 0; i < channels_.size(); ++i) {
@@ -105,9 +82,7 @@ void RecordingSink::CloseFile() {
           std::to_string(lost_[i] + progress_.channels[i].dropped);
     }
   }
-  totals["complete"] = "true";
-  mcap::Status s = writer_->WriteMetadata(recording::kTotalsMetadata, totals);
-  if (s.ok) s = writer_->Close();
+  const mcap::Status s = writer_->Close(std::move(totals));
   if (!s.ok) FailWrite(s.message);
   std::lock_guard<std::mutex> lock(mutex_);
   progress_.file_bytes += writer_->bytes_written();
@@ -183,11 +158,11 @@ void RecordingSink::WriteBatch(std::vector<Pending>& batch) {
       ++counts.dropped;
       continue;
     }
-    const mcap::Status s = writer_->WriteMessage(channel_ids_[m.channel],
-                                                 sequence_[m.channel]++,
-                                                 Unsigned(m.log_time_ns),
-                                                 Unsigned(m.publish_time_ns),
-                                                 m.cdr);
+    const mcap::Status s = writer_->Write(m.channel,
+                                          sequence_[m.channel]++,
+                                          Unsigned(m.log_time_ns),
+                                          Unsigned(m.publish_time_ns),
+                                          m.cdr);
     if (!s.ok) {
       // The file is unusable from here on (disk full, I/O error): stop writing into it and
       // count what follows as dropped rather than lose track of it.

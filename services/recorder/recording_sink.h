@@ -17,15 +17,11 @@
 
 #include "mcap/writer.h"
 #include "recorder_options.h"
+#include "recording/recording_writer.h"
 
 namespace lvt::recorder {
 
-struct RecordedChannel {
-  std::string topic;        // DDS topic name, also the MCAP channel topic
-  std::string type_name;    // fully qualified IDL name, the MCAP schema name ("lvt::CameraFrame")
-  std::string schema_text;  // self-contained IDL (recording::SelfContainedIdlFor)
-  std::string qos_profile;  // channel metadata (dds::ProfileName)
-};
+using RecordedChannel = recording::ChannelSpec;
 
 struct ChannelCounts {
   std::uint64_t messages = 0;  // written to a file
@@ -89,8 +85,7 @@ class RecordingSink {
   const std::string lab_config_text_;
 
   // Writer-thread state.
-  std::unique_ptr<mcap::Writer> writer_;
-  std::vector<std::uint16_t> channel_ids_;       // MCAP channel id per channel, this file
+  std::unique_ptr<recording::RecordingWriter> writer_;
   std::vector<std::uint32_t> sequence_;          // per channel, across files
   std::vector<std::uint64_t> messages_in_file_;  // per channel, this file
   std::chrono::steady_clock::time_point file_opened_;

@@ -27,6 +27,13 @@ target_link_libraries(tracker_service
   PUBLIC tracker_core tracker_options tracker_wire lvt::wire lvt::dds lvt::runtime)
 lvt_set_warnings(tracker_service)
 
+# tracker_offline: `lvt track`, the core run on a recording (no DDS entities).
+add_library(tracker_offline STATIC offline_tracking.cpp)
+target_include_directories(tracker_offline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tracker_offline
+  PUBLIC tracker_core tracker_options tracker_wire lvt::wire lvt::recording lvt::config)
+lvt_set_warnings(tracker_offline)
+
 add_executable(lvt-tracker main.cpp)
 target_link_libraries(lvt-tracker PRIVATE tracker_service)
 lvt_set_warnings(lvt-tracker)

@@ -299,10 +299,7 @@ void TrackerService::TakeMirrorStates() {
         CountBad("unknown_unit", "MirrorState for unit " + std::to_string(id));
         continue;
       }
-      samples.clear();
-      for (const lvt_MirrorAngleSample& a : dds::ViewSequence(s.data.samples))
-        samples.emplace_back(a.t_ns, a.encoder_angle_rad);
-      if (samples.empty()) samples.emplace_back(s.data.t_ns, s.data.encoder_angle_rad);
+      MirrorSamplesFromState(s.data, samples);
       core_.AddMirrorSamples(id, samples);
     }
   }

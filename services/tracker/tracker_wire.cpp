@@ -80,4 +80,12 @@ geometry::RigidTransform GlobalFromBody(const lvt_RigidBodyPose& pose) {
           geometry::FromArray(pose.global_from_body_translation_m)};
 }
 
+void MirrorSamplesFromState(const lvt_MirrorState& state,
+                            std::vector<std::pair<std::int64_t, double>>& out) {
+  out.clear();
+  for (const lvt_MirrorAngleSample& a : dds::ViewSequence(state.samples))
+    out.emplace_back(a.t_ns, a.encoder_angle_rad);
+  if (out.empty()) out.emplace_back(state.t_ns, state.encoder_angle_rad);
+}
+
 }  // namespace lvt::tracker

@@ -14,6 +14,7 @@
 
 #include "geometry/rigid_transform.h"
 #include "lvt/camera.h"
+#include "lvt/mirror.h"
 #include "lvt/tracking.h"
 #include "tracker_core.h"
 
@@ -23,6 +24,12 @@ namespace lvt::tracker {
 // a marker is usable only with status MARKER_OK. `out.markers` is cleared and refilled, so a
 // caller converting frame after frame keeps its capacity.
 void FrameFromSample(const lvt_CameraFrame& sample, FrameInput& out);
+
+// A received MirrorState as TrackerCore::AddMirrorSamples takes it: every encoder sample it
+// carries, or, from a controller that sends none, the state's own angle at its time. `out` is
+// cleared and refilled.
+void MirrorSamplesFromState(const lvt_MirrorState& state,
+                            std::vector<std::pair<std::int64_t, double>>& out);
 
 // One Solution as the samples the tracker publishes, ready for Writer::Write. It owns the
 // storage their sequences point at (dds::BorrowSequence), so it is neither copied nor moved;

@@ -56,7 +56,9 @@ TEST(DdsQos, ProfilesHaveTheirContract) {
       int32_t depth = 0;
       ASSERT_TRUE(dds_qget_history(q.get(), &hist, &depth));
       EXPECT_EQ(hist, DDS_HISTORY_KEEP_LAST);
-      EXPECT_EQ(depth, e.depth);
+      // Sensor-stream writers keep the retransmission reserve (qos.cpp kSensorWriterDepth).
+      const int32_t want = writer && e.profile == QosProfile::kSensorStream ? 256 : e.depth;
+      EXPECT_EQ(depth, want) << ProfileName(e.profile) << (writer ? " writer" : " reader");
       dds_reliability_kind_t rel;
       dds_duration_t blocking;
       ASSERT_TRUE(dds_qget_reliability(q.get(), &rel, &blocking));

@@ -58,10 +58,18 @@ std::string Log(const fs::path& dir) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
-// What one topic's writer wrote: the wire bytes of every sample, in order.
+// What one topic's writer wrote: the wire bytes of every sample, in order. The writer keeps
+// a deep history: the test writes in bursts far beyond a lab's rates, and a datagram the
+// loaded machine drops must still be there to be sent again.
+lvt::dds::QosOptions DeepHistory() {
+  lvt::dds::QosOptions q;
+  q.history_depth = 5000;
+  return q;
+}
+
 template <typename T>
 struct Published {
-  explicit Published(const lvt::dds::Participant& p) : topic(p), writer(p, topic) {}
+  explicit Published(const lvt::dds::Participant& p) : topic(p), writer(p, topic, DeepHistory()) {}
   void Write(const T& sample) {
     ASSERT_TRUE(writer.Write(sample).ok());
     std::vector<std::uint8_t> bytes;
@@ -165,6 +173,9 @@ TEST(RecorderService, EverySampleIsRecordedAsItTravelledAndFoxgloveDecodesIt) {
     lvt_UnitCalibration c{};
     lvt::test::MakeCalibration(1, v, storage, c);
     calibrations.Write(c);
+    // Durable state keeps only the newest sample per key, in the writer too: version 2 written
+    // before version 1 reached the recorder would replace it (DDS semantics, not a loss).
+    ASSERT_TRUE(calibrations.writer.WaitForAcks(30s).ok());
   }
   for (std::uint64_t i = 0; i < 300; ++i) {
     std::vector<lvt_Marker3D> storage;
@@ -174,7 +185,7 @@ TEST(RecorderService, EverySampleIsRecordedAsItTravelledAndFoxgloveDecodesIt) {
   for (std::uint64_t i = 0; i < 2000; ++i) {
     lvt_EncoderSample e{};
     e.unit_id = 1 + static_cast<int>(i % 2);
-    e.seq = i;
+    e.seq = i / 2;  // +1 per sample of each unit, as the recorder's gap count expects
     e.t_ns = static_cast<std::int64_t>(i) * 1'000'000;
     e.count = static_cast<std::int64_t>(i * i) - 5000;
     e.fault = i % 100 == 0;
@@ -327,8 +338,11 @@ TEST(RecorderService, AFourUnitLabAtRateLosesNothing) {
   lvt::dds::Participant participant(127);
   lvt::dds::Topic<lvt_CameraFrame> frame_topic(participant);
   lvt::dds::Topic<lvt_EncoderSample> encoder_topic(participant);
-  lvt::dds::Writer<lvt_CameraFrame> frames(participant, frame_topic);
-  lvt::dds::Writer<lvt_EncoderSample> encoders(participant, encoder_topic);
+  lvt::dds::QosOptions writer_qos;
+  if (const char* depth = std::getenv("LVT_RECORDER_LOAD_WRITER_DEPTH"))
+    writer_qos.history_depth = std::atoi(depth);
+  lvt::dds::Writer<lvt_CameraFrame> frames(participant, frame_topic, writer_qos);
+  lvt::dds::Writer<lvt_EncoderSample> encoders(participant, encoder_topic, writer_qos);
   ASSERT_TRUE(frames.WaitForReaders(1, 30s).ok()) << Log(dir);
   ASSERT_TRUE(encoders.WaitForReaders(1, 30s).ok()) << Log(dir);
 

@@ -12,6 +12,8 @@
 #include "recording/idl_texts.h"
 #include "recording/recording_file.h"
 #include "recording_sink.h"
+#include "dds/topics.h"
+#include "sequence_gaps.h"
 
 namespace lvt::recorder {
 namespace {
@@ -190,6 +192,28 @@ TEST(RecordingSink, AnUnwritableFolderIsReportedNamingIt) {
   RecordingSink sink(options, TwoChannels(), {}, "");
   const std::string error = sink.Start();
   EXPECT_NE(error.find("/proc/lvt-no-such-place"), std::string::npos) << error;
+}
+
+// The counter check finds its fields from the IDL layout and counts only jumps: per key, a
+// restart (counter back to 0) is no gap.
+TEST(SequenceGaps, CountsJumpsPerKeyAndNotRestarts) {
+  auto gaps = SequenceGaps::For(&lvt_EncoderSample::unit_id, &lvt_EncoderSample::seq);
+  ASSERT_TRUE(gaps.has_value());
+  const auto observe = [&](int unit, std::uint64_t seq) {
+    lvt_EncoderSample e{};
+    e.unit_id = unit;
+    e.seq = seq;
+    e.count = -1;  // bytes that must not be mistaken for the counter
+    std::vector<std::uint8_t> bytes;
+    ASSERT_TRUE(dds::EncodeCdr(e, bytes).ok());
+    gaps->Observe(bytes);
+  };
+  for (std::uint64_t s : {0, 1, 2, 5, 6}) observe(1, s);  // 3 and 4 missing
+  for (std::uint64_t s : {10, 11, 12}) observe(2, s);     // another key, its own counter
+  for (std::uint64_t s : {0, 1, 3}) observe(1, s);        // restarted writer, then 2 missing
+  EXPECT_EQ(gaps->gaps(), 3u);
+  auto keyless = SequenceGaps::ForKeyless(&lvt_Markers3D::seq);
+  ASSERT_TRUE(keyless.has_value());
 }
 
 }  // namespace

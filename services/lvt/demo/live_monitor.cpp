@@ -233,8 +233,7 @@ void LiveMonitor::TakeMirrorStates() {
   for (const auto& s : readers_->mirrors.Take(kTakeBatch)) {
     if (!s.valid()) continue;
     std::vector<std::pair<std::int64_t, double>> samples;
-    for (const auto& m : dds::ViewSequence(s.data.samples))
-      samples.emplace_back(m.t_ns, m.encoder_angle_rad);
+    tracker::MirrorSamplesFromState(s.data, samples);
     true_tracker_.AddMirrorSamples(s.data.unit_id, samples);
   }
 }
