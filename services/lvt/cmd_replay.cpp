@@ -44,15 +44,37 @@ struct TopicWriter {
   std::uint64_t refused = 0;
 };
 
+// Readers of sensor streams request a deadline, and a writer offering none does not match
+// them. A deadline of 1.5 periods of the topic's recorded rate over all its keys is shorter
+// than any reader's per-key request, so it matches every reader.
+lvt::dds::QosOptions OfferedQos(lvt::dds::QosProfile profile, double recorded_rate_hz) {
+  lvt::dds::QosOptions q;
+  if (profile == lvt::dds::QosProfile::kSensorStream)
+    q.rate_hz = recorded_rate_hz > 0 ? recorded_rate_hz : 1000.0;
+  return q;
+}
+
+// Messages per second of a channel over the whole recording (0 without a Statistics record).
+double RecordedRate(const lvt::recording::RecordingFile& file, const std::string& topic) {
+  const auto& stats = file.container().statistics();
+  const lvt::recording::RecordedTopic* t = file.FindTopic(topic);
+  if (!stats || t == nullptr || stats->message_end_time_ns <= stats->message_start_time_ns)
+    return 0;
+  return static_cast<double>(t->messages) * 1e9 /
+         static_cast<double>(stats->message_end_time_ns - stats->message_start_time_ns);
+}
+
 template <typename T>
-TopicWriter MakeWriter(const lvt::dds::Participant& participant) {
+TopicWriter MakeWriter(const lvt::dds::Participant& participant, double recorded_rate_hz) {
   struct Parts {
-    explicit Parts(const lvt::dds::Participant& p) : topic(p), writer(p, topic) {}
+    Parts(const lvt::dds::Participant& p, const lvt::dds::QosOptions& qos)
+        : topic(p), writer(p, topic, qos) {}
     lvt::dds::Topic<T> topic;
     lvt::dds::Writer<T> writer;
     lvt::dds::DecodedSample<T> sample;
   };
-  auto parts = std::make_shared<Parts>(participant);
+  auto parts = std::make_shared<Parts>(
+      participant, OfferedQos(lvt::dds::TopicTraits<T>::kProfile, recorded_rate_hz));
   TopicWriter w;
   w.name = lvt::dds::TopicTraits<T>::kName;
   w.writer = &parts->writer;
@@ -112,7 +134,8 @@ int RunReplay(const ReplayOptions& o) {
     const std::string name = lvt::dds::TopicTraits<T>::kName;
     const lvt::recording::RecordedTopic* rt = file->FindTopic(name);
     const bool wanted = asked.empty() ? name != "ServiceStatus" : asked.count(name) > 0;
-    if (wanted && rt != nullptr && rt->usable()) writers.emplace(name, MakeWriter<T>(participant));
+    if (wanted && rt != nullptr && rt->usable())
+      writers.emplace(name, MakeWriter<T>(participant, RecordedRate(*file, name)));
   });
   if (writers.empty()) {
     std::cerr << "lvt replay: " << o.file << ": nothing to replay (`lvt record info` lists it)\n";
@@ -131,16 +154,21 @@ int RunReplay(const ReplayOptions& o) {
             << "\n";
   std::vector<std::string> topics;
   for (const auto& [name, w] : writers) topics.push_back(name);
-  std::optional<std::uint64_t> first_log_ns;
+  std::optional<std::uint64_t> first_ns;
   const Clock::time_point start = Clock::now();
   auto next_progress = start + std::chrono::seconds(2);
   std::uint64_t total = 0;
   const lvt::mcap::Status s = file->ForEach(
       topics, [&](const lvt::recording::RecordedTopic& t, const lvt::mcap::MessageView& m) {
-        if (!first_log_ns) first_log_ns = m.log_time_ns;
+        // Paced by the publish time (the writer's clock at its write, exact) rather than the
+        // log time (the recorder's reception, shared by all it took together), so the
+        // services see the lab's own spacing of samples, not the recorder's batching.
+        const std::uint64_t t_ns = m.publish_time_ns != 0 ? m.publish_time_ns : m.log_time_ns;
+        if (!first_ns) first_ns = t_ns;
         TopicWriter& w = writers.at(t.topic);
         if (!o.max) {
-          const double offset_s = static_cast<double>(m.log_time_ns - *first_log_ns) * 1e-9;
+          const double offset_s =
+              static_cast<double>(static_cast<std::int64_t>(t_ns - *first_ns)) * 1e-9;
           std::this_thread::sleep_until(start +
                                         std::chrono::duration_cast<Clock::duration>(
                                             std::chrono::duration<double>(offset_s / o.rate)));

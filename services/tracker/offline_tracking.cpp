@@ -100,7 +100,7 @@ class OfflineRun {
       if (!frame_.Decode(m.data).ok()) return Bad();
       if (lab_.FindUnit(frame_.get().unit_id) == nullptr) return Bad();
       FrameFromSample(frame_.get(), frame_input_);
-      core_.AddFrame(frame_input_);
+      core_.AddFrame(frame_input_, static_cast<std::int64_t>(m.log_time_ns));
       ++result_.frames;
     } else if (topic.topic == dds::TopicTraits<lvt_MirrorState>::kName) {
       if (!mirror_.Decode(m.data).ok()) return Bad();

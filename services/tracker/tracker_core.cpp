@@ -156,7 +156,7 @@ void TrackerCore::AddMirrorSamples(
   }
 }
 
-void TrackerCore::AddFrame(const FrameInput& input) {
+void TrackerCore::AddFrame(const FrameInput& input, std::int64_t received_ns) {
   if (input.unit_id < 1) {
     ++counters_.frames_bad_unit;
     return;
@@ -220,12 +220,14 @@ void TrackerCore::AddFrame(const FrameInput& input) {
     instant.t_ref_ns = mid;
     instant.frame_seq = frame.frame_seq;
     instant.t_newest_end_ns = frame.t_exposure_end_ns;
+    instant.t_last_received_ns = received_ns;
     const auto pos = std::find_if(instants_.begin(), instants_.end(), [&](const Instant& i) {
       return by_seq ? i.frame_seq > frame.frame_seq : i.t_ref_ns > mid;
     });
     it = instants_.insert(pos, std::move(instant));
   }
   it->t_newest_end_ns = std::max(it->t_newest_end_ns, frame.t_exposure_end_ns);
+  it->t_last_received_ns = std::max(it->t_last_received_ns, received_ns);
   newest_exposure_end_ns_ = std::max(newest_exposure_end_ns_, frame.t_exposure_end_ns);
   it->frames.emplace(frame.unit_id, std::move(frame));
 }
@@ -281,7 +283,7 @@ bool TrackerCore::Ready(const Instant& instant, std::int64_t now_ns, bool* force
   }
   *forced = !complete;
   return complete || newest_exposure_end_ns_ >= instant.t_newest_end_ns + options_.max_wait_ns ||
-         now_ns >= instant.t_newest_end_ns + options_.max_wait_wall_ns;
+         now_ns >= instant.t_last_received_ns + options_.max_wait_wall_ns;
 }
 
 std::vector<Solution> TrackerCore::Poll(std::int64_t now_ns) {

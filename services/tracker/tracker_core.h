@@ -223,7 +223,12 @@ class TrackerCore {
   // refused one by one (counted); equal repeats of the newest sample are ignored.
   void AddMirrorSamples(int unit_id,
                         const std::vector<std::pair<std::int64_t, double>>& t_ns_encoder_angle);
-  void AddFrame(const FrameInput& frame);
+  // `received_ns`: when the frame reached the tracker, on the clock Poll's now_ns is read from;
+  // the max_wait_wall backstop counts from it. Without it the frame's exposure end stands in,
+  // which is the same live but not for a replay of an old recording (its data times lie
+  // hours before the clock, and every instant would be forced out at once).
+  void AddFrame(const FrameInput& frame, std::int64_t received_ns);
+  void AddFrame(const FrameInput& frame) { AddFrame(frame, frame.t_exposure_end_ns); }
   // A stale unit (deadline missed, writer gone) is not waited for; its frames are still used
   // when they come.
   void SetUnitStale(int unit_id, bool stale);
@@ -258,7 +263,8 @@ class TrackerCore {
     std::int64_t t_ref_ns = 0;  // mid-exposure of the first frame
     std::uint64_t frame_seq = 0;
     std::int64_t t_newest_end_ns = 0;
-    std::map<int, FrameInput> frames;  // by unit
+    std::int64_t t_last_received_ns = 0;  // newest frame's arrival (max_wait_wall)
+    std::map<int, FrameInput> frames;     // by unit
   };
   // One marker ray of one unit at its own mirror angle.
   struct UnitRay {

@@ -347,7 +347,7 @@ void TrackerService::TakeFrames(std::int64_t now_ns) {
       }
       FrameFromSample(s.data, frame);
       const InputCounters before = core_.counters();
-      core_.AddFrame(frame);
+      core_.AddFrame(frame, now_ns);
       const InputCounters& after = core_.counters();
       if (after.frames_non_monotonic != before.frames_non_monotonic)
         ctx_.log().warn("unit {}: frame {} refused: exposure not after the unit's previous frame",

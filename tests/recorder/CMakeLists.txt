@@ -23,3 +23,6 @@ if(LVT_NODE)
   set_property(TEST recorder/service APPEND PROPERTY
     ENVIRONMENT "LVT_FOXGLOVE_DECODER=${LVT_FOXGLOVE_DIR}/decode_mcap.mjs;LVT_NODE=${LVT_NODE}")
 endif()
+
+# build/bin/bench_recorder: messages/s and MB/s of the disk side beside the raw disk rate.
+lvt_add_benchmark(NAME recorder SOURCES bench_recorder.cpp LIBS recorder_core)
