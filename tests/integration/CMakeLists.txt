@@ -17,6 +17,14 @@ add_dependencies(test_integration_live lvt lvt-labsim lvt-camera-gateway lvt-mir
 # Real-time runs of seven processes: alone, so that `ctest -j2` on a 2-core machine does not
 # starve them of CPU while they are judged.
 set_tests_properties(integration/live PROPERTIES RUN_SERIAL TRUE)
+add_dependencies(test_integration_live lvt-recorder)
+# The walk's recording decoded by Foxglove's libraries (tests/recorder/CMakeLists.txt installs
+# them; LVT_NODE is found there).
+if(LVT_NODE)
+  set_tests_properties(integration/live PROPERTIES FIXTURES_REQUIRED foxglove)
+  set_property(TEST integration/live APPEND PROPERTY ENVIRONMENT
+    "LVT_FOXGLOVE_DECODER=${CMAKE_BINARY_DIR}/foxglove/decode_mcap.mjs;LVT_NODE=${LVT_NODE}")
+endif()
 
 # Restarts and stops seen downstream (issue 11): each service SIGKILLed under `lvt up` and
 # read again, a gateway SIGSTOPped, the demo with a tracker restart (domains 104-106, metrics
@@ -43,3 +51,12 @@ add_dependencies(test_integration_mutation lvt)
 add_test(NAME integration/cli_options
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_options_test.sh $<TARGET_FILE:lvt>)
 set_tests_properties(integration/cli_options PROPERTIES TIMEOUT 120 LABELS integration)
+
+# Replays of the committed recording tests/data/replay-walk (issue 13): lvt track against the
+# golden output, and lvt replay into a live lvt-tracker against lvt track (domain 107).
+lvt_add_test(NAME integration/replay
+  SOURCES replay_test.cpp
+  LIBS lvt::recording lvt::runtime
+  TIMEOUT 300 REAL_TIME)
+target_include_directories(test_integration_replay PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
+add_dependencies(test_integration_replay lvt lvt-tracker)

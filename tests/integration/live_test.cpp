@@ -134,6 +134,32 @@ TEST(Live, WalkerIsTrackedAsWellAsTheTrueCalibrationAllows) {
     EXPECT_GE(l["median"].get<double>(), 0.0) << leg;
     EXPECT_LT(l["median"].get<double>(), 1e6) << leg << ": a stamp is missing";
   }
+  // The run is recorded (docs/recording.md): nothing lost, and every message of every channel
+  // decodes with Foxglove's own libraries (when node is installed).
+  EXPECT_TRUE(r["recording_ok"].get<bool>()) << r["recording_lost"].dump();
+  EXPECT_GT(r["recording_messages"]["CameraFrame"].get<int>(), 1600) << "both units, whole pass";
+  const char* decoder = std::getenv("LVT_FOXGLOVE_DECODER");
+  const char* node = std::getenv("LVT_NODE");
+  if (decoder == nullptr || node == nullptr) {
+    std::cout << "[measured] node is not installed: the Foxglove decode was not checked\n";
+    return;
+  }
+  lvt::test::Child decode({node,
+                           decoder,
+                           r["recording"].get<std::string>(),
+                           "--out",
+                           (dir / "decoded.json").string(),
+                           "--max-per-channel",
+                           "1"});
+  const auto code = decode.Wait(std::chrono::minutes(5));
+  ASSERT_TRUE(code.has_value());
+  EXPECT_EQ(*code, 0) << decode.output();
+  std::ifstream in(dir / "decoded.json");
+  const json decoded = json::parse(in, nullptr, false);
+  ASSERT_TRUE(decoded.is_object());
+  std::cout << "[measured] walk recording: " << decoded["total_decoded"] << " of "
+            << decoded["total_messages"] << " messages decoded by @foxglove/omgidl-serialization\n";
+  EXPECT_EQ(decoded["total_decoded"], decoded["total_messages"]);
 }
 
 TEST(Live, SprinterStaysInEveryMirrorsView) {
