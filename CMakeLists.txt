@@ -16,6 +16,7 @@ option(LVT_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 set(LVT_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined or thread")
 option(LVT_BUILD_TESTS "Build the tests (needs GoogleTest)" ON)
 option(LVT_BUILD_BENCHMARKS "Build the Google Benchmark programs (with the tests)" ON)
+option(LVT_FUZZ "build libFuzzer targets (needs clang; tests/fuzz/README.md)" OFF)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
@@ -112,6 +113,9 @@ add_subdirectory(common)
 add_subdirectory(services)
 if(LVT_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(LVT_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # clang-format over the project's own sources; CI-style check with `cmake --build build -t format-check`.

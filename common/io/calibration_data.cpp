@@ -75,6 +75,14 @@ IoStatus CalibrationDataParser::ParseAll(CalibrationData& data) {
     pos = end + 1;
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    // A CR is a line end only before LF (docs/calibration-data.md): one inside a line is a
+    // control character. Kept, it would not survive a write (FormatCalibrationData blanks line
+    // breaks in text fields), so two metadata keys could even become one.
+    if (const std::size_t cr = line.find('\r'); cr != std::string_view::npos) {
+      return Fail(line_no,
+                  static_cast<int>(cr) + 1,
+                  "control character (carriage return inside a line): the file must be UTF-8 text");
+    }
     if (line.empty() || line.front() == '#') {
       if (end == text_.size()) break;
       continue;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <initializer_list>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <stdexcept>
@@ -57,6 +58,12 @@ double Number(const json& j, const std::string& path) {
 
 int Integer(const json& j, const std::string& path) {
   if (!j.is_number_integer()) throw KeyError(path, "not an integer");
+  // Checked before narrowing: get<int>() of 4294967297 would be 1, a valid-looking version.
+  const bool fits = j.is_number_unsigned()
+                        ? j.get<std::uint64_t>() <= std::numeric_limits<int>::max()
+                        : j.get<std::int64_t>() >= std::numeric_limits<int>::min() &&
+                              j.get<std::int64_t>() <= std::numeric_limits<int>::max();
+  if (!fits) throw KeyError(path, "integer out of range");
   return j.get<int>();
 }
 

@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 
+#include "../fuzz/fuzz_inputs.h"
 #include "config/toml_access.h"
 #include "process_util.h"
 
@@ -467,6 +468,22 @@ TEST(LabConfig, InstanceMustBeAUnitForPerUnitServices) {
             "lab.toml: --instance: camera-gateway runs once per unit, but there is no [[unit]] "
             "with id = 7 (units in the file: 1, 4)");
   EXPECT_TRUE(CheckInstance(*r.config, "tracker", -1, false).has_value());
+}
+
+// Inputs the fuzzer (tests/fuzz/lab_config_fuzz.cpp) once crashed or hung on, kept in
+// tests/fuzz/regressions/lab_config/: each gives errors or a usable config, read from the
+// folder the fuzzer uses (deploy/labs).
+TEST(LabConfig, FuzzRegressionInputsGiveErrorsOrAUsableConfig) {
+  const auto files = test::FuzzInputs("regressions", "lab_config");
+  if (files.empty()) GTEST_SKIP() << "no regression inputs in tests/fuzz/regressions/lab_config";
+  const std::filesystem::path folder =
+      test::FuzzFolder().parent_path().parent_path() / "deploy/labs";
+  for (const auto& path : files) {
+    const ConfigResult r = ParseLabConfig(test::ReadFuzzInput(path), "fuzz-lab.toml", folder);
+    if (!r.usable()) {
+      EXPECT_FALSE(r.errors.empty()) << path;
+    }
+  }
 }
 
 }  // namespace

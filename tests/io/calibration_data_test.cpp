@@ -10,6 +10,7 @@
 #include <random>
 #include <string>
 
+#include "../fuzz/fuzz_inputs.h"
 #include "io/calibration_truth.h"
 
 namespace lvt::io {
@@ -300,8 +301,11 @@ TEST(CalibrationData, RefusesDuplicatesMisspeltKeysAndBinaryText) {
   }
   const std::size_t lab = good.find("lab_name,") + 9;
   const int lab_line = 1 + static_cast<int>(std::count(good.begin(), good.begin() + lab, '\n'));
-  for (const std::string& garbage :
-       {std::string(1, '\0'), std::string("\xff\xfe"), std::string("\xc3"), std::string("\x01")}) {
+  for (const std::string& garbage : {std::string(1, '\0'),
+                                     std::string("\xff\xfe"),
+                                     std::string("\xc3"),
+                                     std::string("\x01"),
+                                     std::string("\r")}) {
     std::string binary = good;
     binary.insert(lab, garbage);
     refused(binary, lab_line, "the file must be UTF-8 text");
@@ -388,6 +392,26 @@ TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
     const CalibrationDataResult read = ParseCalibrationData(damaged, "fuzz");
     if (!read.usable()) {
       EXPECT_FALSE(read.status.message.empty());
+    }
+  }
+}
+
+// Inputs the fuzzer (tests/fuzz/calibration_data_fuzz.cpp) once crashed or hung on, kept in
+// tests/fuzz/regressions/calibration_data/: each gives a clean error or a valid file.
+TEST(CalibrationData, FuzzRegressionInputsGiveAnErrorOrAValidFile) {
+  const auto files = test::FuzzInputs("regressions", "calibration_data");
+  if (files.empty())
+    GTEST_SKIP() << "no regression inputs in tests/fuzz/regressions/calibration_data";
+  for (const auto& path : files) {
+    const CalibrationDataResult read = ParseCalibrationData(test::ReadFuzzInput(path), "fuzz.csv");
+    if (read.usable()) {
+      // As the fuzz target checks: what was accepted writes back and reads back to the same bytes.
+      const std::string text = FormatCalibrationData(read.data);
+      const CalibrationDataResult again = ParseCalibrationData(text, "again");
+      ASSERT_TRUE(again.usable()) << path << ": " << again.status.ToString();
+      EXPECT_EQ(FormatCalibrationData(again.data), text) << path;
+    } else {
+      EXPECT_FALSE(read.status.message.empty()) << path;
     }
   }
 }

@@ -13,6 +13,7 @@
 #include <random>
 #include <string>
 
+#include "../fuzz/fuzz_inputs.h"
 #include "io/csv.h"
 
 namespace {
@@ -232,6 +233,10 @@ TEST(UnitCalibration, DamagedValuesAreRefused) {
   j["format_version"] = 2;
   refused(j, "format_version");
   j = good;
+  // 2^32 + 1 would narrow to version 1 (found by the unit_calibration fuzzer's review).
+  j["format_version"] = 4294967297ULL;
+  refused(j, "format_version");
+  j = good;
   j["format"] = "lvt-unit-calibration";
   refused(j, "format");
   j = good;
@@ -346,6 +351,35 @@ TEST(UnitCalibration, WriteThenRead) {
   const auto r = lvt::io::ReadInternalCalibration(path);
   ASSERT_TRUE(r.usable()) << r.status.ToString();
   EXPECT_EQ(r.data.principal_distance_su, f.principal_distance_su);
+}
+
+// Inputs the fuzzer (tests/fuzz/unit_calibration_fuzz.cpp) once crashed or hung on, kept in
+// tests/fuzz/regressions/unit_calibration/: both readers give a clean error or a valid file.
+TEST(UnitCalibration, FuzzRegressionInputsGiveAnErrorOrAValidFile) {
+  const auto files = lvt::test::FuzzInputs("regressions", "unit_calibration");
+  if (files.empty())
+    GTEST_SKIP() << "no regression inputs in tests/fuzz/regressions/unit_calibration";
+  for (const auto& path : files) {
+    const std::string text = lvt::test::ReadFuzzInput(path);
+    const auto internal = lvt::io::ParseInternalCalibration(text, "unit1-internal.json");
+    if (internal.usable()) {
+      EXPECT_TRUE(lvt::io::ParseInternalCalibration(
+                      lvt::io::FormatInternalCalibration(internal.data), "again")
+                      .usable())
+          << path;
+    } else {
+      EXPECT_FALSE(internal.status.message.empty()) << path;
+    }
+    const auto lvt = lvt::io::ParseLvtUnitCalibration(text, "unit1-lvt.json");
+    if (lvt.usable()) {
+      EXPECT_TRUE(
+          lvt::io::ParseLvtUnitCalibration(lvt::io::FormatLvtUnitCalibration(lvt.data), "again")
+              .usable())
+          << path;
+    } else {
+      EXPECT_FALSE(lvt.status.message.empty()) << path;
+    }
+  }
 }
 
 TEST(Csv, PicksNamedColumnsInAnyOrder) {

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "../fuzz/fuzz_inputs.h"
 #include "mcap/repair.h"
 #include "mcap_test_util.h"
 
@@ -359,6 +360,15 @@ void ReadEverything(std::vector<std::uint8_t> bytes) {
     sum += c.topic.size() + m.data.size();
     return true;
   });
+  // As the fuzz target: the pass that also announces schemas and channels found in chunks.
+  RecordVisitor visitor;
+  visitor.on_schema = [&](const Schema& s) { sum += s.data.size(); };
+  visitor.on_channel = [&](const Channel& c) { sum += c.metadata.size(); };
+  visitor.on_message = [&](const Channel&, const MessageView& m) {
+    for (const std::uint8_t b : m.data) sum += b;
+    return true;
+  };
+  (void)reader->ForEachRecord(visitor);
   EXPECT_GE(sum, 0u);
 }
 
@@ -385,12 +395,20 @@ TEST(McapRecovery, RandomlyMutatedFilesNeverCrashTheReader) {
   }
 }
 
+// The fuzzer's seeds (tests/fuzz/corpus/mcap_reader/) and the inputs it once crashed or hung
+// on (tests/fuzz/regressions/mcap_reader/), kept after the fix.
 TEST(McapRecovery, FuzzCorpusInputsAreReadWithoutCrashing) {
   const std::filesystem::path corpus = LVT_MCAP_CORPUS_DIR;
   if (!std::filesystem::is_directory(corpus)) GTEST_SKIP() << "no corpus at " << corpus;
   for (const auto& entry : std::filesystem::directory_iterator(corpus)) {
     if (entry.is_regular_file()) ReadEverything(test::ReadBytes(entry.path()));
   }
+}
+
+TEST(McapRecovery, FuzzRegressionInputsAreReadWithoutCrashing) {
+  const auto files = lvt::test::FuzzInputs("regressions", "mcap_reader");
+  if (files.empty()) GTEST_SKIP() << "no regression inputs in tests/fuzz/regressions/mcap_reader";
+  for (const auto& path : files) ReadEverything(test::ReadBytes(path));
 }
 
 }  // namespace

@@ -1,0 +1,44 @@
+// The inputs kept for a fuzz target (tests/fuzz/README.md), for the normal test suite:
+// tests/fuzz/corpus/<target>/ (seeds) and tests/fuzz/regressions/<target>/ (inputs that once
+// crashed, hung or exhausted memory, kept after the fix). Each reader's own test folder reads
+// them through the reader's entry point (tests/mcap, tests/io, tests/config).
+#pragma once
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace lvt::test {
+
+// tests/fuzz in the source tree: found from this header's own path, so a test finds it when
+// run by ctest or by hand.
+inline std::filesystem::path FuzzFolder() {
+  return std::filesystem::path(__FILE__).lexically_normal().parent_path();
+}
+
+// The files of tests/fuzz/<kind>/<target>/ ("corpus" or "regressions"), sorted; notes
+// (README*, dot files) are not inputs.
+inline std::vector<std::filesystem::path> FuzzInputs(std::string_view kind,
+                                                     std::string_view target) {
+  std::vector<std::filesystem::path> files;
+  const std::filesystem::path folder = FuzzFolder() / kind / target;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (!entry.is_regular_file() || name.starts_with('.') || name.starts_with("README")) continue;
+    files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+inline std::string ReadFuzzInput(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+}  // namespace lvt::test
