@@ -255,8 +255,10 @@ OfflineTrackingResult TrackRecording(const OfflineTrackingOptions& options,
       &report);
   if (!result.ok()) return result;
   if (report.chunks_skipped > 0)
-    result.warnings.push_back(std::to_string(report.chunks_skipped) +
-                              " damaged chunk(s) of the input left out");
+    result.warnings.push_back(
+        options.input.string() + ": " + std::to_string(report.chunks_skipped) +
+        " damaged chunk(s) left out (" +
+        (report.problems.empty() ? std::string("?") : report.problems.front().what) + ")");
   if (!run.Finish(last_log_ns)) return result;
   result.bad_input += run.core().counters().bad_input();
   const mcap::Status closed =

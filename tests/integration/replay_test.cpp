@@ -269,4 +269,59 @@ TEST(Replay, LvtTrackGivesWhatTheRecordedLiveTrackerGave) {
   ExpectSameOnCompleteInstants("the recorded live tracker", offline, recorded, recorded_complete);
 }
 
+// Bad input to `lvt track` and `lvt replay`: a foreign file, a missing one, a recording cut
+// off or with a damaged chunk. Each gets one message naming the file, an exit code (never a
+// crash), and a damaged recording still gives what it holds.
+TEST(Replay, BadFilesGetOneClearMessageAndNoCrash) {
+  const fs::path scratch = lvt::test::ScratchFolder("integration-replay", "bad-input");
+  std::ifstream in(Data() / "recording.mcap", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 600000u);
+  const fs::path cut = scratch / "cut.mcap", damaged = scratch / "damaged.mcap";
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  std::string flipped = bytes;
+  for (std::size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) flipped[i] ^= 0x5a;
+  std::ofstream(damaged, std::ios::binary) << flipped;
+  struct Case {
+    fs::path file;
+    bool usable;  // still holds messages to track
+  };
+  const Case cases[] = {{Data() / "lab.toml", false},
+                        {scratch / "no-such.mcap", false},
+                        {cut, true},
+                        {damaged, true}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.file.string());
+    Child track({Lvt(),
+                 "track",
+                 c.file.string(),
+                 "--lab",
+                 (Data() / "lab.toml").string(),
+                 "--output",
+                 (scratch / "out.mcap").string()});
+    const auto track_code = track.Wait(120s);
+    ASSERT_TRUE(track_code.has_value());
+    EXPECT_LT(*track_code, 128) << "killed by a signal: " << track.output();
+    EXPECT_EQ(*track_code, c.usable ? 0 : 2) << track.output();
+    EXPECT_NE(track.output().find(c.file.string()), std::string::npos) << track.output();
+    Child replay({Lvt(),
+                  "replay",
+                  c.file.string(),
+                  "--domain",
+                  std::to_string(kDomain),
+                  "--max",
+                  "--wait",
+                  "0",
+                  "--topics",
+                  "MirrorState"});
+    const auto replay_code = replay.Wait(120s);
+    ASSERT_TRUE(replay_code.has_value());
+    EXPECT_LT(*replay_code, 128) << "killed by a signal: " << replay.output();
+    if (!c.usable) {
+      EXPECT_EQ(*replay_code, 2) << replay.output();
+      EXPECT_NE(replay.output().find(c.file.string()), std::string::npos) << replay.output();
+    }
+  }
+}
+
 }  // namespace

@@ -376,7 +376,12 @@ void PrintRecording(const LiveReportFacts& facts) {
   }
   std::cout << "recording: " << facts.recording << " (" << summary.value("messages", 0)
             << " messages, " << summary.value("lost", 0) << " lost)\n"
-            << "           inspect: lvt record info " << facts.recording << std::endl;
+            << "           inspect: lvt record info " << facts.recording << "\n"
+            << "           replay:  lvt replay " << facts.recording
+            << " --domain N --topics CameraFrame,MirrorState\n"
+            << "           retrack: lvt track " << facts.recording << " --output retracked.mcap\n"
+            << "           export:  lvt export " << facts.recording
+            << " --c3d walk.c3d --trc walk.trc --bodies bodies.csv" << std::endl;
 }
 
 void PrintLiveSummary(const LiveScores& s,
