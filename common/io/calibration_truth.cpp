@@ -123,6 +123,22 @@ IoStatus WriteCalibrationTruth(const CalibrationTruth& truth, const std::filesys
   return WriteWholeFile(path, FormatCalibrationTruth(truth));
 }
 
+namespace {
+
+// The optional list of virtual-lab effects the run switched off (names, checked by the caller).
+std::vector<std::string> EffectNames(const json& effects) {
+  if (!effects.is_array()) Throw("$.effects_switched_off", "expected an array of names");
+  std::vector<std::string> names;
+  for (std::size_t i = 0; i < effects.size(); ++i) {
+    if (!effects[i].is_string())
+      Throw("$.effects_switched_off[" + std::to_string(i) + "]", "expected a string");
+    names.push_back(effects[i].get<std::string>());
+  }
+  return names;
+}
+
+}  // namespace
+
 CalibrationTruthResult ParseCalibrationTruth(std::string_view text, std::string_view source_name) {
   CalibrationTruthResult result;
   json root;
@@ -158,15 +174,8 @@ CalibrationTruthResult ParseCalibrationTruth(std::string_view text, std::string_
     if (!seed.is_number_unsigned() && !seed.is_number_integer())
       Throw("$.seed", "expected an integer");
     t.seed = seed.get<std::uint64_t>();
-    if (root.contains("effects_switched_off")) {
-      const json& effects = root["effects_switched_off"];
-      if (!effects.is_array()) Throw("$.effects_switched_off", "expected an array of names");
-      for (std::size_t i = 0; i < effects.size(); ++i) {
-        const std::string p = "$.effects_switched_off[" + std::to_string(i) + "]";
-        if (!effects[i].is_string()) Throw(p, "expected a string");
-        t.effects_switched_off.push_back(effects[i].get<std::string>());
-      }
-    }
+    if (root.contains("effects_switched_off"))
+      t.effects_switched_off = EffectNames(root["effects_switched_off"]);
     const json& units = Key(root, "units", "$");
     if (!units.is_array()) Throw("$.units", "expected an array");
     for (std::size_t i = 0; i < units.size(); ++i) {
