@@ -9,6 +9,7 @@
 #include <string>
 
 #include "camera_driver.h"
+#include "camera_raw_sample.h"
 #include "dds/entities.h"
 #include "dds/topics.h"
 
@@ -32,8 +33,5 @@ class LabsimDriver : public CameraDriver {
   dds::Reader<lvt_CameraRaw> reader_;
   std::uint64_t other_unit_ = 0;
 };
-
-// The frame content of a CameraRaw sample; `source_id` identifies its writer.
-io::RawFrame FromCameraRaw(const lvt_CameraRaw& raw, std::uint64_t source_id);
 
 }  // namespace lvt::camera_gateway

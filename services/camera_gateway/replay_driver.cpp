@@ -1,16 +1,96 @@
 #include "replay_driver.h"
 
 #include <algorithm>
+#include <fstream>
+#include <iterator>
 #include <thread>
+
+#include "camera_raw_sample.h"
+#include "dds/cdr.h"
+#include "dds/topics.h"
+#include "mcap/format.h"
+#include "recording/recording_file.h"
 
 namespace lvt::camera_gateway {
 
+namespace {
+
+bool StartsWithMcapMagic(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  char head[8] = {};
+  in.read(head, sizeof head);
+  return in.gcount() == 8 &&
+         std::equal(
+             std::begin(head), std::end(head), mcap::kMagic.begin(), [](char a, std::uint8_t b) {
+               return static_cast<std::uint8_t>(a) == b;
+             });
+}
+
+}  // namespace
+
 ReplayDriver::ReplayDriver(const std::filesystem::path& path, ReplayOptions options)
-    : path_(path), options_(options), reader_(path) {
-  if (!reader_.open_status().ok) {
-    end_ = true;
-    Report(reader_.open_status().ToString());
+    : path_(path), options_(options) {
+  if (StartsWithMcapMagic(path)) {
+    recording_ = true;
+    LoadRecording();
+  } else {
+    reader_.emplace(path);
+    open_status_ = reader_->open_status();
   }
+  if (!open_status_.ok) {
+    end_ = true;
+    Report(open_status_.ToString());
+  }
+}
+
+void ReplayDriver::LoadRecording() {
+  std::string error;
+  const auto file = recording::RecordingFile::Open(path_, &error);
+  const recording::RecordedTopic* raw = file ? file->FindTopic("CameraRaw") : nullptr;
+  if (file == nullptr) {
+    open_status_ = io::IoStatus::Error(path_.string(), 0, 0, error);
+    return;
+  }
+  if (raw == nullptr || !raw->usable()) {
+    open_status_ = io::IoStatus::Error(
+        path_.string(),
+        0,
+        0,
+        raw == nullptr ? "no CameraRaw channel: the camera gateway replays a camera's raw frames "
+                         "(record with topics = all, or include CameraRaw)"
+                       : "CameraRaw: " + raw->unusable_because);
+    return;
+  }
+  dds::DecodedSample<lvt_CameraRaw> sample;
+  int index = 0;
+  mcap::IterationReport report;
+  (void)file->ForEach(
+      {"CameraRaw"},
+      [&](const recording::RecordedTopic&, const mcap::MessageView& m) {
+        ++index;
+        if (!sample.Decode(m.data).ok()) {
+          ++bad_lines_;
+          Report(path_.string() + ": CameraRaw message " + std::to_string(index) +
+                 ": does not decode (damaged or not a CameraRaw sample)");
+          return true;
+        }
+        io::RawFrame frame = FromCameraRaw(sample.get(), 0);
+        frame.source_line = index;
+        if (UsableUnit(frame)) recorded_.push_back(std::move(frame));
+        return true;
+      },
+      &report);
+  if (report.chunks_skipped > 0) {
+    bad_lines_ += report.chunks_skipped;
+    Report(path_.string() + ": " + std::to_string(report.chunks_skipped) +
+           " damaged chunk(s) left out" +
+           (report.problems.empty() ? std::string() : " (" + report.problems.front().what + ")"));
+  }
+}
+
+std::string ReplayDriver::Origin(const io::RawFrame& frame) const {
+  return recording_ ? path_.string() + ": CameraRaw message " + std::to_string(frame.source_line)
+                    : path_.string() + ":" + std::to_string(frame.source_line);
 }
 
 void ReplayDriver::Report(std::string message) {
@@ -37,35 +117,55 @@ std::string ReplayDriver::Describe() const {
          (options_.realtime ? " (original timing)" : " (as fast as possible)");
 }
 
-bool ReplayDriver::Fill() {
-  while (!pending_ && !end_) {
-    io::RawFrame frame;
+// A frame of a unit the lab does not have is bad input; one of another [[unit]] is passed
+// over (counted); true for this driver's unit.
+bool ReplayDriver::UsableUnit(const io::RawFrame& frame) {
+  const auto& units = options_.lab_unit_ids;
+  if (!units.empty() && std::find(units.begin(), units.end(), frame.unit_id) == units.end()) {
+    ++bad_lines_;
+    Report(Origin(frame) + ": unit_id " + std::to_string(frame.unit_id) +
+           " is not a [[unit]] of the lab config");
+    return false;
+  }
+  if (frame.unit_id != options_.unit_id) {
+    ++other_units_;
+    return false;
+  }
+  return true;
+}
+
+bool ReplayDriver::Next(io::RawFrame& frame) {
+  if (recording_) {
+    if (recorded_.empty()) return false;
+    frame = std::move(recorded_.front());
+    recorded_.pop_front();
+    return true;
+  }
+  for (;;) {
     io::IoStatus error;
-    switch (reader_.Next(frame, error)) {
+    switch (reader_->Next(frame, error)) {
       case io::RawFrameLogReader::Result::kEnd:
-        end_ = true;
-        break;
+        return false;
       case io::RawFrameLogReader::Result::kBadLine:
         ++bad_lines_;
         Report(error.ToString());
         break;
-      case io::RawFrameLogReader::Result::kFrame: {
-        const auto& units = options_.lab_unit_ids;
-        if (!units.empty() && std::find(units.begin(), units.end(), frame.unit_id) == units.end()) {
-          ++bad_lines_;
-          Report(path_.string() + ":" + std::to_string(frame.source_line) + ": unit_id " +
-                 std::to_string(frame.unit_id) + " is not a [[unit]] of the lab config");
-          break;
-        }
-        if (frame.unit_id != options_.unit_id) {
-          ++other_units_;
-          break;
-        }
-        frame.source_id = 0;  // one file, one source
-        pending_ = std::move(frame);
+      case io::RawFrameLogReader::Result::kFrame:
+        if (UsableUnit(frame)) return true;
         break;
-      }
     }
+  }
+}
+
+bool ReplayDriver::Fill() {
+  while (!pending_ && !end_) {
+    io::RawFrame frame;
+    if (!Next(frame)) {
+      end_ = true;
+      break;
+    }
+    frame.source_id = 0;  // one file, one source
+    pending_ = std::move(frame);
   }
   return pending_.has_value();
 }

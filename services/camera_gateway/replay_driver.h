@@ -1,12 +1,14 @@
-// ReplayDriver: raw frames from a raw-frame log (io/raw_frame_log.h), at the original timing
-// or as fast as possible. Frames keep their recorded timestamps (a replay is the recording,
-// not a new measurement); frames of the lab's other units in the log are skipped; a
+// ReplayDriver: raw frames from a recording (MCAP, docs/recording.md: its CameraRaw channel) or
+// a raw-frame log (io/raw_frame_log.h), at the original timing or as fast as possible. The
+// file's first bytes decide which. Frames keep their recorded timestamps (a replay is the
+// recording, not a new measurement); frames of the lab's other units in the log are skipped; a
 // malformed line, or a frame of a unit the lab does not have, is counted, reported with its
 // file and line (TakeBadInputMessages) and skipped, so one bad line loses one frame.
 #pragma once
 
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -34,16 +36,15 @@ class ReplayDriver : public CameraDriver {
   ReplayDriver(const std::filesystem::path& path, ReplayOptions options);
 
   // Open/header status of the file; a driver whose open failed is finished() at once.
-  const io::IoStatus& open_status() const { return reader_.open_status(); }
+  const io::IoStatus& open_status() const { return open_status_; }
 
   std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<io::RawFrame>& frames) override;
   bool finished() const override { return end_ && !pending_; }
   std::uint64_t bad_input() const override { return bad_lines_; }
   std::vector<std::string> TakeBadInputMessages() override;
   std::string Describe() const override;
-  std::string Origin(const io::RawFrame& frame) const override {
-    return path_.string() + ":" + std::to_string(frame.source_line);
-  }
+  // "file:line" of a raw-frame log, "file: CameraRaw message N" of a recording.
+  std::string Origin(const io::RawFrame& frame) const override;
 
   std::uint64_t frames_other_units() const { return other_units_; }
   std::uint64_t frames_delivered() const { return delivered_; }
@@ -51,10 +52,18 @@ class ReplayDriver : public CameraDriver {
  private:
   // Reads ahead to the next frame of this unit (into pending_); false at the end.
   bool Fill();
+  // The next frame of the file, whatever its unit; false at the end (bad lines are counted).
+  bool Next(io::RawFrame& frame);
+  // A recording's CameraRaw frames, read at open (frames of other units are not kept).
+  void LoadRecording();
+  bool UsableUnit(const io::RawFrame& frame);
 
   std::filesystem::path path_;
   ReplayOptions options_;
-  io::RawFrameLogReader reader_;
+  io::IoStatus open_status_;
+  std::optional<io::RawFrameLogReader> reader_;  // a raw-frame log
+  bool recording_ = false;                       // an MCAP recording: frames in recorded_
+  std::deque<io::RawFrame> recorded_;
   std::optional<io::RawFrame> pending_;
   bool end_ = false;
   bool anchored_ = false;

@@ -7,11 +7,16 @@
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <random>
 
+#include "dds/cdr.h"
+#include "dds/sample_util.h"
+#include "dds/topics.h"
 #include "frame_correction.h"
 #include "io/raw_frame_log.h"
+#include "recording/recording_writer.h"
 #include "replay_driver.h"
 #include "staleness.h"
 
@@ -404,6 +409,77 @@ TEST(ReplayDriver, MissingFileIsReportedAndFinished) {
   EXPECT_TRUE(driver.finished());
   std::vector<io::RawFrame> frames;
   EXPECT_EQ(driver.Poll(std::chrono::milliseconds(1), frames), 0u);
+}
+
+// A recording (MCAP, docs/recording.md) replays like a raw-frame log: its CameraRaw frames of
+// this unit in order, other units passed over, a unit the lab lacks and a message that does
+// not decode counted and named, the rest kept.
+TEST(ReplayDriver, ReadsARecordingsCameraRaw) {
+  const std::filesystem::path path =
+      std::filesystem::path(testing::TempDir()) / "replay_recording.mcap";
+  const auto channel = *recording::ChannelForTopic("CameraRaw");
+  mcap::Status status;
+  auto writer = recording::RecordingWriter::Open(path, {}, {channel}, {}, "", &status);
+  ASSERT_NE(writer, nullptr) << status.message;
+  std::uint32_t seq = 0;
+  const auto write = [&](const io::RawFrame& f) {
+    std::vector<lvt_RawMarker> markers;
+    for (const io::RawMarkerSample& m : f.markers)
+      markers.push_back({m.marker_id, m.u_su, m.v_su, m.intensity, m.detected, m.t_sample_ns});
+    lvt_CameraRaw raw{};
+    raw.unit_id = f.unit_id;
+    raw.frame_seq = f.frame_seq;
+    raw.t_exposure_start_ns = f.t_exposure_start_ns;
+    raw.t_exposure_end_ns = f.t_exposure_end_ns;
+    dds::BorrowSequence(raw.markers, std::span<lvt_RawMarker>(markers));
+    std::vector<std::uint8_t> bytes;
+    ASSERT_TRUE(dds::EncodeCdr(raw, bytes).ok());
+    const std::uint64_t t_ns = 1000 + seq;
+    ASSERT_TRUE(writer->Write(0, seq++, t_ns, t_ns, bytes).ok);
+  };
+  io::RawFrame other = GoodFrame(2), stranger = GoodFrame(3);
+  other.unit_id = 2;
+  stranger.unit_id = 9;
+  write(GoodFrame(1));
+  write(other);
+  write(stranger);
+  const std::uint8_t garbage[] = {0, 1, 0, 0, 7};  // CDR header, then too short a body
+  ASSERT_TRUE(writer->Write(0, seq++, 2000, 2000, garbage).ok);
+  write(GoodFrame(5));
+  ASSERT_TRUE(writer->Close({}).ok);
+
+  ReplayDriver driver(path, {.unit_id = 1, .realtime = false, .lab_unit_ids = {1, 2}});
+  ASSERT_TRUE(driver.open_status().ok) << driver.open_status().ToString();
+  std::vector<io::RawFrame> frames;
+  while (!driver.finished()) driver.Poll(std::chrono::milliseconds(10), frames);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].frame_seq, 1u);
+  EXPECT_EQ(frames[1].frame_seq, 5u);
+  const io::RawFrame want = GoodFrame(5);
+  ASSERT_EQ(frames[1].markers.size(), want.markers.size());
+  EXPECT_EQ(frames[1].markers[1].u_su, want.markers[1].u_su);
+  EXPECT_EQ(frames[1].markers[1].t_sample_ns, want.markers[1].t_sample_ns);
+  EXPECT_EQ(frames[1].t_exposure_end_ns, want.t_exposure_end_ns);
+  EXPECT_EQ(driver.Origin(frames[1]), path.string() + ": CameraRaw message 5");
+  EXPECT_EQ(driver.frames_other_units(), 1u);
+  EXPECT_EQ(driver.bad_input(), 2u);  // unit 9, and the message that does not decode
+  const std::vector<std::string> messages = driver.TakeBadInputMessages();
+  ASSERT_EQ(messages.size(), 2u);
+  EXPECT_NE(messages[0].find("CameraRaw message 3: unit_id 9"), std::string::npos) << messages[0];
+  EXPECT_NE(messages[1].find("CameraRaw message 4: does not decode"), std::string::npos)
+      << messages[1];
+
+  // A recording without CameraRaw is refused at open, naming the file and what to record.
+  const std::filesystem::path no_raw =
+      std::filesystem::path(testing::TempDir()) / "replay_no_raw.mcap";
+  auto other_writer = recording::RecordingWriter::Open(
+      no_raw, {}, {*recording::ChannelForTopic("Markers3D")}, {}, "", &status);
+  ASSERT_NE(other_writer, nullptr);
+  ASSERT_TRUE(other_writer->Close({}).ok);
+  ReplayDriver refused(no_raw, {.unit_id = 1});
+  EXPECT_FALSE(refused.open_status().ok);
+  EXPECT_NE(refused.open_status().ToString().find("no CameraRaw channel"), std::string::npos);
+  EXPECT_TRUE(refused.finished());
 }
 
 }  // namespace
