@@ -22,6 +22,19 @@ ChannelSpec ChannelFor() {
           std::string(dds::ProfileName(dds::TopicTraits<T>::kProfile))};
 }
 
+std::vector<std::string> SplitTopicList(std::string_view text) {
+  std::vector<std::string> items;
+  while (!text.empty()) {
+    const std::size_t comma = text.find(',');
+    std::string_view item = text.substr(0, comma);
+    text = comma == std::string_view::npos ? std::string_view() : text.substr(comma + 1);
+    while (!item.empty() && (item.front() == ' ' || item.front() == '\t')) item.remove_prefix(1);
+    while (!item.empty() && (item.back() == ' ' || item.back() == '\t')) item.remove_suffix(1);
+    if (!item.empty()) items.emplace_back(item);
+  }
+  return items;
+}
+
 std::optional<ChannelSpec> ChannelForTopic(std::string_view topic) {
   std::optional<ChannelSpec> found;
   dds::ForEachTopicType([&]<typename T>() {

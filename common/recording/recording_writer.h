@@ -28,6 +28,11 @@ struct ChannelSpec {
 template <typename T>
 ChannelSpec ChannelFor();
 
+// "CameraFrame, MirrorState" -> {"CameraFrame", "MirrorState"}: the topic lists of the
+// recorder's `topics` key and of `--topics` options (trimmed, empty items dropped; the names
+// are not checked here).
+std::vector<std::string> SplitTopicList(std::string_view comma_separated);
+
 // The spec of a topic by name; nullopt for a name that is not in the contract.
 std::optional<ChannelSpec> ChannelForTopic(std::string_view topic);
 

@@ -9,7 +9,6 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <sstream>
 #include <string>
 
 #include "command_registry.h"
@@ -166,10 +165,7 @@ int RunCut(const CutOptions& o) {
     std::cerr << "lvt record cut: " << error << "\n";
     return 2;
   }
-  std::vector<std::string> wanted;
-  std::stringstream list(o.topics);
-  for (std::string t; std::getline(list, t, ',');)
-    if (!t.empty()) wanted.push_back(t);
+  const std::vector<std::string> wanted = lvt::recording::SplitTopicList(o.topics);
   std::vector<lvt::recording::ChannelSpec> specs;
   std::map<std::string, std::size_t> channel_of;
   for (const lvt::recording::RecordedTopic& t : file->topics()) {

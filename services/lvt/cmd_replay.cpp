@@ -7,7 +7,6 @@
 #include <memory>
 #include <optional>
 #include <set>
-#include <sstream>
 #include <thread>
 
 #include "command_registry.h"
@@ -17,6 +16,7 @@
 #include "dds/profile.h"
 #include "dds/topics.h"
 #include "recording/recording_file.h"
+#include "recording/recording_writer.h"
 
 namespace {
 
@@ -86,14 +86,6 @@ TopicWriter MakeWriter(const lvt::dds::Participant& participant, double recorded
   return w;
 }
 
-std::set<std::string> SplitTopics(const std::string& text) {
-  std::set<std::string> out;
-  std::stringstream ss(text);
-  for (std::string t; std::getline(ss, t, ',');)
-    if (!t.empty()) out.insert(t);
-  return out;
-}
-
 int RunReplay(const ReplayOptions& o) {
   std::string error;
   const auto file = lvt::recording::RecordingFile::Open(o.file, &error);
@@ -119,7 +111,8 @@ int RunReplay(const ReplayOptions& o) {
   }
   // Default: every topic of the recording but ServiceStatus (the recorded services' states
   // would misinform `lvt status` about the services running now).
-  const std::set<std::string> asked = SplitTopics(o.topics);
+  const std::vector<std::string> topic_list = lvt::recording::SplitTopicList(o.topics);
+  const std::set<std::string> asked(topic_list.begin(), topic_list.end());
   for (const std::string& t : asked) {
     const lvt::recording::RecordedTopic* rt = file->FindTopic(t);
     if (rt == nullptr || !rt->usable()) {

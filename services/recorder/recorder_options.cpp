@@ -4,24 +4,10 @@
 #include <ctime>
 
 #include "dds/topics.h"
+#include "recording/recording_writer.h"
 
 namespace lvt::recorder {
 namespace {
-
-std::vector<std::string> SplitList(const std::string& text) {
-  std::vector<std::string> items;
-  std::size_t begin = 0;
-  while (begin <= text.size()) {
-    std::size_t end = text.find(',', begin);
-    if (end == std::string::npos) end = text.size();
-    std::string item = text.substr(begin, end - begin);
-    item.erase(0, item.find_first_not_of(" \t"));
-    item.erase(item.find_last_not_of(" \t") + 1);
-    if (!item.empty()) items.push_back(item);
-    begin = end + 1;
-  }
-  return items;
-}
 
 std::string Joined(const std::vector<std::string>& names) {
   std::string list;
@@ -62,7 +48,7 @@ RecorderOptions LoadRecorderOptions(const config::LabConfig& lab,
 
   const std::string topics = keys.String("topics", "all");
   if (topics != "all") {
-    for (const std::string& name : SplitList(topics)) {
+    for (const std::string& name : recording::SplitTopicList(topics)) {
       const auto& known = RecordableTopicNames();
       if (std::find(known.begin(), known.end(), name) == known.end()) {
         keys.Error(

@@ -10,7 +10,7 @@ lvt_set_warnings(tracker_core)
 # check-config use it).
 add_library(tracker_options STATIC tracker_options.cpp)
 target_include_directories(tracker_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tracker_options PUBLIC tracker_core lvt::config)
+target_link_libraries(tracker_options PUBLIC tracker_core lvt::config lvt::wire)
 lvt_set_warnings(tracker_options)
 
 # tracker_wire: CameraFrame -> FrameInput and Solution -> Markers3D / RigidBodyPose, the one copy

@@ -1,5 +1,10 @@
 #include "offline_tracking.h"
 
+#include <prometheus/registry.h>
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <memory>
 #include <optional>
 
 #include "config/lab_config.h"
@@ -11,7 +16,7 @@
 #include "tracker_core.h"
 #include "tracker_options.h"
 #include "tracker_wire.h"
-#include "wire/unit_calibration.h"
+#include "wire/calibration_feed.h"
 
 namespace lvt::tracker {
 namespace {
@@ -47,39 +52,6 @@ std::optional<config::LabConfig> LoadLab(const OfflineTrackingOptions& options,
   return std::move(*loaded.config);
 }
 
-std::vector<BodyDefinition> Bodies(const config::LabConfig& lab) {
-  std::vector<BodyDefinition> out;
-  for (const config::BodyConfig& b : lab.bodies) out.push_back({b.name, b.marker_ids, b.markers_m});
-  return out;
-}
-
-// Every unit's LVT calibration from files: `folder`/unit<N>-lvt.json, or the lab's own paths.
-bool CalibrateFromFiles(const config::LabConfig& lab,
-                        const fs::path& folder,
-                        TrackerCore& core,
-                        OfflineTrackingResult& result) {
-  for (const config::UnitConfig& unit : lab.units) {
-    const fs::path lvt = folder.empty() ? unit.lvt_calibration
-                                        : folder / ("unit" + std::to_string(unit.id) + "-lvt.json");
-    if (lvt.empty()) {
-      result.warnings.push_back("unit " + std::to_string(unit.id) + ": no LVT calibration file");
-      continue;
-    }
-    const wire::LoadedUnitCalibration loaded =
-        wire::LoadUnitCalibrationFiles(unit.id, "", lvt.string());
-    if (!loaded.ok || !loaded.has_lvt) {
-      result.error = loaded.ok ? lvt.string() + ": no LVT calibration in it" : loaded.error;
-      return false;
-    }
-    if (!core.SetCalibration(unit.id, loaded.data.lvt.model, 1)) {
-      result.error = lvt.string() + ": the tracker refuses its model (not usable)";
-      return false;
-    }
-    ++result.calibrations;
-  }
-  return true;
-}
-
 class OfflineRun {
  public:
   OfflineRun(const config::LabConfig& lab,
@@ -88,12 +60,37 @@ class OfflineRun {
              bool use_recorded_calibrations,
              OfflineTrackingResult& result)
       : lab_(lab),
-        core_(options, Bodies(lab)),
+        core_(options, BodiesOf(lab)),
         out_(out),
         use_recorded_calibrations_(use_recorded_calibrations),
-        result_(result) {}
+        result_(result),
+        log_(std::make_shared<spdlog::logger>("lvt track",
+                                              std::make_shared<spdlog::sinks::stderr_sink_mt>())),
+        feed_(TrackerCalibrationFeedSetup(lab), *log_, registry_) {}
 
   TrackerCore& core() { return core_; }
+
+  // Every unit's LVT calibration from files (`folder`/unit<N>-lvt.json, or the lab's own
+  // paths) through the service's feed, as version 1. False with result.error when one is
+  // missing or refused: offline there is no UnitCalibration to wait for.
+  bool CalibrateFromFiles(const fs::path& folder) {
+    for (const config::UnitConfig& unit : lab_.units) {
+      const fs::path lvt = folder.empty()
+                               ? unit.lvt_calibration
+                               : folder / ("unit" + std::to_string(unit.id) + "-lvt.json");
+      if (lvt.empty()) {
+        result_.warnings.push_back("unit " + std::to_string(unit.id) + ": no LVT calibration file");
+        continue;
+      }
+      const wire::CalibrationOffer offer = feed_.OfferFiles(unit.id, "", lvt);
+      if (!offer.taken() || !Use(offer.data)) {
+        result_.error = lvt.string() + ": " +
+                        (offer.refused() ? offer.detail : "the tracker refuses its model");
+        return false;
+      }
+    }
+    return true;
+  }
 
   bool Take(const recording::RecordedTopic& topic, const mcap::MessageView& m) {
     if (topic.topic == dds::TopicTraits<lvt_CameraFrame>::kName) {
@@ -123,19 +120,18 @@ class OfflineRun {
     return true;  // bad input loses that message only
   }
 
+  // A recorded UnitCalibration by the live tracker's rules (wire::CalibrationFeed: unknown
+  // unit, malformed sample, not newer than the one in use).
   void TakeCalibration(const lvt_UnitCalibration& sample) {
-    wire::UnitCalibrationData data;
-    std::string why;
-    if (lab_.FindUnit(sample.unit_id) == nullptr || !wire::FromSample(sample, data, why)) {
-      ++result_.bad_input;
-      return;
-    }
-    // As the live feed: only a newer version than the one in use is taken.
-    if (data.version <= core_.calibration_version(data.unit_id)) return;
-    if (core_.SetCalibration(data.unit_id, data.lvt.model, data.version))
-      ++result_.calibrations;
-    else
-      ++result_.bad_input;
+    const wire::CalibrationOffer offer = feed_.OfferSample(sample);
+    if (offer.taken() && !Use(offer.data)) ++result_.bad_input;
+    if (offer.refused() && wire::IsBadInput(offer.reason)) ++result_.bad_input;
+  }
+
+  bool Use(const wire::UnitCalibrationData& data) {
+    if (!core_.SetCalibration(data.unit_id, data.lvt.model, data.version)) return false;
+    ++result_.calibrations;
+    return true;
   }
 
   // Solutions written with the log time of the input that completed them, for both of the
@@ -177,6 +173,9 @@ class OfflineRun {
   recording::RecordingWriter& out_;
   const bool use_recorded_calibrations_;
   OfflineTrackingResult& result_;
+  prometheus::Registry registry_;  // the feed's refusal counters; nobody scrapes them offline
+  std::shared_ptr<spdlog::logger> log_;
+  wire::CalibrationFeed feed_;
   dds::DecodedSample<lvt_CameraFrame> frame_;
   dds::DecodedSample<lvt_MirrorState> mirror_;
   dds::DecodedSample<lvt_UnitCalibration> calibration_;
@@ -238,8 +237,7 @@ OfflineTrackingResult TrackRecording(const OfflineTrackingOptions& options,
   if (out == nullptr) return {.error = status.message};
 
   OfflineRun run(*lab, tracker_options.core, *out, recorded, result);
-  if (!recorded && !CalibrateFromFiles(*lab, options.calibration_dir, run.core(), result))
-    return result;
+  if (!recorded && !run.CalibrateFromFiles(options.calibration_dir)) return result;
   const std::uint64_t total =
       file->container().statistics() ? file->container().statistics()->message_count : 0;
   std::uint64_t read = 0, last_log_ns = 0;

@@ -75,4 +75,18 @@ std::vector<config::ConfigError> CheckTrackerConfig(const config::LabConfig& lab
   return errors;
 }
 
+std::vector<BodyDefinition> BodiesOf(const config::LabConfig& lab) {
+  std::vector<BodyDefinition> out;
+  for (const config::BodyConfig& b : lab.bodies) out.push_back({b.name, b.marker_ids, b.markers_m});
+  return out;
+}
+
+wire::CalibrationFeedSetup TrackerCalibrationFeedSetup(const config::LabConfig& lab) {
+  wire::CalibrationFeedSetup setup;
+  for (const config::UnitConfig& u : lab.units) setup.units.push_back(u.id);
+  setup.lab_units = setup.units;  // one tracker for the whole lab
+  setup.metric_prefix = "lvt_tracker";
+  return setup;
+}
+
 }  // namespace lvt::tracker

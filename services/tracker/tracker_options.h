@@ -8,6 +8,7 @@
 #include "config/config_error.h"
 #include "config/lab_config.h"
 #include "tracker_core.h"
+#include "wire/calibration_feed.h"
 
 namespace lvt::tracker {
 
@@ -27,5 +28,12 @@ TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
 
 // Every problem of [services.tracker], as the tracker would refuse it at start.
 std::vector<config::ConfigError> CheckTrackerConfig(const config::LabConfig& lab);
+
+// The lab's [[body]] definitions as TrackerCore takes them.
+std::vector<BodyDefinition> BodiesOf(const config::LabConfig& lab);
+
+// The calibration feed of a tracker of `lab` (every [[unit]]; metrics lvt_tracker_...): the
+// service and `lvt track` take calibrations by the same rules.
+wire::CalibrationFeedSetup TrackerCalibrationFeedSetup(const config::LabConfig& lab);
 
 }  // namespace lvt::tracker

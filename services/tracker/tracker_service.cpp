@@ -29,20 +29,6 @@ double MinFrameRate(const config::LabConfig& lab) {
   return rate;
 }
 
-wire::CalibrationFeedSetup FeedSetup(const config::LabConfig& lab) {
-  wire::CalibrationFeedSetup setup;
-  for (const config::UnitConfig& u : lab.units) setup.units.push_back(u.id);
-  setup.lab_units = setup.units;  // one tracker for the whole lab
-  setup.metric_prefix = "lvt_tracker";
-  return setup;
-}
-
-std::vector<BodyDefinition> Bodies(const config::LabConfig& lab) {
-  std::vector<BodyDefinition> out;
-  for (const config::BodyConfig& b : lab.bodies) out.push_back({b.name, b.marker_ids, b.markers_m});
-  return out;
-}
-
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -54,13 +40,13 @@ double Percentile(std::vector<double> v, double q) {
 TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptions options)
     : ctx_(ctx),
       options_(options),
-      core_(options.core, Bodies(ctx.lab())),
+      core_(options.core, BodiesOf(ctx.lab())),
       frame_topic_(ctx.participant()),
       mirror_topic_(ctx.participant()),
       calibration_topic_(ctx.participant()),
       markers_topic_(ctx.participant()),
       pose_topic_(ctx.participant()),
-      calibrations_(FeedSetup(ctx.lab()), ctx.log(), ctx.metrics()) {
+      calibrations_(TrackerCalibrationFeedSetup(ctx.lab()), ctx.log(), ctx.metrics()) {
   prometheus::Registry& registry = ctx.metrics();
   RegisterMetrics(registry);
   AddUnitLinks(registry);

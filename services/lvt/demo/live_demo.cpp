@@ -190,10 +190,7 @@ int RunLiveDemo(const DemoOptions& options) {
   const tracker::TrackerServiceOptions tracker_options =
       tracker::LoadTrackerServiceOptions(*run_lab.config, tracker_errors);
   if (!tracker_errors.empty()) return Fail(tracker_errors.front().ToString());
-  std::vector<tracker::BodyDefinition> bodies;
-  for (const config::BodyConfig& b : lab.bodies)
-    bodies.push_back({b.name, b.marker_ids, b.markers_m});
-  tracker::TrackerCore true_tracker(tracker_options.core, bodies);
+  tracker::TrackerCore true_tracker(tracker_options.core, tracker::BodiesOf(lab));
   MonitorSetup setup;
   for (int id : truth.lab->unit_ids()) {
     true_tracker.SetCalibration(id, evaluation::TrueUnitModel(*truth.lab, id), 1);
