@@ -12,13 +12,13 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "command_registry.h"
 #include "io/c3d_writer.h"
 #include "io/motion_csv.h"
+#include "io/text_fields.h"
 #include "io/trc_writer.h"
 #include "recording/motion_from_recording.h"
 #include "recording/recording_file.h"
@@ -89,17 +89,19 @@ std::string CheckRequest(const ExportRequest& r) {
 // The bodies of --lab; error text when the file cannot give them.
 std::optional<std::vector<config::BodyConfig>> LabOption(const std::string& path,
                                                          std::string& error) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    std::error_code ec;
-    error = path + ": " + (fs::exists(path, ec) ? "cannot read the file" : "file not found");
+  std::string text;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    error = path + ": file not found";
     return std::nullopt;
   }
-  std::ostringstream text;
-  text << in.rdbuf();
+  if (const io::IoStatus read = io::ReadWholeFile(path, text); !read.ok) {
+    error = read.ToString();
+    return std::nullopt;
+  }
   const fs::path folder = fs::path(path).parent_path();
   recording::LabBodies lab =
-      recording::ParseLabBodies(text.str(), path, folder.empty() ? fs::path(".") : folder);
+      recording::ParseLabBodies(text, path, folder.empty() ? fs::path(".") : folder);
   if (!lab.error.empty()) {
     error = lab.error;
     return std::nullopt;

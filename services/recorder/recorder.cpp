@@ -5,11 +5,11 @@
 #include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <thread>
 #include <type_traits>
 
 #include "dds/topics.h"
+#include "io/text_fields.h"
 #include "recording/recording_writer.h"
 
 namespace lvt::recorder {
@@ -29,13 +29,6 @@ struct Recorder::Channel {
 };
 
 namespace {
-
-std::string ReadFileText(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
 
 // The counter each topic carries, where it is +1 per sample of one writer and key. Not
 // CameraFrame: its frame_seq is copied from CameraRaw, so a frame the gateway refused leaves a
@@ -165,8 +158,13 @@ std::string Recorder::Start() {
       {"t_started_ns", std::to_string(runtime::LabClockNs())},
       {"dds_domain", std::to_string(ctx_.dds_domain())},
   };
-  sink_ = std::make_unique<RecordingSink>(
-      options_, std::move(recorded), std::move(session), ReadFileText(ctx_.lab().path));
+  // The lab config goes into every file (kLabConfigMetadata) for the offline tools; a file
+  // that cannot be read now is recorded without it, and said.
+  std::string lab_text;
+  if (const io::IoStatus read = io::ReadWholeFile(ctx_.lab().path, lab_text); !read.ok)
+    ctx_.log().warn("{}: the recording will hold no lab config", read.ToString());
+  sink_ =
+      std::make_unique<RecordingSink>(options_, std::move(recorded), std::move(session), lab_text);
   started_ = std::chrono::steady_clock::now();
   return sink_->Start();
 }
