@@ -1,10 +1,10 @@
 // CameraDriver: where camera-gateway@U gets its raw frames. Three implementations ship:
 // the virtual lab (LabsimDriver: CameraRaw of its unit over DDS), replay (ReplayDriver: a
-// raw-frame log, io/raw_frame_log.h), and this interface, which a lab implements for its
+// recording's CameraRaw), and this interface, which a lab implements for its
 // own camera hardware (docs/camera-gateway.md "Writing a driver for a camera").
 //
 // The contract a driver must keep:
-//  - What: one io::RawFrame per camera frame, for this gateway's unit only (unit_id = the
+//  - What: one RawFrame per camera frame, for this gateway's unit only (unit_id = the
 //    lab config's [[unit]] id), markers in pulse order with every addressed LED present
 //    (detected = false for a pulse that gave no detection), at most MAX_MARKERS (128), u/v
 //    as the detector's raw 12-bit readings 0..4095 (no correction of any kind: the gateway
@@ -34,7 +34,7 @@
 #include <string>
 #include <vector>
 
-#include "io/raw_frame_log.h"
+#include "raw_frame.h"
 
 namespace lvt::camera_gateway {
 
@@ -44,7 +44,7 @@ class CameraDriver {
 
   // Waits up to `timeout` for frames and appends every frame available to `frames` (in
   // arrival order). Returns the number appended; 0 on timeout.
-  virtual std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<io::RawFrame>& frames) = 0;
+  virtual std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<RawFrame>& frames) = 0;
 
   // True when no more frames will come (a replay reached its end); live drivers never finish.
   virtual bool finished() const { return false; }
@@ -55,15 +55,15 @@ class CameraDriver {
   // Cumulative count of input the driver itself could not turn into a frame (a malformed
   // log line, a corrupt packet).
   virtual std::uint64_t bad_input() const { return 0; }
-  // One message per bad input since the last call ("file:line: what is wrong"), oldest
+  // One message per bad input since the last call ("where: what is wrong"), oldest
   // first, for the gateway to log; a driver keeps at most a bounded number between calls.
   virtual std::vector<std::string> TakeBadInputMessages() { return {}; }
 
-  // Where a frame came from, for a log line about it ("file.jsonl:17" for a replayed frame);
-  // empty for live input, which its frame_seq names.
-  virtual std::string Origin(const io::RawFrame& /*frame*/) const { return {}; }
+  // Where a frame came from, for a log line about it ("take.mcap: CameraRaw message 17" for
+  // a replayed frame); empty for live input, which its frame_seq names.
+  virtual std::string Origin(const RawFrame& /*frame*/) const { return {}; }
 
-  // One line for the log and ServiceStatus: "labsim (CameraRaw unit 1)", "replay file.jsonl".
+  // One line for the log and ServiceStatus: "labsim (CameraRaw unit 1)", "replay take.mcap".
   virtual std::string Describe() const = 0;
 };
 

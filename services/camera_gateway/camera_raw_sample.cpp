@@ -4,8 +4,8 @@
 
 namespace lvt::camera_gateway {
 
-io::RawFrame FromCameraRaw(const lvt_CameraRaw& raw, std::uint64_t source_id) {
-  io::RawFrame f;
+RawFrame FromCameraRaw(const lvt_CameraRaw& raw, std::uint64_t source_id) {
+  RawFrame f;
   f.unit_id = raw.unit_id;
   f.frame_seq = raw.frame_seq;
   f.t_exposure_start_ns = raw.t_exposure_start_ns;

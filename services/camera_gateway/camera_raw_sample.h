@@ -3,12 +3,12 @@
 
 #include <cstdint>
 
-#include "io/raw_frame_log.h"
 #include "lvt/camera.h"
+#include "raw_frame.h"
 
 namespace lvt::camera_gateway {
 
 // `source_id` tells producers apart (a DDS publication handle; 0 for a file).
-io::RawFrame FromCameraRaw(const lvt_CameraRaw& raw, std::uint64_t source_id);
+RawFrame FromCameraRaw(const lvt_CameraRaw& raw, std::uint64_t source_id);
 
 }  // namespace lvt::camera_gateway

@@ -53,7 +53,7 @@ std::string_view ToString(InputReject reason) {
   return "unknown";
 }
 
-InputCheck InputChecker::Check(const io::RawFrame& frame) {
+InputCheck InputChecker::Check(const RawFrame& frame) {
   const auto reject = [](InputReject reason, std::string detail) {
     return InputCheck{reason, std::move(detail)};
   };
@@ -77,7 +77,7 @@ InputCheck InputChecker::Check(const io::RawFrame& frame) {
   }
   std::bitset<kMaxMarkers> seen;
   for (std::size_t i = 0; i < frame.markers.size(); ++i) {
-    const io::RawMarkerSample& m = frame.markers[i];
+    const RawMarkerSample& m = frame.markers[i];
     if (m.marker_id >= kMaxMarkers) {
       return reject(InputReject::kMarkerIdOutOfRange, at(i, "marker_id", m.marker_id));
     }
@@ -139,7 +139,7 @@ UnitCorrection UnitCorrection::Uncorrected(double principal_distance_su) {
   return c;
 }
 
-CorrectedMarker CorrectMarker(const io::RawMarkerSample& raw,
+CorrectedMarker CorrectMarker(const RawMarkerSample& raw,
                               const UnitCorrection& correction,
                               const Thresholds& thresholds) {
   CorrectedMarker out;
@@ -180,7 +180,7 @@ CorrectedMarker CorrectMarker(const io::RawMarkerSample& raw,
   return out;
 }
 
-void CorrectFrame(const io::RawFrame& raw,
+void CorrectFrame(const RawFrame& raw,
                   const UnitCorrection& correction,
                   const Thresholds& thresholds,
                   CorrectedFrame& out) {
@@ -193,7 +193,7 @@ void CorrectFrame(const io::RawFrame& raw,
   out.markers.clear();
   out.status_counts.fill(0);
   out.markers.reserve(raw.markers.size());
-  for (const io::RawMarkerSample& m : raw.markers) {
+  for (const RawMarkerSample& m : raw.markers) {
     out.markers.push_back(CorrectMarker(m, correction, thresholds));
     ++out.status_counts[static_cast<std::size_t>(out.markers.back().status)];
   }

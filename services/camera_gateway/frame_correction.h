@@ -16,9 +16,9 @@
 #include <string_view>
 #include <vector>
 
-#include "io/raw_frame_log.h"
 #include "photogrammetry/camera_model.h"
 #include "photogrammetry/lut_correction.h"
+#include "raw_frame.h"
 
 namespace lvt::camera_gateway {
 
@@ -92,7 +92,7 @@ class InputChecker {
   explicit InputChecker(int unit_id) : unit_id_(unit_id) {}
 
   // Checks `frame`; when it is accepted, it becomes the reference for the next one.
-  InputCheck Check(const io::RawFrame& frame);
+  InputCheck Check(const RawFrame& frame);
 
   // Frames missing between accepted frames of one source (sum of frame_seq gaps).
   std::uint64_t frames_missing() const { return frames_missing_; }
@@ -156,12 +156,12 @@ struct CorrectedFrame {
 // SATURATED and LOW_INTENSITY markers still carry their corrected coordinates (informative,
 // e.g. for the pointing law), but only OK markers may be used for reconstruction.
 // Precondition: `raw` passed InputChecker (coordinates 0..4095).
-CorrectedMarker CorrectMarker(const io::RawMarkerSample& raw,
+CorrectedMarker CorrectMarker(const RawMarkerSample& raw,
                               const UnitCorrection& correction,
                               const Thresholds& thresholds);
 
 // Corrects a checked frame. Markers keep their order (pulse order).
-void CorrectFrame(const io::RawFrame& raw,
+void CorrectFrame(const RawFrame& raw,
                   const UnitCorrection& correction,
                   const Thresholds& thresholds,
                   CorrectedFrame& out);

@@ -160,13 +160,6 @@ Gateway::Gateway(const dds::Participant& participant,
       calibration_reader_(
           participant, calibration_topic_, dds::QosOptions{}, Events(env_, "UnitCalibration")) {
   metrics_->calibration_version->Set(correction_.version);
-  if (!config_.raw_log_file.empty()) {
-    const io::IoStatus s = raw_log_.Open(
-        config_.raw_log_file,
-        {io::kRawFrameLogVersion,
-         "camera_gateway unit " + std::to_string(unit_id_) + ", " + driver_->Describe()});
-    if (!s.ok) env_.log->error("raw_log_file: {} (input is not recorded)", s.ToString());
-  }
   env_.log->info("unit {}: input {}, correction {} (version {}, d = {} SU, u_p = ({}, {}) SU)",
                  unit_id_,
                  driver_->Describe(),
@@ -189,7 +182,7 @@ bool Gateway::WaitForReader(std::chrono::nanoseconds timeout) const {
 }
 
 void Gateway::LogLimited(const std::string& kind, const std::string& text) {
-  // The first kLogBurst lines of each kind are all logged, so each bad line of a damaged
+  // The first kLogBurst lines of each kind are all logged, so each bad message of a damaged
   // replay file or each refused frame of a short fault is named; after that at most one line
   // per kind per 5 s, with the count of the ones suppressed since, so a flood of bad input
   // cannot flood the journal (the metrics count every one).
@@ -289,7 +282,7 @@ void Gateway::Step(std::chrono::nanoseconds timeout) {
   frames_.clear();
   driver_->Poll(timeout, frames_);
   const std::int64_t now = SteadyNs();
-  for (io::RawFrame& frame : frames_) HandleFrame(frame);
+  for (RawFrame& frame : frames_) HandleFrame(frame);
   if (!frames_.empty()) staleness_.OnFrame(now);
   if (const std::uint64_t misses = staleness_.Poll(now); misses > 0) {
     counters_.input_deadline_misses += misses;
@@ -315,13 +308,7 @@ void Gateway::Step(std::chrono::nanoseconds timeout) {
   UpdateState();
 }
 
-void Gateway::HandleFrame(io::RawFrame& frame) {
-  if (raw_log_.is_open()) {
-    if (const io::IoStatus s = raw_log_.Append(frame); !s.ok) {
-      env_.log->error("raw_log_file: {} (recording stopped)", s.ToString());
-      raw_log_ = io::RawFrameLogWriter();
-    }
-  }
+void Gateway::HandleFrame(RawFrame& frame) {
   const InputCheck check = checker_.Check(frame);
   if (!check.ok()) {
     ++counters_.frames_rejected;

@@ -20,7 +20,7 @@
 #include "dds/topics.h"
 #include "frame_correction.h"
 #include "gateway_options.h"
-#include "io/raw_frame_log.h"
+#include "raw_frame.h"
 #include "staleness.h"
 #include "wire/calibration_feed.h"
 
@@ -100,7 +100,7 @@ class Gateway {
   struct Metrics;
   void TakeCalibrations();
   void UseCalibration(const wire::UnitCalibrationData& data, const std::string& source);
-  void HandleFrame(io::RawFrame& frame);
+  void HandleFrame(RawFrame& frame);
   void Publish(const CorrectedFrame& frame);
   void UpdateState();
   void LogLimited(const std::string& kind, const std::string& text);
@@ -120,8 +120,7 @@ class Gateway {
   dds::Topic<lvt_UnitCalibration> calibration_topic_;
   dds::Reader<lvt_UnitCalibration> calibration_reader_;
 
-  io::RawFrameLogWriter raw_log_;
-  std::vector<io::RawFrame> frames_;
+  std::vector<RawFrame> frames_;
   CorrectedFrame corrected_;
   std::vector<lvt_CameraMarker> wire_markers_;
   GatewayCounters counters_;

@@ -38,8 +38,12 @@ std::vector<config::ConfigError> ReadGatewayConfig(const config::LabConfig& lab,
   config.replay_realtime = keys.Bool("replay_realtime", true);
   config.replay_wait_for_reader_s =
       keys.Number("replay_wait_for_reader_s", config.replay_wait_for_reader_s, 0.0, 3600.0);
-  const std::string raw_log = keys.String("raw_log_file", "");
-  if (!raw_log.empty()) config.raw_log_file = lab.Resolve(raw_log);
+  if (keys.Has("raw_log_file")) {
+    keys.Known({"raw_log_file"});
+    keys.Error("raw_log_file",
+               "no longer exists: the recorder keeps every unit's CameraRaw (add "
+               "[services.recorder], docs/recording.md)");
+  }
   config.thresholds.min_intensity =
       static_cast<int>(keys.Int("min_intensity", config.thresholds.min_intensity, 0, 16));
   config.thresholds.saturation_level =

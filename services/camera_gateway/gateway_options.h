@@ -27,7 +27,6 @@ struct GatewayConfig {
   // A replay starts once a CameraFrame reader matched, waiting at most this long (0: start at
   // once), so a replay started together with its consumers does not lose its beginning.
   double replay_wait_for_reader_s = 10.0;
-  std::filesystem::path raw_log_file;  // record every input frame here (empty: off)
   Thresholds thresholds;
   double nominal_principal_distance_su = kNominalPrincipalDistanceSu;
 };

@@ -36,8 +36,7 @@ std::string LabsimDriver::Describe() const {
   return "labsim (CameraRaw of unit " + std::to_string(*unit_id_) + ")";
 }
 
-std::size_t LabsimDriver::Poll(std::chrono::nanoseconds timeout,
-                               std::vector<io::RawFrame>& frames) {
+std::size_t LabsimDriver::Poll(std::chrono::nanoseconds timeout, std::vector<RawFrame>& frames) {
   if (!reader_.WaitForData(timeout)) return 0;
   std::size_t added = 0;
   for (;;) {

@@ -20,7 +20,7 @@ class LabsimDriver : public CameraDriver {
   // `events` receives the reader's DDS status events (the runtime counts and logs them).
   LabsimDriver(const dds::Participant& participant, int unit_id, dds::EventOptions events = {});
 
-  std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<io::RawFrame>& frames) override;
+  std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<RawFrame>& frames) override;
   std::string Describe() const override;
 
   const dds::Reader<lvt_CameraRaw>& reader() const { return reader_; }

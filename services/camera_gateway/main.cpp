@@ -89,7 +89,7 @@ int main(int argc, char** argv) {
       if (gateway.driver_finished()) {
         gateway.Flush(std::chrono::seconds(2));
         const auto& c = gateway.counters();
-        ctx.log().info("replay finished: {} frames published, {} refused, {} bad lines",
+        ctx.log().info("replay finished: {} frames published, {} refused, {} bad messages",
                        c.frames_published,
                        c.frames_rejected,
                        gateway.driver().bad_input());

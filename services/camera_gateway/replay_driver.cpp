@@ -30,12 +30,19 @@ bool StartsWithMcapMagic(const std::filesystem::path& path) {
 
 ReplayDriver::ReplayDriver(const std::filesystem::path& path, ReplayOptions options)
     : path_(path), options_(options) {
-  if (StartsWithMcapMagic(path)) {
-    recording_ = true;
-    LoadRecording();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    open_status_ = io::IoStatus::Error(path.string(), 0, 0, "no such file");
+  } else if (!StartsWithMcapMagic(path)) {
+    // Earlier versions replayed a JSON-lines "raw-frame log"; recordings replaced it.
+    open_status_ = io::IoStatus::Error(
+        path.string(),
+        0,
+        0,
+        "not an MCAP recording (the replay driver reads a recording's CameraRaw channel: record "
+        "the lab with [services.recorder] or `lvt demo`, docs/recording.md)");
   } else {
-    reader_.emplace(path);
-    open_status_ = reader_->open_status();
+    LoadRecording();
   }
   if (!open_status_.ok) {
     end_ = true;
@@ -69,28 +76,27 @@ void ReplayDriver::LoadRecording() {
       [&](const recording::RecordedTopic&, const mcap::MessageView& m) {
         ++index;
         if (!sample.Decode(m.data).ok()) {
-          ++bad_lines_;
+          ++bad_messages_;
           Report(path_.string() + ": CameraRaw message " + std::to_string(index) +
                  ": does not decode (damaged or not a CameraRaw sample)");
           return true;
         }
-        io::RawFrame frame = FromCameraRaw(sample.get(), 0);
-        frame.source_line = index;
+        RawFrame frame = FromCameraRaw(sample.get(), 0);
+        frame.recording_index = index;
         if (UsableUnit(frame)) recorded_.push_back(std::move(frame));
         return true;
       },
       &report);
   if (report.chunks_skipped > 0) {
-    bad_lines_ += report.chunks_skipped;
+    bad_messages_ += report.chunks_skipped;
     Report(path_.string() + ": " + std::to_string(report.chunks_skipped) +
            " damaged chunk(s) left out" +
            (report.problems.empty() ? std::string() : " (" + report.problems.front().what + ")"));
   }
 }
 
-std::string ReplayDriver::Origin(const io::RawFrame& frame) const {
-  return recording_ ? path_.string() + ": CameraRaw message " + std::to_string(frame.source_line)
-                    : path_.string() + ":" + std::to_string(frame.source_line);
+std::string ReplayDriver::Origin(const RawFrame& frame) const {
+  return path_.string() + ": CameraRaw message " + std::to_string(frame.recording_index);
 }
 
 void ReplayDriver::Report(std::string message) {
@@ -105,7 +111,7 @@ std::vector<std::string> ReplayDriver::TakeBadInputMessages() {
   std::vector<std::string> out;
   out.swap(messages_);
   if (messages_dropped_ > 0) {
-    out.push_back(std::to_string(messages_dropped_) + " more bad lines in " + path_.string() +
+    out.push_back(std::to_string(messages_dropped_) + " more bad messages in " + path_.string() +
                   " not listed");
     messages_dropped_ = 0;
   }
@@ -119,10 +125,10 @@ std::string ReplayDriver::Describe() const {
 
 // A frame of a unit the lab does not have is bad input; one of another [[unit]] is passed
 // over (counted); true for this driver's unit.
-bool ReplayDriver::UsableUnit(const io::RawFrame& frame) {
+bool ReplayDriver::UsableUnit(const RawFrame& frame) {
   const auto& units = options_.lab_unit_ids;
   if (!units.empty() && std::find(units.begin(), units.end(), frame.unit_id) == units.end()) {
-    ++bad_lines_;
+    ++bad_messages_;
     Report(Origin(frame) + ": unit_id " + std::to_string(frame.unit_id) +
            " is not a [[unit]] of the lab config");
     return false;
@@ -134,44 +140,20 @@ bool ReplayDriver::UsableUnit(const io::RawFrame& frame) {
   return true;
 }
 
-bool ReplayDriver::Next(io::RawFrame& frame) {
-  if (recording_) {
-    if (recorded_.empty()) return false;
-    frame = std::move(recorded_.front());
-    recorded_.pop_front();
-    return true;
-  }
-  for (;;) {
-    io::IoStatus error;
-    switch (reader_->Next(frame, error)) {
-      case io::RawFrameLogReader::Result::kEnd:
-        return false;
-      case io::RawFrameLogReader::Result::kBadLine:
-        ++bad_lines_;
-        Report(error.ToString());
-        break;
-      case io::RawFrameLogReader::Result::kFrame:
-        if (UsableUnit(frame)) return true;
-        break;
-    }
-  }
-}
-
 bool ReplayDriver::Fill() {
   while (!pending_ && !end_) {
-    io::RawFrame frame;
-    if (!Next(frame)) {
+    if (recorded_.empty()) {
       end_ = true;
       break;
     }
-    frame.source_id = 0;  // one file, one source
-    pending_ = std::move(frame);
+    pending_ = std::move(recorded_.front());
+    recorded_.pop_front();
+    pending_->source_id = 0;  // one file, one source
   }
   return pending_.has_value();
 }
 
-std::size_t ReplayDriver::Poll(std::chrono::nanoseconds timeout,
-                               std::vector<io::RawFrame>& frames) {
+std::size_t ReplayDriver::Poll(std::chrono::nanoseconds timeout, std::vector<RawFrame>& frames) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   std::size_t added = 0;
   while (added < options_.max_batch && Fill()) {

@@ -1,9 +1,9 @@
-// ReplayDriver: raw frames from a recording (MCAP, docs/recording.md: its CameraRaw channel) or
-// a raw-frame log (io/raw_frame_log.h), at the original timing or as fast as possible. The
-// file's first bytes decide which. Frames keep their recorded timestamps (a replay is the
-// recording, not a new measurement); frames of the lab's other units in the log are skipped; a
-// malformed line, or a frame of a unit the lab does not have, is counted, reported with its
-// file and line (TakeBadInputMessages) and skipped, so one bad line loses one frame.
+// ReplayDriver: a camera's raw frames from a recording (MCAP, docs/recording.md: its CameraRaw
+// channel), at the original timing or as fast as possible. Frames keep their recorded
+// timestamps (a replay is the recording, not a new measurement); frames of the lab's other
+// units are skipped; a message that does not decode, or a frame of a unit the lab does not
+// have, is counted, reported with its file and message index (TakeBadInputMessages) and
+// skipped, so one bad message loses one frame.
 #pragma once
 
 #include <chrono>
@@ -15,7 +15,8 @@
 #include <vector>
 
 #include "camera_driver.h"
-#include "io/raw_frame_log.h"
+#include "io/calibration_data.h"  // IoStatus
+#include "raw_frame.h"
 
 namespace lvt::camera_gateway {
 
@@ -38,13 +39,13 @@ class ReplayDriver : public CameraDriver {
   // Open/header status of the file; a driver whose open failed is finished() at once.
   const io::IoStatus& open_status() const { return open_status_; }
 
-  std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<io::RawFrame>& frames) override;
+  std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<RawFrame>& frames) override;
   bool finished() const override { return end_ && !pending_; }
-  std::uint64_t bad_input() const override { return bad_lines_; }
+  std::uint64_t bad_input() const override { return bad_messages_; }
   std::vector<std::string> TakeBadInputMessages() override;
   std::string Describe() const override;
-  // "file:line" of a raw-frame log, "file: CameraRaw message N" of a recording.
-  std::string Origin(const io::RawFrame& frame) const override;
+  // "file: CameraRaw message N".
+  std::string Origin(const RawFrame& frame) const override;
 
   std::uint64_t frames_other_units() const { return other_units_; }
   std::uint64_t frames_delivered() const { return delivered_; }
@@ -52,24 +53,21 @@ class ReplayDriver : public CameraDriver {
  private:
   // Reads ahead to the next frame of this unit (into pending_); false at the end.
   bool Fill();
-  // The next frame of the file, whatever its unit; false at the end (bad lines are counted).
-  bool Next(io::RawFrame& frame);
-  // A recording's CameraRaw frames, read at open (frames of other units are not kept).
+  // A recording's CameraRaw frames, read at open (frames of other units are not kept; the
+  // MCAP reader holds the file in memory anyway).
   void LoadRecording();
-  bool UsableUnit(const io::RawFrame& frame);
+  bool UsableUnit(const RawFrame& frame);
 
   std::filesystem::path path_;
   ReplayOptions options_;
   io::IoStatus open_status_;
-  std::optional<io::RawFrameLogReader> reader_;  // a raw-frame log
-  bool recording_ = false;                       // an MCAP recording: frames in recorded_
-  std::deque<io::RawFrame> recorded_;
-  std::optional<io::RawFrame> pending_;
+  std::deque<RawFrame> recorded_;
+  std::optional<RawFrame> pending_;
   bool end_ = false;
   bool anchored_ = false;
   std::chrono::steady_clock::time_point anchor_wall_;
   std::int64_t anchor_t_ns_ = 0;
-  std::uint64_t bad_lines_ = 0;
+  std::uint64_t bad_messages_ = 0;
   std::uint64_t other_units_ = 0;
   std::uint64_t delivered_ = 0;
   // Messages not yet taken, at most kMaxQueuedMessages; the rest are only counted.

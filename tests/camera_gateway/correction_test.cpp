@@ -8,14 +8,13 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <random>
 
-#include "dds/cdr.h"
-#include "dds/sample_util.h"
-#include "dds/topics.h"
 #include "frame_correction.h"
-#include "io/raw_frame_log.h"
+#include "frame_recording.h"
+#include "raw_frame.h"
 #include "recording/recording_writer.h"
 #include "replay_driver.h"
 #include "staleness.h"
@@ -56,7 +55,7 @@ UnitCorrection FieldCorrection() {
   return c;
 }
 
-io::RawMarkerSample Detected(int id, int u, int v, int intensity, std::int64_t t) {
+RawMarkerSample Detected(int id, int u, int v, int intensity, std::int64_t t) {
   return {static_cast<std::uint16_t>(id),
           static_cast<std::uint16_t>(u),
           static_cast<std::uint16_t>(v),
@@ -147,7 +146,7 @@ TEST(CorrectMarker, InvalidBorderIsOutsideLut) {
 TEST(CorrectMarker, StatusesAndTheirPrecedence) {
   const UnitCorrection c = FieldCorrection();
   const Thresholds t{.min_intensity = 4, .saturation_level = 14};
-  io::RawMarkerSample hidden = Detected(3, 2000, 2000, 9, 0);
+  RawMarkerSample hidden = Detected(3, 2000, 2000, 9, 0);
   hidden.detected = false;
   const CorrectedMarker not_seen = CorrectMarker(hidden, c, t);
   EXPECT_EQ(not_seen.status, MarkerStatus::kNotSeen);
@@ -181,14 +180,14 @@ TEST(CorrectMarker, UncorrectedUsesTheNominalIntrinsicsAndTheThesisBorder) {
   EXPECT_EQ(CorrectMarker(Detected(1, 100, 1000, 8, 0), c, {}).status, MarkerStatus::kOutsideLut);
 }
 
-io::RawFrame GoodFrame(std::uint64_t seq, std::uint64_t source = 9) {
-  io::RawFrame f;
+RawFrame GoodFrame(std::uint64_t seq, std::uint64_t source = 9) {
+  RawFrame f;
   f.unit_id = 1;
   f.frame_seq = seq;
   f.source_id = source;
   f.t_exposure_start_ns = 1'000'000'000 + static_cast<std::int64_t>(seq) * 5'000'000;
   for (int i = 0; i < 4; ++i) {
-    io::RawMarkerSample m =
+    RawMarkerSample m =
         Detected(i + 1, 1000 + 100 * i, 2000, 9, f.t_exposure_start_ns + 50'000 + 100'000 * i);
     m.detected = i != 2;
     f.markers.push_back(m);
@@ -199,7 +198,7 @@ io::RawFrame GoodFrame(std::uint64_t seq, std::uint64_t source = 9) {
 
 TEST(CorrectFrame, CopiesTheFrameAndCountsStatuses) {
   const UnitCorrection c = FieldCorrection();
-  io::RawFrame raw = GoodFrame(17);
+  RawFrame raw = GoodFrame(17);
   raw.markers[3].u_su = 60;  // outside the table
   CorrectedFrame out;
   CorrectFrame(raw, c, {}, out);
@@ -222,12 +221,12 @@ TEST(CorrectFrame, CopiesTheFrameAndCountsStatuses) {
 TEST(InputChecker, EveryRejectReasonAndNothingElseLost) {
   InputChecker checker(1);
   ASSERT_TRUE(checker.Check(GoodFrame(10)).ok());
-  const auto expect_reject = [&](io::RawFrame f, InputReject reason, const std::string& detail) {
+  const auto expect_reject = [&](RawFrame f, InputReject reason, const std::string& detail) {
     const InputCheck check = checker.Check(f);
     EXPECT_EQ(check.reason, reason) << ToString(reason);
     EXPECT_NE(check.detail.find(detail), std::string::npos) << check.detail;
   };
-  io::RawFrame f = GoodFrame(11);
+  RawFrame f = GoodFrame(11);
   f.unit_id = 2;
   expect_reject(f, InputReject::kWrongUnit, "unit_id = 2");
   f = GoodFrame(11);
@@ -278,7 +277,7 @@ TEST(InputChecker, EveryRejectReasonAndNothingElseLost) {
   EXPECT_EQ(checker.Check(GoodFrame(1, 42)).reason, InputReject::kFrameSeqNotIncreasing);
   EXPECT_EQ(checker.frames_missing(), 3u);
   // An empty frame (no marker addressed) is valid.
-  io::RawFrame empty = GoodFrame(2, 42);
+  RawFrame empty = GoodFrame(2, 42);
   empty.markers.clear();
   EXPECT_TRUE(checker.Check(empty).ok());
 }
@@ -300,81 +299,76 @@ TEST(StalenessMonitor, FirstMissAfterTheDeadlineThenOnePerPeriod) {
   EXPECT_EQ(monitor.Poll(30'500'000), 1u);
 }
 
-std::string WriteLog(const std::string& name, const std::vector<std::string>& lines) {
-  const std::string path = ::testing::TempDir() + name;
-  std::ofstream out(path);
-  for (const auto& l : lines) out << l << '\n';
-  return path;
+using testing_support::EncodeCameraRaw;
+
+std::filesystem::path TempPath(const std::string& name) {
+  return std::filesystem::path(::testing::TempDir()) / name;
 }
 
-// Every bad line of a damaged replay file is reported with its own file and line (at 40abead
-// only the last of a batch was kept), and a frame of a unit the lab does not have is bad
-// input, not another unit's frame.
-TEST(ReplayDriver, ReportsEveryBadLineWithItsLine) {
-  io::RawFrame stranger = GoodFrame(5);
+// A recording replays as its CameraRaw frames of this unit, in order, with their recorded
+// contents; other units are passed over (counted, not bad); every message that does not
+// decode and every frame of a unit the lab lacks is counted and named by its own message
+// index (at 40abead only the last of a batch was kept), the rest kept.
+TEST(ReplayDriver, ReadsARecordingsCameraRawAndNamesEveryBadMessage) {
+  RawFrame other = GoodFrame(2), stranger = GoodFrame(3);
+  other.unit_id = 2;
   stranger.unit_id = 9;
-  io::RawFrame neighbour = GoodFrame(6);
-  neighbour.unit_id = 2;
-  std::vector<std::string> lines = {io::FormatRawFrameLogHeader({1, "test"})};
-  for (int k = 0; k < 14; ++k) {
-    lines.push_back(k % 2 == 0 ? "{\"unit_id\":1,\"frame_seq\":" + std::to_string(k) + ","
-                               : "not json at all " + std::to_string(k));
-  }
-  lines.push_back(io::FormatRawFrameLine(stranger));
-  lines.push_back(io::FormatRawFrameLine(neighbour));
-  lines.push_back(io::FormatRawFrameLine(GoodFrame(7)));
-  const std::string path = WriteLog("replay_damaged.jsonl", lines);
+  std::vector<std::vector<std::uint8_t>> messages = {
+      EncodeCameraRaw(GoodFrame(1)), EncodeCameraRaw(other), EncodeCameraRaw(stranger)};
+  for (int k = 0; k < 12; ++k) messages.push_back(testing_support::UndecodableCameraRaw());
+  messages.push_back(EncodeCameraRaw(GoodFrame(5)));
+  const std::filesystem::path path = TempPath("replay_recording.mcap");
+  testing_support::WriteFrameRecording(path, messages);
+
   ReplayDriver driver(path, {.unit_id = 1, .realtime = false, .lab_unit_ids = {1, 2}});
-  std::vector<io::RawFrame> frames;
+  ASSERT_TRUE(driver.open_status().ok) << driver.open_status().ToString();
+  std::vector<RawFrame> frames;
   while (!driver.finished()) driver.Poll(std::chrono::milliseconds(10), frames);
-  ASSERT_EQ(frames.size(), 1u);
-  EXPECT_EQ(frames[0].frame_seq, 7u);
-  EXPECT_EQ(frames[0].source_line, 18);
-  EXPECT_EQ(driver.Origin(frames[0]), path + ":18");
-  EXPECT_EQ(driver.frames_other_units(), 1u);  // unit 2's frame: skipped, not bad
-  EXPECT_EQ(driver.bad_input(), 15u);
-  const std::vector<std::string> messages = driver.TakeBadInputMessages();
-  ASSERT_EQ(messages.size(), 15u);
-  for (int k = 0; k < 14; ++k) {
-    EXPECT_EQ(messages[k].rfind(path + ":" + std::to_string(k + 2) + ":", 0), 0u) << messages[k];
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].frame_seq, 1u);
+  EXPECT_EQ(frames[1].frame_seq, 5u);
+  const RawFrame want = GoodFrame(5);
+  ASSERT_EQ(frames[1].markers.size(), want.markers.size());
+  EXPECT_EQ(frames[1].markers[1].u_su, want.markers[1].u_su);
+  EXPECT_EQ(frames[1].markers[1].t_sample_ns, want.markers[1].t_sample_ns);
+  EXPECT_EQ(frames[1].t_exposure_end_ns, want.t_exposure_end_ns);
+  EXPECT_EQ(driver.Origin(frames[1]), path.string() + ": CameraRaw message 16");
+  EXPECT_EQ(driver.frames_other_units(), 1u);
+  EXPECT_EQ(driver.bad_input(), 13u);  // unit 9, and the 12 messages that do not decode
+  const std::vector<std::string> bad = driver.TakeBadInputMessages();
+  ASSERT_EQ(bad.size(), 13u);
+  EXPECT_EQ(bad[0],
+            path.string() + ": CameraRaw message 3: unit_id 9 is not a [[unit]] of the lab config");
+  for (int k = 0; k < 12; ++k) {
+    EXPECT_EQ(bad[1 + k],
+              path.string() + ": CameraRaw message " + std::to_string(4 + k) +
+                  ": does not decode (damaged or not a CameraRaw sample)");
   }
-  EXPECT_EQ(messages[14], path + ":16: unit_id 9 is not a [[unit]] of the lab config");
   EXPECT_TRUE(driver.TakeBadInputMessages().empty());  // each reported once
 }
 
-TEST(ReplayDriver, DeliversItsUnitSkipsOthersAndCountsBadLines) {
-  io::RawFrame other = GoodFrame(1);
-  other.unit_id = 2;
-  const std::string path = WriteLog("replay_fast.jsonl",
-                                    {io::FormatRawFrameLogHeader({1, "test"}),
-                                     io::FormatRawFrameLine(GoodFrame(1)),
-                                     io::FormatRawFrameLine(other),
-                                     "{\"unit_id\":1,\"frame_seq\":2,",  // truncated
-                                     io::FormatRawFrameLine(GoodFrame(3)),
-                                     io::FormatRawFrameLine(GoodFrame(4))});
+TEST(ReplayDriver, AsFastAsPossibleHandsOverBatches) {
+  std::vector<std::vector<std::uint8_t>> messages;
+  for (std::uint64_t k = 1; k <= 3; ++k) messages.push_back(EncodeCameraRaw(GoodFrame(k)));
+  const std::filesystem::path path = TempPath("replay_fast.mcap");
+  testing_support::WriteFrameRecording(path, messages);
   ReplayDriver driver(path, {.unit_id = 1, .realtime = false, .max_batch = 2});
   ASSERT_TRUE(driver.open_status().ok) << driver.open_status().ToString();
-  std::vector<io::RawFrame> frames;
+  std::vector<RawFrame> frames;
   EXPECT_EQ(driver.Poll(std::chrono::milliseconds(10), frames), 2u);  // batch limit
   EXPECT_EQ(driver.Poll(std::chrono::milliseconds(10), frames), 1u);
   EXPECT_EQ(driver.Poll(std::chrono::milliseconds(10), frames), 0u);
   EXPECT_TRUE(driver.finished());
   ASSERT_EQ(frames.size(), 3u);
-  EXPECT_EQ(frames[0].frame_seq, 1u);
-  EXPECT_EQ(frames[1].frame_seq, 3u);
-  EXPECT_EQ(frames[2].frame_seq, 4u);
+  EXPECT_EQ(frames[2].frame_seq, 3u);
   EXPECT_EQ(frames[2].markers.size(), 4u);
-  EXPECT_EQ(driver.frames_other_units(), 1u);
-  EXPECT_EQ(driver.bad_input(), 1u);
-  const std::vector<std::string> messages = driver.TakeBadInputMessages();
-  ASSERT_EQ(messages.size(), 1u);
-  EXPECT_NE(messages[0].find("replay_fast.jsonl:4"), std::string::npos) << messages[0];
+  EXPECT_EQ(driver.bad_input(), 0u);
 }
 
 TEST(ReplayDriver, OriginalTimingWaitsOutTheRecordedGaps) {
-  std::vector<std::string> lines{io::FormatRawFrameLogHeader({1, ""})};
+  std::vector<std::vector<std::uint8_t>> messages;
   for (std::uint64_t k = 0; k < 4; ++k) {
-    io::RawFrame f = GoodFrame(k);
+    RawFrame f = GoodFrame(k);
     f.t_exposure_start_ns =
         1'000'000'000 + static_cast<std::int64_t>(k) * 30'000'000;  // 30 ms apart
     f.t_exposure_end_ns = f.t_exposure_start_ns + 400'000;
@@ -382,10 +376,12 @@ TEST(ReplayDriver, OriginalTimingWaitsOutTheRecordedGaps) {
       f.markers[i].t_sample_ns =
           f.t_exposure_start_ns + 50'000 + 100'000 * static_cast<std::int64_t>(i);
     }
-    lines.push_back(io::FormatRawFrameLine(f));
+    messages.push_back(EncodeCameraRaw(f));
   }
-  ReplayDriver driver(WriteLog("replay_timed.jsonl", lines), {.unit_id = 1, .realtime = true});
-  std::vector<io::RawFrame> frames;
+  const std::filesystem::path path = TempPath("replay_timed.mcap");
+  testing_support::WriteFrameRecording(path, messages);
+  ReplayDriver driver(path, {.unit_id = 1, .realtime = true});
+  std::vector<RawFrame> frames;
   const auto start = std::chrono::steady_clock::now();
   std::vector<std::chrono::steady_clock::duration> arrivals;
   while (!driver.finished() &&
@@ -402,84 +398,30 @@ TEST(ReplayDriver, OriginalTimingWaitsOutTheRecordedGaps) {
   }
 }
 
-TEST(ReplayDriver, MissingFileIsReportedAndFinished) {
-  ReplayDriver driver("/nonexistent/replay.jsonl", {.unit_id = 1});
-  EXPECT_FALSE(driver.open_status().ok);
-  EXPECT_NE(driver.open_status().ToString().find("/nonexistent/replay.jsonl"), std::string::npos);
-  EXPECT_TRUE(driver.finished());
-  std::vector<io::RawFrame> frames;
-  EXPECT_EQ(driver.Poll(std::chrono::milliseconds(1), frames), 0u);
-}
-
-// A recording (MCAP, docs/recording.md) replays like a raw-frame log: its CameraRaw frames of
-// this unit in order, other units passed over, a unit the lab lacks and a message that does
-// not decode counted and named, the rest kept.
-TEST(ReplayDriver, ReadsARecordingsCameraRaw) {
-  const std::filesystem::path path =
-      std::filesystem::path(testing::TempDir()) / "replay_recording.mcap";
-  const auto channel = *recording::ChannelForTopic("CameraRaw");
-  mcap::Status status;
-  auto writer = recording::RecordingWriter::Open(path, {}, {channel}, {}, "", &status);
-  ASSERT_NE(writer, nullptr) << status.message;
-  std::uint32_t seq = 0;
-  const auto write = [&](const io::RawFrame& f) {
-    std::vector<lvt_RawMarker> markers;
-    for (const io::RawMarkerSample& m : f.markers)
-      markers.push_back({m.marker_id, m.u_su, m.v_su, m.intensity, m.detected, m.t_sample_ns});
-    lvt_CameraRaw raw{};
-    raw.unit_id = f.unit_id;
-    raw.frame_seq = f.frame_seq;
-    raw.t_exposure_start_ns = f.t_exposure_start_ns;
-    raw.t_exposure_end_ns = f.t_exposure_end_ns;
-    dds::BorrowSequence(raw.markers, std::span<lvt_RawMarker>(markers));
-    std::vector<std::uint8_t> bytes;
-    ASSERT_TRUE(dds::EncodeCdr(raw, bytes).ok());
-    const std::uint64_t t_ns = 1000 + seq;
-    ASSERT_TRUE(writer->Write(0, seq++, t_ns, t_ns, bytes).ok);
+// A file the driver cannot replay is refused at open, naming the file and what to do, and the
+// driver is finished at once.
+TEST(ReplayDriver, RefusesWhatIsNotARecordingWithCameraRaw) {
+  const auto refused = [](const std::filesystem::path& path) {
+    ReplayDriver driver(path, {.unit_id = 1});
+    EXPECT_FALSE(driver.open_status().ok);
+    EXPECT_TRUE(driver.finished());
+    std::vector<RawFrame> frames;
+    EXPECT_EQ(driver.Poll(std::chrono::milliseconds(1), frames), 0u);
+    return driver.open_status().ToString();
   };
-  io::RawFrame other = GoodFrame(2), stranger = GoodFrame(3);
-  other.unit_id = 2;
-  stranger.unit_id = 9;
-  write(GoodFrame(1));
-  write(other);
-  write(stranger);
-  const std::uint8_t garbage[] = {0, 1, 0, 0, 7};  // CDR header, then too short a body
-  ASSERT_TRUE(writer->Write(0, seq++, 2000, 2000, garbage).ok);
-  write(GoodFrame(5));
-  ASSERT_TRUE(writer->Close({}).ok);
+  EXPECT_EQ(refused("/nonexistent/replay.mcap"), "/nonexistent/replay.mcap: no such file");
 
-  ReplayDriver driver(path, {.unit_id = 1, .realtime = false, .lab_unit_ids = {1, 2}});
-  ASSERT_TRUE(driver.open_status().ok) << driver.open_status().ToString();
-  std::vector<io::RawFrame> frames;
-  while (!driver.finished()) driver.Poll(std::chrono::milliseconds(10), frames);
-  ASSERT_EQ(frames.size(), 2u);
-  EXPECT_EQ(frames[0].frame_seq, 1u);
-  EXPECT_EQ(frames[1].frame_seq, 5u);
-  const io::RawFrame want = GoodFrame(5);
-  ASSERT_EQ(frames[1].markers.size(), want.markers.size());
-  EXPECT_EQ(frames[1].markers[1].u_su, want.markers[1].u_su);
-  EXPECT_EQ(frames[1].markers[1].t_sample_ns, want.markers[1].t_sample_ns);
-  EXPECT_EQ(frames[1].t_exposure_end_ns, want.t_exposure_end_ns);
-  EXPECT_EQ(driver.Origin(frames[1]), path.string() + ": CameraRaw message 5");
-  EXPECT_EQ(driver.frames_other_units(), 1u);
-  EXPECT_EQ(driver.bad_input(), 2u);  // unit 9, and the message that does not decode
-  const std::vector<std::string> messages = driver.TakeBadInputMessages();
-  ASSERT_EQ(messages.size(), 2u);
-  EXPECT_NE(messages[0].find("CameraRaw message 3: unit_id 9"), std::string::npos) << messages[0];
-  EXPECT_NE(messages[1].find("CameraRaw message 4: does not decode"), std::string::npos)
-      << messages[1];
+  const std::filesystem::path json = TempPath("replay_old.jsonl");
+  std::ofstream(json) << "{\"format\":\"lvt-raw-frame-log\",\"version\":1}\n";
+  EXPECT_NE(refused(json).find("not an MCAP recording"), std::string::npos) << refused(json);
 
-  // A recording without CameraRaw is refused at open, naming the file and what to record.
-  const std::filesystem::path no_raw =
-      std::filesystem::path(testing::TempDir()) / "replay_no_raw.mcap";
-  auto other_writer = recording::RecordingWriter::Open(
+  const std::filesystem::path no_raw = TempPath("replay_no_raw.mcap");
+  mcap::Status status;
+  auto writer = recording::RecordingWriter::Open(
       no_raw, {}, {*recording::ChannelForTopic("Markers3D")}, {}, "", &status);
-  ASSERT_NE(other_writer, nullptr);
-  ASSERT_TRUE(other_writer->Close({}).ok);
-  ReplayDriver refused(no_raw, {.unit_id = 1});
-  EXPECT_FALSE(refused.open_status().ok);
-  EXPECT_NE(refused.open_status().ToString().find("no CameraRaw channel"), std::string::npos);
-  EXPECT_TRUE(refused.finished());
+  ASSERT_NE(writer, nullptr) << status.message;
+  ASSERT_TRUE(writer->Close({}).ok);
+  EXPECT_NE(refused(no_raw).find("no CameraRaw channel"), std::string::npos) << refused(no_raw);
 }
 
 }  // namespace

@@ -28,8 +28,8 @@ constexpr int kDomain = 81;
 
 class ScriptedDriver : public CameraDriver {
  public:
-  explicit ScriptedDriver(std::deque<io::RawFrame>* queue) : queue_(queue) {}
-  std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<io::RawFrame>& frames) override {
+  explicit ScriptedDriver(std::deque<RawFrame>* queue) : queue_(queue) {}
+  std::size_t Poll(std::chrono::nanoseconds timeout, std::vector<RawFrame>& frames) override {
     if (queue_->empty()) {
       std::this_thread::sleep_for(timeout);
       return 0;
@@ -45,17 +45,17 @@ class ScriptedDriver : public CameraDriver {
   std::string Describe() const override { return "scripted"; }
 
  private:
-  std::deque<io::RawFrame>* queue_;
+  std::deque<RawFrame>* queue_;
 };
 
-io::RawFrame Frame(std::uint64_t seq) {
-  io::RawFrame f;
+RawFrame Frame(std::uint64_t seq) {
+  RawFrame f;
   f.unit_id = 1;
   f.frame_seq = seq;
   f.source_id = 1;
   f.t_exposure_start_ns = 5'000'000 * static_cast<std::int64_t>(seq + 1);
   for (int i = 0; i < 6; ++i) {
-    io::RawMarkerSample m;
+    RawMarkerSample m;
     m.marker_id = static_cast<std::uint16_t>(10 + i);
     m.u_su = static_cast<std::uint16_t>(600 + 500 * i);
     m.v_su = static_cast<std::uint16_t>(3000 - 300 * i);
@@ -139,7 +139,7 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
   unit.frame_rate_hz = 200.0;
   GatewayConfig config;
   config.thresholds = {.min_intensity = 3, .saturation_level = 12};
-  std::deque<io::RawFrame> queue;
+  std::deque<RawFrame> queue;
   Gateway gateway(participant, unit, config, std::make_unique<ScriptedDriver>(&queue), env);
   ASSERT_FALSE(states.empty());
   EXPECT_TRUE(states.back().first) << "uncorrected is DEGRADED";
@@ -152,13 +152,13 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
 
   // Good, bad (each a different reason), good: only the good ones are published.
   queue.push_back(Frame(0));
-  io::RawFrame too_many = Frame(1);
+  RawFrame too_many = Frame(1);
   too_many.markers.resize(129);
   queue.push_back(too_many);
-  io::RawFrame bad_u = Frame(1);
+  RawFrame bad_u = Frame(1);
   bad_u.markers[0].u_su = 4096;
   queue.push_back(bad_u);
-  io::RawFrame bad_times = Frame(1);
+  RawFrame bad_times = Frame(1);
   std::swap(bad_times.markers[1].t_sample_ns, bad_times.markers[2].t_sample_ns);
   queue.push_back(bad_times);
   queue.push_back(Frame(0));  // frame_seq not increasing
@@ -176,7 +176,7 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
   ASSERT_EQ(got.frames.size(), 2u);
   EXPECT_EQ(got.frames[0].frame_seq, 0u);
   EXPECT_EQ(got.frames[1].frame_seq, 3u);
-  const io::RawFrame raw = Frame(3);
+  const RawFrame raw = Frame(3);
   const lvt_CameraFrame& f = got.frames[1];
   EXPECT_EQ(f.unit_id, 1);
   EXPECT_EQ(f.t_exposure_start_ns, raw.t_exposure_start_ns);
@@ -303,7 +303,7 @@ TEST(Gateway, PublishesCorrectsRefusesAndTakesNewCalibrations) {
       continue;
     }
     EXPECT_DOUBLE_EQ(got.frames[k].principal_distance_su, 7500.0);
-    const io::RawFrame raw_k = Frame(got.frames[k].frame_seq);
+    const RawFrame raw_k = Frame(got.frames[k].frame_seq);
     for (std::size_t i = 0; i < raw_k.markers.size(); ++i) {
       const lvt_CameraMarker& m = got.markers[k][i];
       if (m.status != lvt_MARKER_OK) continue;
@@ -382,11 +382,19 @@ TEST(GatewayConfig, KeysAreReadAndErrorsNameTheKey) {
       replay_errors.find("services.camera_gateway.replay_file: required when driver = \"replay\""),
       std::string::npos)
       << replay_errors;
-  auto [missing, missing_errors] = parse("driver = \"replay\"\nreplay_file = \"no/such.jsonl\"\n");
+  auto [missing, missing_errors] = parse("driver = \"replay\"\nreplay_file = \"no/such.mcap\"\n");
   EXPECT_NE(
-      missing_errors.find("services.camera_gateway.replay_file: no such file: /tmp/no/such.jsonl"),
+      missing_errors.find("services.camera_gateway.replay_file: no such file: /tmp/no/such.mcap"),
       std::string::npos)
       << missing_errors;
+
+  // The JSON-lines input log of earlier versions is gone; its key says where recording went.
+  auto [old_key, old_key_errors] = parse("raw_log_file = \"frames.jsonl\"\n");
+  EXPECT_NE(old_key_errors.find("services.camera_gateway.raw_log_file: no longer exists: the "
+                                "recorder keeps every unit's CameraRaw"),
+            std::string::npos)
+      << old_key_errors;
+  EXPECT_EQ(old_key_errors.find("unknown key"), std::string::npos) << old_key_errors;
 }
 
 }  // namespace

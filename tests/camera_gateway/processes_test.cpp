@@ -5,8 +5,8 @@
 // input deadline misses, scraped from its HTTP metrics endpoint, and the test's own
 // CameraFrame reader sees the gateway's offered DEADLINE missed. Unit 2's calibration file
 // does not exist: its gateway runs uncorrected and says so in its ServiceStatus.
-// A second test replays a raw-frame log through the gateway process (domain 82) and checks
-// what it published and what it recorded with raw_log_file.
+// A second test replays a recording through the gateway process (domain 82) and checks what
+// it published and how it named each bad message.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -19,8 +19,9 @@
 #include "dds/sample_util.h"
 #include "dds/service_status.h"
 #include "dds/topics.h"
-#include "io/raw_frame_log.h"
+#include "frame_recording.h"
 #include "io/unit_calibration.h"
+#include "raw_frame.h"
 #include "runtime/supervisor.h"
 #include "sim/calibration_run.h"
 #include "sim/lab.h"
@@ -30,7 +31,11 @@ namespace lvt::test {
 namespace {
 
 using namespace std::chrono_literals;
+using camera_gateway::RawFrame;
+using camera_gateway::RawMarkerSample;
 using std::chrono::milliseconds;
+namespace testing_support = camera_gateway::testing_support;
+using testing_support::EncodeCameraRaw;
 constexpr int kDomain = 80;
 
 double FieldU(double u, double v) { return 0.8 + 6e-4 * u - 1.1e-3 * v + 2e-7 * u * v; }
@@ -309,13 +314,13 @@ TEST(CameraGatewayProcesses, FramesMatchRawAndCalibrationAndLabsimDeathIsADeadli
   EXPECT_NE(gateway2.output().find("running uncorrected"), std::string::npos) << gateway2.output();
 }
 
-io::RawFrame ReplayFrame(int unit_id, std::uint64_t seq) {
-  io::RawFrame f;
+RawFrame ReplayFrame(int unit_id, std::uint64_t seq) {
+  RawFrame f;
   f.unit_id = unit_id;
   f.frame_seq = seq;
   f.t_exposure_start_ns = 1'000'000'000 + static_cast<std::int64_t>(seq) * 5'000'000;
   for (int i = 0; i < 3; ++i) {
-    io::RawMarkerSample m;
+    RawMarkerSample m;
     m.marker_id = static_cast<std::uint16_t>(1 + i);
     m.u_su = static_cast<std::uint16_t>(1000 + 10 * seq + 700 * i);
     m.v_su = static_cast<std::uint16_t>(2500 - 5 * seq);
@@ -328,21 +333,21 @@ io::RawFrame ReplayFrame(int unit_id, std::uint64_t seq) {
   return f;
 }
 
-TEST(CameraGatewayProcesses, ReplaysALogAndRecordsItsInput) {
+TEST(CameraGatewayProcesses, ReplaysARecording) {
   constexpr int kReplayDomain = 82;
   ScratchDir dir("camera-gateway-replay");
-  std::vector<io::RawFrame> input;
-  std::string log = io::FormatRawFrameLogHeader({io::kRawFrameLogVersion, "processes_test"}) + "\n";
+  std::vector<RawFrame> input;
+  std::vector<std::vector<std::uint8_t>> recorded;
   for (std::uint64_t k = 0; k < 100; ++k) {
-    io::RawFrame f = ReplayFrame(1, k);
+    RawFrame f = ReplayFrame(1, k);
     if (k == 20) f.markers[1].u_su = 5000;  // refused by the gateway: coordinate_out_of_range
     input.push_back(f);
-    log += io::FormatRawFrameLine(f) + "\n";
-    if (k == 10) log += "{\"unit_id\":1,\"frame_seq\":\n";  // a corrupt line: skipped
-    if (k == 30) log += io::FormatRawFrameLine(ReplayFrame(2, k)) + "\n";  // another unit
-    if (k == 40) log += io::FormatRawFrameLine(ReplayFrame(7, k)) + "\n";  // not in the lab
+    recorded.push_back(EncodeCameraRaw(f));
+    if (k == 10) recorded.push_back(testing_support::UndecodableCameraRaw());  // skipped
+    if (k == 30) recorded.push_back(EncodeCameraRaw(ReplayFrame(2, k)));       // another unit
+    if (k == 40) recorded.push_back(EncodeCameraRaw(ReplayFrame(7, k)));       // not in the lab
   }
-  dir.Write("replay.jsonl", log);
+  testing_support::WriteFrameRecording(dir.path() / "replay.mcap", recorded);
   std::string unit;
   for (const char* id : {"1", "2"}) {
     unit +=
@@ -355,8 +360,7 @@ TEST(CameraGatewayProcesses, ReplaysALogAndRecordsItsInput) {
       "lab.toml",
       "[lab]\nname = \"replay\"\ndds_domain = " + std::to_string(kReplayDomain) + "\n" + unit +
           "[services.camera_gateway]\nper_unit = true\nmetrics_port = 0\ndriver = \"replay\"\n"
-          "replay_file = \"replay.jsonl\"\nreplay_realtime = true\nraw_log_file = "
-          "\"recorded.jsonl\"\n");
+          "replay_file = \"replay.mcap\"\nreplay_realtime = true\n");
 
   dds::Participant participant(kReplayDomain);
   dds::Topic<lvt_CameraFrame> frame_topic(participant);
@@ -388,17 +392,20 @@ TEST(CameraGatewayProcesses, ReplaysALogAndRecordsItsInput) {
   }
   ASSERT_TRUE(status.has_value()) << "the gateway did not finish its replay: " << gateway.output();
   EXPECT_EQ(*status, 0) << gateway.output();
-  EXPECT_NE(gateway.output().find("replay finished: 99 frames published, 1 refused, 2 bad lines"),
+  EXPECT_NE(
+      gateway.output().find("replay finished: 99 frames published, 1 refused, 2 bad messages"),
+      std::string::npos)
+      << gateway.output();
+  // Each bad or refused message named by its own file and index.
+  EXPECT_NE(gateway.output().find("replay.mcap: CameraRaw message 12: does not decode"),
             std::string::npos)
       << gateway.output();
-  // Each bad or refused line named by its own file and line.
-  EXPECT_NE(gateway.output().find("replay.jsonl:13: not a JSON object"), std::string::npos)
-      << "the corrupt line, named";
-  EXPECT_NE(gateway.output().find("replay.jsonl:23: input frame_seq 20 refused "
+  EXPECT_NE(gateway.output().find("replay.mcap: CameraRaw message 22: input frame_seq 20 refused "
                                   "(coordinate_out_of_range)"),
             std::string::npos)
       << gateway.output();
-  EXPECT_NE(gateway.output().find("replay.jsonl:45: unit_id 7 is not a [[unit]] of the lab config"),
+  EXPECT_NE(gateway.output().find(
+                "replay.mcap: CameraRaw message 44: unit_id 7 is not a [[unit]] of the lab config"),
             std::string::npos)
       << gateway.output();
   ASSERT_EQ(frames.size(), 99u);
@@ -417,14 +424,6 @@ TEST(CameraGatewayProcesses, ReplaysALogAndRecordsItsInput) {
       EXPECT_DOUBLE_EQ(markers[k][i].u_corrected_su, input[seq].markers[i].u_su - 2048.0);
     }
     ++k;
-  }
-  // raw_log_file recorded every input frame of the unit (before the checks), losslessly.
-  const io::RawFrameLogContents recorded = io::ReadRawFrameLog(dir.path() / "recorded.jsonl");
-  ASSERT_TRUE(recorded.usable()) << recorded.status.ToString();
-  EXPECT_TRUE(recorded.bad_lines.empty());
-  ASSERT_EQ(recorded.frames.size(), input.size());
-  for (std::size_t i = 0; i < input.size(); ++i) {
-    EXPECT_EQ(io::FormatRawFrameLine(recorded.frames[i]), io::FormatRawFrameLine(input[i]));
   }
 }
 
