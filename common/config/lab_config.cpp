@@ -88,6 +88,8 @@ constexpr std::size_t kMaxMarkersPerLab = 128;
 // idl/lvt/types.idl MAX_UNITS and MAX_BODIES: what the topics can carry.
 constexpr std::size_t kMaxUnits = 16;
 constexpr std::size_t kMaxBodies = 32;
+// A room's floor, walls, panels and baffles; more is a mistake, and each costs every ray.
+constexpr std::size_t kMaxSurfaces = 64;
 
 void ParseLab(TableReader& root, LabConfig& lab) {
   TableReader table = root.Table("lab", true);
@@ -100,6 +102,22 @@ void ParseLab(TableReader& root, LabConfig& lab) {
     if (!std::filesystem::is_regular_file(lab.cyclonedds_profile, ec)) {
       table.Error("cyclonedds_profile", "file not found: " + lab.cyclonedds_profile.string());
     }
+  }
+  TableReader floor = table.Table("floor_frame");
+  if (floor.present()) {
+    FloorFrameConfig frame;
+    floor.Vector2("reference_position_m",
+                  frame.reference_position_m,
+                  Range::Closed(-1000.0, 1000.0),
+                  1.0,
+                  true);
+    floor.Number(
+        "reference_height_m", frame.reference_height_m, Range::Closed(-100.0, 100.0), true);
+    double facing_deg = 0.0;
+    floor.Number("reference_facing_deg", facing_deg, Range::Closed(-360.0, 360.0), true);
+    frame.reference_facing_rad = facing_deg * 3.14159265358979323846 / 180.0;
+    floor.RejectUnknownKeys();
+    lab.floor_frame = frame;
   }
   table.RejectUnknownKeys();
 }
@@ -144,6 +162,36 @@ void ParseUnits(TableReader& root, LabConfig& lab) {
   }
 }
 
+// `led_axis` (every LED of the body points the same way) or `led_axes` (one per marker), in
+// the body frame; normalised here. Either may be absent: the axes are then unknown.
+void ParseLedAxes(TableReader& table, BodyConfig& body) {
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> axes;
+  const bool one = table.Vector3("led_axis", axis, Range::Closed(-1.0, 1.0));
+  const bool each =
+      table.Vector3List("led_axes", axes, Range::Closed(-1.0, 1.0), kMaxMarkersPerLab);
+  if (one && each) {
+    table.Error("led_axes",
+                "give led_axis (one for the body) or led_axes (one per marker), not both");
+    return;
+  }
+  if (one) axes.assign(body.marker_ids.size(), axis);
+  if (each && axes.size() != body.marker_ids.size()) {
+    table.Error("led_axes",
+                "has " + std::to_string(axes.size()) + " axes but marker_ids has " +
+                    std::to_string(body.marker_ids.size()));
+    return;
+  }
+  for (Eigen::Vector3d& a : axes) {
+    if (!(a.norm() > 0.5)) {
+      table.Error(one ? "led_axis" : "led_axes", "an axis must be a unit vector (length 1)");
+      return;
+    }
+    a.normalize();
+  }
+  body.led_axes = std::move(axes);
+}
+
 void ParseBodies(TableReader& root, LabConfig& lab) {
   std::set<std::string> seen_names;
   std::set<std::int64_t> seen_markers;
@@ -175,6 +223,7 @@ void ParseBodies(TableReader& root, LabConfig& lab) {
                       std::to_string(body.marker_ids.size()));
       markers_ok = false;
     }
+    ParseLedAxes(table, body);
     if (markers_ok) {
       // A 6-DOF pose needs three markers not on one line (thesis appendix B), and the tracker
       // refuses every pose of a nearly colinear set (photogrammetry::AnalyseMarkers, the
@@ -191,6 +240,42 @@ void ParseBodies(TableReader& root, LabConfig& lab) {
     }
     table.RejectUnknownKeys();
     lab.bodies.push_back(std::move(body));
+  }
+}
+
+void ParseSurfaces(TableReader& root, LabConfig& lab) {
+  std::set<std::string> seen_names;
+  for (TableReader& table : root.TableArray("surface", kMaxSurfaces)) {
+    SurfaceConfig surface;
+    if (table.String("name", surface.name, true) && !seen_names.insert(surface.name).second) {
+      table.Error("name", "duplicate surface name \"" + surface.name + "\"");
+    }
+    std::string kind = "reflector";
+    table.OneOf("kind", kind, {"reflector", "baffle"});
+    surface.baffle = kind == "baffle";
+    table.Vector3("centre_m", surface.centre_m, Range::Closed(-1000.0, 1000.0), 1.0, true);
+    const bool have_normal =
+        table.Vector3("normal", surface.normal, Range::Closed(-1.0, 1.0), 1.0, true);
+    const bool have_up = table.Vector3("up", surface.up, Range::Closed(-1.0, 1.0), 1.0, true);
+    table.Number("half_width_m", surface.half_width_m, Range::AboveZero(1000.0), true);
+    table.Number("half_height_m", surface.half_height_m, Range::AboveZero(1000.0), true);
+    table.Number("reflectance", surface.reflectance, Range::Closed(0.0, 1.0), !surface.baffle);
+    table.Number("refractive_index", surface.refractive_index, Range::Closed(1.0, 5.0));
+    if (have_normal) {
+      if (!(surface.normal.norm() > 0.5)) {
+        table.Error("normal",
+                    "must be a unit vector (length 1), got length " +
+                        std::to_string(surface.normal.norm()));
+      } else {
+        surface.normal.normalize();
+      }
+    }
+    if (have_normal && have_up &&
+        !((surface.up - surface.up.dot(surface.normal) * surface.normal).norm() > 0.5)) {
+      table.Error("up", "must be a unit vector in the surface's plane (across its normal)");
+    }
+    table.RejectUnknownKeys();
+    lab.surfaces.push_back(std::move(surface));
   }
 }
 
@@ -271,6 +356,7 @@ ConfigResult ParseLabConfig(std::string_view toml_text,
   ParseLab(root, lab);
   ParseUnits(root, lab);
   ParseBodies(root, lab);
+  ParseSurfaces(root, lab);
   ParseServices(root, document, lab);
   auto sim = std::make_shared<OpaqueTomlTable>(OpaqueTomlTable{document, nullptr});
   if (const toml::node* node = root.Raw("sim")) {

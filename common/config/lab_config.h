@@ -59,6 +59,39 @@ struct BodyConfig {
   std::string name;
   std::vector<int> marker_ids;             // SELSPOT LED channels, one per marker
   std::vector<Eigen::Vector3d> markers_m;  // marker positions in the body frame, metres
+  // The direction each LED points in, body frame, unit (empty: not known). The tracker uses
+  // them to predict how bright each reflection of the LED is (docs/tracker.md, "Reflections").
+  std::vector<Eigen::Vector3d> led_axes;
+};
+
+// [[surface]]: a flat surface of the room as the lab surveyed it, which reflects the LEDs
+// (floor, panel, window) or hides their reflections (a baffle): the tracker predicts from them
+// where reflections fall in each camera (docs/tracker.md, "Reflections"). Not the virtual lab's
+// truth ([sim] has its own), so a survey may be wrong as a real lab's may.
+struct SurfaceConfig {
+  std::string name;
+  bool baffle = false;  // kind = "baffle"
+  Eigen::Vector3d centre_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // unit; reflects on this side
+  Eigen::Vector3d up = Eigen::Vector3d::UnitY();      // in-plane direction of half_height_m
+  double half_width_m = 0.0;
+  double half_height_m = 0.0;
+  // Specular reflectance; with refractive_index, the specular fraction of its Fresnel
+  // reflectance (a floor's gloss). Unused for a baffle.
+  double reflectance = 0.0;
+  double refractive_index = 0.0;  // 0: constant reflectance
+};
+
+// [lab.floor_frame]: where the tracker's global frame lies in the floor frame of the [[surface]]
+// survey. The LVT calibration's global frame is the calibration structure's at its first
+// placement (6.2.2), so the lab gives where that placement stood, as it placed it: the floor
+// position of the table axis, the structure origin's height above the floor (laser-levelled),
+// and the direction its LEDs faced. The structure's frame is that of its [[body]] model: y up
+// the table axis, z against the LEDs' facing direction, x = y x z.
+struct FloorFrameConfig {
+  Eigen::Vector2d reference_position_m = Eigen::Vector2d::Zero();
+  double reference_height_m = 0.0;
+  double reference_facing_rad = 0.0;  // from the floor's x axis towards its y axis
 };
 
 enum class RestartPolicy { kNo, kOnFailure, kAlways };
@@ -91,6 +124,8 @@ struct LabConfig {
   std::filesystem::path cyclonedds_profile;  // resolved; empty when the key is absent
   std::vector<UnitConfig> units;
   std::vector<BodyConfig> bodies;
+  std::vector<SurfaceConfig> surfaces;
+  std::optional<FloorFrameConfig> floor_frame;  // absent: surfaces are in the global frame
   std::map<std::string, ServiceSection> services;
   std::shared_ptr<const OpaqueTomlTable> sim;  // [sim], opaque; empty table when absent
 

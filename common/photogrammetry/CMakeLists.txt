@@ -6,5 +6,6 @@ lvt_add_library(NAME photogrammetry
     rigid_body.cpp
     direct_pose.cpp
     robust_rigid_body.cpp
+    reflections.cpp
   PUBLIC_LIBS lvt::geometry
 )

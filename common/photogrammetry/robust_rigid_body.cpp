@@ -156,7 +156,43 @@ std::vector<bool> Consensus(const std::vector<Eigen::Vector3d>& body,
   return best;
 }
 
+// First-order covariance of the pose from the kept markers' covariances: for a small rotation
+// d_theta (global frame, about the origin of the body frame's image) and translation d_r, the
+// residual of marker i moves by J_i [d_theta; d_r], J_i = [[R a_i]_x, -I]; the information is
+// sum_i J_i^T C_i^-1 J_i. NaN when it is singular (fewer than three non-colinear markers).
+Eigen::Matrix<double, 6, 6> PoseCovariance(const geometry::RigidTransform& pose,
+                                           const std::vector<Eigen::Vector3d>& body,
+                                           const std::vector<Eigen::Matrix3d>& information,
+                                           const std::vector<bool>& kept) {
+  Eigen::Matrix<double, 6, 6> info = Eigen::Matrix<double, 6, 6>::Zero();
+  for (std::size_t i = 0; i < body.size(); ++i) {
+    if (!kept[i]) continue;
+    const Eigen::Vector3d a = pose.rotation * body[i];
+    Eigen::Matrix<double, 3, 6> j;
+    j.leftCols<3>() << 0.0, -a.z(), a.y(), a.z(), 0.0, -a.x(), -a.y(), a.x(), 0.0;
+    j.rightCols<3>() = -Eigen::Matrix3d::Identity();
+    info += j.transpose() * information[i] * j;
+  }
+  const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(info);
+  if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) {
+    return Eigen::Matrix<double, 6, 6>::Constant(std::numeric_limits<double>::quiet_NaN());
+  }
+  return ldlt.solve(Eigen::Matrix<double, 6, 6>::Identity());
+}
+
 }  // namespace
+
+double RobustRigidBodyResult::position_std_m() const {
+  if (!covariance.allFinite()) return std::numeric_limits<double>::quiet_NaN();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(covariance.bottomRightCorner<3, 3>());
+  return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
+}
+
+double RobustRigidBodyResult::rotation_std_rad() const {
+  if (!covariance.allFinite()) return std::numeric_limits<double>::quiet_NaN();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(covariance.topLeftCorner<3, 3>());
+  return std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
+}
 
 double ChiSquareQuantile(int dof, double sigmas) {
   if (dof <= 0) return 0.0;
@@ -233,6 +269,7 @@ RobustRigidBodyResult SolveRigidBodyRobust(const std::vector<Eigen::Vector3d>& b
   out.dof = 3 * kept - 6;
   out.chi2_limit = ChiSquareQuantile(out.dof, options.consistency_sigmas);
   out.consistent = kept >= options.min_points && out.dof > 0 && sum <= out.chi2_limit;
+  out.covariance = PoseCovariance(out.fit.global_from_body, body_points, information, out.kept);
   return out;
 }
 

@@ -54,6 +54,14 @@ struct RobustRigidBodyResult {
   bool consistent = false;
   bool consensus_used = false;
   int num_left_out = 0;
+  // First-order covariance of the pose from the kept markers' covariances, rotation (a small
+  // rotation vector in the global frame) then translation of the body origin, m and rad; NaN
+  // without a pose. A fit can be consistent yet not determined: markers whose covariances are
+  // large (corrected reflections, distant two-ray points) agree with any nearby pose.
+  Eigen::Matrix<double, 6, 6> covariance =
+      Eigen::Matrix<double, 6, 6>::Constant(std::numeric_limits<double>::quiet_NaN());
+  double position_std_m() const;    // along the worst-known direction
+  double rotation_std_rad() const;  // about the worst-known axis
 };
 
 // Chi-square quantile for `dof` degrees of freedom at the one-sided standard-normal quantile

@@ -89,4 +89,37 @@ wire::CalibrationFeedSetup TrackerCalibrationFeedSetup(const config::LabConfig& 
   return setup;
 }
 
+geometry::RigidTransform FloorFromGlobal(const config::LabConfig& lab) {
+  if (!lab.floor_frame) return {};
+  const config::FloorFrameConfig& f = *lab.floor_frame;
+  // The reference structure's axes in the floor frame (config/lab_config.h FloorFrameConfig).
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d facing(
+      std::cos(f.reference_facing_rad), std::sin(f.reference_facing_rad), 0.0);
+  geometry::RigidTransform floor_from_global;
+  floor_from_global.rotation.col(0) = facing.cross(up);
+  floor_from_global.rotation.col(1) = up;
+  floor_from_global.rotation.col(2) = -facing;
+  floor_from_global.translation = {
+      f.reference_position_m.x(), f.reference_position_m.y(), f.reference_height_m};
+  return floor_from_global;
+}
+
+photogrammetry::ReflectionModel ReflectionModelOf(const config::LabConfig& lab) {
+  const geometry::RigidTransform global_from_floor = FloorFromGlobal(lab).Inverse();
+  photogrammetry::ReflectionModel model;
+  for (const config::SurfaceConfig& s : lab.surfaces) {
+    photogrammetry::Surface surface{s.name,
+                                    global_from_floor.Apply(s.centre_m),
+                                    global_from_floor.rotation * s.normal,
+                                    global_from_floor.rotation * s.up,
+                                    s.half_width_m,
+                                    s.half_height_m,
+                                    s.baffle ? 0.0 : s.reflectance,
+                                    s.refractive_index};
+    (s.baffle ? model.baffles : model.reflectors).push_back(std::move(surface));
+  }
+  return model;
+}
+
 }  // namespace lvt::tracker

@@ -7,6 +7,7 @@
 
 #include "config/config_error.h"
 #include "config/lab_config.h"
+#include "photogrammetry/reflections.h"
 #include "tracker_core.h"
 #include "wire/calibration_feed.h"
 
@@ -31,6 +32,14 @@ std::vector<config::ConfigError> CheckTrackerConfig(const config::LabConfig& lab
 
 // The lab's [[body]] definitions as TrackerCore takes them.
 std::vector<BodyDefinition> BodiesOf(const config::LabConfig& lab);
+
+// The floor frame of the [[surface]] survey from the tracker's global frame ([lab.floor_frame];
+// identity when absent).
+geometry::RigidTransform FloorFromGlobal(const config::LabConfig& lab);
+
+// The lab's [[surface]] survey as the reflection model takes it (reflectors and baffles), in
+// the tracker's global frame.
+photogrammetry::ReflectionModel ReflectionModelOf(const config::LabConfig& lab);
 
 // The calibration feed of a tracker of `lab` (every [[unit]]; metrics lvt_tracker_...): the
 // service and `lvt track` take calibrations by the same rules.

@@ -370,6 +370,67 @@ TEST(LabConfig, StructuralErrors) {
   EXPECT_EQ(Parse(Render(many)).errors.size(), 2u);
 }
 
+// The room survey of the reflection model: [[surface]] reflectors and baffles, the floor frame
+// they are given in, and the LED axes of a body; each bad value named.
+TEST(LabConfig, SurfacesFloorFrameAndLedAxes) {
+  const std::string lab = Render(LabSections({DefaultUnit(1)}));
+  const std::string good =
+      "[[surface]]\nname = \"floor\"\ncentre_m = [3.0, 1.0, 0.0]\nnormal = [0.0, 0.0, 0.9]\n"
+      "up = [0.0, 1.0, 0.0]\nhalf_width_m = 6.0\nhalf_height_m = 5.0\nreflectance = 0.9\n"
+      "refractive_index = 1.5\n"
+      "[[surface]]\nname = \"baffle\"\nkind = \"baffle\"\ncentre_m = [3.0, -0.5, 0.07]\n"
+      "normal = [0.0, 1.0, 0.0]\nup = [0.0, 0.0, 1.0]\nhalf_width_m = 4.0\nhalf_height_m = 0.07\n";
+  const ConfigResult r = Parse(
+      "[lab.floor_frame]\nreference_position_m = [2.2, 0.8]\nreference_height_m = 1.0\n"
+      "reference_facing_deg = -90.0\n" +
+      lab + good);
+  ASSERT_TRUE(r.usable()) << AllErrors(r);
+  ASSERT_EQ(r.config->surfaces.size(), 2u);
+  const SurfaceConfig& floor = r.config->surfaces[0];
+  EXPECT_FALSE(floor.baffle);
+  EXPECT_TRUE(floor.normal.isApprox(Eigen::Vector3d::UnitZ()));  // normalised
+  EXPECT_EQ(floor.refractive_index, 1.5);
+  EXPECT_TRUE(r.config->surfaces[1].baffle);
+  ASSERT_TRUE(r.config->floor_frame.has_value());
+  EXPECT_NEAR(r.config->floor_frame->reference_facing_rad, -0.5 * 3.14159265358979, 1e-12);
+  EXPECT_FALSE(Parse(lab).config->floor_frame.has_value());
+
+  const auto errors_of = [&](const std::string& extra) { return AllErrors(Parse(lab + extra)); };
+  EXPECT_NE(errors_of(good + "[[surface]]\nname = \"floor\"\ncentre_m = [0.0, 0.0, 0.0]\n"
+                             "normal = [1.0, 0.0, 0.0]\nup = [0.0, 0.0, 1.0]\nhalf_width_m = 1.0\n"
+                             "half_height_m = 1.0\nreflectance = 0.3\n")
+                .find("surface[2].name: duplicate surface name \"floor\""),
+            std::string::npos);
+  const std::string bad_up =
+      "[[surface]]\nname = \"p\"\ncentre_m = [0.0, 0.0, 0.0]\nnormal = [1.0, 0.0, 0.0]\n"
+      "up = [1.0, 0.0, 0.0]\nhalf_width_m = 1.0\nhalf_height_m = 1.0\nreflectance = 0.3\n";
+  EXPECT_NE(errors_of(bad_up).find("surface[0].up: must be a unit vector in the surface's plane"),
+            std::string::npos)
+      << errors_of(bad_up);
+  const std::string no_reflectance =
+      "[[surface]]\nname = \"p\"\ncentre_m = [0.0, 0.0, 0.0]\nnormal = [1.0, 0.0, 0.0]\n"
+      "up = [0.0, 0.0, 1.0]\nhalf_width_m = 1.0\nhalf_height_m = 1.0\n";
+  EXPECT_NE(errors_of(no_reflectance).find("surface[0].reflectance"), std::string::npos);
+  EXPECT_NE(AllErrors(Parse("[lab.floor_frame]\nreference_position_m = [2.2, 0.8]\n" + lab))
+                .find("lab.floor_frame.reference_height_m"),
+            std::string::npos);
+
+  // LED axes: one for the body, or one per marker, normalised; not both, not too few.
+  std::vector<Section> axes = LabSections({DefaultUnit(1)});
+  axes.back().keys.push_back({"led_axis", "[0.0, 0.0, -0.9]"});
+  const ConfigResult one = Parse(Render(axes));
+  ASSERT_TRUE(one.usable()) << AllErrors(one);
+  const BodyConfig& body = one.config->bodies.back();
+  ASSERT_EQ(body.led_axes.size(), body.marker_ids.size());
+  EXPECT_TRUE(body.led_axes[0].isApprox(-Eigen::Vector3d::UnitZ()));
+  axes.back().keys.push_back({"led_axes", "[[1.0, 0.0, 0.0]]"});
+  EXPECT_NE(AllErrors(Parse(Render(axes))).find("not both"), std::string::npos);
+  axes.back().keys.erase(axes.back().keys.end() - 2);
+  EXPECT_NE(AllErrors(Parse(Render(axes))).find("led_axes: has 1 axes but marker_ids has"),
+            std::string::npos)
+      << AllErrors(Parse(Render(axes)));
+}
+
 // A [[body]] with 10000 marker ids hung lvt-tracker and lvt-camera-gateway for over 20 s at
 // 40abead (a cubic collinearity check, one error per repeated id): a list longer than the
 // lab's 128 markers is refused at once, with one error that says so.

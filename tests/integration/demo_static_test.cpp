@@ -138,9 +138,12 @@ void CheckRun(const json& r) {
   const int left_out = r["markers_left_out_by_body"].get<int>();
   const int left_out_reflected = r["markers_left_out_by_body_reflected"].get<int>();
   std::cout << "[measured] markers left out by the body: " << left_out << ", reflected "
-            << left_out_reflected << "; invalid poses " << r["poses_invalid"].get<int>() << "\n";
+            << left_out_reflected << "; invalid poses " << r["poses"]["invalid"].get<int>() << " ("
+            << r["poses"]["invalid_inconsistent"].get<int>() << " inconsistent, "
+            << r["poses"]["invalid_not_determined"].get<int>() << " not determined)\n";
   EXPECT_GE(left_out_reflected, left_out * 3 / 4);
-  EXPECT_LE(r["poses_invalid"].get<int>(), 14 / 2);
+  EXPECT_LE(r["poses"]["invalid"].get<int>(), 14 / 2);
+  EXPECT_EQ(r["poses"]["valid"].get<int>() + r["poses"]["invalid"].get<int>(), 14);
 }
 
 TEST(DemoStatic, CalibratesAndMapsWithinTheThesisAccuracy) {

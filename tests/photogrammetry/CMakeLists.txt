@@ -3,6 +3,7 @@ lvt_add_test(NAME photogrammetry/lut_correction SOURCES lut_correction_test.cpp 
 lvt_add_test(NAME photogrammetry/triangulation SOURCES triangulation_test.cpp LIBS lvt::photogrammetry TIMEOUT 120)
 lvt_add_test(NAME photogrammetry/rigid_body SOURCES rigid_body_test.cpp LIBS lvt::photogrammetry TIMEOUT 120)
 lvt_add_test(NAME photogrammetry/robust_rigid_body SOURCES robust_rigid_body_test.cpp LIBS lvt::photogrammetry TIMEOUT 120)
+lvt_add_test(NAME photogrammetry/reflections SOURCES reflections_test.cpp LIBS lvt::photogrammetry TIMEOUT 60)
 lvt_add_test(NAME photogrammetry/direct_pose SOURCES direct_pose_test.cpp LIBS lvt::photogrammetry TIMEOUT 300)
 
 # Benchmarks: build/bin/bench_photogrammetry. OpenCV (benchmark-only, optional) runs the same

@@ -53,6 +53,44 @@ Case MakeCase(std::mt19937& rng, int n, int outliers) {
   return c;
 }
 
+// The stated pose covariance is the scatter of the pose: over repeated noise draws of one body,
+// the pose error in the stated covariance's metric is chi-square with 6 degrees of freedom
+// (mean 6), and the translation's variances match the scatter's.
+TEST(RobustRigidBody, PoseCovarianceIsTheScatterOfThePose) {
+  std::mt19937 rng(17);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const Case base = MakeCase(rng, 6, 0);
+  constexpr int kDraws = 2000;
+  double sum_chi2 = 0.0;
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d stated = Eigen::Matrix3d::Zero();
+  for (int k = 0; k < kDraws; ++k) {
+    std::vector<Eigen::Vector3d> measured;
+    for (std::size_t i = 0; i < base.body.size(); ++i) {
+      const Eigen::LLT<Eigen::Matrix3d> llt(base.covariance[i]);
+      measured.push_back(base.truth.Apply(base.body[i]) +
+                         llt.matrixL() * Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)));
+    }
+    const RobustRigidBodyResult r = SolveRigidBodyRobust(base.body, measured, base.covariance);
+    ASSERT_TRUE(r.fit.usable());
+    ASSERT_TRUE(r.covariance.allFinite());
+    const Eigen::AngleAxisd dr(r.fit.global_from_body.rotation * base.truth.rotation.transpose());
+    Eigen::Matrix<double, 6, 1> e;
+    e << dr.angle() * dr.axis(), r.fit.global_from_body.translation - base.truth.translation;
+    sum_chi2 += e.dot(r.covariance.ldlt().solve(e));
+    scatter += e.tail<3>() * e.tail<3>().transpose();
+    stated += r.covariance.bottomRightCorner<3, 3>();
+  }
+  // chi-square(6): mean 6, variance 12; over 2000 draws the mean's sigma is 0.077.
+  EXPECT_NEAR(sum_chi2 / kDraws, 6.0, 0.4);
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(scatter(a, a) / stated(a, a), 1.0, 0.15) << "axis " << a;
+  // Without a pose there is no covariance.
+  const RobustRigidBodyResult none =
+      SolveRigidBodyRobust({base.body[0]}, {base.measured[0]}, {base.covariance[0]});
+  EXPECT_FALSE(none.covariance.allFinite());
+  EXPECT_TRUE(std::isnan(none.position_std_m()));
+}
+
 TEST(RobustRigidBody, ChiSquareQuantileMatchesTables) {
   // chi-square quantiles at tail 0.001 (NIST/SEMATECH e-Handbook, table 1.3.6.7.4).
   EXPECT_NEAR(ChiSquareQuantile(3, 3.0902), 16.266, 0.02 * 16.266);

@@ -168,8 +168,13 @@ TEST(LabSpec, ErrorsNameTheKey) {
        "frame_latch_jitter_us = 1000.5",
        "sim.encoder.frame_latch_jitter_us"},
       // Floor optics and background light (docs/virtual-lab.md, "Reflections and background").
-      {"refractive_index = 1.5", "refractive_index = 0.99", "sim.floor.refractive_index"},
-      {"refractive_index = 1.5", "refractive_index = 3.01", "sim.floor.refractive_index"},
+      // (the [sim.floor] line, not the [[surface]] survey's, which comes first in the file)
+      {"refractive_index = 1.5      # Fresnel",
+       "refractive_index = 0.99     # Fresnel",
+       "sim.floor.refractive_index"},
+      {"refractive_index = 1.5      # Fresnel",
+       "refractive_index = 3.01     # Fresnel",
+       "sim.floor.refractive_index"},
       {"gloss = 0.95", "gloss = -0.01", "sim.floor.gloss"},
       {"gloss = 0.95", "gloss = 1.01", "sim.floor.gloss"},
       // The fixed reflectance of before is no longer a floor key.

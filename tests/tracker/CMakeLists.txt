@@ -3,6 +3,8 @@ if(TARGET tracker_core)
   lvt_add_test(NAME tracker/core SOURCES core_test.cpp LIBS tracker_core TIMEOUT 120)
   lvt_add_test(NAME tracker/virtual_lab SOURCES virtual_lab_test.cpp
     LIBS tracker_core lvt::sim lvt::runtime lvt::evaluation TIMEOUT 300)
+  lvt_add_test(NAME tracker/reflection_model SOURCES reflection_model_test.cpp
+    LIBS tracker_options lvt::sim lvt::evaluation TIMEOUT 120)
   lvt_add_benchmark(NAME tracker SOURCES bench_tracker.cpp LIBS tracker_core)
   if(TARGET bench_tracker)
     target_include_directories(bench_tracker PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -28,6 +28,10 @@ struct StaticMapOptions {
   // Effects of the virtual lab switched off for this run (sim/effects.h; "all": every one),
   // to measure what each does to the map (docs/virtual-lab.md, "Effects").
   std::vector<std::string> without_effects = {};
+  // A structure pose whose stated one-sigma uncertainty (worst direction) exceeds these is not
+  // determined and counts as invalid (static_map.cpp JudgePose).
+  double max_pose_position_std_m = 0.010;
+  double max_pose_rotation_std_rad = 0.017453292519943295;  // 1 degree
 };
 
 struct LiveOptions {

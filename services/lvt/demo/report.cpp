@@ -116,8 +116,19 @@ void AddStaticMap(const StaticMapResult& map, json& report) {
   report["error_mm_no_reflection_true_calibration"] = StatsJson(Summarise(map.error_true_clean_mm));
   report["markers_left_out_by_body"] = map.markers_left_out_by_body;
   report["markers_left_out_by_body_reflected"] = map.markers_left_out_reflected;
-  report["poses_invalid"] = map.poses_invalid;
-  report["poses_invalid_true_calibration"] = map.poses_invalid_true;
+  report["markers_reflection_corrected"] = map.markers_reflection_corrected;
+  const auto pose_counts = [](const PoseCounts& p) {
+    return nlohmann::json{
+        {"valid", p.valid},
+        {"invalid", p.invalid()},
+        {"invalid_no_pose", p.no_pose},
+        {"invalid_inconsistent", p.inconsistent},
+        {"invalid_not_determined", p.not_determined},
+        {"valid_beyond_3_sigma", p.beyond_3_sigma},
+        {"position_error_in_stated_sigmas", StatsJson(Summarise(p.position_sigmas))}};
+  };
+  report["poses"] = pose_counts(map.estimated_poses);
+  report["poses_true_calibration"] = pose_counts(map.true_poses);
   report["body_position_error_mm"] = StatsJson(Summarise(map.body_position_mm));
   report["body_orientation_error_deg"] = StatsJson(Summarise(map.body_orientation_deg));
   report["body_position_error_mm_no_reflection"] = StatsJson(Summarise(map.body_position_clean_mm));
@@ -320,7 +331,8 @@ void PrintStaticSummary(const StaticMapResult& map,
   const FloorFigures floor_clean = Figures(map.floor_score_clean);
   PrintTable(
       "static map, " + std::to_string(map.positions) + " positions (" + std::to_string(pos.n) +
-          " valid poses, " + std::to_string(map.poses_invalid) + " invalid; " +
+          " valid poses, " + std::to_string(map.estimated_poses.invalid()) + " invalid, " +
+          std::to_string(map.estimated_poses.beyond_3_sigma) + " valid beyond 3 sigma; " +
           std::to_string(map.markers_left_out_by_body) + " markers left out by the body)",
       {{"structure position error, mean (mm)",
         Figure(pos.mean, 2),

@@ -10,8 +10,10 @@
 #include "evaluation/truth_fit.h"
 #include "photogrammetry/camera_model.h"
 #include "photogrammetry/lut_correction.h"
+#include "photogrammetry/reflections.h"
 #include "photogrammetry/robust_rigid_body.h"
 #include "photogrammetry/triangulation.h"
+#include "tracker_options.h"
 
 namespace lvt::demo {
 namespace {
@@ -101,13 +103,61 @@ double MapImageSigma(const StaticCalibration& calibration, int frames) {
   return su / d;
 }
 
+// What the map knows of the room's reflections (docs/tracker.md, "Reflections"): the lab's
+// [[surface]] survey in the estimated global frame ([lab.floor_frame]) and in the virtual
+// lab's frame, which is the survey's floor frame, for the true-calibration rays; without the
+// floor when a mat covers it. The structure's LED axes come from its [[body]] model.
+struct MapReflections {
+  photogrammetry::ReflectionModel estimated, sim_frame;
+  std::map<int, Eigen::Vector3d> led_axis_in_body;  // marker id -> axis, structure frame
+  photogrammetry::ReflectionCorrectionOptions correction;
+};
+
+MapReflections ReflectionsOf(const StaticLab& static_lab, bool floor_mat, double image_sigma) {
+  MapReflections out;
+  config::LabConfig lab = static_lab.config;
+  if (floor_mat) {
+    std::erase_if(lab.surfaces, [](const config::SurfaceConfig& s) { return s.name == "floor"; });
+  }
+  out.estimated = tracker::ReflectionModelOf(lab);
+  lab.floor_frame.reset();
+  out.sim_frame = tracker::ReflectionModelOf(lab);
+  for (const config::BodyConfig& body : static_lab.config.bodies) {
+    if (body.name != "structure" || body.led_axes.size() != body.marker_ids.size()) continue;
+    for (std::size_t i = 0; i < body.marker_ids.size(); ++i)
+      out.led_axis_in_body[body.marker_ids[i]] = body.led_axes[i];
+  }
+  out.correction.image_sigma_normalized = image_sigma;
+  return out;
+}
+
+// The structure's pose from a first pass, which turns its LEDs' axes into the global frame.
+struct StructurePoses {
+  std::optional<geometry::RigidTransform> estimated, true_calibration;
+};
+
+std::optional<Eigen::Vector3d> LedAxis(const MapReflections& reflections,
+                                       const std::optional<geometry::RigidTransform>& pose,
+                                       int marker_id) {
+  const auto axis = reflections.led_axis_in_body.find(marker_id);
+  if (!pose || axis == reflections.led_axis_in_body.end()) return std::nullopt;
+  return pose->rotation * axis->second;
+}
+
+// Every marker of the structure triangulated both ways, the centroid bias the reflector
+// survey predicts removed from each ray (photogrammetry/reflections.h). `map` null: a first
+// pass, not counted.
 Triangulated TriangulateMarkers(const sim::Lab& lab,
                                 const StaticLab& static_lab,
                                 const StaticCalibration& calibration,
                                 const geometry::RigidTransform& estimated_from_sim,
                                 const PositionCapture& c,
                                 int frames,
-                                StaticMapResult& map) {
+                                const MapReflections& reflections,
+                                const StructurePoses& poses,
+                                StaticMapResult* map_or_null) {
+  StaticMapResult unused;
+  StaticMapResult& map = map_or_null ? *map_or_null : unused;
   std::map<int, photogrammetry::CameraPose> estimated_pose, true_pose;
   for (int id : lab.unit_ids()) {
     const MeasuredUnit& m = calibration.units.at(id);
@@ -145,8 +195,19 @@ Triangulated TriangulateMarkers(const sim::Lab& lab,
     const auto truth = c.truth_sim.find(marker_id);
     if (truth == c.truth_sim.end()) continue;
     const bool clean = !c.reflected.contains(marker_id);
-    const photogrammetry::TriangulatedPoint est = photogrammetry::Triangulate(rays);
-    const photogrammetry::TriangulatedPoint tru = photogrammetry::Triangulate(rays_true);
+    const auto correct = [&](const std::vector<photogrammetry::RayObservation>& r,
+                             const photogrammetry::ReflectionModel& model,
+                             const std::optional<geometry::RigidTransform>& pose) {
+      return photogrammetry::TriangulateCorrectingReflections(
+          r, model, {}, reflections.correction, LedAxis(reflections, pose, marker_id));
+    };
+    const photogrammetry::ReflectionCorrectedPoint est_corrected =
+        correct(rays, reflections.estimated, poses.estimated);
+    const photogrammetry::ReflectionCorrectedPoint true_corrected =
+        correct(rays_true, reflections.sim_frame, poses.true_calibration);
+    if (est_corrected.corrected) ++map.markers_reflection_corrected;
+    const photogrammetry::TriangulatedPoint& est = est_corrected.point;
+    const photogrammetry::TriangulatedPoint& tru = true_corrected.point;
     if (est.usable()) {
       ++map.markers_triangulated;
       map.error_mm.push_back(DistanceMm(est.x_o, estimated_from_sim.Apply(truth->second)));
@@ -186,6 +247,44 @@ photogrammetry::RobustRigidBodyResult FitStructure(const std::vector<Eigen::Vect
   return photogrammetry::SolveRigidBodyRobust(body, points, covariance);
 }
 
+// A structure pose is valid when its fit is consistent with the noise and it is determined:
+// its stated standard deviations (the fit's covariance, worst direction) within the map's
+// limits (StaticMapOptions: a pose known to worse than 1 cm or 1 degree at one sigma is not a
+// measurement of the structure; corrected reflections and two-ray points at 8 m give such
+// poses). A valid pose's error
+// against the truth, in its own stated sigmas (Mahalanobis length of the position error and of
+// the rotation error vector), says whether the uncertainty the map reports is honest.
+bool JudgePose(const photogrammetry::RobustRigidBodyResult& fit,
+               const geometry::RigidTransform& truth,
+               const StaticMapOptions& options,
+               PoseCounts& counts) {
+  if (!fit.fit.usable()) {
+    ++counts.no_pose;
+    return false;
+  }
+  if (!fit.consistent) {
+    ++counts.inconsistent;
+    return false;
+  }
+  if (!(fit.position_std_m() <= options.max_pose_position_std_m) ||
+      !(fit.rotation_std_rad() <= options.max_pose_rotation_std_rad)) {
+    ++counts.not_determined;
+    return false;
+  }
+  ++counts.valid;
+  const Eigen::Vector3d position_error = fit.fit.global_from_body.translation - truth.translation;
+  const Eigen::AngleAxisd rotation_error(fit.fit.global_from_body.rotation *
+                                         truth.rotation.transpose());
+  const Eigen::Vector3d rotation_vector = rotation_error.angle() * rotation_error.axis();
+  const Eigen::Matrix3d c_r = fit.covariance.topLeftCorner<3, 3>();
+  const Eigen::Matrix3d c_t = fit.covariance.bottomRightCorner<3, 3>();
+  const double position_sigmas = std::sqrt(position_error.dot(c_t.ldlt().solve(position_error)));
+  const double rotation_sigmas = std::sqrt(rotation_vector.dot(c_r.ldlt().solve(rotation_vector)));
+  counts.position_sigmas.push_back(position_sigmas);
+  if (position_sigmas > 3.0 || rotation_sigmas > 3.0) ++counts.beyond_3_sigma;
+  return true;
+}
+
 // The structure's pose (2.3) both ways, markers its own geometry contradicts left out and a
 // pose whose residuals do not fit the noise marked invalid, against the true pose of the body
 // as its nominal marker model defines it (evaluation/truth_fit.h), and kept with the floor
@@ -197,6 +296,7 @@ void ScoreStructurePose(const StaticLab& static_lab,
                         double image_sigma,
                         const geometry::RigidTransform& floor_nominal,
                         const Eigen::Vector2d& position,
+                        const StaticMapOptions& options,
                         StaticMapResult& map,
                         FloorPoses& floor) {
   const auto sim_from_body = evaluation::FitModelToTruth(static_lab.structure_nominal, c.truth_sim);
@@ -209,8 +309,7 @@ void ScoreStructurePose(const StaticLab& static_lab,
     ++map.markers_left_out_by_body;
     if (c.reflected.contains(t.marker_ids[i])) ++map.markers_left_out_reflected;
   }
-  if (est.fit.usable() && !est.consistent) ++map.poses_invalid;
-  if (est.fit.usable() && est.consistent) {
+  if (JudgePose(est, estimated_from_body, options, map.estimated_poses)) {
     floor.estimated.push_back({floor_nominal, est.fit.global_from_body});
     floor.position_estimated.push_back(position);
     if (c.reflected.empty()) {
@@ -228,8 +327,7 @@ void ScoreStructurePose(const StaticLab& static_lab,
   }
   const photogrammetry::RobustRigidBodyResult tru =
       FitStructure(t.body_points_true, t.true_points, t.true_covariance, image_sigma);
-  if (tru.fit.usable() && !tru.consistent) ++map.poses_invalid_true;
-  if (tru.fit.usable() && tru.consistent) {
+  if (JudgePose(tru, *sim_from_body, options, map.true_poses)) {
     floor.true_calibration.push_back({floor_nominal, tru.fit.global_from_body});
     floor.position_true.push_back(position);
     map.body_position_true_mm.push_back(
@@ -273,6 +371,7 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
   const geometry::RigidTransform estimated_from_sim = sim_from_estimated.Inverse();
   const int frames = options.frames_per_position;
   const double image_sigma = MapImageSigma(calibration, frames);
+  const MapReflections reflections = ReflectionsOf(static_lab, options.floor_mat, image_sigma);
   StaticMapResult map;
   map.positions = static_cast<int>(positions.size());
   lab.EnableSubject(false);
@@ -282,8 +381,37 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
   for (std::size_t p = 0; p < positions.size(); ++p) {
     const PositionCapture capture = CapturePosition(lab, positions[p], frames);
     map.frames_per_unit += frames;
-    const Triangulated points =
-        TriangulateMarkers(lab, static_lab, calibration, estimated_from_sim, capture, frames, map);
+    // Two passes: the structure's pose from points corrected with guessed LED axes, then
+    // every point again with the axes that pose gives.
+    const Triangulated first = TriangulateMarkers(lab,
+                                                  static_lab,
+                                                  calibration,
+                                                  estimated_from_sim,
+                                                  capture,
+                                                  frames,
+                                                  reflections,
+                                                  {},
+                                                  nullptr);
+    StructurePoses poses;
+    if (const auto est = FitStructure(
+            first.body_points, first.estimated_points, first.estimated_covariance, image_sigma);
+        est.fit.usable()) {
+      poses.estimated = est.fit.global_from_body;
+    }
+    if (const auto tru = FitStructure(
+            first.body_points_true, first.true_points, first.true_covariance, image_sigma);
+        tru.fit.usable()) {
+      poses.true_calibration = tru.fit.global_from_body;
+    }
+    const Triangulated points = TriangulateMarkers(lab,
+                                                   static_lab,
+                                                   calibration,
+                                                   estimated_from_sim,
+                                                   capture,
+                                                   frames,
+                                                   reflections,
+                                                   poses,
+                                                   &map);
     // As placed: square to the floor and at the floor height a laser level gives (6.2.2).
     const geometry::RigidTransform floor_nominal = {lab.structure().SquareRotationAtZero(),
                                                     lab.structure().Origin()};
@@ -294,6 +422,7 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
                        image_sigma,
                        floor_nominal,
                        positions[p],
+                       options,
                        map,
                        floor);
     if ((p + 1) % 6 == 0 || p + 1 == positions.size()) {
@@ -382,7 +511,7 @@ int RunStaticDemo(const DemoOptions& options) {
   std::cout << "[4/4] report (" << clock.Elapsed() << ")\n"
             << "      the map ran in this process, the mirrors set by the rig; the live system "
                "(every\n      service over DDS) is `lvt demo --scenario walk`; not built yet: "
-               "calibrator and\n      recorder services\n"
+               "the\n      calibrator service\n"
             << std::endl;
   if (!WriteReport(StaticReport(facts, calibration, unit_errors, &map), report_path, error)) {
     std::cerr << "lvt demo: " << error << "\n";

@@ -12,6 +12,19 @@
 
 namespace lvt::demo {
 
+// What became of the structure poses of the map (one per position), static_map.cpp JudgePose.
+struct PoseCounts {
+  int valid = 0;
+  int no_pose = 0;         // too few markers, or the fit failed
+  int inconsistent = 0;    // residuals do not fit the noise
+  int not_determined = 0;  // consistent, but its stated uncertainty beyond the pose limits
+  // Valid poses whose error against the truth exceeds 3 of their own stated sigmas (position
+  // or orientation): an uncertainty the map understated.
+  int beyond_3_sigma = 0;
+  std::vector<double> position_sigmas = {};  // per valid pose: |error| in its stated sigmas
+  int invalid() const { return no_pose + inconsistent + not_determined; }
+};
+
 struct StaticMapResult {
   int positions = 0;
   int frames_per_unit = 0;
@@ -19,6 +32,9 @@ struct StaticMapResult {
   int markers_triangulated = 0;
   int markers_triangulated_true = 0;
   int ray_failures = 0;  // observations the internal table refused (border, invalid squares)
+  // Markers one of whose rays had a centroid bias from a predicted reflection removed
+  // (photogrammetry/reflections.h), estimated calibration.
+  int markers_reflection_corrected = 0;
   std::vector<double> error_mm = {}, error_true_mm = {};
   // Markers whose image no extra light path (floor, metal panel) reached: two units cannot
   // reject a reflection merged into a centroid, which says nothing about calibration (3.2).
@@ -28,7 +44,7 @@ struct StaticMapResult {
   // and poses refused because their residuals do not fit the stated noise; the pose figures
   // below are of the valid poses only.
   int markers_left_out_by_body = 0, markers_left_out_reflected = 0;
-  int poses_invalid = 0, poses_invalid_true = 0;
+  PoseCounts estimated_poses = {}, true_poses = {};
   std::vector<double> body_position_mm = {}, body_orientation_deg = {};
   std::vector<double> body_position_true_mm = {}, body_orientation_true_deg = {};
   // Positions where no reflection reached any marker's image.
