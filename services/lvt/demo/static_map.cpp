@@ -381,8 +381,17 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
   for (std::size_t p = 0; p < positions.size(); ++p) {
     const PositionCapture capture = CapturePosition(lab, positions[p], frames);
     map.frames_per_unit += frames;
-    // Two passes: the structure's pose from points corrected with guessed LED axes, then
-    // every point again with the axes that pose gives.
+    // As placed: square to the floor and at the floor height a laser level gives (6.2.2).
+    const geometry::RigidTransform floor_nominal = {lab.structure().SquareRotationAtZero(),
+                                                    lab.structure().Origin()};
+    // Two passes: the LED axes first from the placement as the lab made it (facing the units,
+    // square to the floor: the survey's floor frame is the virtual lab's, and
+    // [lab.floor_frame] takes it into the estimated frame), then from the fitted pose. Axes
+    // guessed along each line of sight miss a panel beside the structure that its LEDs do
+    // light, and the first pose was then 20 cm off at x = 7.3 m.
+    StructurePoses placed;
+    placed.true_calibration = floor_nominal;
+    placed.estimated = tracker::FloorFromGlobal(static_lab.config).Inverse() * floor_nominal;
     const Triangulated first = TriangulateMarkers(lab,
                                                   static_lab,
                                                   calibration,
@@ -390,9 +399,9 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
                                                   capture,
                                                   frames,
                                                   reflections,
-                                                  {},
+                                                  placed,
                                                   nullptr);
-    StructurePoses poses;
+    StructurePoses poses = placed;
     if (const auto est = FitStructure(
             first.body_points, first.estimated_points, first.estimated_covariance, image_sigma);
         est.fit.usable()) {
@@ -412,9 +421,6 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
                                                    reflections,
                                                    poses,
                                                    &map);
-    // As placed: square to the floor and at the floor height a laser level gives (6.2.2).
-    const geometry::RigidTransform floor_nominal = {lab.structure().SquareRotationAtZero(),
-                                                    lab.structure().Origin()};
     ScoreStructurePose(static_lab,
                        estimated_from_sim,
                        capture,
