@@ -392,15 +392,18 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
     StructurePoses placed;
     placed.true_calibration = floor_nominal;
     placed.estimated = tracker::FloorFromGlobal(static_lab.config).Inverse() * floor_nominal;
-    const Triangulated first = TriangulateMarkers(lab,
-                                                  static_lab,
-                                                  calibration,
-                                                  estimated_from_sim,
-                                                  capture,
-                                                  frames,
-                                                  reflections,
-                                                  placed,
-                                                  nullptr);
+    const auto triangulate = [&](const StructurePoses& axes_from, StaticMapResult* counted) {
+      return TriangulateMarkers(lab,
+                                static_lab,
+                                calibration,
+                                estimated_from_sim,
+                                capture,
+                                frames,
+                                reflections,
+                                axes_from,
+                                counted);
+    };
+    const Triangulated first = triangulate(placed, nullptr);
     StructurePoses poses = placed;
     if (const auto est = FitStructure(
             first.body_points, first.estimated_points, first.estimated_covariance, image_sigma);
@@ -412,15 +415,7 @@ StaticMapResult MapStaticPositions(sim::Lab& lab,
         tru.fit.usable()) {
       poses.true_calibration = tru.fit.global_from_body;
     }
-    const Triangulated points = TriangulateMarkers(lab,
-                                                   static_lab,
-                                                   calibration,
-                                                   estimated_from_sim,
-                                                   capture,
-                                                   frames,
-                                                   reflections,
-                                                   poses,
-                                                   &map);
+    const Triangulated points = triangulate(poses, &map);
     ScoreStructurePose(static_lab,
                        estimated_from_sim,
                        capture,
