@@ -531,12 +531,12 @@ TEST(LabConfig, InstanceMustBeAUnitForPerUnitServices) {
   EXPECT_TRUE(CheckInstance(*r.config, "tracker", -1, false).has_value());
 }
 
-// Inputs the fuzzer (tests/fuzz/lab_config_fuzz.cpp) once crashed or hung on, kept in
-// tests/fuzz/regressions/lab_config/: each gives errors or a usable config, read from the
-// folder the fuzzer uses (deploy/labs).
+// The fuzzer's seeds and the inputs it once crashed or hung on (tests/fuzz/corpus/lab_config,
+// tests/fuzz/regressions/lab_config; tests/fuzz/lab_config_fuzz.cpp): each gives errors or a
+// usable config, read from the folder the fuzzer uses (deploy/labs).
 TEST(LabConfig, FuzzRegressionInputsGiveErrorsOrAUsableConfig) {
-  const auto files = test::FuzzInputs("regressions", "lab_config");
-  if (files.empty()) GTEST_SKIP() << "no regression inputs in tests/fuzz/regressions/lab_config";
+  const auto files = test::KeptFuzzInputs("lab_config");
+  ASSERT_FALSE(files.empty()) << "no inputs in tests/fuzz/corpus|regressions/lab_config";
   const std::filesystem::path folder =
       test::FuzzFolder().parent_path().parent_path() / "deploy/labs";
   for (const auto& path : files) {

@@ -36,6 +36,16 @@ inline std::vector<std::filesystem::path> FuzzInputs(std::string_view kind,
   return files;
 }
 
+// Every input kept for `target`: its seeds, then its regressions. Never empty for a target of
+// tests/fuzz (each has seeds), so a test over them always asserts something; one whose folder
+// went missing fails instead of passing on nothing.
+inline std::vector<std::filesystem::path> KeptFuzzInputs(std::string_view target) {
+  std::vector<std::filesystem::path> files = FuzzInputs("corpus", target);
+  const std::vector<std::filesystem::path> regressions = FuzzInputs("regressions", target);
+  files.insert(files.end(), regressions.begin(), regressions.end());
+  return files;
+}
+
 inline std::string ReadFuzzInput(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};

@@ -396,12 +396,12 @@ TEST(CalibrationData, RejectsBadInputWithoutCrashing) {
   }
 }
 
-// Inputs the fuzzer (tests/fuzz/calibration_data_fuzz.cpp) once crashed or hung on, kept in
-// tests/fuzz/regressions/calibration_data/: each gives a clean error or a valid file.
+// The fuzzer's seeds and the inputs it once crashed or hung on (tests/fuzz/corpus and
+// regressions/calibration_data; tests/fuzz/calibration_data_fuzz.cpp): each gives a clean
+// error or a valid file.
 TEST(CalibrationData, FuzzRegressionInputsGiveAnErrorOrAValidFile) {
-  const auto files = test::FuzzInputs("regressions", "calibration_data");
-  if (files.empty())
-    GTEST_SKIP() << "no regression inputs in tests/fuzz/regressions/calibration_data";
+  const auto files = test::KeptFuzzInputs("calibration_data");
+  ASSERT_FALSE(files.empty()) << "no inputs in tests/fuzz/corpus|regressions/calibration_data";
   for (const auto& path : files) {
     const CalibrationDataResult read = ParseCalibrationData(test::ReadFuzzInput(path), "fuzz.csv");
     if (read.usable()) {

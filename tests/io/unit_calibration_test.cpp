@@ -353,12 +353,12 @@ TEST(UnitCalibration, WriteThenRead) {
   EXPECT_EQ(r.data.principal_distance_su, f.principal_distance_su);
 }
 
-// Inputs the fuzzer (tests/fuzz/unit_calibration_fuzz.cpp) once crashed or hung on, kept in
-// tests/fuzz/regressions/unit_calibration/: both readers give a clean error or a valid file.
+// The fuzzer's seeds and the inputs it once crashed or hung on (tests/fuzz/corpus and
+// regressions/unit_calibration; tests/fuzz/unit_calibration_fuzz.cpp): both readers give a
+// clean error or a valid file.
 TEST(UnitCalibration, FuzzRegressionInputsGiveAnErrorOrAValidFile) {
-  const auto files = lvt::test::FuzzInputs("regressions", "unit_calibration");
-  if (files.empty())
-    GTEST_SKIP() << "no regression inputs in tests/fuzz/regressions/unit_calibration";
+  const auto files = lvt::test::KeptFuzzInputs("unit_calibration");
+  ASSERT_FALSE(files.empty()) << "no inputs in tests/fuzz/corpus|regressions/unit_calibration";
   for (const auto& path : files) {
     const std::string text = lvt::test::ReadFuzzInput(path);
     const auto internal = lvt::io::ParseInternalCalibration(text, "unit1-internal.json");

@@ -397,17 +397,9 @@ TEST(McapRecovery, RandomlyMutatedFilesNeverCrashTheReader) {
 
 // The fuzzer's seeds (tests/fuzz/corpus/mcap_reader/) and the inputs it once crashed or hung
 // on (tests/fuzz/regressions/mcap_reader/), kept after the fix.
-TEST(McapRecovery, FuzzCorpusInputsAreReadWithoutCrashing) {
-  const std::filesystem::path corpus = LVT_MCAP_CORPUS_DIR;
-  if (!std::filesystem::is_directory(corpus)) GTEST_SKIP() << "no corpus at " << corpus;
-  for (const auto& entry : std::filesystem::directory_iterator(corpus)) {
-    if (entry.is_regular_file()) ReadEverything(test::ReadBytes(entry.path()));
-  }
-}
-
-TEST(McapRecovery, FuzzRegressionInputsAreReadWithoutCrashing) {
-  const auto files = lvt::test::FuzzInputs("regressions", "mcap_reader");
-  if (files.empty()) GTEST_SKIP() << "no regression inputs in tests/fuzz/regressions/mcap_reader";
+TEST(McapRecovery, FuzzInputsAreReadWithoutCrashing) {
+  const auto files = lvt::test::KeptFuzzInputs("mcap_reader");
+  ASSERT_FALSE(files.empty()) << "no inputs in tests/fuzz/corpus|regressions/mcap_reader";
   for (const auto& path : files) ReadEverything(test::ReadBytes(path));
 }
 
