@@ -169,7 +169,7 @@ Eigen::Matrix<double, 6, 6> PoseCovariance(const geometry::RigidTransform& pose,
     if (!kept[i]) continue;
     const Eigen::Vector3d a = pose.rotation * body[i];
     Eigen::Matrix<double, 3, 6> j;
-    j.leftCols<3>() << 0.0, -a.z(), a.y(), a.z(), 0.0, -a.x(), -a.y(), a.x(), 0.0;
+    j.leftCols<3>() = geometry::Skew(a);
     j.rightCols<3>() = -Eigen::Matrix3d::Identity();
     info += j.transpose() * information[i] * j;
   }
