@@ -217,7 +217,10 @@ TEST(RecorderService, EverySampleIsRecordedAsItTravelledAndFoxgloveDecodesIt) {
   // Foxglove's readers (tests/recording/foxglove), when node and the packages are installed.
   const char* decoder = std::getenv("LVT_FOXGLOVE_DECODER");
   const char* node_path = std::getenv("LVT_NODE");
-  if (decoder == nullptr || node_path == nullptr) GTEST_SKIP() << "node is not installed";
+  if (decoder == nullptr || node_path == nullptr) {
+    // README.md: node and npm are not installed by ./lvt test; the check is named as not made.
+    GTEST_SKIP() << "node is not installed: the Foxglove decode of the recording was not checked";
+  }
   Child node({node_path,
               decoder,
               file.string(),
