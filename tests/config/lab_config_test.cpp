@@ -538,7 +538,7 @@ TEST(LabConfig, FuzzRegressionInputsGiveErrorsOrAUsableConfig) {
   const auto files = test::KeptFuzzInputs("lab_config");
   ASSERT_FALSE(files.empty()) << "no inputs in tests/fuzz/corpus|regressions/lab_config";
   const std::filesystem::path folder =
-      test::FuzzFolder().parent_path().parent_path() / "deploy/labs";
+      test::FuzzFolder().parent_path().parent_path() / "deploy" / "labs";
   for (const auto& path : files) {
     const ConfigResult r = ParseLabConfig(test::ReadFuzzInput(path), "fuzz-lab.toml", folder);
     if (!r.usable()) {

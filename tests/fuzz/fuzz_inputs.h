@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -14,10 +15,12 @@
 
 namespace lvt::test {
 
-// tests/fuzz in the source tree: found from this header's own path, so a test finds it when
-// run by ctest or by hand.
+// tests/fuzz in the source tree, from the LVT_SOURCE_DIR ctest gives every test. (This header's
+// own __FILE__ was used before: the build names sources relative to the build folder, so in a
+// fresh clone the path did not resolve, no input was found and the tests skipped in CI.)
 inline std::filesystem::path FuzzFolder() {
-  return std::filesystem::path(__FILE__).lexically_normal().parent_path();
+  const char* source = std::getenv("LVT_SOURCE_DIR");
+  return std::filesystem::path(source != nullptr ? source : ".") / "tests" / "fuzz";
 }
 
 // The files of tests/fuzz/<kind>/<target>/ ("corpus" or "regressions"), sorted; notes
