@@ -6,11 +6,9 @@ lvt_add_test(NAME recorder/service SOURCES service_test.cpp
   LIBS lvt::recording lvt::runtime nlohmann_json::nlohmann_json TIMEOUT 300 REAL_TIME)
 target_include_directories(test_recorder_service PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
 add_dependencies(test_recorder_service lvt-recorder lvt)
-# Its load test judges that nothing is lost at 8000 messages/s: it runs alone. Beside a
-# CPU-bound test (ctest -j2) the recorder fell past the writers' 256-sample history and 79 %
-# of the CameraFrames never reached it, while it reported 0 lost and exited 0: CameraFrame has
-# no counter check in the recorder (services/recorder/recorder.cpp CounterOf). An open defect
-# of issue 13, not hidden by this: the test cannot starve the recorder on purpose.
+# Its load test judges that nothing is lost at 8000 messages/s: it runs alone, so that a
+# CPU-bound test beside it (ctest -j2) does not decide the result (service_test.cpp says what
+# its writers are and the open defect they leave out).
 set_tests_properties(recorder/service PROPERTIES RUN_SERIAL TRUE)
 # Foxglove's decoder (tests/recording/foxglove): its packages are installed into the build tree
 # by the fixture recorder/foxglove_packages; without node the comparison is skipped.
