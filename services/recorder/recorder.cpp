@@ -30,12 +30,13 @@ struct Recorder::Channel {
 
 namespace {
 
-// The counter each topic carries, where it is +1 per sample of one writer and key. Not
-// CameraFrame: its frame_seq is copied from CameraRaw, so a frame the gateway refused leaves a
-// gap that is no loss of the recording.
+// The counter each topic carries, where it is +1 per sample of one writer and key.
+// CameraFrame.frame_seq is copied from CameraRaw, so a raw frame the gateway refused (bad
+// input, counted by the gateway) also shows as a gap: the recording has no CameraFrame for
+// that exposure, and says so (docs/recording.md).
 template <typename T>
 std::optional<SequenceGaps> CounterOf() {
-  if constexpr (std::is_same_v<T, lvt_CameraRaw>) {
+  if constexpr (std::is_same_v<T, lvt_CameraRaw> || std::is_same_v<T, lvt_CameraFrame>) {
     return SequenceGaps::For(&T::unit_id, &T::frame_seq);
   } else if constexpr (std::is_same_v<T, lvt_EncoderSample> || std::is_same_v<T, lvt_MirrorState> ||
                        std::is_same_v<T, lvt_ServoCommand>) {

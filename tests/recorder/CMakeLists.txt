@@ -6,9 +6,9 @@ lvt_add_test(NAME recorder/service SOURCES service_test.cpp
   LIBS lvt::recording lvt::runtime nlohmann_json::nlohmann_json TIMEOUT 300 REAL_TIME)
 target_include_directories(test_recorder_service PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
 add_dependencies(test_recorder_service lvt-recorder lvt)
-# Its load test judges that nothing is lost at 8000 messages/s: it runs alone, so that a
-# CPU-bound test beside it (ctest -j2) does not decide the result (service_test.cpp says what
-# its writers are and the open defect they leave out).
+# Its load test measures the recorder's CPU and judges that nothing is lost at 8000
+# messages/s with the lab's writer QoS: it runs alone, so that the figure is the recorder's
+# and not that of a CPU-bound test beside it (ctest -j2).
 set_tests_properties(recorder/service PROPERTIES RUN_SERIAL TRUE)
 # Foxglove's decoder (tests/recording/foxglove): its packages are installed into the build tree
 # by the fixture recorder/foxglove_packages; without node the comparison is skipped.

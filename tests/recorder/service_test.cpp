@@ -165,7 +165,8 @@ TEST(RecorderService, EverySampleIsRecordedAsItTravelledAndFoxgloveDecodesIt) {
   std::vector<std::vector<lvt_CameraMarker>> frame_markers(600);
   frame_values.resize(600);
   for (std::uint64_t i = 0; i < 600; ++i) {
-    lvt::test::MakeFrame(1 + static_cast<int>(i % 3), i, frame_markers[i], frame_values[i]);
+    // frame_seq +1 per sample of each unit, as the recorder's gap count expects.
+    lvt::test::MakeFrame(1 + static_cast<int>(i % 3), i / 3, frame_markers[i], frame_values[i]);
     frames.Write(frame_values[i]);
   }
   for (std::uint32_t v = 1; v <= 2; ++v) {
@@ -341,18 +342,12 @@ TEST(RecorderService, AFourUnitLabAtRateLosesNothing) {
   lvt::dds::Participant participant(127);
   lvt::dds::Topic<lvt_CameraFrame> frame_topic(participant);
   lvt::dds::Topic<lvt_EncoderSample> encoder_topic(participant);
-  // KEEP_ALL writers: a reliable writer then waits for the recorder instead of overwriting
-  // what it has not taken, so this measures the recorder's own throughput and accounting. The
-  // lab's sensor writers are KEEP_LAST 256, and with them a starved recorder misses
-  // CameraFrames silently (fresh-clone CI, 2026-12-18: 6699 of 40000 recorded, 0 reported
-  // lost; CameraFrame has no counter check yet): an open defect of issue 13, measured with
-  // LVT_RECORDER_LOAD_WRITER_DEPTH=256.
+  // The lab's sensor-stream writer QoS (KEEP_LAST 256 per key, common/dds/qos.cpp): a
+  // recorder that fell behind further than that history would miss samples, and must say so
+  // (sequence gaps) rather than exit 0. LVT_RECORDER_LOAD_WRITER_DEPTH=N tries another depth.
   lvt::dds::QosOptions writer_qos;
-  writer_qos.keep_all = true;
-  if (const char* depth = std::getenv("LVT_RECORDER_LOAD_WRITER_DEPTH")) {
-    writer_qos.keep_all = false;
+  if (const char* depth = std::getenv("LVT_RECORDER_LOAD_WRITER_DEPTH"))
     writer_qos.history_depth = std::atoi(depth);
-  }
   lvt::dds::Writer<lvt_CameraFrame> frames(participant, frame_topic, writer_qos);
   lvt::dds::Writer<lvt_EncoderSample> encoders(participant, encoder_topic, writer_qos);
   ASSERT_TRUE(frames.WaitForReaders(1, 30s).ok()) << Log(dir);
