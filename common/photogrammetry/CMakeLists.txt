@@ -7,5 +7,7 @@ lvt_add_library(NAME photogrammetry
     direct_pose.cpp
     robust_rigid_body.cpp
     reflections.cpp
+    chi_square.cpp
+    opencv_lens.cpp
   PUBLIC_LIBS lvt::geometry
 )

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "geometry/rotation.h"
+#include "photogrammetry/chi_square.h"
 
 namespace lvt::photogrammetry {
 namespace {
@@ -53,9 +54,50 @@ struct Fit {
   double max_normalized = 0.0;
   double max_skew_m = 0.0;  // the largest eq. 2.27 skew over the same pairs
   double mean_range_m = 0.0;
+  double chi_square = std::numeric_limits<double>::quiet_NaN();  // kChiSquare only
   bool determined = false;
   bool in_front = true;
 };
+
+double ChiSquareAt(const std::vector<RayObservation>& rays, const Eigen::Vector3d& x) {
+  double sum = 0.0;
+  for (const RayObservation& r : rays) sum += r.weight * ReprojectionResidual(r, x).squaredNorm();
+  return sum;
+}
+
+// Gauss-Newton on sum_i w_i |m_i - p_i(x)|^2, p_i(x) = (x_c / z_c, y_c / z_c) with
+// x_c = M (x - x_oc) (eq. 2.5), so dp/dx = [M_1 - u M_3; M_2 - v M_3] / z_c at the projection
+// (u, v). From the linear point the residuals are already near their minimum, so a few steps
+// reach it; a step that does not lower the sum is halved. Points behind a camera are left.
+void RefineOnReprojection(const std::vector<RayObservation>& rays, Eigen::Vector3d& x) {
+  double current = ChiSquareAt(rays, x);
+  for (int iteration = 0; iteration < 20 && std::isfinite(current); ++iteration) {
+    Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d gradient = Eigen::Vector3d::Zero();
+    for (const RayObservation& r : rays) {
+      const Eigen::Vector3d x_c = r.pose.M * (x - r.pose.x_oc);
+      if (!(x_c.z() > 0.0)) return;
+      const Eigen::Vector2d projected = x_c.head<2>() / x_c.z();
+      Eigen::Matrix<double, 2, 3> jacobian;
+      jacobian.row(0) = (r.pose.M.row(0) - projected.x() * r.pose.M.row(2)) / x_c.z();
+      jacobian.row(1) = (r.pose.M.row(1) - projected.y() * r.pose.M.row(2)) / x_c.z();
+      normal += r.weight * jacobian.transpose() * jacobian;
+      gradient += r.weight * jacobian.transpose() * (r.normalized - projected);
+    }
+    Eigen::Vector3d step = normal.ldlt().solve(gradient);
+    if (!step.allFinite()) return;
+    double next = ChiSquareAt(rays, x + step);
+    for (int halving = 0; halving < 10 && !(next <= current); ++halving) {
+      step *= 0.5;
+      next = ChiSquareAt(rays, x + step);
+    }
+    if (!(next <= current)) return;
+    x += step;
+    const bool converged = current - next <= 1e-15 * current || step.norm() < 1e-13 * x.norm();
+    current = next;
+    if (converged) return;
+  }
+}
 
 // The point: the least squares of squared *angles* d_i / r_i, weighted by w_i
 // (docs/photogrammetry.md, "Weights"): an image error sigma_i moves ray i by sigma_i r_i at the
@@ -118,6 +160,12 @@ Fit FitSubset(const std::vector<RayObservation>& rays,
     range_sum += (fit.x - r.pose.x_oc).norm();
   }
   fit.mean_range_m = range_sum / static_cast<double>(chosen.size());
+  if (options.gate == ConsistencyGate::kChiSquare && fit.in_front) {
+    // With the rays' own weights (those of `chosen` were divided by the squared ranges).
+    for (std::size_t k = 0; k < subset.size(); ++k) chosen[k].weight = rays[subset[k]].weight;
+    RefineOnReprojection(chosen, fit.x);
+    fit.chi_square = ChiSquareAt(chosen, fit.x);
+  }
   // Pairs too near parallel for eq. 2.27 are skipped (the subset passed LargestPairAngle).
   for (size_t a = 0; a < subset.size(); ++a) {
     for (size_t b = a + 1; b < subset.size(); ++b) {
@@ -128,6 +176,19 @@ Fit FitSubset(const std::vector<RayObservation>& rays,
     }
   }
   return fit;
+}
+
+// Whether the fit passes the options' gate, and the figure leave-one-out minimises (lower is
+// more consistent; with the chi-square gate every candidate of one pass has the same number
+// of rays, hence of degrees of freedom, so the statistics compare directly).
+double Inconsistency(const Fit& fit, const TriangulationOptions& options) {
+  return options.gate == ConsistencyGate::kChiSquare ? fit.chi_square : fit.max_normalized;
+}
+bool PassesGate(const Fit& fit, std::size_t n_rays, const TriangulationOptions& options) {
+  if (options.gate == ConsistencyGate::kNormalizedSkew)
+    return fit.max_normalized <= options.max_skew_normalized;
+  const int dof = 2 * static_cast<int>(n_rays) - 3;
+  return fit.chi_square <= ChiSquareQuantile(options.false_alarm_probability, dof);
 }
 
 // TriangulatedPoint::covariance_per_image_variance.
@@ -171,6 +232,8 @@ std::string_view ToString(PointStatus status) {
       return "ok, ray rejected";
     case PointStatus::kSkewTooLarge:
       return "skew too large";
+    case PointStatus::kResidualTooLarge:
+      return "residuals beyond the noise gate";
     case PointStatus::kTooFewRays:
       return "fewer than two rays";
     case PointStatus::kInvalidInput:
@@ -270,11 +333,13 @@ TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
   const PairTable pairs(rays, subset);
   Fit fit = FitSubset(rays, subset, pairs, options);
   bool dropped = false;
-  // Leave-one-out (section 3.2): a reflection moves one ray off the others. While the set
-  // has three or more rays, drop the one whose removal leaves the most consistent set (so it
-  // may end with two).
-  while (options.leave_one_out && fit.determined &&
-         fit.max_normalized > options.max_skew_normalized && subset.size() >= 3) {
+  // Leave-one-out (section 3.2): a reflection moves one ray off the others. While more rays
+  // than min_rays_after_rejection remain, drop the one whose removal leaves the most
+  // consistent set.
+  const std::size_t min_rays =
+      static_cast<std::size_t>(std::max(2, options.min_rays_after_rejection));
+  while (options.leave_one_out && fit.determined && !PassesGate(fit, subset.size(), options) &&
+         subset.size() > min_rays) {
     Fit best_fit;
     int best_k = -1;
     for (size_t k = 0; k < subset.size(); ++k) {
@@ -283,7 +348,7 @@ TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
       if (LargestPairAngle(rays, trial) < options.min_ray_angle_rad) continue;
       const Fit f = FitSubset(rays, trial, pairs, options);
       if (!f.determined) continue;
-      if (best_k < 0 || f.max_normalized < best_fit.max_normalized) {
+      if (best_k < 0 || Inconsistency(f, options) < Inconsistency(best_fit, options)) {
         best_fit = f;
         best_k = static_cast<int>(k);
       }
@@ -306,14 +371,25 @@ TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
   out.skew_m = fit.max_skew_m;
   // The gated quantity itself, so that a refused point never reports a value under the gate.
   out.skew_normalized = fit.max_normalized;
+  if (options.gate == ConsistencyGate::kChiSquare) {
+    out.chi_square = fit.chi_square;
+    out.chi_square_dof = 2 * static_cast<int>(subset.size()) - 3;
+  }
   if (!fit.in_front) {
     out.status = PointStatus::kBehindCamera;
-  } else if (fit.max_normalized > options.max_skew_normalized) {
-    out.status = PointStatus::kSkewTooLarge;
+  } else if (!PassesGate(fit, subset.size(), options)) {
+    out.status = options.gate == ConsistencyGate::kChiSquare ? PointStatus::kResidualTooLarge
+                                                             : PointStatus::kSkewTooLarge;
   } else {
     out.status = (dropped || any_invalid) ? PointStatus::kOkRayRejected : PointStatus::kOk;
   }
   return out;
+}
+
+Eigen::Vector2d ReprojectionResidual(const RayObservation& ray, const Eigen::Vector3d& x_o) {
+  const Eigen::Vector3d x_c = ray.pose.M * (x_o - ray.pose.x_oc);
+  if (!(x_c.z() > 0.0)) return Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
+  return ray.normalized - x_c.head<2>() / x_c.z();
 }
 
 double WeightFromIntensity(int intensity_level, const IntensityNoiseModel& model) {

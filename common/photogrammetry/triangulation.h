@@ -17,7 +17,9 @@
 //   error (the distance of a ray at range r from the point is r times its image error, so on
 //   distances a ray's weight is w / r^2), triangulates, checks the skew and with three or more
 //   rays removes, by leave-one-out, a ray a reflection corrupted (section 3.2: a reflection
-//   shifts the detected centroid).
+//   shifts the detected centroid). The consistency test is TRACK's normalised skew
+//   (section 2.2.2) or, where the image noise is known, a chi-square test of the reprojection
+//   residuals (docs/photogrammetry.md, "Noise gate").
 #pragma once
 
 #include <Eigen/Dense>
@@ -33,20 +35,24 @@ namespace lvt::photogrammetry {
 struct RayObservation {
   CameraPose pose;
   Eigen::Vector2d normalized = Eigen::Vector2d::Zero();
-  double weight = 1.0;  // relative inverse variance, e.g. WeightFromIntensity
-  int camera_id = -1;   // caller's label, carried into the result
+  // Inverse variance of each normalised image coordinate: relative (any common factor) for
+  // the skew gate, e.g. WeightFromIntensity; absolute, 1 / sigma^2 with sigma in normalised
+  // units, for the chi-square gate.
+  double weight = 1.0;
+  int camera_id = -1;  // caller's label, carried into the result
 };
 
 enum class RowMetric { kOrthonormal, kThesis };
 
 enum class PointStatus {
   kOk,
-  kOkRayRejected,  // rays were dropped (invalid, or by leave-one-out); the rest agree
-  kSkewTooLarge,   // rays do not meet within the tolerance (two rays: cannot tell which is bad)
-  kTooFewRays,     // fewer than two usable rays
-  kInvalidInput,   // NaN/inf in a ray, non-positive weight, non-orthogonal M
-  kDegenerate,     // rays (nearly) parallel: depth along them not determined
-  kBehindCamera,   // the solution lies behind a camera that saw it
+  kOkRayRejected,     // rays were dropped (invalid, or by leave-one-out); the rest agree
+  kSkewTooLarge,      // rays do not meet within the tolerance (two rays: cannot tell which is bad)
+  kResidualTooLarge,  // chi-square gate: the reprojection residuals exceed the image noise
+  kTooFewRays,        // fewer than two usable rays
+  kInvalidInput,      // NaN/inf in a ray, non-positive weight, non-orthogonal M
+  kDegenerate,        // rays (nearly) parallel: depth along them not determined
+  kBehindCamera,      // the solution lies behind a camera that saw it
 };
 std::string_view ToString(PointStatus status);
 
@@ -68,6 +74,10 @@ struct TriangulatedPoint {
   // (docs/photogrammetry.md, "Point covariance"). NaN when the point is not determined.
   Eigen::Matrix3d covariance_per_image_variance =
       Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  // Chi-square gate only (NaN / 0 otherwise): sum_i weight_i |r_i|^2 of the normalised
+  // reprojection residuals r_i at x_o, and its degrees of freedom 2 n - 3.
+  double chi_square = std::numeric_limits<double>::quiet_NaN();
+  int chi_square_dof = 0;
   std::vector<int> rays_used;      // indices into the input
   std::vector<int> rays_rejected;  // dropped by validation or leave-one-out
   PointStatus status = PointStatus::kTooFewRays;
@@ -101,14 +111,26 @@ struct LinearResult {
 LinearResult TriangulateLinear(const std::vector<RayObservation>& rays,
                                RowMetric metric = RowMetric::kOrthonormal);
 
+enum class ConsistencyGate {
+  kNormalizedSkew,  // TRACK's: the worst pair's skew over its mean range (max_skew_normalized)
+  kChiSquare,       // the reprojection residuals against the rays' absolute weights
+};
+
 struct TriangulationOptions {
+  ConsistencyGate gate = ConsistencyGate::kNormalizedSkew;
   // Accept when skew_normalized (the worst pair's skew over its mean range, ~radians) is at most
   // this. 1.5e-3 is ~11 SU at SELSPOT's d ~ 7600 SU, several times the 0.7-2.5 SU residuals of
   // section 4.2.1 after correction.
   double max_skew_normalized = 1.5e-3;
   // Rays whose directions are within this angle of parallel cannot fix depth.
   double min_ray_angle_rad = 1e-3;
+  // kChiSquare: the probability that a point whose residuals are pure image noise (of the
+  // variance the weights state) is refused.
+  double false_alarm_probability = 1e-3;
   bool leave_one_out = true;
+  // Leave-one-out drops no ray that would leave fewer rays than this (at least 2). With two
+  // rays an error along the epipolar line cannot be seen, so by default a point keeps three.
+  int min_rays_after_rejection = 3;
   RowMetric metric = RowMetric::kOrthonormal;
 };
 
@@ -116,9 +138,16 @@ struct TriangulationOptions {
 // the distance from the point to ray i, r_i its range), weighted by RayObservation::weight:
 // for two rays the point on the common perpendicular where w_1 d_1 / r_1^2 = w_2 d_2 / r_2^2;
 // for more, TriangulateLinear with weights w_i / r_i^2, the ranges from a first solve with
-// weights w_i. Gate, leave-one-out and skew_normalized use the pairs' normalised skews.
+// weights w_i. The skew gate and its leave-one-out use the pairs' normalised skews. With the
+// chi-square gate the point is then refined to the weighted least squares of the reprojection
+// residuals (the maximum-likelihood point under Gaussian image noise; Gauss-Newton from the
+// linear point), whose minimum is the chi-square tested.
 TriangulatedPoint Triangulate(const std::vector<RayObservation>& rays,
                               const TriangulationOptions& options = {});
+
+// Observed minus projected normalised coordinates of x_o in the ray's camera (eq. 2.5); NaN
+// when x_o is not in front of it.
+Eigen::Vector2d ReprojectionResidual(const RayObservation& ray, const Eigen::Vector3d& x_o);
 
 // Section 3.1, figure 3.2: image noise grows as the detected intensity falls, roughly as its
 // inverse. SELSPOT II reports intensity in 4 bits (0..15). sigma(I) = sigma_full_su *

@@ -391,6 +391,9 @@ void TrackerCore::TriangulateMarkers(const std::vector<UnitRay>& rays,
   photogrammetry::TriangulationOptions tri;
   tri.max_skew_normalized = options_.max_skew_normalized;
   tri.leave_one_out = options_.leave_one_out;
+  // Leave-one-out may end on two rays: a two-ray point is then judged by the reflection
+  // evidence and flagged (docs/tracker.md), rather than lost to the whole lab.
+  tri.min_rays_after_rejection = 2;
   for (const auto& [marker_id, indices] : by_marker) {
     if (static_cast<int>(indices.size()) < options_.min_rays) {
       if (indices.size() == 1) ++solution.stats.markers_single_ray;

@@ -292,7 +292,9 @@ TEST(Triangulation, ReflectionIsCaughtWithTwoAndRemovedWithThree) {
       for (auto& r : rays) r.normalized += Eigen::Vector2d(noise(rng), noise(rng));
       const int bad = t % 3;
       rays[bad].normalized += reflection;
-      const TriangulatedPoint p = Triangulate(rays);
+      TriangulationOptions to_two;  // the tracker's setting: leave-one-out may end on two rays
+      to_two.min_rays_after_rejection = 2;
+      const TriangulatedPoint p = Triangulate(rays, to_two);
       if (p.status == PointStatus::kOkRayRejected && p.rays_rejected == std::vector<int>{bad} &&
           (p.x_o - x_o).norm() < 5e-3) {
         ++removed;
