@@ -6,6 +6,6 @@
 lvt_add_library(NAME io
   SOURCES calibration_data.cpp calibration_data_rows.cpp calibration_data_writer.cpp
     calibration_truth.cpp text_fields.cpp csv.cpp unit_calibration.cpp
-    triangulation_input.cpp motion_export.cpp c3d_writer.cpp trc_writer.cpp motion_csv.cpp
+    triangulation_input.cpp json_places.cpp motion_export.cpp c3d_writer.cpp trc_writer.cpp motion_csv.cpp
   PUBLIC_LIBS Eigen3::Eigen lvt::calibration lvt::photogrammetry lvt::config
   PRIVATE_LIBS nlohmann_json::nlohmann_json)

@@ -8,6 +8,7 @@
 
 #include "config/nearest_word.h"
 #include "geometry/rotation.h"
+#include "io/json_places.h"
 #include "io/text_fields.h"
 
 namespace lvt::io {
@@ -16,117 +17,12 @@ namespace {
 using nlohmann::json;
 
 const std::vector<std::string> kCameraKeys = {"id", "M", "x_oc", "d", "up"};
+const std::vector<std::string> kOpenCvCameraKeys = {"id", "K", "dist", "rvec", "tvec"};
 constexpr std::string_view kObservationsHeader = "frame,marker,camera,u,v";
 
 std::string Shortened(std::string text) {
   if (text.size() > 40) text = text.substr(0, 40) + "...";
   return text;
-}
-
-// Where the cameras and their keys are in the text. nlohmann::json keeps no positions, so
-// this walks the text once, following only strings and nesting (it runs before the parser,
-// to refuse absurd nesting, and its places are used once the parser has accepted the text): the
-// line each element of the top-level array starts on, and the line of each key of an element that
-// is an object (raw, as written between the quotes). Keys are kept in order with repeats, which is
-// how a key given twice is found (the parser keeps one of them).
-struct ElementPlaces {
-  int line = 0;
-  std::vector<std::pair<std::string, int>> keys;
-};
-
-// A cameras file nests 4 levels (list, camera, M, row); far deeper is not a cameras file, and
-// printing or walking such a value recursively could exhaust the stack.
-constexpr int kMaxJsonDepth = 8;
-
-struct Places {
-  std::vector<ElementPlaces> elements;
-  int too_deep_line = 0;  // where the nesting first went past kMaxJsonDepth, or 0
-};
-
-Places FindPlaces(std::string_view text) {
-  Places places;
-  std::vector<ElementPlaces>& out = places.elements;
-  int line = 1;
-  int depth = 0;
-  bool element_start = false;   // depth 1: the next value begins an element
-  bool element_object = false;  // the current element is an object
-  bool expecting_key = false;   // depth 2 in an object: the next string is a key
-  bool in_string = false;
-  bool escape = false;
-  bool string_is_key = false;
-  std::string key;
-  const auto begin_element = [&] {
-    if (depth == 1 && element_start) {
-      out.push_back({line, {}});
-      element_start = false;
-    }
-  };
-  for (const char c : text) {
-    if (in_string) {
-      if (escape) {
-        escape = false;
-      } else if (c == '\\') {
-        escape = true;
-      } else if (c == '"') {
-        in_string = false;
-        if (string_is_key && !out.empty()) out.back().keys.emplace_back(key, line);
-        continue;
-      }
-      if (string_is_key) key += c;
-      continue;
-    }
-    switch (c) {
-      case '\n':
-        ++line;
-        break;
-      case '"':
-        begin_element();
-        in_string = true;
-        string_is_key = depth == 2 && element_object && expecting_key;
-        key.clear();
-        break;
-      case '[':
-      case '{':
-        begin_element();
-        ++depth;
-        if (depth > kMaxJsonDepth && places.too_deep_line == 0) places.too_deep_line = line;
-        if (depth == 1) element_start = true;
-        if (depth == 2) {
-          element_object = c == '{';
-          expecting_key = element_object;
-        }
-        break;
-      case ']':
-      case '}':
-        --depth;
-        break;
-      case ',':
-        if (depth == 1) element_start = true;
-        if (depth == 2 && element_object) expecting_key = true;
-        break;
-      case ':':
-        if (depth == 2) expecting_key = false;
-        break;
-      case ' ':
-      case '\t':
-      case '\r':
-        break;
-      default:
-        begin_element();  // a number or a literal
-        break;
-    }
-  }
-  return places;
-}
-
-// A raw key as the parser decodes it (escapes such as \u0064).
-std::string DecodedKey(const std::string& raw) {
-  if (raw.find('\\') == std::string::npos) return raw;
-  try {
-    return json::parse("\"" + raw + "\"").get<std::string>();
-  } catch (const json::exception&) {
-    return raw;
-  }
 }
 
 class CameraReader {
@@ -224,9 +120,10 @@ class CameraReader {
 
   std::optional<TriangulationCamera> ReadCamera(const json& c) {
     if (!c.is_object()) {
-      Error(
-          "",
-          "must be an object {\"id\", \"M\", \"x_oc\", \"d\", \"up\"}, got " + Shortened(c.dump()));
+      Error("",
+            "must be an object {\"id\", \"M\", \"x_oc\", \"d\", \"up\"} or {\"id\", \"K\", "
+            "\"dist\", \"rvec\", \"tvec\"}, got " +
+                Shortened(c.dump()));
       return std::nullopt;
     }
     const std::size_t errors_before = out_.errors.size();
@@ -235,9 +132,25 @@ class CameraReader {
       if (id->is_string()) id_text_ = id->get<std::string>();
       if (id->is_number_unsigned()) id_text_ = std::to_string(id->get<std::uint64_t>());
     }
+    // An OpenCV camera is told by its K; its keys are then OpenCV's.
+    const bool opencv = c.contains("K");
+    const std::vector<std::string>& keys = opencv ? kOpenCvCameraKeys : kCameraKeys;
+    CheckKeys(c, keys);
+    if (out_.errors.size() != errors_before) return std::nullopt;
     TriangulationCamera cam;
     cam.line = line_;
-    // Keys first: a misspelt key is the likely reason for a missing one.
+    ReadId(c["id"], cam);
+    if (opencv) {
+      ReadOpenCvCamera(c, cam);
+    } else {
+      ReadThesisCamera(c, cam);
+    }
+    if (out_.errors.size() != errors_before) return std::nullopt;
+    return cam;
+  }
+
+  // Keys first: a misspelt key is the likely reason for a missing one.
+  void CheckKeys(const json& c, const std::vector<std::string>& keys) {
     std::vector<std::string> seen;
     if (index_ < places_.size()) {
       for (const auto& [raw, line] : places_[index_].keys) {
@@ -250,21 +163,24 @@ class CameraReader {
         seen.push_back(key);
       }
     }
+    std::string known;
+    for (const std::string& k : keys) known += (known.empty() ? "" : ", ") + k;
     for (const auto& item : c.items()) {
       const std::string& key = item.key();
-      if (std::find(kCameraKeys.begin(), kCameraKeys.end(), key) != kCameraKeys.end()) continue;
-      const std::string nearest = config::NearestWord(key, kCameraKeys);
+      if (std::find(keys.begin(), keys.end(), key) != keys.end()) continue;
+      const std::string nearest = config::NearestWord(key, keys);
       Error(key,
             std::string("unknown key") +
                 (nearest.empty() ? "" : " (did you mean \"" + nearest + "\"?)") +
-                "; known keys: id, M, x_oc, d, up");
+                "; known keys: " + known +
+                (&keys == &kOpenCvCameraKeys ? " (an OpenCV camera, since it has \"K\")" : ""));
     }
-    for (const std::string& key : kCameraKeys) {
+    for (const std::string& key : keys) {
       if (!c.contains(key)) Error("", "missing key \"" + key + "\"");
     }
-    if (out_.errors.size() != errors_before) return std::nullopt;
+  }
 
-    const json& id = c["id"];
+  void ReadId(const json& id, TriangulationCamera& cam) {
     if (id.is_string()) {
       cam.id = id.get<std::string>();
       id_text_ = cam.id;
@@ -272,9 +188,10 @@ class CameraReader {
         Error("id", "must not be empty");
       } else if (cam.id.size() > kMaxCameraIdLength) {
         Error("id", "is longer than 255 bytes");
-      } else if (cam.id.find(',') != std::string::npos || Trim(cam.id) != cam.id) {
+      } else if (cam.id.find_first_of(",;") != std::string::npos || Trim(cam.id) != cam.id) {
         Error("id",
-              "must not hold a comma or start or end with a space (OBS.csv could not name it)");
+              "must not hold a comma or a semicolon or start or end with a space (OBS.csv and "
+              "POINTS.csv could not name it)");
       }
     } else if (id.is_number_unsigned() && id.get<std::uint64_t>() <= kMaxCameraIntegerId) {
       cam.id = std::to_string(id.get<std::uint64_t>());
@@ -284,17 +201,23 @@ class CameraReader {
           "id",
           "must be a non-empty string or an integer in 0..2147483647, got " + Shortened(id.dump()));
     }
+  }
 
+  // `n` numbers of `j`, each in [-bound, bound], into `out`; false (nothing said) otherwise.
+  bool Numbers(const json& j, std::size_t n, double bound, double* out) const {
+    if (!j.is_array() || j.size() != n) return false;
+    for (std::size_t i = 0; i < n; ++i)
+      if (!NumberIn(j[i], bound, false, out[i])) return false;
+    return true;
+  }
+
+  void ReadThesisCamera(const json& c, TriangulationCamera& cam) {
     const json& m = c["M"];
     bool m_ok = m.is_array() && m.size() == 3;
     for (int r = 0; m_ok && r < 3; ++r) {
-      const json& row = m[static_cast<std::size_t>(r)];
-      m_ok = row.is_array() && row.size() == 3;
-      for (int col = 0; m_ok && col < 3; ++col) {
-        double v = 0.0;
-        m_ok = NumberIn(row[static_cast<std::size_t>(col)], 1.0 + kRotationTolerance, false, v);
-        cam.camera.pose.M(r, col) = v;
-      }
+      double row[3];
+      m_ok = Numbers(m[static_cast<std::size_t>(r)], 3, 1.0 + kRotationTolerance, row);
+      for (int col = 0; m_ok && col < 3; ++col) cam.camera.pose.M(r, col) = row[col];
     }
     if (!m_ok) {
       Error("M", "must be 3 rows of 3 numbers in [-1, 1], got " + Shortened(m.dump()));
@@ -303,18 +226,10 @@ class CameraReader {
             "is not a rotation: |M^T M - I| > 1e-6 (rows must be the camera's orthonormal axes; "
             "det +1, or -1 behind a mirror)");
     }
-
-    const json& x = c["x_oc"];
-    bool x_ok = x.is_array() && x.size() == 3;
-    for (int i = 0; x_ok && i < 3; ++i) {
-      double v = 0.0;
-      x_ok = NumberIn(x[static_cast<std::size_t>(i)], kMaxCameraCentreM, false, v);
-      cam.camera.pose.x_oc(i) = v;
+    if (!Numbers(c["x_oc"], 3, kMaxCameraCentreM, cam.camera.pose.x_oc.data())) {
+      Error("x_oc",
+            "must be [x, y, z] with each in [-1000, 1000] m, got " + Shortened(c["x_oc"].dump()));
     }
-    if (!x_ok) {
-      Error("x_oc", "must be [x, y, z] with each in [-1000, 1000] m, got " + Shortened(x.dump()));
-    }
-
     double d = 0.0;
     if (!NumberIn(c["d"], kMaxPrincipalDistance, true, d)) {
       Error("d",
@@ -322,21 +237,65 @@ class CameraReader {
                 Shortened(c["d"].dump()));
     }
     cam.camera.intrinsics.principal_distance_su = d;
-
-    const json& up = c["up"];
-    bool up_ok = up.is_array() && up.size() == 2;
-    for (int i = 0; up_ok && i < 2; ++i) {
-      double v = 0.0;
-      up_ok = NumberIn(up[static_cast<std::size_t>(i)], kMaxImageCoordinate, false, v);
-      cam.camera.intrinsics.principal_point_su(i) = v;
-    }
-    if (!up_ok) {
+    if (!Numbers(
+            c["up"], 2, kMaxImageCoordinate, cam.camera.intrinsics.principal_point_su.data())) {
       Error("up",
             "must be [u_p, v_p] with each in [-1e7, 1e7] (units of u, v), got " +
-                Shortened(up.dump()));
+                Shortened(c["up"].dump()));
     }
-    if (out_.errors.size() != errors_before) return std::nullopt;
-    return cam;
+  }
+
+  // OpenCV's K = [[fx, s, cx], [0, fy, cy], [0, 0, 1]], dist = [k1, k2, p1, p2(, k3)],
+  // rvec (Rodrigues, radians), tvec (metres): X_cam = R X + t.
+  void ReadOpenCvCamera(const json& c, TriangulationCamera& cam) {
+    photogrammetry::OpenCvLens lens;
+    const json& k = c["K"];
+    double rows[3][3] = {};
+    bool k_ok = k.is_array() && k.size() == 3;
+    for (std::size_t r = 0; k_ok && r < 3; ++r)
+      k_ok = Numbers(k[r], 3, kMaxImageCoordinate, rows[r]);
+    k_ok = k_ok && rows[0][0] > 0.0 && rows[0][0] <= kMaxPrincipalDistance && rows[1][1] > 0.0 &&
+           rows[1][1] <= kMaxPrincipalDistance && rows[1][0] == 0.0 && rows[2][0] == 0.0 &&
+           rows[2][1] == 0.0 && rows[2][2] == 1.0;
+    if (!k_ok) {
+      Error("K",
+            "must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy in (0, 1e7] pixels and "
+            "s, cx, cy in [-1e7, 1e7], got " +
+                Shortened(k.dump()));
+    }
+    lens.fx = rows[0][0];
+    lens.skew = rows[0][1];
+    lens.cx = rows[0][2];
+    lens.fy = rows[1][1];
+    lens.cy = rows[1][2];
+    const json& dist = c["dist"];
+    double coefficients[5] = {};
+    if (!(dist.is_array() && (dist.size() == 4 || dist.size() == 5) &&
+          Numbers(dist, dist.size(), 1e6, coefficients))) {
+      Error("dist",
+            "must be [k1, k2, p1, p2] or [k1, k2, p1, p2, k3] (OpenCV's rational and thin-prism "
+            "terms are not supported), got " +
+                Shortened(dist.dump()));
+    }
+    lens.k1 = coefficients[0];
+    lens.k2 = coefficients[1];
+    lens.p1 = coefficients[2];
+    lens.p2 = coefficients[3];
+    lens.k3 = coefficients[4];
+    Eigen::Vector3d rvec, tvec;
+    if (!Numbers(c["rvec"], 3, kMaxRodriguesNorm, rvec.data()))
+      Error("rvec",
+            "must be 3 numbers (Rodrigues vector, radians, each in [-100, 100]), got " +
+                Shortened(c["rvec"].dump()));
+    if (!Numbers(c["tvec"], 3, kMaxCameraCentreM, tvec.data()))
+      Error("tvec",
+            "must be 3 numbers in [-1000, 1000] (metres; multiply an OpenCV calibration in "
+            "millimetres by 0.001), got " +
+                Shortened(c["tvec"].dump()));
+    cam.camera.pose = photogrammetry::PoseFromOpenCv(rvec, tvec);
+    cam.camera.intrinsics.principal_distance_su = lens.PixelsPerNormalized();
+    cam.camera.intrinsics.principal_point_su = Eigen::Vector2d(lens.cx, lens.cy);
+    cam.opencv = lens;
   }
 
   std::string_view source_;
@@ -361,7 +320,7 @@ int FieldColumn(const FieldReader& fields, int i) {
 }
 
 // The cameras' ids for a message about an unknown one, cut short after about 80 characters.
-std::string KnownCameraIds(const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras) {
+std::string KnownCameraIds(const CamerasById& cameras) {
   std::string known;
   for (const auto& [id, unused] : cameras) {
     if (known.size() > 80) {
@@ -379,7 +338,7 @@ std::string KnownCameraIds(const std::map<std::string, photogrammetry::CameraInt
 class ObservationReader {
  public:
   ObservationReader(std::string_view source,
-                    const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras,
+                    const CamerasById& cameras,
                     ImageObservationsResult& out)
       : file_(source), cameras_(cameras), out_(out) {}
 
@@ -418,18 +377,24 @@ class ObservationReader {
   }
 
  private:
-  IoStatus CheckHeader(std::string_view line, int line_no) const {
+  // frame,marker,camera,u,v and optionally weight or sigma.
+  IoStatus CheckHeader(std::string_view line, int line_no) {
     std::string header;
     const FieldReader names(line, 5);
     for (int i = 0; i < names.count(); ++i)
       header += (i > 0 ? "," : "") + std::string(Trim(names.Text(i)));
-    if (header != kObservationsHeader) {
-      return IoStatus::Error(
-          file_,
-          line_no,
-          0,
-          "header must be frame,marker,camera,u,v, got '" + Shortened(std::string(line)) + "'");
+    const std::string base(kObservationsHeader);
+    if (header == base + ",weight") out_.uncertainty = ObservationUncertainty::kWeight;
+    if (header == base + ",sigma") out_.uncertainty = ObservationUncertainty::kSigma;
+    if (header != base && out_.uncertainty == ObservationUncertainty::kNone) {
+      return IoStatus::Error(file_,
+                             line_no,
+                             0,
+                             "header must be frame,marker,camera,u,v (optionally followed by "
+                             ",weight or ,sigma), got '" +
+                                 Shortened(std::string(line)) + "'");
     }
+    fields_ = out_.uncertainty == ObservationUncertainty::kNone ? 5 : 6;
     return IoStatus::Ok();
   }
 
@@ -441,7 +406,7 @@ class ObservationReader {
 
   void ReadLine(std::string_view raw, const TextProblem& bad, int line_no) {
     RefusedObservation refused;
-    const FieldReader fields(raw, 5);
+    const FieldReader fields(raw, fields_);
     // Frame and marker first, so that whatever else is wrong with the line refuses its point.
     ImageObservation o;
     o.line = line_no;
@@ -458,7 +423,15 @@ class ObservationReader {
       return;
     }
     if (!fields.count_ok()) {
-      Refuse(refused, line_no, 0, fields.CountMessage() + " (frame,marker,camera,u,v)");
+      Refuse(refused,
+             line_no,
+             0,
+             fields.CountMessage() + " (frame,marker,camera,u,v" +
+                 (fields_ == 6 ? std::string(",") +
+                                     (out_.uncertainty == ObservationUncertainty::kWeight ? "weight"
+                                                                                          : "sigma")
+                               : "") +
+                 ")");
       return;
     }
     if (!frame_ok) {
@@ -488,6 +461,7 @@ class ObservationReader {
       return;
     }
     if (!ReadImagePoint(fields, cam->second, refused, o)) return;
+    if (!ReadUncertainty(fields, refused, o)) return;
     const auto [it, inserted] =
         first_line_.emplace(std::make_pair(refused.point, o.camera), line_no);
     if (!inserted) {
@@ -505,9 +479,10 @@ class ObservationReader {
   // u and v of `o`'s line into o.uv: finite, and within 10 principal distances of the
   // camera's principal point. False when the line was refused.
   bool ReadImagePoint(const FieldReader& fields,
-                      const photogrammetry::CameraIntrinsics& in,
+                      const TriangulationCamera& camera,
                       const RefusedObservation& refused,
                       ImageObservation& o) {
+    const photogrammetry::CameraIntrinsics& in = camera.camera.intrinsics;
     for (int i = 0; i < 2; ++i) {
       const char* name = i == 0 ? "u" : "v";
       const std::string_view text = TrimmedField(fields, 3 + i);
@@ -533,17 +508,65 @@ class ObservationReader {
       }
       o.uv(i) = value;
     }
+    const std::optional<Eigen::Vector2d> normalized = camera.Normalized(o.uv);
+    if (!normalized) {
+      Refuse(refused,
+             o.line,
+             FieldColumn(fields, 3),
+             "u, v = " + std::string(TrimmedField(fields, 3)) + ", " +
+                 std::string(TrimmedField(fields, 4)) +
+                 " cannot be undistorted with the lens of camera '" + o.camera +
+                 "' (its distortion polynomial folds back there: outside the field it was "
+                 "calibrated on?)");
+      return false;
+    }
+    o.normalized = *normalized;
+    return true;
+  }
+
+  // The weight or sigma column, when the header has one.
+  bool ReadUncertainty(const FieldReader& fields,
+                       const RefusedObservation& refused,
+                       ImageObservation& o) {
+    if (out_.uncertainty == ObservationUncertainty::kNone) return true;
+    const bool weight = out_.uncertainty == ObservationUncertainty::kWeight;
+    const std::string_view text = TrimmedField(fields, 5);
+    double value = 0.0;
+    const double bound = weight ? kMaxWeight : kMaxImageCoordinate;
+    if (!ParseDouble(text, value) || !(value > 0.0) || value > bound) {
+      Refuse(refused,
+             o.line,
+             FieldColumn(fields, 5),
+             weight ? "weight must be a number in (0, 1e12] (relative inverse variance), got '" +
+                          Shortened(std::string(text)) + "'"
+                    : "sigma must be a number in (0, 1e7] (standard deviation of u and v, in their "
+                      "units), got '" +
+                          Shortened(std::string(text)) + "'");
+      return false;
+    }
+    (weight ? o.weight : o.sigma) = value;
     return true;
   }
 
   const std::string file_;
-  const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras_;
+  const CamerasById& cameras_;
   ImageObservationsResult& out_;
+  int fields_ = 5;  // 6 with a weight or sigma column
   // (frame, marker, camera) -> the line that gave it.
   std::map<std::pair<PointKey, std::string>, int> first_line_;
 };
 
 }  // namespace
+
+std::optional<Eigen::Vector2d> TriangulationCamera::Normalized(const Eigen::Vector2d& uv) const {
+  if (opencv) return opencv->Undistort(uv);
+  return photogrammetry::NormalizedFromRaw(camera.intrinsics, uv);
+}
+
+double TriangulationCamera::UnitsPerNormalized(const Eigen::Vector2d& normalized) const {
+  return opencv ? opencv->PixelsPerNormalizedAt(normalized)
+                : camera.intrinsics.principal_distance_su;
+}
 
 TriangulationCamerasResult ParseTriangulationCameras(std::string_view text,
                                                      std::string_view source_name) {
@@ -563,18 +586,16 @@ TriangulationCamerasResult ReadTriangulationCameras(const std::filesystem::path&
   return ParseTriangulationCameras(text, path.string());
 }
 
-ImageObservationsResult ParseImageObservations(
-    std::string_view text,
-    std::string_view source_name,
-    const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras) {
+ImageObservationsResult ParseImageObservations(std::string_view text,
+                                               std::string_view source_name,
+                                               const CamerasById& cameras) {
   ImageObservationsResult out;
   ObservationReader(source_name, cameras, out).Read(text);
   return out;
 }
 
-ImageObservationsResult ReadImageObservations(
-    const std::filesystem::path& path,
-    const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras) {
+ImageObservationsResult ReadImageObservations(const std::filesystem::path& path,
+                                              const CamerasById& cameras) {
   std::string text;
   const IoStatus read = ReadWholeFile(path, text);
   if (!read.ok) {

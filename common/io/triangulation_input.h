@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <string_view>
@@ -21,6 +22,7 @@
 
 #include "io/calibration_data.h"  // IoStatus
 #include "photogrammetry/camera_model.h"
+#include "photogrammetry/opencv_lens.h"
 
 namespace lvt::io {
 
@@ -35,11 +37,24 @@ inline constexpr double kMaxNormalisedCoordinate = 10;  // |(u - u_p) / d|: 84 d
 inline constexpr double kRotationTolerance = 1e-6;      // |M^T M - I|
 inline constexpr std::int64_t kMaxFrame = 1'000'000'000'000;
 inline constexpr std::int64_t kMaxMarker = 2147483647;
+inline constexpr double kMaxWeight = 1e12;          // OBS.csv weight in (0, 1e12]
+inline constexpr double kMaxRodriguesNorm = 100.0;  // |rvec|, radians (any angle, modulo 2 pi)
 
+// A camera in either form of CAMS.json: the thesis' {M, x_oc, d, up}, or OpenCV's
+// {K, dist, rvec, tvec} (docs/cli-triangulate.md). For an OpenCV camera, `camera.intrinsics`
+// holds d = sqrt(fx fy) and u_p = (cx, cy), which the range check of observations uses.
 struct TriangulationCamera {
   std::string id;  // as text: the `camera` column of OBS.csv is matched against it
   int line = 0;    // where its object starts in the file
   photogrammetry::Camera camera = {};
+  std::optional<photogrammetry::OpenCvLens> opencv;
+
+  // (u, v) -> the normalised coordinates of eq. 2.5: (u - u_p) / d, or OpenCV's model
+  // inverted. Empty where that model cannot be inverted.
+  std::optional<Eigen::Vector2d> Normalized(const Eigen::Vector2d& uv) const;
+  // Units of u, v per normalised unit at `normalized`: how an image noise in u, v becomes a
+  // normalised one (d; for OpenCV, OpenCvLens::PixelsPerNormalizedAt).
+  double UnitsPerNormalized(const Eigen::Vector2d& normalized) const;
 };
 
 struct TriangulationCamerasResult {
@@ -56,9 +71,15 @@ struct ImageObservation {
   std::int64_t frame = 0;
   std::int64_t marker = 0;
   std::string camera;
-  Eigen::Vector2d uv = Eigen::Vector2d::Zero();  // in the camera's units (as d and u_p)
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();          // in the camera's units (as d and u_p)
+  Eigen::Vector2d normalized = Eigen::Vector2d::Zero();  // TriangulationCamera::Normalized(uv)
+  double weight = 1.0;  // the `weight` column (relative inverse variance), else 1
+  double sigma = 0.0;   // the `sigma` column (units of u, v), else 0
   int line = 0;
 };
+
+// The optional sixth column of OBS.csv.
+enum class ObservationUncertainty { kNone, kWeight, kSigma };
 
 using PointKey = std::pair<std::int64_t, std::int64_t>;  // (frame, marker)
 
@@ -71,6 +92,7 @@ struct RefusedObservation {
 struct ImageObservationsResult {
   // The file as a whole: cannot be read, no or a wrong header. Then nothing below is set.
   IoStatus status;
+  ObservationUncertainty uncertainty = ObservationUncertainty::kNone;
   // Every line that passed, in file order, including those of refused points.
   std::vector<ImageObservation> observations;
   std::vector<RefusedObservation> refused_lines;
@@ -79,14 +101,12 @@ struct ImageObservationsResult {
   bool usable() const { return status.ok; }
 };
 
-// `cameras`: the intrinsics of every known camera id (the normalised range and an unknown id
-// are checked per line).
-ImageObservationsResult ReadImageObservations(
-    const std::filesystem::path& path,
-    const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras);
-ImageObservationsResult ParseImageObservations(
-    std::string_view text,
-    std::string_view source_name,
-    const std::map<std::string, photogrammetry::CameraIntrinsics>& cameras);
+// `cameras` by id: an unknown id, the normalised range and the lens model are checked per line.
+using CamerasById = std::map<std::string, TriangulationCamera>;
+ImageObservationsResult ReadImageObservations(const std::filesystem::path& path,
+                                              const CamerasById& cameras);
+ImageObservationsResult ParseImageObservations(std::string_view text,
+                                               std::string_view source_name,
+                                               const CamerasById& cameras);
 
 }  // namespace lvt::io

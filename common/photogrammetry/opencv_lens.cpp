@@ -9,46 +9,62 @@ namespace lvt::photogrammetry {
 
 double OpenCvLens::PixelsPerNormalized() const { return std::sqrt(fx * fy); }
 
-Eigen::Vector2d OpenCvLens::Distort(const Eigen::Vector2d& n) const {
+namespace {
+
+// The distortion of the header on normalised coordinates (x', y') -> (x'', y''), and its
+// Jacobian: d radial / dx = 2 x (k1 + 2 k2 r^2 + 3 k3 r^4), likewise for y.
+Eigen::Vector2d DistortNormalized(const OpenCvLens& l, const Eigen::Vector2d& n) {
   const double x = n.x(), y = n.y();
   const double r2 = x * x + y * y;
-  const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-  const double xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-  const double yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-  return {fx * xd + skew * yd + cx, fy * yd + cy};
+  const double radial = 1.0 + r2 * (l.k1 + r2 * (l.k2 + r2 * l.k3));
+  return {x * radial + 2.0 * l.p1 * x * y + l.p2 * (r2 + 2.0 * x * x),
+          y * radial + l.p1 * (r2 + 2.0 * y * y) + 2.0 * l.p2 * x * y};
+}
+
+Eigen::Matrix2d DistortionJacobian(const OpenCvLens& l, const Eigen::Vector2d& n) {
+  const double x = n.x(), y = n.y();
+  const double r2 = x * x + y * y;
+  const double radial = 1.0 + r2 * (l.k1 + r2 * (l.k2 + r2 * l.k3));
+  const double dradial = 2.0 * (l.k1 + r2 * (2.0 * l.k2 + 3.0 * r2 * l.k3));  // times x or y
+  Eigen::Matrix2d j;
+  j(0, 0) = radial + x * x * dradial + 2.0 * l.p1 * y + 6.0 * l.p2 * x;
+  j(0, 1) = x * y * dradial + 2.0 * l.p1 * x + 2.0 * l.p2 * y;
+  j(1, 0) = x * y * dradial + 2.0 * l.p1 * x + 2.0 * l.p2 * y;
+  j(1, 1) = radial + y * y * dradial + 6.0 * l.p1 * y + 2.0 * l.p2 * x;
+  return j;
+}
+
+}  // namespace
+
+Eigen::Matrix2d OpenCvLens::Jacobian(const Eigen::Vector2d& normalized) const {
+  Eigen::Matrix2d k;
+  k << fx, skew, 0.0, fy;
+  return k * DistortionJacobian(*this, normalized);
+}
+
+double OpenCvLens::PixelsPerNormalizedAt(const Eigen::Vector2d& normalized) const {
+  return std::sqrt(std::abs(Jacobian(normalized).determinant()));
 }
 
 std::optional<Eigen::Vector2d> OpenCvLens::Undistort(const Eigen::Vector2d& pixel) const {
-  // The distorted normalised point (x'', y'') from the pixel (K is upper triangular).
+  // The distorted normalised point (x'', y'') from the pixel (K is upper triangular), then
+  // Newton on DistortNormalized(n) = target from n = target.
   const double yd = (pixel.y() - cy) / fy;
-  const double xd = (pixel.x() - cx - skew * yd) / fx;
-  const Eigen::Vector2d target(xd, yd);
-  // Newton on D(x, y) = (x'', y''), D the distortion of the header, with its Jacobian:
-  // dradial/dx = 2 x (k1 + 2 k2 r^2 + 3 k3 r^4), likewise for y.
+  const Eigen::Vector2d target((pixel.x() - cx - skew * yd) / fx, yd);
   Eigen::Vector2d n = target;
   for (int iteration = 0; iteration < 50; ++iteration) {
-    const double x = n.x(), y = n.y();
-    const double r2 = x * x + y * y;
-    const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-    const double dradial = 2.0 * (k1 + r2 * (2.0 * k2 + 3.0 * r2 * k3));  // times x or y
-    const Eigen::Vector2d d(x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
-                            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y);
-    Eigen::Matrix2d j;
-    j(0, 0) = radial + x * x * dradial + 2.0 * p1 * y + 6.0 * p2 * x;
-    j(0, 1) = x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y;
-    j(1, 0) = x * y * dradial + 2.0 * p1 * x + 2.0 * p2 * y;
-    j(1, 1) = radial + y * y * dradial + 6.0 * p1 * y + 2.0 * p2 * x;
-    const Eigen::Vector2d error = d - target;
+    const Eigen::Vector2d error = DistortNormalized(*this, n) - target;
     if (error.norm() < 1e-14 * (1.0 + target.norm())) return n;
-    const Eigen::Vector2d step = j.partialPivLu().solve(error);
+    const Eigen::Vector2d step = DistortionJacobian(*this, n).partialPivLu().solve(error);
     if (!step.allFinite()) return std::nullopt;
     n -= step;
   }
-  const Eigen::Vector2d check = Distort(n);
-  const Eigen::Vector2d back((check.x() - cx - skew * (check.y() - cy) / fy) / fx,
-                             (check.y() - cy) / fy);
-  if ((back - target).norm() < 1e-12 * (1.0 + target.norm())) return n;
   return std::nullopt;
+}
+
+Eigen::Vector2d OpenCvLens::Distort(const Eigen::Vector2d& n) const {
+  const Eigen::Vector2d d = DistortNormalized(*this, n);
+  return {fx * d.x() + skew * d.y() + cx, fy * d.y() + cy};
 }
 
 CameraPose PoseFromOpenCv(const Eigen::Vector3d& rodrigues, const Eigen::Vector3d& t) {

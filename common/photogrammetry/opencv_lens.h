@@ -24,10 +24,16 @@ struct OpenCvLens {
   double fx = 1.0, fy = 1.0, cx = 0.0, cy = 0.0, skew = 0.0;
   double k1 = 0.0, k2 = 0.0, p1 = 0.0, p2 = 0.0, k3 = 0.0;
 
-  // Pixels per unit of normalised coordinate, sqrt(fx fy): how an image noise given in
-  // pixels becomes one in normalised units (exact for fx = fy and no distortion; the
-  // distortion's local scale differs from 1 by ~k1 r^2).
+  // Pixels per unit of normalised coordinate at `normalized`: sqrt |det J|, J the Jacobian
+  // of Distort there. An image noise given in pixels, divided by it, is the noise in
+  // normalised units (isotropic to the extent J is a scaled rotation: fx = fy and a radial
+  // distortion that changes slowly; off the axis a radial lens stretches the two directions
+  // differently, by ~2 k1 r^2).
+  double PixelsPerNormalizedAt(const Eigen::Vector2d& normalized) const;
+  // The same on the axis, without distortion: sqrt(fx fy).
   double PixelsPerNormalized() const;
+  // d Distort / d normalized.
+  Eigen::Matrix2d Jacobian(const Eigen::Vector2d& normalized) const;
   // Normalised (x', y') -> pixel (u, v): the model above.
   Eigen::Vector2d Distort(const Eigen::Vector2d& normalized) const;
   // Pixel -> normalised: the model inverted by Newton's method from the undistorted guess.

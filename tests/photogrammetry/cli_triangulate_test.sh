@@ -21,7 +21,8 @@ cat "$work/stderr"
 # Frame 9 holds a single ray (not triangulated), a NaN coordinate and an unknown camera (both
 # bad lines: their points are refused, exit 3).
 [ "$rc" -eq 3 ] || { echo "fixture: expected exit code 3, got $rc"; exit 1; }
-head -1 "$work/points.csv" | grep -qx 'frame,marker,x,y,z,skew,n_rays'
+head -1 "$work/points.csv" |
+  grep -qx 'frame,marker,x,y,z,skew,n_rays,reprojection_rms,chi_square,dropped_cameras'
 [ "$(tail -n +2 "$work/points.csv" | wc -l)" -eq 12 ] || { echo "expected 12 points"; exit 1; }
 grep -q '^9,' "$work/points.csv" && { echo "a bad point was written"; exit 1; }
 grep -q '12 points written, 1 not triangulated, 0 rays rejected, 2 points refused (2 bad lines)' \
@@ -135,11 +136,51 @@ expect_point_refused obs-u-off-detector 3 \
   "uoff.csv:2:10: u = 99999 is 12.8.* principal distances from the principal point of camera 'left'" \
   "$cams" "$(obsline '2s/2601.839993/99999/' uoff)"
 
+# The weight and sigma columns: a bad value refuses its point, naming the column's range.
+with_column() { # NAME COLUMN VALUE-OF-LINE-2: the good file with a sixth column, 1 elsewhere
+  awk -F, -v c="$2" -v v="$3" 'NR == 1 { print $0 "," c; next }
+    /^#/ || NF == 0 { print; next } { print $0 "," (NR == 2 ? v : 1) }' "$obs" > "$work/$1.csv"
+  echo "$work/$1.csv"
+}
+expect_point_refused obs-weight-zero 3 "w0.csv:2:.*weight must be a number in \(0, 1e12\]" \
+  "$cams" "$(with_column w0 weight 0)"
+expect_point_refused obs-weight-nan 3 "wnan.csv:2:.*weight must be a number in \(0, 1e12\]" \
+  "$cams" "$(with_column wnan weight nan)"
+expect_point_refused obs-sigma-negative 3 "sneg.csv:2:.*sigma must be a number in \(0, 1e7\]" \
+  "$cams" "$(with_column sneg sigma -0.5)"
+expect obs-header-unknown-column 2 "hdr.csv:1: header must be frame,marker,camera,u,v \(optionally followed by ,weight or ,sigma\)" \
+  "$cams" "$(with_column hdr conf 1)"
+expect obs-sigma-and-image-sigma 2 "has a sigma column.*leave out --image-sigma" \
+  "$cams" "$(with_column sboth sigma 1)" --image-sigma 1
+expect obs-sigma-and-max-skew 2 "has a sigma column.*leave out --max-skew" \
+  "$cams" "$(with_column sskew sigma 1)" --max-skew 0.01
+expect image-sigma-with-max-skew 108 "--max-skew excludes --image-sigma" \
+  "$cams" "$obs" --image-sigma 1 --max-skew 0.01
+
+# OpenCV cameras: unsupported distortion terms and a K that is not upper triangular.
+printf '[{"id": 1, "K": [[800, 0, 320], [0, 800, 240], [0, 0, 1]],\n  "dist": [0, 0, 0, 0, 0, 0, 0, 0], "rvec": [0, 0, 0], "tvec": [0, 0, 2]}]\n' \
+  > "$work/cv8.json"
+expect cams-opencv-rational 2 'cv8.json:2: camera 0 \(id "1"\): "dist": must be \[k1, k2, p1, p2\]' \
+  "$work/cv8.json" "$obs"
+printf '[{"id": 1, "K": [[800, 0, 320], [5, 800, 240], [0, 0, 1]],\n  "dist": [0, 0, 0, 0], "rvec": [0, 0, 0], "tvec": [0, 0, 2]}]\n' \
+  > "$work/cvk.json"
+expect cams-opencv-K 2 'cvk.json:1: camera 0 \(id "1"\): "K": must be \[\[fx, s, cx\], \[0, fy, cy\], \[0, 0, 1\]\]' \
+  "$work/cvk.json" "$obs"
+printf '[{"id": 1, "K": [[800, 0, 320], [0, 800, 240], [0, 0, 1]], "x_oc": [0, 0, 0],\n  "dist": [0, 0, 0, 0], "rvec": [0, 0, 0], "tvec": [0, 0, 2]}]\n' \
+  > "$work/cvmix.json"
+expect cams-opencv-mixed 2 'cvmix.json:1: camera 0 \(id "1"\): "x_oc": unknown key.*an OpenCV camera' \
+  "$work/cvmix.json" "$obs"
+
 # Options: every value outside (0, 1] is refused, naming the option.
 for bad in nan -1 0 inf 1e308; do
   expect "max-skew-$bad" 105 "--max-skew: '$bad' is not a number in \(0, 1\]" \
     "$cams" "$obs" --max-skew "$bad"
 done
+
+for bad in nan 0 0.7; do
+  expect "gate-p-$bad" 105 "--gate-p: '$bad' is not a number in \(0, 0.5\]" "$cams" "$obs" --image-sigma 1 --gate-p "$bad"
+done
+expect min-rays-1 105 "--min-rays-after-rejection" "$cams" "$obs" --min-rays-after-rejection 1
 
 [ "$failures" -eq 0 ] || { echo "cli_triangulate: $failures case(s) failed"; exit 1; }
 echo "cli_triangulate: ok"

@@ -47,6 +47,22 @@ TEST(OpenCvLens, UndistortInvertsDistortOverTheField) {
   EXPECT_LT(worst, 1e-12);
 }
 
+TEST(OpenCvLens, JacobianIsTheDerivativeOfDistort) {
+  const OpenCvLens lens = WideLens();
+  for (const Eigen::Vector2d& n :
+       {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.6, -0.35), Eigen::Vector2d(-0.3, 0.2)}) {
+    Eigen::Matrix2d numeric;
+    const double h = 1e-6;
+    for (int k = 0; k < 2; ++k) {
+      const Eigen::Vector2d step = h * Eigen::Vector2d::Unit(k);
+      numeric.col(k) = (lens.Distort(n + step) - lens.Distort(n - step)) / (2 * h);
+    }
+    EXPECT_LT((lens.Jacobian(n) - numeric).norm(), 1e-5 * numeric.norm()) << n.transpose();
+  }
+  EXPECT_NEAR(
+      lens.PixelsPerNormalizedAt(Eigen::Vector2d::Zero()), lens.PixelsPerNormalized(), 1e-9);
+}
+
 TEST(OpenCvLens, PoseIsRotationAndCentreOfTheExtrinsics) {
   // r = (0, 0, pi/2): R turns x into y. X_cam = R X + t is zero at the centre -R^T t.
   const Eigen::Vector3d t(0.5, -1.0, 3.0);
