@@ -29,4 +29,9 @@ if(TARGET lvt)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_triangulate_test.sh $<TARGET_FILE:lvt>
             ${CMAKE_CURRENT_SOURCE_DIR}/data/cli-triangulate)
   set_tests_properties(photogrammetry/cli_triangulate PROPERTIES TIMEOUT 60 LABELS photogrammetry)
+  # Weights and the noise gate on a four-camera OpenCV case the test makes (issue 18).
+  lvt_add_test(NAME photogrammetry/cli_noise_gate SOURCES cli_noise_gate_test.cpp
+    LIBS lvt::photogrammetry lvt::runtime nlohmann_json::nlohmann_json TIMEOUT 120)
+  target_include_directories(test_photogrammetry_cli_noise_gate PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
+  add_dependencies(test_photogrammetry_cli_noise_gate lvt)
 endif()
