@@ -5,6 +5,7 @@ lvt_add_library(NAME calibration
   SOURCES
     dlt.cpp
     internal_calibration.cpp
+    intensity_calibration.cpp
     mirror_model.cpp
     resection.cpp
     resection_refine.cpp

@@ -126,11 +126,15 @@ bool AddObservations(const LvtProblemInput& input,
     ob.table_angle_rad = TableAngleFromStep(r.table_step, input.table_steps_per_rev);
     ob.encoder_angle_rad = MirrorAngleFromCount(r.encoder_count, u.encoder_counts_per_rev);
     ob.marker = marker->second;
+    const Eigen::Vector2d raw =
+        u.intensity_table != nullptr
+            ? Eigen::Vector2d(r.image_su - u.intensity_table->Shift(r.image_su, r.intensity))
+            : r.image_su;
     if (u.table != nullptr) {
       // u' = (u + du(u) - u_p) / d (2.1.3, 4.2.1). A point whose correction is not
       // trustworthy is dropped and counted, never used raw.
       const photogrammetry::NormalizedResult n =
-          photogrammetry::NormalizedFromRaw(u.intrinsics, *u.table, r.image_su);
+          photogrammetry::NormalizedFromRaw(u.intrinsics, *u.table, raw);
       if (!n.usable()) {
         ++out->rejected[r.unit_id][n.status];
         ++out->rejected_total[r.unit_id];
@@ -138,13 +142,12 @@ bool AddObservations(const LvtProblemInput& input,
       }
       ob.normalized = n.normalized;
     } else {
-      if (!r.image_su.allFinite()) {
+      if (!raw.allFinite()) {
         ++out->rejected[r.unit_id][photogrammetry::CorrectionStatus::kNotFinite];
         ++out->rejected_total[r.unit_id];
         continue;
       }
-      ob.normalized =
-          (r.image_su - u.intrinsics.principal_point_su) / u.intrinsics.principal_distance_su;
+      ob.normalized = (raw - u.intrinsics.principal_point_su) / u.intrinsics.principal_distance_su;
     }
     out->problem.observations.push_back(ob);
     max_placement = std::max(max_placement, r.placement);

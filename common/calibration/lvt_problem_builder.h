@@ -15,6 +15,7 @@
 #include "calibration/lvt_calibration.h"
 #include "calibration/mirror_model.h"
 #include "photogrammetry/camera_model.h"
+#include "photogrammetry/intensity_correction.h"
 #include "photogrammetry/lut_correction.h"
 
 namespace lvt::calibration {
@@ -27,6 +28,7 @@ struct LvtImageRow {
   std::int64_t encoder_count = 0;  // mirror encoder reading while averaging (counts)
   int marker_id = 0;               // structure marker id, a key of LvtProblemInput::structure_m
   Eigen::Vector2d image_su = Eigen::Vector2d::Zero();  // mean raw image (SU)
+  double intensity = 0.0;                              // mean 4-bit intensity
 };
 
 // How one unit's raw SU become normalised image coordinates (2.1.3, 4.2.1).
@@ -36,6 +38,9 @@ struct LvtUnitImaging {
   photogrammetry::CameraIntrinsics intrinsics;
   // The unit's correction table (lvt calib internal); null: no correction (u' = (u - u_p)/d).
   const photogrammetry::InternalCorrectionTable* table = nullptr;
+  // Its intensity-bias table (3.3.1; lvt calib internal with an intensity run), subtracted
+  // from the raw image before `table`; null: none.
+  const photogrammetry::IntensityCorrectionTable* intensity_table = nullptr;
   // Random error of one recorded reading about the true mirror angle beyond the periodic error
   // (the encoder's repeatability, reduced by the frames averaged into the reading). The
   // rounding of the recorded count, 1 count / sqrt(12), is added to it: the problem's

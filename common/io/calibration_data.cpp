@@ -103,6 +103,8 @@ IoStatus CalibrationDataParser::ParseAll(CalibrationData& data) {
         section = Section::kStructureDistances;
       } else if (name == "plotter") {
         section = Section::kPlotter;
+      } else if (name == "plotter_filter") {
+        section = Section::kPlotterFilter;
       } else if (name == "lvt") {
         section = Section::kLvt;
       } else {
@@ -144,6 +146,9 @@ IoStatus CalibrationDataParser::ParseAll(CalibrationData& data) {
       case Section::kPlotter:
         status = ParsePlotterRow(line, line_no, data.plotter);
         break;
+      case Section::kPlotterFilter:
+        status = ParsePlotterFilterRow(line, line_no, data.plotter_filter);
+        break;
       case Section::kLvt:
         status = ParseLvtRow(line, line_no, data.lvt);
         break;
@@ -177,6 +182,8 @@ std::string_view CalibrationDataParser::HeaderOf(Section section) {
       return kStructureDistancesHeader;
     case Section::kPlotter:
       return kPlotterHeader;
+    case Section::kPlotterFilter:
+      return kPlotterFilterHeader;
     case Section::kLvt:
       return kLvtHeader;
     case Section::kNone:
@@ -201,6 +208,11 @@ IoStatus CalibrationDataParser::Validate(const CalibrationData& data) const {
   for (std::size_t i = 0; i < data.plotter.size(); ++i) {
     if (!find_unit(data.plotter[i].unit_id)) {
       return Fail(line_of_plotter_[i], 1, "unit_id not declared in [units]");
+    }
+  }
+  for (std::size_t i = 0; i < data.plotter_filter.size(); ++i) {
+    if (!find_unit(data.plotter_filter[i].unit_id)) {
+      return Fail(line_of_plotter_filter_[i], 1, "unit_id not declared in [units]");
     }
   }
   std::set<int> marker_ids;

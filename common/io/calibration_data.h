@@ -109,6 +109,22 @@ struct PlotterObservation {
   int sample_count = 0;  // frames in which the marker was detected (>= 1)
 };
 
+// [plotter_filter] section (optional): the intensity run of 3.3.1. At a coarser grid of
+// plotter positions on the first plotter distance, the LED read through a variable-density
+// filter of each transmission (1 = unfiltered, the plotter run's own intensity).
+struct PlotterFilterObservation {
+  int unit_id = 0;
+  int node_i = 0;                                      // grid column (plotter x)
+  int node_j = 0;                                      // grid row (plotter y)
+  Eigen::Vector2d target_m = Eigen::Vector2d::Zero();  // commanded plotter x, y (m)
+  int filter_index = 0;                                // 0, 1, ... one per filter setting
+  double transmission = 1.0;                           // (0, 1]
+  Eigen::Vector2d image_su = Eigen::Vector2d::Zero();
+  Eigen::Vector2d image_std_su = Eigen::Vector2d::Zero();
+  double intensity = 0.0;
+  int sample_count = 0;
+};
+
 // [lvt] section: one row per unit x structure placement x table step x mirror encoder
 // count x marker where the marker was seen.
 struct LvtObservation {
@@ -131,6 +147,7 @@ struct CalibrationData {
   std::vector<StructureMarker> structure;
   std::vector<StructureDistance> structure_distances;
   std::vector<PlotterObservation> plotter;
+  std::vector<PlotterFilterObservation> plotter_filter;
   std::vector<LvtObservation> lvt;
 };
 

@@ -28,6 +28,9 @@ inline constexpr std::string_view kStructureDistancesHeader = "marker_a,marker_b
 inline constexpr std::string_view kPlotterHeader =
     "unit_id,distance_index,nominal_distance_m,node_i,node_j,target_x_m,target_y_m,"
     "u_su,v_su,u_std_su,v_std_su,intensity,samples";
+inline constexpr std::string_view kPlotterFilterHeader =
+    "unit_id,node_i,node_j,target_x_m,target_y_m,filter_index,transmission,"
+    "u_su,v_su,u_std_su,v_std_su,intensity,samples";
 inline constexpr std::string_view kLvtHeader =
     "unit_id,placement,table_step,table_angle_rad,encoder_count,mirror_angle_rad,marker_id,"
     "u_su,v_su,u_std_su,v_std_su,intensity,samples";
@@ -42,7 +45,16 @@ class CalibrationDataParser {
   CalibrationDataResult Run();
 
  private:
-  enum class Section { kNone, kMetadata, kUnits, kStructure, kStructureDistances, kPlotter, kLvt };
+  enum class Section {
+    kNone,
+    kMetadata,
+    kUnits,
+    kStructure,
+    kStructureDistances,
+    kPlotter,
+    kPlotterFilter,
+    kLvt
+  };
 
   IoStatus Fail(int line, int column, std::string message) const {
     return IoStatus::Error(std::string(source_), line, column, std::move(message));
@@ -106,11 +118,16 @@ class CalibrationDataParser {
   IoStatus ParsePlotterRow(std::string_view line,
                            int line_no,
                            std::vector<PlotterObservation>& rows);
+  IoStatus ParsePlotterFilterRow(std::string_view line,
+                                 int line_no,
+                                 std::vector<PlotterFilterObservation>& rows);
   IoStatus ParseLvtRow(std::string_view line, int line_no, std::vector<LvtObservation>& rows);
 
   std::string_view text_;
   std::string_view source_;
   std::vector<int> line_of_plotter_;
+  std::vector<int> line_of_plotter_filter_;
+  std::map<std::tuple<int, int, int, int>, int> plotter_filter_rows_;  // key -> line
   std::vector<int> line_of_lvt_;
   std::vector<int> line_of_distance_;
   std::map<std::tuple<int, int, int, int>, int> plotter_rows_;  // key -> line

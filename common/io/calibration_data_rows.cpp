@@ -371,6 +371,52 @@ IoStatus CalibrationDataParser::ParsePlotterRow(std::string_view line,
   return IoStatus::Ok();
 }
 
+IoStatus CalibrationDataParser::ParsePlotterFilterRow(std::string_view line,
+                                                      int line_no,
+                                                      std::vector<PlotterFilterObservation>& rows) {
+  FieldReader fields(line, 13);
+  if (!fields.count_ok()) return Fail(line_no, 1, fields.CountMessage());
+  PlotterFilterObservation row;
+  IoStatus status = IntIn(fields, 0, line_no, "unit_id", 1, kMaxUnitId, row.unit_id);
+  if (!status.ok) return status;
+  status = IntIn(fields, 1, line_no, "node_i", 0, kMaxPlotterNode, row.node_i);
+  if (!status.ok) return status;
+  status = IntIn(fields, 2, line_no, "node_j", 0, kMaxPlotterNode, row.node_j);
+  if (!status.ok) return status;
+  constexpr std::string_view kTarget[2] = {"target_x_m", "target_y_m"};
+  for (int k = 0; k < 2; ++k) {
+    status = DoubleIn(fields,
+                      3 + k,
+                      line_no,
+                      kTarget[k],
+                      -kMaxPlotterTargetM,
+                      kMaxPlotterTargetM,
+                      false,
+                      row.target_m[k]);
+    if (!status.ok) return status;
+  }
+  status = IntIn(fields, 5, line_no, "filter_index", 0, kMaxDistanceIndex, row.filter_index);
+  if (!status.ok) return status;
+  status = DoubleIn(fields, 6, line_no, "transmission", 0.0, 1.0, true, row.transmission);
+  if (!status.ok) return status;
+  status = ParseMeasurement(
+      fields, 7, line_no, row.image_su, row.image_std_su, row.intensity, row.sample_count);
+  if (!status.ok) return status;
+  // One averaged observation per unit, node and filter.
+  const auto key = std::make_tuple(row.unit_id, row.node_i, row.node_j, row.filter_index);
+  if (const auto [it, inserted] = plotter_filter_rows_.emplace(key, line_no); !inserted) {
+    return Fail(line_no,
+                1,
+                "unit " + std::to_string(row.unit_id) + ", node (" + std::to_string(row.node_i) +
+                    ", " + std::to_string(row.node_j) + "), filter " +
+                    std::to_string(row.filter_index) + " is already observed on line " +
+                    std::to_string(it->second));
+  }
+  rows.push_back(row);
+  line_of_plotter_filter_.push_back(line_no);
+  return IoStatus::Ok();
+}
+
 IoStatus CalibrationDataParser::ParseLvtRow(std::string_view line,
                                             int line_no,
                                             std::vector<LvtObservation>& rows) {

@@ -12,6 +12,7 @@ namespace {
 using internal::kFormatName;
 using internal::kLvtHeader;
 using internal::kMetadataHeader;
+using internal::kPlotterFilterHeader;
 using internal::kPlotterHeader;
 using internal::kStructureDistancesHeader;
 using internal::kStructureHeader;
@@ -110,6 +111,22 @@ std::string FormatCalibrationData(const CalibrationData& data) {
     out += ',';
     AppendDouble(out, row.target_m.y());
     AppendMeasurement(out, row.image_su, row.image_std_su, row.intensity, row.sample_count);
+  }
+  // Optional: a file without the intensity run stays as it was.
+  if (!data.plotter_filter.empty()) {
+    out += "\n[plotter_filter]\n";
+    out += kPlotterFilterHeader;
+    out += '\n';
+    for (const PlotterFilterObservation& row : data.plotter_filter) {
+      out += std::to_string(row.unit_id) + "," + std::to_string(row.node_i) + "," +
+             std::to_string(row.node_j) + ",";
+      AppendDouble(out, row.target_m.x());
+      out += ',';
+      AppendDouble(out, row.target_m.y());
+      out += "," + std::to_string(row.filter_index) + ",";
+      AppendDouble(out, row.transmission);
+      AppendMeasurement(out, row.image_su, row.image_std_su, row.intensity, row.sample_count);
+    }
   }
   out += "\n[lvt]\n";
   out += kLvtHeader;

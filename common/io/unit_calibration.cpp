@@ -216,6 +216,55 @@ double PrincipalDistance(const json& root) {
   return d;
 }
 
+using IntensityTable = photogrammetry::IntensityCorrectionTable;
+
+// The optional "intensity_correction" of an internal file: the 17 x 17 x 15 shifts of 3.3.1.
+void ParseIntensityCorrection(const json& root, InternalCalibrationFile& f) {
+  const std::string t = "intensity_correction";
+  const json& j = Key(root, "", "intensity_correction");
+  OnlyKeys(j,
+           t,
+           {"nodes_per_axis",
+            "first_node_su",
+            "node_spacing_su",
+            "levels",
+            "layout",
+            "shift_su",
+            "positions",
+            "readings",
+            "shift_rms_su",
+            "residual_rms_su"});
+  if (Integer(Key(j, t, "nodes_per_axis"), t + ".nodes_per_axis") !=
+          IntensityTable::kNodesPerAxis ||
+      Integer(Key(j, t, "levels"), t + ".levels") != IntensityTable::kLevels ||
+      std::abs(Number(Key(j, t, "first_node_su"), t + ".first_node_su") -
+               IntensityTable::kFirstNodeSu) > 1e-9 ||
+      std::abs(Number(Key(j, t, "node_spacing_su"), t + ".node_spacing_su") -
+               IntensityTable::kSpacingSu) > 1e-9) {
+    throw KeyError(t, "grid must be 17 nodes per axis from 82 SU, 245.75 SU apart, 15 levels");
+  }
+  const json& shifts = Key(j, t, "shift_su");
+  if (!shifts.is_array() || shifts.size() != static_cast<std::size_t>(IntensityTable::kValues))
+    throw KeyError(t + ".shift_su",
+                   "expected " + std::to_string(IntensityTable::kValues) + " numbers");
+  std::vector<double> values;
+  values.reserve(shifts.size());
+  for (std::size_t i = 0; i < shifts.size(); ++i)
+    values.push_back(NumberIn(shifts[i],
+                              t + ".shift_su[" + std::to_string(i) + "]",
+                              -kMaxCorrectionSu,
+                              kMaxCorrectionSu));
+  IntensityTable table;
+  (void)table.Assign(values);  // count and finiteness checked above
+  f.intensity_table = table;
+  f.intensity_fit.positions = IntegerIn(Key(j, t, "positions"), t + ".positions", 0, kMaxCount);
+  f.intensity_fit.readings = IntegerIn(Key(j, t, "readings"), t + ".readings", 0, kMaxCount);
+  f.intensity_fit.shift_rms_su =
+      NumberIn(Key(j, t, "shift_rms_su"), t + ".shift_rms_su", 0.0, kDetectorSu);
+  f.intensity_fit.residual_rms_su =
+      NumberIn(Key(j, t, "residual_rms_su"), t + ".residual_rms_su", 0.0, kDetectorSu);
+}
+
 void ParseInternal(const json& root, InternalCalibrationFile& f) {
   CheckHeader(root, kInternalCalibrationFormat);
   OnlyKeys(root,
@@ -231,6 +280,7 @@ void ParseInternal(const json& root, InternalCalibrationFile& f) {
             "ray_convergence_rms_m",
             "rays",
             "correction_table",
+            "intensity_correction",
             "residuals"});
   f.unit_id = IntegerIn(Key(root, "", "unit_id"), "unit_id", 1, kMaxUnitId);
   f.camera = Text(Key(root, "", "camera"), "camera");
@@ -286,6 +336,7 @@ void ParseInternal(const json& root, InternalCalibrationFile& f) {
   OnlyKeys(res, "residuals", {"fit", "validation"});
   f.fit = Statistics(Key(res, "residuals", "fit"), "residuals.fit");
   f.validation = Statistics(Key(res, "residuals", "validation"), "residuals.validation");
+  if (root.contains("intensity_correction")) ParseIntensityCorrection(root, f);
 }
 
 void ParseLvt(const json& root, LvtUnitCalibrationFile& f) {
@@ -418,6 +469,19 @@ std::string FormatInternalCalibration(const InternalCalibrationFile& f) {
                            {"dv_su", MatrixJson(dv)},
                            {"valid", valid_rows}};
   j["residuals"] = {{"fit", ToJson(f.fit)}, {"validation", ToJson(f.validation)}};
+  if (f.intensity_table) {
+    j["intensity_correction"] = {
+        {"nodes_per_axis", IntensityTable::kNodesPerAxis},
+        {"first_node_su", IntensityTable::kFirstNodeSu},
+        {"node_spacing_su", IntensityTable::kSpacingSu},
+        {"levels", IntensityTable::kLevels},
+        {"layout", "node by node (rows v, columns u), level 1..15, (du, dv): SU to subtract"},
+        {"shift_su", f.intensity_table->values()},
+        {"positions", f.intensity_fit.positions},
+        {"readings", f.intensity_fit.readings},
+        {"shift_rms_su", f.intensity_fit.shift_rms_su},
+        {"residual_rms_su", f.intensity_fit.residual_rms_su}};
+  }
   return j.dump(1) + "\n";
 }
 

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -20,6 +21,7 @@
 #include "calibration/mirror_model.h"
 #include "io/calibration_data.h"  // IoStatus
 #include "photogrammetry/camera_model.h"
+#include "photogrammetry/intensity_correction.h"
 #include "photogrammetry/lut_correction.h"
 
 namespace lvt::io {
@@ -52,6 +54,16 @@ struct InternalCalibrationFile {
   // (random plotter positions, not the grid nodes) when the writer ran one.
   ResidualStatistics fit;
   ResidualStatistics validation;
+  // The intensity-bias table of 3.3.1, when the calibration data held an intensity run
+  // (optional key "intensity_correction"), with how well it reproduced that run.
+  struct IntensityFit {
+    int positions = 0;
+    int readings = 0;
+    double shift_rms_su = 0.0;     // measured shifts from the unfiltered reading
+    double residual_rms_su = 0.0;  // left after the table
+  };
+  std::optional<photogrammetry::IntensityCorrectionTable> intensity_table;
+  IntensityFit intensity_fit;
 
   photogrammetry::CameraIntrinsics Intrinsics() const {
     return {principal_distance_su, principal_point_su};

@@ -9,5 +9,6 @@ lvt_add_library(NAME photogrammetry
     reflections.cpp
     chi_square.cpp
     opencv_lens.cpp
+    intensity_correction.cpp
   PUBLIC_LIBS lvt::geometry
 )

@@ -143,6 +143,49 @@ void RunPlotter(Lab& lab, int frames, int min_samples, CalibrationRun& run) {
   }
 }
 
+// The intensity run of 3.3.1 on the first plotter distance: a coarser grid of the same
+// coverage, each position read through every filter. The frames continue the plotter run's
+// time line so that their noise is independent of it.
+void RunPlotterFilter(Lab& lab, int frames, int min_samples, CalibrationRun& run) {
+  const LabSpec& spec = lab.spec();
+  const int n = spec.plotter.filter_grid_nodes;
+  const std::vector<double>& filters = spec.plotter.filter_transmissions;
+  if (filters.empty() || spec.plotter.distances_m.empty()) return;
+  for (int unit_id : lab.unit_ids()) {
+    const std::int64_t period = lab.frame_period_ns(unit_id);
+    const double distance = spec.plotter.distances_m.front();
+    lab.MountPlotter(unit_id, 0);
+    const double half = spec.plotter.coverage * distance * std::tan(15.0 * kPi / 180.0);
+    std::int64_t base = lab.now_ns() + (std::int64_t{1} << 40);  // after any plotter-run frame
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector2d target(-half + 2.0 * half * i / (n - 1),
+                                     -half + 2.0 * half * j / (n - 1));
+        lab.MovePlotter(target);
+        for (std::size_t f = 0; f < filters.size(); ++f) {
+          lab.SetPlotterFilter(filters[f]);
+          Accumulator acc;
+          for (int k = 0; k < frames; ++k, base += period) {
+            for (const RawPoint& p : lab.CaptureFrame(unit_id, base).points)
+              if (p.marker_id == Lab::kPlotterMarkerId) acc.Add(p);
+          }
+          if (acc.n < min_samples) continue;
+          PlotterFilterRecord record;
+          record.unit_id = unit_id;
+          record.node_i = i;
+          record.node_j = j;
+          record.target_m = target;
+          record.filter_index = static_cast<int>(f);
+          record.transmission = filters[f];
+          record.image = acc.Result();
+          run.plotter_filter.push_back(record);
+        }
+      }
+    }
+    lab.RemovePlotter();
+  }
+}
+
 // The lab engineer's measured distances between structure markers, with their error.
 void MeasureStructureDistances(Lab& lab, CalibrationRun& run) {
   const LabSpec& spec = lab.spec();
@@ -257,6 +300,7 @@ CalibrationRun RunCalibration(Lab& lab, const CalibrationRunOptions& options) {
   lab.CoverFloor(spec.calibration.floor_covered);
 
   if (options.plotter) RunPlotter(lab, frames, min_samples, run);
+  if (options.plotter && options.plotter_filter) RunPlotterFilter(lab, frames, min_samples, run);
   if (options.lvt) RunStructure(lab, frames, min_samples, run);
   lab.CoverFloor(false);
   return run;

@@ -29,6 +29,17 @@ struct PlotterRecord {
   AveragedImage image;
 };
 
+// One position of the 3.3.1 intensity run read through one filter.
+struct PlotterFilterRecord {
+  int unit_id = 0;
+  int node_i = 0;  // 0..filter_grid_nodes-1, along plotter x
+  int node_j = 0;
+  Eigen::Vector2d target_m = Eigen::Vector2d::Zero();
+  int filter_index = 0;  // into spec().plotter.filter_transmissions
+  double transmission = 1.0;
+  AveragedImage image;
+};
+
 struct LvtRecord {
   int unit_id = 0;
   int placement = 0;
@@ -56,6 +67,7 @@ struct DistanceRecord {
 
 struct CalibrationRunOptions {
   bool plotter = true;
+  bool plotter_filter = true;  // the 3.3.1 intensity run (with the plotter run)
   bool lvt = true;
   // A marker is reported only if detected in at least this fraction of the frames: a
   // flickering marker (edge of the field, grazing angle) is not a usable observation.
@@ -65,6 +77,7 @@ struct CalibrationRunOptions {
 struct CalibrationRun {
   int frames_per_observation = 0;
   std::vector<PlotterRecord> plotter;
+  std::vector<PlotterFilterRecord> plotter_filter;
   std::vector<LvtRecord> lvt;
   std::vector<PlacementRecord> placements;
   std::vector<DistanceRecord> distances;  // with the LVT run

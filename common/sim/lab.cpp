@@ -360,7 +360,7 @@ CameraFrame Lab::CaptureFrame(int unit_id,
         const double distance =
             spec_.plotter.distances_m[static_cast<std::size_t>(plotter_distance_index_)];
         const double ratio = distance / unit.sensor().spec().full_scale_range_m;
-        led.power = spec_.plotter.led_level / kFullScaleIntensity * ratio * ratio;
+        led.power = plotter_filter_ * spec_.plotter.led_level / kFullScaleIntensity * ratio * ratio;
         const OpticalPath path = unit.Direct(led.position_m);
         if (path.valid) {
           truth.ideal_su = path.ideal_su;
@@ -488,6 +488,11 @@ void Lab::MountPlotter(int unit_id, int distance_index) {
   plotter_unit_ = unit_id;
   plotter_distance_index_ = distance_index;
   plotter_target_m_ = Eigen::Vector2d::Zero();
+  plotter_filter_ = 1.0;
+}
+
+void Lab::SetPlotterFilter(double transmission) {
+  if (transmission > 0.0 && transmission <= 1.0) plotter_filter_ = transmission;
 }
 
 void Lab::MovePlotter(const Eigen::Vector2d& target_in_plotter_m) {

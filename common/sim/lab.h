@@ -162,6 +162,9 @@ class Lab {
   void MountPlotter(int unit_id, int distance_index);
   void MovePlotter(const Eigen::Vector2d& target_in_plotter_m);
   void RemovePlotter();
+  // The variable-density filter of 3.3.1 over the plotter LED: its transmission in (0, 1]
+  // (1 = no filter; reset by MountPlotter).
+  void SetPlotterFilter(double transmission);
   bool plotter_mounted() const { return plotter_unit_ != 0; }
   // True plotter bed pose: x_c = R x_p + t for the mounted unit and distance.
   Eigen::Matrix3d PlotterRotation(int unit_id, int distance_index) const;
@@ -212,6 +215,7 @@ class Lab {
   int plotter_unit_ = 0;
   int plotter_distance_index_ = 0;
   Eigen::Vector2d plotter_target_m_ = Eigen::Vector2d::Zero();
+  double plotter_filter_ = 1.0;
   struct Reflector {
     Plane plane;
     Eigen::Vector3d u_axis = Eigen::Vector3d::UnitX();

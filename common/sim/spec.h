@@ -188,6 +188,11 @@ struct PlotterSpec {
   double misalignment_rad = 0.004;  // bed not exactly perpendicular to z_c
   Eigen::Vector2d centre_offset_m = {0.003, -0.002};
   double position_error_std_m = 0.00005;  // re-conditioned Gerber plotter, 4.2.1
+  // The intensity run of 3.3.1: at filter_grid_nodes^2 positions of the first distance's
+  // grid (same coverage), the LED read through a variable-density filter at each of these
+  // transmissions; 1 is the plotter run's own intensity, the reference. Empty: no run.
+  std::vector<double> filter_transmissions = {1.0, 0.8, 0.62, 0.47, 0.35, 0.25, 0.17, 0.11};
+  int filter_grid_nodes = 17;
 };
 
 struct PlacementSpec {

@@ -249,6 +249,9 @@ void ReadPlotter(TableReader& sim, LabSpec& spec) {
   plotter.Vector2("centre_offset_m", spec.plotter.centre_offset_m, Range::Closed(-1.0, 1.0));
   plotter.Number(
       "position_error_std_m", spec.plotter.position_error_std_m, Range::Closed(0.0, 0.01));
+  plotter.NumberList(
+      "filter_transmissions", spec.plotter.filter_transmissions, Range::Closed(0.001, 1.0), 64);
+  plotter.Int("filter_grid_nodes", spec.plotter.filter_grid_nodes, 2, 101);
   plotter.RejectUnknownKeys();
 }
 

@@ -14,12 +14,14 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include "calibration/dlt.h"
+#include "calibration/intensity_calibration.h"
 #include "calibration/internal_calibration.h"
 #include "calibration/resection.h"
 #include "command_registry.h"
@@ -235,6 +237,18 @@ void PrintStatistics(const char* what, const FieldValidation& v) {
   PrintStatistics("  interior (>= 250 SU from every edge, as 4.2.1)", v.interior);
 }
 
+// The unit's intensity run ([plotter_filter], 3.3.1) as the table's readings: one position per
+// grid node.
+std::vector<lvt::calibration::IntensityRunReading> IntensityReadings(
+    const lvt::io::CalibrationData& data, int unit_id) {
+  std::vector<lvt::calibration::IntensityRunReading> readings;
+  for (const auto& o : data.plotter_filter) {
+    if (o.unit_id != unit_id) continue;
+    readings.push_back({o.node_j * 1000 + o.node_i, o.transmission, o.image_su, o.intensity});
+  }
+  return readings;
+}
+
 int RunInternal(const InternalArgs& args) {
   const lvt::io::CalibrationDataResult read = lvt::io::ReadCalibrationData(args.input);
   if (!read.usable()) {
@@ -305,6 +319,21 @@ int RunInternal(const InternalArgs& args) {
     const FieldValidation validation = HoldOutValidation(data.plotter, u->unit_id, options);
     file.fit = Statistics(fit.whole);
     file.validation = Statistics(validation.whole);
+    const auto readings = IntensityReadings(data, u->unit_id);
+    std::optional<lvt::calibration::IntensityCalibrationResult> intensity;
+    if (!readings.empty()) {
+      intensity = lvt::calibration::CalibrateIntensityBias(readings);
+      if (intensity->ok) {
+        file.intensity_table = intensity->table;
+        file.intensity_fit = {intensity->positions,
+                              intensity->readings,
+                              intensity->shift_rms_su,
+                              intensity->residual_rms_su};
+      } else {
+        std::cerr << "lvt calib internal: " << args.input << ": unit " << u->unit_id
+                  << ": no intensity correction: " << intensity->reason << "\n";
+      }
+    }
     const std::filesystem::path path =
         args.output.empty() ? std::filesystem::path(args.output_dir) /
                                   ("unit" + std::to_string(u->unit_id) + "-internal.json")
@@ -320,6 +349,15 @@ int RunInternal(const InternalArgs& args) {
               << r.valid_nodes << " valid nodes -> " << path.string() << "\n";
     PrintStatistics("fit (all plotter samples)", fit);
     PrintStatistics("validation (hold-out: odd nodes vs table from even)", validation);
+    if (intensity && intensity->ok) {
+      std::cout << "    intensity bias (3.3.1): " << intensity->positions << " positions, "
+                << intensity->readings << " filtered readings: shift rms "
+                << intensity->shift_rms_su << " SU (max " << intensity->shift_max_su
+                << "), after the table " << intensity->residual_rms_su << " SU (max "
+                << intensity->residual_max_su << ")\n";
+    } else if (readings.empty()) {
+      std::cout << "    intensity bias (3.3.1): no [plotter_filter] rows, not corrected\n";
+    }
   }
   return failures == 0 ? 0 : 2;
 }

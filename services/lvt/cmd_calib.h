@@ -23,6 +23,9 @@ struct LvtArgs {
   std::string input;
   std::string output_dir = ".";
   std::vector<std::string> internal;
+  // Apply the internal files' intensity tables (3.3.1). Off by default: the camera gateway
+  // does not apply them yet, and a calibration must see the images the live system sees.
+  bool intensity_correction = false;
   double principal_distance_su = 0.0;
   std::vector<double> principal_point_su = {lvt::photogrammetry::kSelspotCentreSu,
                                             lvt::photogrammetry::kSelspotCentreSu};

@@ -36,6 +36,7 @@ using lvt::runtime::NumberIn;
 struct UnitImageModel {
   lvt::photogrammetry::CameraIntrinsics intrinsics;
   const lvt::photogrammetry::InternalCorrectionTable* table = nullptr;  // null: uncorrected
+  const lvt::photogrammetry::IntensityCorrectionTable* intensity_table = nullptr;  // 3.3.1
   std::string internal_file;
   std::map<lvt::photogrammetry::CorrectionStatus, int> rejected;
   int rejected_total = 0;
@@ -104,12 +105,18 @@ bool BuildImageModels(const LvtArgs& args,
       }
       model.intrinsics = it->second.Intrinsics();
       model.table = &it->second.table;
+      if (it->second.intensity_table && args.intensity_correction)
+        model.intensity_table = &*it->second.intensity_table;
       model.internal_file = internal.path[u.unit_id];
     } else {
       model.intrinsics = {args.principal_distance_su,
                           Eigen::Vector2d(args.principal_point_su[0], args.principal_point_su[1])};
     }
-    input->units.push_back({u.unit_id, u.encoder_counts_per_rev, model.intrinsics, model.table});
+    input->units.push_back({u.unit_id,
+                            u.encoder_counts_per_rev,
+                            model.intrinsics,
+                            model.table,
+                            model.intensity_table});
     model_by_unit->emplace(u.unit_id, std::move(model));
   }
   for (const auto& [id, path] : internal.path) {
@@ -125,8 +132,13 @@ std::vector<lvt::calibration::LvtImageRow> ImageRows(const lvt::io::CalibrationD
   std::vector<lvt::calibration::LvtImageRow> rows;
   rows.reserve(data.lvt.size());
   for (const auto& o : data.lvt) {
-    rows.push_back(
-        {o.unit_id, o.placement, o.table_step, o.encoder_count, o.marker_id, o.image_su});
+    rows.push_back({o.unit_id,
+                    o.placement,
+                    o.table_step,
+                    o.encoder_count,
+                    o.marker_id,
+                    o.image_su,
+                    o.intensity});
   }
   return rows;
 }
@@ -174,7 +186,8 @@ void PrintImageModels(const lvt::calibration::LvtProblem& problem,
     std::cout << "unit " << problem.units[i].unit_id << ": d " << m.intrinsics.principal_distance_su
               << " SU, u_p (" << m.intrinsics.principal_point_su.transpose() << ") SU, "
               << (m.table != nullptr ? "correction table " + m.internal_file
-                                     : std::string("no internal correction"));
+                                     : std::string("no internal correction"))
+              << (m.intensity_table != nullptr ? ", intensity bias corrected (3.3.1)" : "");
     if (m.table != nullptr) {
       std::cout << ", " << m.rejected_total << " observations rejected by the table";
       for (const auto& [status, count] : m.rejected)
@@ -245,6 +258,9 @@ json Report(const LvtArgs& args,
   json report;
   report["input"] = args.input;
   report["internal_correction"] = !args.internal.empty();
+  bool intensity = false;
+  for (const UnitImageModel& m : models) intensity = intensity || m.intensity_table != nullptr;
+  report["intensity_correction"] = intensity;
   report["verdict"] = lvt::calibration::ToString(r.verdict);
   report["reason"] = r.reason;
   report["warnings"] = r.warnings;
@@ -411,6 +427,10 @@ CLI::App* AddLvtCommand(CLI::App& calib, LvtArgs& args) {
   lvt_cmd->add_option("--internal",
                       args.internal,
                       "unit<ID>-internal.json of every unit (correction table, d, u_p)");
+  lvt_cmd->add_flag("--intensity-correction",
+                    args.intensity_correction,
+                    "remove the intensity bias (3.3.1) with the internal files' tables (the live "
+                    "gateway does not yet)");
   lvt_cmd
       ->add_option("--principal-distance-su",
                    args.principal_distance_su,

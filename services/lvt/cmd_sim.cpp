@@ -64,6 +64,20 @@ lvt::io::CalibrationData ToObservations(const lvt::sim::LabSpec& spec,
     row.sample_count = r.image.samples;
     data.plotter.push_back(row);
   }
+  for (const lvt::sim::PlotterFilterRecord& r : run.plotter_filter) {
+    lvt::io::PlotterFilterObservation row;
+    row.unit_id = r.unit_id;
+    row.node_i = r.node_i;
+    row.node_j = r.node_j;
+    row.target_m = r.target_m;
+    row.filter_index = r.filter_index;
+    row.transmission = r.transmission;
+    row.image_su = r.image.mean_su;
+    row.image_std_su = r.image.std_su;
+    row.intensity = r.image.intensity;
+    row.sample_count = r.image.samples;
+    data.plotter_filter.push_back(row);
+  }
   for (const lvt::sim::LvtRecord& r : run.lvt) {
     lvt::io::LvtObservation row;
     row.unit_id = r.unit_id;
@@ -158,6 +172,7 @@ std::function<int()> SetupSim(CLI::App& app) {
     std::optional<std::uint64_t> seed;
     std::optional<int> frames;
     bool no_plotter = false;
+    bool no_filter = false;
     bool no_lvt = false;
     std::vector<std::string> without;
   };
@@ -172,6 +187,9 @@ std::function<int()> SetupSim(CLI::App& app) {
   data->add_option("--frames", options->frames, "override frames averaged per observation")
       ->check(lvt::runtime::IntegerIn(1, 100000, "give the frames to average, e.g. 100 (4.2.1)"));
   data->add_flag("--no-plotter", options->no_plotter, "skip the internal (plotter) run");
+  data->add_flag("--no-filter",
+                 options->no_filter,
+                 "skip the intensity run through the variable-density filter (3.3.1)");
   data->add_flag("--no-lvt", options->no_lvt, "skip the LVT (structure) run");
   lvt::AddWithoutEffectsOption(*data, options->without, "");
   return [options, data]() -> int {
@@ -195,6 +213,7 @@ std::function<int()> SetupSim(CLI::App& app) {
     Lab lab(spec.spec);
     lvt::sim::CalibrationRunOptions run_options;
     run_options.plotter = !options->no_plotter;
+    run_options.plotter_filter = !options->no_filter;
     run_options.lvt = !options->no_lvt;
     const lvt::sim::CalibrationRun run = lvt::sim::RunCalibration(lab, run_options);
     const lvt::io::IoStatus written =

@@ -17,5 +17,7 @@ lvt_add_test(NAME calibration/internal_calibration SOURCES test_internal_calibra
   LIBS lvt::calibration TIMEOUT 120)
 lvt_add_test(NAME calibration/accuracy_tables SOURCES test_accuracy_tables.cpp
   LIBS lvt::calibration TIMEOUT 120)
+lvt_add_test(NAME calibration/intensity_bias SOURCES test_intensity_bias.cpp
+  LIBS lvt::calibration lvt::sim lvt::config TIMEOUT 300)
 lvt_add_test(NAME calibration/lvt_virtual_lab SOURCES test_lvt_virtual_lab.cpp
   LIBS lvt::calibration lvt::sim lvt::photogrammetry lvt::evaluation TIMEOUT 300)

@@ -3,6 +3,7 @@ lvt_add_test(NAME photogrammetry/lut_correction SOURCES lut_correction_test.cpp 
 lvt_add_test(NAME photogrammetry/triangulation SOURCES triangulation_test.cpp LIBS lvt::photogrammetry TIMEOUT 120)
 lvt_add_test(NAME photogrammetry/noise_gate SOURCES noise_gate_test.cpp LIBS lvt::photogrammetry TIMEOUT 120)
 lvt_add_test(NAME photogrammetry/opencv_lens SOURCES opencv_lens_test.cpp LIBS lvt::photogrammetry TIMEOUT 60)
+lvt_add_test(NAME photogrammetry/intensity_correction SOURCES intensity_correction_test.cpp LIBS lvt::photogrammetry TIMEOUT 60)
 # OpenCV (optional, as for the benchmarks) is the independent reference for its own model.
 if(OpenCV_FOUND)
   target_compile_definitions(test_photogrammetry_opencv_lens PRIVATE LVT_HAVE_OPENCV=1)

@@ -74,6 +74,9 @@ std::function<int()> SetupDemo(CLI::App& app) {
                options->static_map.thesis_calibration,
                "static: calibrate as the thesis did (nominal structure, no encoder harmonic, no "
                "measured distances)");
+  app.add_flag("--intensity-correction",
+               options->static_map.intensity_correction,
+               "static: remove the intensity bias (3.3.1) the calibration's filter run measured");
   lvt::AddWithoutEffectsOption(app, options->static_map.without_effects, "static: ");
   app.add_option("--positions",
                  options->static_map.positions,

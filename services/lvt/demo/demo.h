@@ -25,6 +25,11 @@ struct StaticMapOptions {
   // geometry, no encoder harmonic, no measured marker distances; otherwise the project's full
   // method (structure refined, harmonic where the data carry it, distances fixing the scale).
   bool thesis_calibration = false;
+  // The intensity bias (3.3.1) measured by the calibration run's filter run and removed from
+  // every image before the internal correction (calibration and map). Off by default: the
+  // live services do not apply it yet, and in the default lab it does not improve the map
+  // (docs/calibration.md, "Intensity bias").
+  bool intensity_correction = false;
   // Effects of the virtual lab switched off for this run (sim/effects.h; "all": every one),
   // to measure what each does to the map (docs/virtual-lab.md, "Effects").
   std::vector<std::string> without_effects = {};

@@ -34,6 +34,19 @@ json RatioOfMeans(const Stats& a, const Stats& b) {
   return a.n > 0 && b.n > 0 && b.mean > 0 ? json(a.mean / b.mean) : json(nullptr);
 }
 
+// The 3.3.1 intensity tables: applied or not, and how well each reproduced its filter run.
+json IntensityJson(const StaticCalibration& calibration) {
+  json units = json::object();
+  for (const auto& [id, m] : calibration.units) {
+    if (!m.intensity.ok) continue;
+    units[std::to_string(id)] = {{"positions", m.intensity.positions},
+                                 {"readings", m.intensity.readings},
+                                 {"shift_rms_su", m.intensity.shift_rms_su},
+                                 {"residual_rms_su", m.intensity.residual_rms_su}};
+  }
+  return {{"applied", calibration.intensity_correction && !units.empty()}, {"units", units}};
+}
+
 json CalibrationJson(const StaticCalibration& calibration,
                      const std::vector<UnitParameterErrors>& unit_errors) {
   const calibration::LvtCalibrationResult& lvt = calibration.lvt;
@@ -56,6 +69,7 @@ json CalibrationJson(const StaticCalibration& calibration,
           {"observations", lvt.num_observations},
           {"outliers", lvt.num_outliers},
           {"internal_correction", true},
+          {"intensity_correction", IntensityJson(calibration)},
           {"units", units}};
 }
 

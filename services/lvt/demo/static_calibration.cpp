@@ -40,6 +40,21 @@ bool CalibrateInternalPerUnit(const sim::Lab& lab,
       error = "unit " + std::to_string(id) + ": internal calibration failed: " + m.internal.reason;
       return false;
     }
+    std::vector<calibration::IntensityRunReading> readings;
+    for (const sim::PlotterFilterRecord& r : out.run.plotter_filter) {
+      if (r.unit_id != id) continue;
+      readings.push_back(
+          {r.node_j * 1000 + r.node_i, r.transmission, r.image.mean_su, r.image.intensity});
+    }
+    if (!readings.empty()) m.intensity = calibration::CalibrateIntensityBias(readings);
+    m.use_intensity = out.intensity_correction;
+    if (m.intensity.ok) {
+      std::cout << "      unit " << id << " intensity bias (3.3.1): shift rms "
+                << Fixed(m.intensity.shift_rms_su, 2) << " SU, after the table "
+                << Fixed(m.intensity.residual_rms_su, 2) << " SU"
+                << (m.use_intensity ? " (applied)" : " (not applied; --intensity-correction)")
+                << std::endl;
+    }
     std::cout << "      unit " << id
               << " internal: d = " << Fixed(m.internal.principal_distance_su, 1) << " SU (true "
               << Fixed(lab.unit(id).sensor().spec().principal_distance_su, 1) << "), residual rms "
@@ -62,7 +77,8 @@ calibration::LvtProblemBuild BuildProblem(const StaticLab& static_lab,
     input.units.push_back({id,
                            static_cast<std::int64_t>(m.counts_per_rev),
                            IntrinsicsOf(m.internal),
-                           &m.internal.table});
+                           &m.internal.table,
+                           m.IntensityTable()});
   }
   for (const sim::DistanceRecord& d : calibration.run.distances) {
     if (!with_measured_distances) break;
@@ -78,7 +94,8 @@ calibration::LvtProblemBuild BuildProblem(const StaticLab& static_lab,
                     r.table_step,
                     r.encoder_count,
                     sim::Lab::kStructureFirstId + r.marker_index - 1,
-                    r.image.mean_su});
+                    r.image.mean_su,
+                    r.image.intensity});
   }
   return calibration::BuildLvtProblem(input, rows);
 }

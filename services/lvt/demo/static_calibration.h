@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration/intensity_calibration.h"
 #include "calibration/internal_calibration.h"
 #include "calibration/lvt_calibration.h"
 #include "calibration/mirror_model.h"
@@ -41,10 +42,18 @@ struct MeasuredUnit {
   int unit_id = 0;
   double counts_per_rev = 0.0;  // from the lab config (runtime), not the [sim] truth
   calibration::InternalCalibrationResult internal = {};
+  // From the filter run (3.3.1); empty when the run had none or it failed.
+  calibration::IntensityCalibrationResult intensity = {};
+  // What the calibration and the map subtract from raw images (null: nothing).
+  const photogrammetry::IntensityCorrectionTable* IntensityTable() const {
+    return use_intensity && intensity.ok ? &intensity.table : nullptr;
+  }
+  bool use_intensity = false;
   calibration::UnitModel model = {};
 };
 
 struct StaticCalibration {
+  bool intensity_correction = false;  // StaticMapOptions::intensity_correction, set by the caller
   sim::CalibrationRun run = {};
   std::map<int, MeasuredUnit> units = {};
   calibration::LvtCalibrationResult lvt = {};

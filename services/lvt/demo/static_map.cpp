@@ -180,10 +180,12 @@ Triangulated TriangulateMarkers(const sim::Lab& lab,
       const double weight =
           photogrammetry::WeightFromIntensity(static_cast<int>(std::lround(a.intensity_sum / a.n)));
       const MeasuredUnit& m = calibration.units.at(id);
+      const photogrammetry::IntensityCorrectionTable* intensity = m.IntensityTable();
+      const Eigen::Vector2d raw =
+          intensity ? Eigen::Vector2d(a.mean() - intensity->Shift(a.mean(), a.intensity_sum / a.n))
+                    : a.mean();
       const photogrammetry::NormalizedResult n = photogrammetry::NormalizedFromRaw(
-          {m.internal.principal_distance_su, m.internal.principal_point_su},
-          m.internal.table,
-          a.mean());
+          {m.internal.principal_distance_su, m.internal.principal_point_su}, m.internal.table, raw);
       if (n.usable()) {
         rays.push_back({estimated_pose[id], n.normalized, weight, id});
       } else {
@@ -478,6 +480,7 @@ int RunStaticDemo(const DemoOptions& options) {
                                    options.static_map.without_effects};
 
   StaticCalibration calibration;
+  calibration.intensity_correction = options.static_map.intensity_correction;
   if (!CalibrateInProcess(
           lab, *static_lab, options.static_map.thesis_calibration, clock, calibration, error)) {
     std::cerr << "lvt demo: " << error << "\n";
