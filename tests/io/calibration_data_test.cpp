@@ -62,6 +62,20 @@ CalibrationData RandomData(std::mt19937_64& rng) {
     row.sample_count = count(rng);
     data.plotter.push_back(row);
   }
+  for (int k = 0; k < 40; ++k) {
+    PlotterFilterObservation row;
+    row.unit_id = 1 + static_cast<int>(rng() % static_cast<unsigned>(units));
+    row.node_i = k % 17;
+    row.node_j = k / 17;  // with the filter: no row twice
+    row.target_m = {0.01 * k, -0.02 * k};
+    row.filter_index = static_cast<int>(rng() % 8);
+    row.transmission = 1.0 / (1 + row.filter_index);
+    row.image_su = {su(rng), su(rng)};
+    row.image_std_su = {positive(rng), positive(rng)};
+    row.intensity = intensity(rng);
+    row.sample_count = count(rng);
+    data.plotter_filter.push_back(row);
+  }
   for (int k = 0; k < 50; ++k) {
     LvtObservation row;
     row.unit_id = 1 + static_cast<int>(rng() % static_cast<unsigned>(units));
@@ -106,6 +120,13 @@ void ExpectEqual(const CalibrationData& a, const CalibrationData& b) {
     EXPECT_EQ(a.plotter[i].intensity, b.plotter[i].intensity);
     EXPECT_EQ(a.plotter[i].node_i, b.plotter[i].node_i);
     EXPECT_EQ(a.plotter[i].sample_count, b.plotter[i].sample_count);
+  }
+  ASSERT_EQ(a.plotter_filter.size(), b.plotter_filter.size());
+  for (std::size_t i = 0; i < a.plotter_filter.size(); ++i) {
+    EXPECT_EQ(a.plotter_filter[i].image_su, b.plotter_filter[i].image_su);
+    EXPECT_EQ(a.plotter_filter[i].transmission, b.plotter_filter[i].transmission);
+    EXPECT_EQ(a.plotter_filter[i].filter_index, b.plotter_filter[i].filter_index);
+    EXPECT_EQ(a.plotter_filter[i].intensity, b.plotter_filter[i].intensity);
   }
   ASSERT_EQ(a.lvt.size(), b.lvt.size());
   for (std::size_t i = 0; i < a.lvt.size(); ++i) {
@@ -234,6 +255,10 @@ TEST(CalibrationData, RefusesValuesOutsideTheirDocumentedRanges) {
       {"plotter", 4, "-1", "node_j"},
       {"plotter", 11, "16", "intensity"},
       {"plotter", 12, "0", "samples"},
+      {"plotter_filter", 6, "0", "transmission"},
+      {"plotter_filter", 6, "1.5", "transmission"},
+      {"plotter_filter", 5, "-1", "filter_index"},
+      {"plotter_filter", 7, "1e308", "u_su"},
       {"lvt", 7, "1e300", "u_su"},
       {"lvt", 8, "4095.5", "v_su"},
       {"lvt", 6, "128", "marker_id"},

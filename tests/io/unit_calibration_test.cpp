@@ -117,6 +117,36 @@ TEST(UnitCalibration, InternalRoundTripIsExact) {
   }
 }
 
+TEST(UnitCalibration, IntensityCorrectionRoundTripsAndIsOptional) {
+  std::mt19937 rng(14);
+  InternalCalibrationFile f = RandomInternal(rng);
+  EXPECT_EQ(lvt::io::FormatInternalCalibration(f).find("intensity_correction"), std::string::npos);
+  std::uniform_real_distribution<double> shift(-12.0, 12.0);
+  std::vector<double> values(lvt::photogrammetry::IntensityCorrectionTable::kValues);
+  for (double& v : values) v = shift(rng);
+  lvt::photogrammetry::IntensityCorrectionTable table;
+  ASSERT_TRUE(table.Assign(values));
+  f.intensity_table = table;
+  f.intensity_fit = {289, 2023, 2.93, 0.39};
+  const std::string text = lvt::io::FormatInternalCalibration(f);
+  const auto r = lvt::io::ParseInternalCalibration(text, "x.json");
+  ASSERT_TRUE(r.usable()) << r.status.ToString();
+  ASSERT_TRUE(r.data.intensity_table.has_value());
+  EXPECT_EQ(r.data.intensity_table->values(), values);
+  EXPECT_EQ(r.data.intensity_fit.readings, 2023);
+  EXPECT_EQ(lvt::io::FormatInternalCalibration(r.data), text);
+  // A value beyond the documented range is refused, naming it.
+  std::string bad = text;
+  const std::size_t at = bad.find("\"shift_su\":");
+  ASSERT_NE(at, std::string::npos);
+  const std::size_t first = bad.find('[', at) + 1;
+  bad.replace(first, bad.find(',', first) - first, "1e9");  // the first shift
+  const auto refused = lvt::io::ParseInternalCalibration(bad, "x.json");
+  EXPECT_FALSE(refused.usable());
+  EXPECT_NE(refused.status.ToString().find("intensity_correction.shift_su[0]"), std::string::npos)
+      << refused.status.ToString();
+}
+
 TEST(UnitCalibration, LvtRoundTripIsExact) {
   std::mt19937 rng(6);
   for (int trial = 0; trial < 50; ++trial) {
