@@ -1,5 +1,6 @@
 #include "demo/static_map.h"
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <numbers>
@@ -116,9 +117,18 @@ struct MapReflections {
 MapReflections ReflectionsOf(const StaticLab& static_lab, bool floor_mat, double image_sigma) {
   MapReflections out;
   config::LabConfig lab = static_lab.config;
-  if (floor_mat) {
-    std::erase_if(lab.surfaces, [](const config::SurfaceConfig& s) { return s.name == "floor"; });
-  }
+  // The survey describes the room: a floor under a mat, or a reflector an experiment switched
+  // off (--without floor-reflections, walls, panel), is not in it. Surfaces are matched to
+  // the virtual lab's by name, as the deploy labs name them; baffles stay (they hide light).
+  const sim::LabSpec& room = static_lab.spec;
+  const bool floor_reflects = !floor_mat && room.floor.gloss > 0.0;
+  std::erase_if(lab.surfaces, [&](const config::SurfaceConfig& s) {
+    if (s.baffle) return false;
+    if (s.name == "floor") return !floor_reflects;
+    return std::none_of(room.reflectors.begin(),
+                        room.reflectors.end(),
+                        [&](const sim::ReflectorSpec& r) { return r.name == s.name; });
+  });
   out.estimated = tracker::ReflectionModelOf(lab);
   lab.floor_frame.reset();
   out.sim_frame = tracker::ReflectionModelOf(lab);
