@@ -153,4 +153,21 @@ TEST(DemoStatic, CalibratesAndMapsWithinTheThesisAccuracy) {
   }
 }
 
+// An experiment that switches the room's reflectors off (--without, docs/virtual-lab.md
+// "Effects") must not leave them in what the map knows of the room: the map would then remove
+// predicted reflections that are not there. With every effect off only the image noise and
+// the encoder's repeatability are left, so no reflection-free marker may be far off
+// (2026-12-18, before the survey followed the switches: p95 237 mm, max 351 mm).
+TEST(DemoStatic, TheIdealLabLeavesNoGrossError) {
+  const json r = RunDemo("--scenario static --without all --calibration-frames 30 --positions 14",
+                         "without-all");
+  ASSERT_TRUE(r.is_object());
+  const double max = Num(r, "error_mm_no_reflection", "max");
+  const double mean = Num(r, "error_mm_no_reflection", "mean");
+  std::cout << "[measured] ideal lab: reflection-free 3D error mean " << mean << " mm, max " << max
+            << " mm\n";
+  EXPECT_LE(mean, 3.0);
+  EXPECT_LE(max, 20.0);
+}
+
 }  // namespace
