@@ -115,6 +115,11 @@ class CalibrationDataParser {
                             Eigen::Vector2d& std_su,
                             double& intensity,
                             int& samples) const;
+  // The plotter target x, y of [plotter] and [plotter_filter], from field `first`.
+  IoStatus ParseTarget(const FieldReader& fields,
+                       int first,
+                       int line_no,
+                       Eigen::Vector2d& target_m) const;
   IoStatus ParsePlotterRow(std::string_view line,
                            int line_no,
                            std::vector<PlotterObservation>& rows);

@@ -324,6 +324,25 @@ IoStatus CalibrationDataParser::ParseMeasurement(const FieldReader& fields,
   return IntIn(fields, first + 5, line_no, "samples", 1, kMaxSamples, samples);
 }
 
+IoStatus CalibrationDataParser::ParseTarget(const FieldReader& fields,
+                                            int first,
+                                            int line_no,
+                                            Eigen::Vector2d& target_m) const {
+  constexpr std::string_view kTarget[2] = {"target_x_m", "target_y_m"};
+  for (int k = 0; k < 2; ++k) {
+    const IoStatus status = DoubleIn(fields,
+                                     first + k,
+                                     line_no,
+                                     kTarget[k],
+                                     -kMaxPlotterTargetM,
+                                     kMaxPlotterTargetM,
+                                     false,
+                                     target_m[k]);
+    if (!status.ok) return status;
+  }
+  return IoStatus::Ok();
+}
+
 IoStatus CalibrationDataParser::ParsePlotterRow(std::string_view line,
                                                 int line_no,
                                                 std::vector<PlotterObservation>& rows) {
@@ -341,18 +360,8 @@ IoStatus CalibrationDataParser::ParsePlotterRow(std::string_view line,
   if (!status.ok) return status;
   status = IntIn(fields, 4, line_no, "node_j", 0, kMaxPlotterNode, row.node_j);
   if (!status.ok) return status;
-  constexpr std::string_view kTarget[2] = {"target_x_m", "target_y_m"};
-  for (int k = 0; k < 2; ++k) {
-    status = DoubleIn(fields,
-                      5 + k,
-                      line_no,
-                      kTarget[k],
-                      -kMaxPlotterTargetM,
-                      kMaxPlotterTargetM,
-                      false,
-                      row.target_m[k]);
-    if (!status.ok) return status;
-  }
+  status = ParseTarget(fields, 5, line_no, row.target_m);
+  if (!status.ok) return status;
   status = ParseMeasurement(
       fields, 7, line_no, row.image_su, row.image_std_su, row.intensity, row.sample_count);
   if (!status.ok) return status;
@@ -383,18 +392,8 @@ IoStatus CalibrationDataParser::ParsePlotterFilterRow(std::string_view line,
   if (!status.ok) return status;
   status = IntIn(fields, 2, line_no, "node_j", 0, kMaxPlotterNode, row.node_j);
   if (!status.ok) return status;
-  constexpr std::string_view kTarget[2] = {"target_x_m", "target_y_m"};
-  for (int k = 0; k < 2; ++k) {
-    status = DoubleIn(fields,
-                      3 + k,
-                      line_no,
-                      kTarget[k],
-                      -kMaxPlotterTargetM,
-                      kMaxPlotterTargetM,
-                      false,
-                      row.target_m[k]);
-    if (!status.ok) return status;
-  }
+  status = ParseTarget(fields, 3, line_no, row.target_m);
+  if (!status.ok) return status;
   status = IntIn(fields, 5, line_no, "filter_index", 0, kMaxDistanceIndex, row.filter_index);
   if (!status.ok) return status;
   status = DoubleIn(fields, 6, line_no, "transmission", 0.0, 1.0, true, row.transmission);

@@ -15,20 +15,12 @@
 #include "sim/effects.h"
 #include "sim/lab.h"
 #include "sim/spec_toml.h"
+#include "virtual_lab_spec.h"
 
 namespace lvt::calibration {
 namespace {
 
-sim::LabSpec LoadLab() {
-  const char* dir = std::getenv("LVT_SOURCE_DIR");
-  const std::string path = std::string(dir ? dir : ".") + "/deploy/labs/virtual-lab-2.toml";
-  const config::ConfigResult lab = config::LoadLabConfig(path);
-  EXPECT_TRUE(lab.usable()) << lab.ErrorText();
-  if (!lab.usable()) return {};
-  const sim::LabSpecResult r = sim::LabSpecFromConfig(*lab.config);
-  EXPECT_TRUE(r.usable()) << r.ErrorText();
-  return r.spec;
-}
+sim::LabSpec LoadLab() { return testing::LoadVirtualLab2(); }
 
 struct HeldOut {
   double shift_rms_su = 0.0;     // measured shifts from the unfiltered reading

@@ -30,22 +30,14 @@
 #include "sim/lab.h"
 #include "sim/scene.h"
 #include "sim/spec_toml.h"
+#include "virtual_lab_spec.h"
 
 namespace lvt::calibration {
 namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-sim::LabSpec LoadLab() {
-  const char* dir = std::getenv("LVT_SOURCE_DIR");
-  const std::string path = std::string(dir ? dir : ".") + "/deploy/labs/virtual-lab-2.toml";
-  const config::ConfigResult lab = config::LoadLabConfig(path);
-  EXPECT_TRUE(lab.usable()) << lab.ErrorText();
-  if (!lab.usable()) return {};
-  const sim::LabSpecResult r = sim::LabSpecFromConfig(*lab.config);
-  EXPECT_TRUE(r.usable()) << r.ErrorText();
-  return r.spec;
-}
+sim::LabSpec LoadLab() { return testing::LoadVirtualLab2(); }
 
 // The lab's effects that no LVT model term carries (sim/effects.h): the as-built structure,
 // the table's and the LEDs' errors, the encoder's periodic error, the intensity bias, the
