@@ -102,7 +102,7 @@ struct ServiceSection {
   std::string name;
   std::optional<std::string> log_level;
   std::string metrics_address = "127.0.0.1";
-  // Base port: instance i listens on metrics_port + (i - 1); 0 means "pick a free port".
+  // Base port: instance i listens on metrics_port + i; 0 means "pick a free port".
   int metrics_port = 0;
   // Launcher (`lvt up`) keys.
   bool enabled = true;

@@ -281,9 +281,11 @@ std::optional<RigidTransform> SharedMarkerStart(const std::vector<CameraPose>& c
     rays[o.marker].push_back({cams[o.camera], o.normalized, o.weight, o.camera});
   }
   std::vector<Eigen::Vector3d> a, p;
+  TriangulationOptions starting;  // a starting point only: a two-ray point will do
+  starting.min_rays_after_rejection = 2;
   for (const auto& [marker, list] : rays) {
     if (list.size() < 2) continue;
-    const TriangulatedPoint tp = Triangulate(list);
+    const TriangulatedPoint tp = Triangulate(list, starting);
     if (!tp.usable()) continue;
     a.push_back(markers[marker]);
     p.push_back(tp.x_o);

@@ -37,8 +37,8 @@ struct OpenCvLens {
   // Normalised (x', y') -> pixel (u, v): the model above.
   Eigen::Vector2d Distort(const Eigen::Vector2d& normalized) const;
   // Pixel -> normalised: the model inverted by Newton's method from the undistorted guess.
-  // Empty where it does not converge to 1e-12 (far outside the calibrated field, where the
-  // polynomial folds back).
+  // Empty where it does not converge to 1e-14 relative within 50 steps (far outside the
+  // calibrated field, where the polynomial folds back).
   std::optional<Eigen::Vector2d> Undistort(const Eigen::Vector2d& pixel) const;
 };
 

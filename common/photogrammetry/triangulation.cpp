@@ -153,17 +153,21 @@ Fit FitSubset(const std::vector<RayObservation>& rays,
       fit.in_front = false;  // the point is at a projection centre
     }
   }
-  double range_sum = 0.0;
-  for (const RayObservation& r : chosen) {
-    const double z_c = (r.pose.M * (fit.x - r.pose.x_oc)).z();
-    if (!(z_c > 0.0)) fit.in_front = false;
-    range_sum += (fit.x - r.pose.x_oc).norm();
-  }
-  fit.mean_range_m = range_sum / static_cast<double>(chosen.size());
+  const auto check_front_and_ranges = [&] {
+    double range_sum = 0.0;
+    for (const RayObservation& r : chosen) {
+      const double z_c = (r.pose.M * (fit.x - r.pose.x_oc)).z();
+      if (!(z_c > 0.0)) fit.in_front = false;
+      range_sum += (fit.x - r.pose.x_oc).norm();
+    }
+    fit.mean_range_m = range_sum / static_cast<double>(chosen.size());
+  };
+  check_front_and_ranges();
   if (options.gate == ConsistencyGate::kChiSquare && fit.in_front) {
     // With the rays' own weights (those of `chosen` were divided by the squared ranges).
     for (std::size_t k = 0; k < subset.size(); ++k) chosen[k].weight = rays[subset[k]].weight;
     RefineOnReprojection(chosen, fit.x);
+    check_front_and_ranges();  // of the refined point
     fit.chi_square = ChiSquareAt(chosen, fit.x);
   }
   // Pairs too near parallel for eq. 2.27 are skipped (the subset passed LargestPairAngle).
@@ -181,8 +185,11 @@ Fit FitSubset(const std::vector<RayObservation>& rays,
 // Whether the fit passes the options' gate, and the figure leave-one-out minimises (lower is
 // more consistent; with the chi-square gate every candidate of one pass has the same number
 // of rays, hence of degrees of freedom, so the statistics compare directly).
+// A subset whose point is behind a camera (no chi-square) is the least consistent of all.
 double Inconsistency(const Fit& fit, const TriangulationOptions& options) {
-  return options.gate == ConsistencyGate::kChiSquare ? fit.chi_square : fit.max_normalized;
+  const double v =
+      options.gate == ConsistencyGate::kChiSquare ? fit.chi_square : fit.max_normalized;
+  return fit.in_front && std::isfinite(v) ? v : std::numeric_limits<double>::infinity();
 }
 bool PassesGate(const Fit& fit, std::size_t n_rays, const TriangulationOptions& options) {
   if (options.gate == ConsistencyGate::kNormalizedSkew)

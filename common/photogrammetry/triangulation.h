@@ -15,11 +15,11 @@
 //   normalised by the mean marker range as TRACK did.
 // - Triangulate: the tracker's entry point. Validates input, weights each ray by its image
 //   error (the distance of a ray at range r from the point is r times its image error, so on
-//   distances a ray's weight is w / r^2), triangulates, checks the skew and with three or more
-//   rays removes, by leave-one-out, a ray a reflection corrupted (section 3.2: a reflection
-//   shifts the detected centroid). The consistency test is TRACK's normalised skew
-//   (section 2.2.2) or, where the image noise is known, a chi-square test of the reprojection
-//   residuals (docs/photogrammetry.md, "Noise gate").
+//   distances a ray's weight is w / r^2), triangulates, checks the skew and, while more rays
+//   than TriangulationOptions::min_rays_after_rejection remain, removes by leave-one-out a ray
+//   a reflection corrupted (section 3.2: a reflection shifts the detected centroid). The
+//   consistency test is TRACK's normalised skew (section 2.2.2) or, where the image noise is known,
+//   a chi-square test of the reprojection residuals (docs/photogrammetry.md, "Noise gate").
 #pragma once
 
 #include <Eigen/Dense>

@@ -251,7 +251,8 @@ void ReadPlotter(TableReader& sim, LabSpec& spec) {
       "position_error_std_m", spec.plotter.position_error_std_m, Range::Closed(0.0, 0.01));
   plotter.NumberList(
       "filter_transmissions", spec.plotter.filter_transmissions, Range::Closed(0.001, 1.0), 64);
-  plotter.Int("filter_grid_nodes", spec.plotter.filter_grid_nodes, 2, 101);
+  // At most the plotter's own 51 x 51 grid: the calibration-data format's node range.
+  plotter.Int("filter_grid_nodes", spec.plotter.filter_grid_nodes, 2, 51);
   plotter.RejectUnknownKeys();
 }
 

@@ -16,6 +16,7 @@ add_executable(lvt
   cmd_replay.cpp
   cmd_export.cpp
   cmd_install.cpp
+  cmd_prometheus_config.cpp
   # `lvt demo` (docs/demo.md, "Code")
   demo/cmd_demo.cpp
   demo/calibration_commands.cpp

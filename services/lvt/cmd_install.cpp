@@ -47,8 +47,9 @@ std::string Replace(std::string text, const std::string& from, const std::string
   return text;
 }
 
-// The example lab config as installed: its DDS profile beside it, recordings in the state
-// directory (ProtectSystem=strict leaves nothing else writable).
+// The example lab config as installed: its DDS profile beside it, recordings and calibration
+// files in the state directory (ProtectSystem=strict leaves nothing else writable, and the
+// calibrator writes its results there).
 std::string InstalledLab(const std::string& text) {
   std::istringstream in(text);
   std::string out, line;
@@ -62,6 +63,9 @@ std::string InstalledLab(const std::string& text) {
           "hosts";
     } else if (in_recorder && trimmed.rfind("folder", 0) == 0) {
       line = "folder = \"/var/lib/lvt/recordings\"";
+    } else if (trimmed.rfind("internal_calibration", 0) == 0 ||
+               trimmed.rfind("lvt_calibration", 0) == 0) {
+      line = Replace(line, "\"calib/", "\"/var/lib/lvt/calib/");
     }
     out += line + "\n";
   }
@@ -92,20 +96,31 @@ bool Copy(const fs::path& from, const fs::path& to, fs::perms perms, std::string
 
 int Run(const InstallArgs& a) {
   for (const auto& [name, value] : {std::pair{"--prefix", a.prefix}, {"--confdir", a.confdir}}) {
-    if (!fs::path(value).is_absolute()) {
+    const fs::path path(value);
+    bool climbs = false;
+    for (const fs::path& part : path) climbs = climbs || part == "..";
+    if (!path.is_absolute() || climbs) {
       std::cerr << "lvt install: " << name << " '" << value
-                << "' must be an absolute path on the target system (e.g. /usr/local, /etc/lvt); "
-                   "give --root DIR to install into a folder\n";
+                << "' must be an absolute path on the target system without '..' (e.g. "
+                   "/usr/local, /etc/lvt); give --root DIR to install into a folder\n";
       return 2;
     }
   }
   const fs::path source(a.source);
-  const fs::path bin_from = runtime::SelfExecutable().parent_path();
-  if (!fs::is_directory(source / "deploy" / "systemd")) {
-    std::cerr << "lvt install: " << (source / "deploy" / "systemd").string()
-              << " not found: give the source tree with --source DIR\n";
-    return 2;
+  // Everything that will be read, before anything is written: a half install is worse than
+  // none.
+  for (const fs::path& needed : {source / "deploy" / "systemd",
+                                 source / "deploy" / "cyclonedds" / "loopback.xml",
+                                 source / "deploy" / "cyclonedds" / "lan.xml",
+                                 source / "docs",
+                                 source / a.example_lab}) {
+    if (!fs::exists(needed)) {
+      std::cerr << "lvt install: " << needed.string()
+                << " not found: give the source tree with --source DIR\n";
+      return 2;
+    }
   }
+  const fs::path bin_from = runtime::SelfExecutable().parent_path();
   for (const std::string& b : kBinaries) {
     if (!fs::exists(bin_from / b)) {
       std::cerr << "lvt install: " << (bin_from / b).string()
@@ -125,7 +140,8 @@ int Run(const InstallArgs& a) {
     if (!Copy(bin_from / b, Under(a, bindir / b), exec, error)) break;
     installed.push_back((bindir / b).string());
   }
-  for (const auto& entry : fs::directory_iterator(source / "deploy" / "systemd")) {
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(source / "deploy" / "systemd", ec)) {
     if (!error.empty()) break;
     const std::string name = entry.path().filename().string();
     std::string text;
@@ -146,7 +162,7 @@ int Run(const InstallArgs& a) {
     if (Copy(source / "deploy" / "cyclonedds" / profile, Under(a, to), data, error))
       installed.push_back(to.string());
   }
-  for (const auto& entry : fs::directory_iterator(source / "docs")) {
+  for (const auto& entry : fs::directory_iterator(source / "docs", ec)) {
     if (!error.empty()) break;
     if (entry.path().extension() != ".md") continue;
     Copy(entry.path(), Under(a, docdir / entry.path().filename()), data, error);
@@ -165,6 +181,7 @@ int Run(const InstallArgs& a) {
       }
     }
   }
+  if (error.empty() && ec) error = "reading " + source.string() + ": " + ec.message();
   if (!error.empty()) {
     std::cerr << "lvt install: " << error << "\n";
     return 2;

@@ -35,6 +35,7 @@ struct TriangulateArgs {
   photogrammetry::TriangulationOptions options;
   std::optional<double> image_sigma;  // --image-sigma, units of u, v
   bool max_skew_given = false;
+  bool gate_p_given = false;
   bool no_leave_one_out = false;
 };
 
@@ -102,6 +103,10 @@ std::string GateConflict(const TriangulateArgs& args, io::ObservationUncertainty
     return args.observations +
            " has a sigma column, so the noise gate is used: leave out --max-skew (or drop the "
            "column to gate on skew)";
+  if (args.gate_p_given && !sigma_column && !args.image_sigma)
+    return "--gate-p is the noise gate's and needs the image noise: give --image-sigma S or a "
+           "sigma column in " +
+           args.observations;
   return {};
 }
 
@@ -291,12 +296,13 @@ LVT_REGISTER_COMMAND(triangulate, [](CLI::App& app) {
           ->check(lvt::runtime::NumberIn(
               0.0, 1e7, "give the image noise in the units of u, v, e.g. 0.5 (pixels)", true));
   sigma->excludes(max_skew);
-  app.add_option("--gate-p",
-                 args->options.false_alarm_probability,
-                 "noise gate: probability of refusing a point whose residuals are noise")
-      ->capture_default_str()
-      ->check(lvt::runtime::NumberIn(
-          0.0, 0.5, "give a false-alarm probability, e.g. the default 0.001", true));
+  auto* gate_p =
+      app.add_option("--gate-p",
+                     args->options.false_alarm_probability,
+                     "noise gate: probability of refusing a point whose residuals are noise")
+          ->capture_default_str()
+          ->check(lvt::runtime::NumberIn(
+              0.0, 0.5, "give a false-alarm probability, e.g. the default 0.001", true));
   app.add_option("--min-rays-after-rejection",
                  args->options.min_rays_after_rejection,
                  "leave-one-out keeps at least this many rays (2 accepts two-ray points, whose "
@@ -309,6 +315,7 @@ LVT_REGISTER_COMMAND(triangulate, [](CLI::App& app) {
     lvt::cli::TriangulateArgs a = *args;
     a.options.leave_one_out = !a.no_leave_one_out;
     a.max_skew_given = max_skew->count() > 0;
+    a.gate_p_given = gate_p->count() > 0;
     if (sigma->count() > 0) a.image_sigma = *image_sigma;
     return lvt::cli::Run(a);
   };

@@ -57,4 +57,10 @@ if "$lvt" install --root "$work/other" --prefix usr/local > "$work/rel.log" 2>&1
 fi
 grep -q -- "--prefix 'usr/local' must be an absolute path" "$work/rel.log" || fail "message"
 [ ! -e "$work/other" ] || fail "a refused install wrote files"
+if "$lvt" install --root "$work/other" --prefix /../../escaped > "$work/up.log" 2>&1; then
+  fail "a --prefix climbing out of --root was accepted"
+fi
+[ ! -e "$work/other" ] || fail "a refused install wrote files"
+grep -q '^internal_calibration = "/var/lib/lvt/calib/unit1-internal.json"' "$root/etc/lvt/lab.toml" ||
+  fail "the example config's calibration files are not in the state directory"
 echo "install: ok"

@@ -60,3 +60,9 @@ lvt_add_test(NAME integration/replay
   TIMEOUT 300 REAL_TIME)
 target_include_directories(test_integration_replay PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
 add_dependencies(test_integration_replay lvt lvt-tracker)
+# Alone: beside two CPU-bound tests the live tracker fed by `lvt replay` differed from lvt track
+# on 68 instants by up to 0.4 mm (seen at 032e0a7 and after; 1 run in 6), most likely mirror
+# states delivered after the tracker's 100 ms data-time wait, so that it extrapolated angles
+# lvt track interpolates. Markers3D does not say which instants used extrapolated rays, so the
+# test cannot leave them out yet (noted for planning).
+set_tests_properties(integration/replay PROPERTIES RUN_SERIAL TRUE)

@@ -180,6 +180,8 @@ done
 for bad in nan 0 0.7; do
   expect "gate-p-$bad" 105 "--gate-p: '$bad' is not a number in \(0, 0.5\]" "$cams" "$obs" --image-sigma 1 --gate-p "$bad"
 done
+expect gate-p-without-noise 2 "--gate-p is the noise gate's and needs the image noise" \
+  "$cams" "$obs" --gate-p 0.01
 expect min-rays-1 105 "--min-rays-after-rejection" "$cams" "$obs" --min-rays-after-rejection 1
 
 [ "$failures" -eq 0 ] || { echo "cli_triangulate: $failures case(s) failed"; exit 1; }

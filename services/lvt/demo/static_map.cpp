@@ -207,11 +207,14 @@ Triangulated TriangulateMarkers(const sim::Lab& lab,
     const auto truth = c.truth_sim.find(marker_id);
     if (truth == c.truth_sim.end()) continue;
     const bool clean = !c.reflected.contains(marker_id);
+    // As the tracker: leave-one-out may end on two rays (tracker_core.cpp).
+    photogrammetry::TriangulationOptions triangulation;
+    triangulation.min_rays_after_rejection = 2;
     const auto correct = [&](const std::vector<photogrammetry::RayObservation>& r,
                              const photogrammetry::ReflectionModel& model,
                              const std::optional<geometry::RigidTransform>& pose) {
       return photogrammetry::TriangulateCorrectingReflections(
-          r, model, {}, reflections.correction, LedAxis(reflections, pose, marker_id));
+          r, model, triangulation, reflections.correction, LedAxis(reflections, pose, marker_id));
     };
     const photogrammetry::ReflectionCorrectedPoint est_corrected =
         correct(rays, reflections.estimated, poses.estimated);

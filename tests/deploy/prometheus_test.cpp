@@ -1,0 +1,160 @@
+// The real Prometheus (Debian's `prometheus`) scraping a running walk demo with the
+// configuration `lvt prometheus-config` makes of the demo's lab file (issue 16): every
+// service's target is up, and every query of the shipped dashboard (deploy/grafana) returns
+// data through Prometheus' HTTP API. DDS domain 130, ports 19600-19699 (docs/architecture.md).
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "process_util.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using lvt::test::Child;
+using nlohmann::json;
+
+constexpr int kDomain = 130;
+constexpr int kMetricsBase = 19600;
+constexpr int kPrometheusPort = 19690;
+
+std::string UrlEncoded(const std::string& text) {
+  std::string out;
+  for (const unsigned char c : text) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~') {
+      out += static_cast<char>(c);
+    } else {
+      char hex[4];
+      std::snprintf(hex, sizeof(hex), "%%%02X", c);
+      out += hex;
+    }
+  }
+  return out;
+}
+
+// The JSON body of a Prometheus API answer, or null.
+json Api(const std::string& path) {
+  const std::optional<std::string> response = lvt::test::HttpGet(kPrometheusPort, path);
+  if (!response) return nullptr;
+  const std::size_t body = response->find("\r\n\r\n");
+  if (body == std::string::npos) return nullptr;
+  return json::parse(response->substr(body + 4), nullptr, false);
+}
+
+json Query(const std::string& expr) { return Api("/api/v1/query?query=" + UrlEncoded(expr)); }
+
+// Polls until `done` or `timeout`; false on timeout.
+template <typename F>
+bool WaitUntil(F done, std::chrono::seconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (done()) return true;
+    std::this_thread::sleep_for(250ms);
+  }
+  return false;
+}
+
+TEST(Prometheus, ScrapesEveryServiceAndAnswersEveryDashboardQuery) {
+  const fs::path prometheus_bin = "/usr/bin/prometheus";
+  ASSERT_TRUE(fs::exists(prometheus_bin))
+      << "Debian's prometheus package is a test dependency (deploy/debian-packages-test.txt)";
+  const fs::path dir = lvt::test::ScratchFolder("deploy", "prometheus");
+  const fs::path lvt = lvt::test::BinaryDir() / "bin" / "lvt";
+  const fs::path source = lvt::test::SourceDir();
+  lvt::runtime::SubprocessOptions to_file;
+  to_file.output = lvt::runtime::SubprocessOptions::Output::kAppendToFile;
+  to_file.output_file = dir / "demo.log";
+  Child demo({lvt.string(),
+              "demo",
+              "--scenario",
+              "walk",
+              "--duration",
+              "60",
+              "--domain",
+              std::to_string(kDomain),
+              "--metrics-base-port",
+              std::to_string(kMetricsBase),
+              "--workdir",
+              (dir / "run").string(),
+              "--lab",
+              (source / "deploy/labs/virtual-lab-2.toml").string()},
+             to_file);
+  // The run's lab file is written before the services start; its ports are the scrape targets.
+  const fs::path run_lab = dir / "run" / "lab.toml";
+  ASSERT_TRUE(WaitUntil([&] { return fs::exists(run_lab); }, 120s)) << demo.output();
+  Child config({lvt.string(),
+                "prometheus-config",
+                run_lab.string(),
+                "--scrape-interval-s",
+                "1",
+                "--output",
+                (dir / "prometheus.yml").string()});
+  ASSERT_EQ(config.Wait(30s).value_or(-1), 0) << config.output();
+
+  lvt::runtime::SubprocessOptions prom_log;
+  prom_log.output = lvt::runtime::SubprocessOptions::Output::kAppendToFile;
+  prom_log.output_file = dir / "prometheus.log";
+  Child prometheus({prometheus_bin.string(),
+                    "--config.file=" + (dir / "prometheus.yml").string(),
+                    "--storage.tsdb.path=" + (dir / "tsdb").string(),
+                    "--web.listen-address=127.0.0.1:" + std::to_string(kPrometheusPort)},
+                   prom_log);
+
+  // Every target up: every service of the demo serves its metrics where the config says.
+  int targets = 0;
+  const bool all_up = WaitUntil(
+      [&] {
+        const json t = Api("/api/v1/targets");
+        if (!t.is_object() || !t.contains("data")) return false;
+        const json& active = t["data"]["activeTargets"];
+        targets = static_cast<int>(active.size());
+        for (const json& a : active)
+          if (a.value("health", "") != "up") return false;
+        return targets >= 7;
+      },
+      120s);
+  ASSERT_TRUE(all_up) << targets << " targets; " << prometheus.output();
+  // Tracking has begun (calibration done, frames flowing), then a few scrapes for the rates.
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        const json r = Query("sum(lvt_tracker_instants_solved_total)");
+        if (!r.is_object() || r["data"]["result"].empty()) return false;
+        return std::stod(r["data"]["result"][0]["value"][1].get<std::string>()) > 0.0;
+      },
+      120s))
+      << demo.output();
+  std::this_thread::sleep_for(5s);
+
+  std::ifstream dashboard_in(source / "deploy/grafana/lvt-dashboard.json");
+  const json dashboard = json::parse(dashboard_in, nullptr, false);
+  ASSERT_TRUE(dashboard.is_object());
+  int queries = 0, with_data = 0;
+  for (const json& panel : dashboard["panels"]) {
+    for (const json& target : panel["targets"]) {
+      const std::string expr = target["expr"].get<std::string>();
+      const json r = Query(expr);
+      ++queries;
+      ASSERT_TRUE(r.is_object()) << expr;
+      EXPECT_EQ(r.value("status", ""), "success") << expr << ": " << r.dump();
+      const bool data = r["data"]["result"].is_array() && !r["data"]["result"].empty();
+      EXPECT_TRUE(data) << panel["title"] << ": " << expr << " returned no series";
+      with_data += data ? 1 : 0;
+    }
+  }
+  std::printf("[measured] %d targets up; %d of %d dashboard queries returned data\n",
+              targets,
+              with_data,
+              queries);
+  prometheus.Signal(SIGTERM);
+  EXPECT_TRUE(prometheus.Wait(30s).has_value());
+  demo.Signal(SIGINT);
+  EXPECT_TRUE(demo.Wait(60s).has_value());
+}
+
+}  // namespace
