@@ -151,6 +151,26 @@ TEST(Prometheus, ScrapesEveryServiceAndAnswersEveryDashboardQuery) {
               targets,
               with_data,
               queries);
+  // docs/metrics.md names every lvt_ metric the running services export.
+  std::ifstream doc_in(source / "docs/metrics.md");
+  const std::string doc((std::istreambuf_iterator<char>(doc_in)), std::istreambuf_iterator<char>());
+  const json names = Api("/api/v1/label/__name__/values");
+  ASSERT_TRUE(names.is_object() && names["data"].is_array());
+  int documented = 0;
+  for (const json& n : names["data"]) {
+    std::string name = n.get<std::string>();
+    if (name.rfind("lvt_", 0) != 0) continue;
+    for (const std::string suffix : {"_bucket", "_sum", "_count"}) {
+      if (name.size() > suffix.size() &&
+          name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0 &&
+          doc.find("`" + name + "`") == std::string::npos)
+        name.resize(name.size() - suffix.size());  // a histogram's series
+    }
+    EXPECT_NE(doc.find("`" + name + "`"), std::string::npos)
+        << name << " is exported but not in docs/metrics.md";
+    ++documented;
+  }
+  EXPECT_GT(documented, 40);
   prometheus.Signal(SIGTERM);
   EXPECT_TRUE(prometheus.Wait(30s).has_value());
   demo.Signal(SIGINT);

@@ -248,6 +248,28 @@ TEST(NoiseGate, AnOutlierIsRefusedOrItsRayDropped) {
               trials);
 }
 
+TEST(NoiseGate, ALeaveOneOutCandidateBehindACameraNeverWins) {
+  // A ray far off (several normalised units) can put a candidate subset's point behind a
+  // camera; its chi-square is then undefined and must not beat the good subsets (it did while
+  // the comparison was with NaN: the first such candidate stayed the best).
+  std::mt19937_64 rng(1364);
+  std::uniform_real_distribution<double> off(2.0, 8.0);
+  TriangulationOptions gate;
+  gate.gate = ConsistencyGate::kChiSquare;
+  int right = 0;
+  const int trials = 2000;
+  for (int t = 0; t < trials; ++t) {
+    const std::vector<CameraPose> cams = Cameras(rng, 4);
+    std::vector<RayObservation> rays =
+        NoisyRays(rng, cams, {1e-4, 1e-4, 1e-4, 1e-4}, RandomInBox(rng, 0.5));
+    const int bad = t % 4;
+    rays[bad].normalized += Eigen::Vector2d(off(rng), -off(rng));
+    const TriangulatedPoint p = Triangulate(rays, gate);
+    right += p.status == PointStatus::kOkRayRejected && p.rays_rejected == std::vector<int>{bad};
+  }
+  EXPECT_GE(right, trials * 99 / 100);
+}
+
 TEST(LeaveOneOut, StopsAtMinRaysAfterRejection) {
   std::mt19937_64 rng(3);
   const std::vector<CameraPose> cams = Cameras(rng, 3);
