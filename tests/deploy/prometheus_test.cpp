@@ -75,7 +75,7 @@ TEST(Prometheus, ScrapesEveryServiceAndAnswersEveryDashboardQuery) {
               "--scenario",
               "walk",
               "--duration",
-              "60",
+              "40",
               "--domain",
               std::to_string(kDomain),
               "--metrics-base-port",
@@ -173,8 +173,8 @@ TEST(Prometheus, ScrapesEveryServiceAndAnswersEveryDashboardQuery) {
   EXPECT_GT(documented, 40);
   prometheus.Signal(SIGTERM);
   EXPECT_TRUE(prometheus.Wait(30s).has_value());
-  demo.Signal(SIGINT);
-  EXPECT_TRUE(demo.Wait(60s).has_value());
+  // The demo ends by itself after its 40 s and stops its services.
+  EXPECT_TRUE(demo.Wait(180s).has_value()) << demo.output();
 }
 
 }  // namespace

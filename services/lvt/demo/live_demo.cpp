@@ -210,8 +210,12 @@ int RunLiveDemo(const DemoOptions& options) {
     if (std::find(not_built.begin(), not_built.end(), s) == not_built.end()) std::cout << s << " ";
   }
   std::cout << "), logs in " << folder.logs().string() << std::endl;
+  // lvt up stops its services on SIGTERM; it gets one if the demo dies without stopping it
+  // (killed, or a signal the demo does not handle), so no lab is left running unowned.
+  runtime::SubprocessOptions up_options = AppendingTo(folder.logs() / "lvt-up.log");
+  up_options.terminate_with_parent = true;
   runtime::Subprocess up({runtime::SelfExecutable().string(), "up", folder.lab_config().string()},
-                         AppendingTo(folder.logs() / "lvt-up.log"));
+                         up_options);
   if (!up.started()) return Fail("lvt up: " + up.error());
   WatchRun(monitor, score, setup.duration_s, clock);
   std::cout << "[live] stopping the services" << std::endl;
