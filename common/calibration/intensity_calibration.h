@@ -50,6 +50,9 @@ struct IntensityCalibrationResult {
 
 inline constexpr int kMaxExtrapolationLevels = 4;
 
+// IntensityRunReading::position of grid node (node_i, node_j) of the run (at most 51 x 51).
+inline int IntensityRunPosition(int node_i, int node_j) { return node_j * 1000 + node_i; }
+
 IntensityCalibrationResult CalibrateIntensityBias(const std::vector<IntensityRunReading>& readings);
 
 }  // namespace lvt::calibration

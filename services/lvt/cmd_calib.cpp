@@ -244,7 +244,10 @@ std::vector<lvt::calibration::IntensityRunReading> IntensityReadings(
   std::vector<lvt::calibration::IntensityRunReading> readings;
   for (const auto& o : data.plotter_filter) {
     if (o.unit_id != unit_id) continue;
-    readings.push_back({o.node_j * 1000 + o.node_i, o.transmission, o.image_su, o.intensity});
+    readings.push_back({lvt::calibration::IntensityRunPosition(o.node_i, o.node_j),
+                        o.transmission,
+                        o.image_su,
+                        o.intensity});
   }
   return readings;
 }

@@ -2,12 +2,12 @@
 // one target per service instance `lvt up` or systemd would run, at the address and port its
 // [services.<name>] section gives it (instance i on metrics_port + i), labelled with the
 // service and instance so the dashboard (deploy/grafana) can group by them.
-#include <fstream>
 #include <iostream>
 #include <string>
 
 #include "command_registry.h"
 #include "config/lab_config.h"
+#include "io/text_fields.h"
 #include "own_folder.h"
 #include "runtime/number_option.h"
 #include "runtime/supervisor.h"
@@ -70,10 +70,8 @@ int Run(const PrometheusArgs& args) {
     std::cout << yaml;
     return 0;
   }
-  std::ofstream out(args.output);
-  out << yaml;
-  if (!out) {
-    std::cerr << "lvt prometheus-config: cannot write " << args.output << "\n";
+  if (const io::IoStatus written = io::WriteWholeFile(args.output, yaml); !written.ok) {
+    std::cerr << "lvt prometheus-config: " << written.ToString() << "\n";
     return 2;
   }
   return 0;

@@ -30,6 +30,16 @@ namespace {
 
 using lvt::sim::Lab;
 
+// The averaged image of a sim record into a calibration-data row ([plotter], [plotter_filter]
+// and [lvt] share these fields).
+template <typename Row>
+void CopyMeasurement(const lvt::sim::AveragedImage& image, Row& row) {
+  row.image_su = image.mean_su;
+  row.image_std_su = image.std_su;
+  row.intensity = image.intensity;
+  row.sample_count = image.samples;
+}
+
 lvt::io::CalibrationData ToObservations(const lvt::sim::LabSpec& spec,
                                         const lvt::sim::CalibrationRun& run) {
   lvt::io::CalibrationData data;
@@ -58,10 +68,7 @@ lvt::io::CalibrationData ToObservations(const lvt::sim::LabSpec& spec,
     row.node_i = r.node_i;
     row.node_j = r.node_j;
     row.target_m = r.target_m;
-    row.image_su = r.image.mean_su;
-    row.image_std_su = r.image.std_su;
-    row.intensity = r.image.intensity;
-    row.sample_count = r.image.samples;
+    CopyMeasurement(r.image, row);
     data.plotter.push_back(row);
   }
   for (const lvt::sim::PlotterFilterRecord& r : run.plotter_filter) {
@@ -72,10 +79,7 @@ lvt::io::CalibrationData ToObservations(const lvt::sim::LabSpec& spec,
     row.target_m = r.target_m;
     row.filter_index = r.filter_index;
     row.transmission = r.transmission;
-    row.image_su = r.image.mean_su;
-    row.image_std_su = r.image.std_su;
-    row.intensity = r.image.intensity;
-    row.sample_count = r.image.samples;
+    CopyMeasurement(r.image, row);
     data.plotter_filter.push_back(row);
   }
   for (const lvt::sim::LvtRecord& r : run.lvt) {
@@ -92,10 +96,7 @@ lvt::io::CalibrationData ToObservations(const lvt::sim::LabSpec& spec,
     }
     row.mirror_angle_rad = lvt::calibration::MirrorAngleFromCount(r.encoder_count, counts);
     row.marker_id = r.marker_index;
-    row.image_su = r.image.mean_su;
-    row.image_std_su = r.image.std_su;
-    row.intensity = r.image.intensity;
-    row.sample_count = r.image.samples;
+    CopyMeasurement(r.image, row);
     data.lvt.push_back(row);
   }
   return data;

@@ -38,7 +38,7 @@ HeldOut RunAndJudge(const sim::LabSpec& spec) {
   std::map<int, std::vector<const sim::PlotterFilterRecord*>> check;
   for (const sim::PlotterFilterRecord& r : run.plotter_filter) {
     if (r.unit_id != 1) continue;
-    const int position = r.node_j * 1000 + r.node_i;
+    const int position = calibration::IntensityRunPosition(r.node_i, r.node_j);
     if ((r.node_i + r.node_j) % 2 == 0) {
       fit.push_back({position, r.transmission, r.image.mean_su, r.image.intensity});
     } else {

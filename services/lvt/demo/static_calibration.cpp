@@ -43,8 +43,10 @@ bool CalibrateInternalPerUnit(const sim::Lab& lab,
     std::vector<calibration::IntensityRunReading> readings;
     for (const sim::PlotterFilterRecord& r : out.run.plotter_filter) {
       if (r.unit_id != id) continue;
-      readings.push_back(
-          {r.node_j * 1000 + r.node_i, r.transmission, r.image.mean_su, r.image.intensity});
+      readings.push_back({calibration::IntensityRunPosition(r.node_i, r.node_j),
+                          r.transmission,
+                          r.image.mean_su,
+                          r.image.intensity});
     }
     if (!readings.empty()) m.intensity = calibration::CalibrateIntensityBias(readings);
     m.use_intensity = out.intensity_correction;
