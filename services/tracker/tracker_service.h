@@ -94,15 +94,16 @@ class TrackerService {
   dds::Topic<lvt_Markers3D> markers_topic_;
   dds::Topic<lvt_RigidBodyPose> pose_topic_;
   wire::CalibrationFeed calibrations_;
+  // Filled by frame_reader_'s listener thread, so declared before the reader: members die in
+  // reverse order, and the reader (whose deletion waits for a running listener) must go first.
+  std::mutex deadline_mutex_;
+  std::vector<dds_instance_handle_t> deadline_instances_;  // from the listener thread
   std::unique_ptr<dds::Reader<lvt_CameraFrame>> frame_reader_;
   std::unique_ptr<dds::Reader<lvt_MirrorState>> mirror_reader_;
   std::unique_ptr<dds::Reader<lvt_UnitCalibration>> calibration_reader_;
   std::unique_ptr<dds::Writer<lvt_Markers3D>> markers_writer_;
   std::unique_ptr<dds::Writer<lvt_RigidBodyPose>> pose_writer_;
   std::unique_ptr<dds::WaitSet> waitset_;
-
-  std::mutex deadline_mutex_;
-  std::vector<dds_instance_handle_t> deadline_instances_;  // from the listener thread
 
   // Metrics (docs/tracker.md "Metrics").
   prometheus::Histogram* latency_ = nullptr;
