@@ -103,6 +103,20 @@ void ParseLab(TableReader& root, LabConfig& lab) {
       table.Error("cyclonedds_profile", "file not found: " + lab.cyclonedds_profile.string());
     }
   }
+  TableReader security = table.Table("security");
+  if (security.present()) {
+    std::string mode = "plain";
+    security.String("mode", mode);
+    std::string pki_dir = "pki";
+    security.String("pki_dir", pki_dir);
+    lab.security.pki_dir = lab.Resolve(pki_dir);
+    if (mode == "secure") {
+      lab.security.secure = true;
+    } else if (mode != "plain") {
+      security.Error("mode", "must be \"plain\" or \"secure\", got \"" + mode + "\"");
+    }
+    security.RejectUnknownKeys();
+  }
   TableReader floor = table.Table("floor_frame");
   if (floor.present()) {
     FloorFrameConfig frame;

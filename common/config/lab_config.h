@@ -115,6 +115,14 @@ struct ServiceSection {
   std::shared_ptr<const OpaqueTomlTable> table;
 };
 
+// [lab.security]: plain DDS, or DDS Security with the lab's PKI (docs/operations.md,
+// "Securing a lab"). Only the choice and the folder live here; what is in the folder is the
+// DDS layer's business (common/dds/security.h) and is checked when a participant is made.
+struct SecurityConfig {
+  bool secure = false;
+  std::filesystem::path pki_dir;  // resolved; set whenever [lab.security] is present
+};
+
 struct LabConfig {
   std::filesystem::path path;    // the file as given
   std::filesystem::path folder;  // relative paths in the file are relative to this
@@ -122,6 +130,7 @@ struct LabConfig {
   std::string name;
   int dds_domain = 0;
   std::filesystem::path cyclonedds_profile;  // resolved; empty when the key is absent
+  SecurityConfig security;
   std::vector<UnitConfig> units;
   std::vector<BodyConfig> bodies;
   std::vector<SurfaceConfig> surfaces;

@@ -1,6 +1,6 @@
 # lvt::dds: typed RAII wrappers over the Cyclone DDS C API, the QoS profiles, status events,
-# raw CDR and the ServiceStatus helpers. The only library besides runtime that talks DDS. It
-# is transport only: it knows the generated types, not the domain types (those conversions
+# raw CDR, the ServiceStatus helpers and DDS Security's identities and grants. The only
+# library besides runtime that talks DDS. It is transport only: it knows the generated types, not the domain types (those conversions
 # are in common/wire), so it links nothing of ours but lvt::idl.
 lvt_add_library(NAME dds
   SOURCES
@@ -10,6 +10,7 @@ lvt_add_library(NAME dds
     entities.cpp
     cdr.cpp
     profile.cpp
+    security.cpp
     service_status.cpp
   PUBLIC_LIBS lvt::idl CycloneDDS::ddsc)
 # The default profile is found in the source tree (deploy/cyclonedds/loopback.xml).

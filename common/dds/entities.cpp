@@ -2,11 +2,13 @@
 
 #include <dds/ddsi/ddsi_serdata.h>
 
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <thread>
 
 #include "dds/profile.h"
+#include "dds/security.h"
 
 namespace lvt::dds {
 namespace {
@@ -57,7 +59,39 @@ std::map<dds_domainid_t, DomainRef>& Domains() {
 
 }  // namespace
 
-Participant::Participant(dds_domainid_t domain_id, const std::string& config)
+namespace {
+
+// Cyclone's builtin plugins and the files of one identity, as DDS Security's standard
+// participant properties (the spec's PropertyQosPolicy; names in dds_security_api_defs.h).
+void SetSecurityProperties(dds_qos_t* qos, const SecurityFiles& files) {
+  const auto file_uri = [](const std::filesystem::path& p) {
+    return "file:" + std::filesystem::absolute(p).string();
+  };
+  const std::pair<const char*, std::string> properties[] = {
+      {"dds.sec.auth.library.path", "dds_security_auth"},
+      {"dds.sec.auth.library.init", "init_authentication"},
+      {"dds.sec.auth.library.finalize", "finalize_authentication"},
+      {"dds.sec.crypto.library.path", "dds_security_crypto"},
+      {"dds.sec.crypto.library.init", "init_crypto"},
+      {"dds.sec.crypto.library.finalize", "finalize_crypto"},
+      {"dds.sec.access.library.path", "dds_security_ac"},
+      {"dds.sec.access.library.init", "init_access_control"},
+      {"dds.sec.access.library.finalize", "finalize_access_control"},
+      {"dds.sec.auth.identity_ca", file_uri(files.identity_ca)},
+      {"dds.sec.auth.identity_certificate", file_uri(files.identity_certificate)},
+      {"dds.sec.auth.private_key", file_uri(files.private_key)},
+      {"dds.sec.access.permissions_ca", file_uri(files.permissions_ca)},
+      {"dds.sec.access.governance", file_uri(files.governance)},
+      {"dds.sec.access.permissions", file_uri(files.permissions)},
+  };
+  for (const auto& [name, value] : properties) dds_qset_prop(qos, name, value.c_str());
+}
+
+}  // namespace
+
+Participant::Participant(dds_domainid_t domain_id,
+                         const std::string& config,
+                         const SecurityFiles* security)
     : domain_id_(domain_id) {
   const std::string chosen = config.empty() ? ChooseProfile() : config;
   if (!chosen.empty()) {
@@ -77,10 +111,18 @@ Participant::Participant(dds_domainid_t domain_id, const std::string& config)
     ++ref.users;
     holds_domain_ = true;
   }
-  const dds_entity_t participant = dds_create_participant(domain_id, nullptr, nullptr);
+  dds_qos_t* qos = nullptr;
+  if (security != nullptr) {
+    qos = dds_create_qos();
+    SetSecurityProperties(qos, *security);
+  }
+  const dds_entity_t participant = dds_create_participant(domain_id, qos, nullptr);
+  if (qos != nullptr) dds_delete_qos(qos);
   if (participant < 0) {
     ReleaseDomain();
-    ThrowIfError(participant, "dds_create_participant(domain " + std::to_string(domain_id) + ")");
+    ThrowIfError(participant,
+                 std::string(security ? "secure " : "") + "dds_create_participant(domain " +
+                     std::to_string(domain_id) + ")");
   }
   participant_ = Entity(participant);
 }

@@ -19,6 +19,7 @@
 
 #include "dds/events.h"
 #include "dds/qos.h"
+#include "dds/security.h"
 #include "dds/status.h"
 
 namespace lvt::dds {
@@ -57,15 +58,22 @@ class Entity {
   dds_entity_t handle_ = 0;
 };
 
+struct SecurityFiles;  // dds/security.h
+
 // A domain participant. `config` is a Cyclone configuration (XML, or comma-separated
 // file:// URIs as in CYCLONEDDS_URI); empty means dds::ChooseProfile(): CYCLONEDDS_URI if
 // set, else the project's loopback profile, so a participant never falls back to Cyclone's
 // built-in (LAN, multicast) default. The domain is created explicitly with that config once
 // per process and domain id, and shared (reference-counted) by every Participant on it: the
 // first one's config wins, and the domain lives until the last one is destroyed.
+// With `security`, the participant is a secure one (DDS Security through its QoS
+// properties, common/dds/security.h): Cyclone checks the files here, and a participant it
+// refuses (bad signature, expired, no permission for this domain) throws.
 class Participant {
  public:
-  explicit Participant(dds_domainid_t domain_id, const std::string& config = {});
+  explicit Participant(dds_domainid_t domain_id,
+                       const std::string& config = {},
+                       const SecurityFiles* security = nullptr);
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;

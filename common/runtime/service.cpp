@@ -12,6 +12,7 @@
 
 #include "dds/entities.h"
 #include "dds/profile.h"
+#include "dds/security.h"
 #include "dds/service_status.h"
 #include "runtime/logging.h"
 #include "runtime/metrics.h"
@@ -296,6 +297,7 @@ class ServiceStartup {
   std::optional<int> LoadConfig();
   std::optional<int> StartMetrics();
   std::optional<int> StartDds();
+  std::optional<int> CreateParticipant();
   int Run(const std::function<int(ServiceContext&)>& run);
 
  private:
@@ -496,6 +498,54 @@ void ServiceStartup::RegisterServiceMetrics(prometheus::Registry& registry) {
   }
 }
 
+// The participant, plain or secure (lab.security). A secure one is refused here with exit
+// 78 and a message naming the identity and its files: a missing file before Cyclone sees
+// it, a refused one (bad signature, expired, subject or domain not granted) after.
+// Throws what a plain participant's creation throws.
+std::optional<int> ServiceStartup::CreateParticipant() {
+  ServiceContext& ctx = *ctx_;
+  if (!ctx.lab_.security.secure) {
+    ctx.participant_ = std::make_unique<dds::Participant>(ctx.dds_domain_, profile_);
+    return std::nullopt;
+  }
+  const std::string identity = dds::IdentityName(name_, instance_, info_.per_unit);
+  const dds::SecurityFiles files = dds::IdentityFiles(ctx.lab_.security.pki_dir, identity);
+  if (const auto missing = dds::MissingSecurityFile(files)) {
+    logger_->critical(
+        "config error: {}: lab.security: secure lab, but identity {}'s {} is missing or "
+        "unreadable; make it with `lvt pki issue --lab {} {}` (or `lvt pki init` for a new lab)",
+        config_path_,
+        identity,
+        *missing,
+        config_path_,
+        identity);
+    return kExitConfig;
+  }
+  try {
+    ctx.participant_ = std::make_unique<dds::Participant>(ctx.dds_domain_, profile_, &files);
+  } catch (const std::exception& e) {
+    // Cyclone has logged its reason on stderr just above (a signature that does not verify,
+    // an expired document, a subject that does not match, no grant for the domain).
+    logger_->critical(
+        "DDS Security refused identity {} in domain {}: {}. Its files: certificate {}, "
+        "permissions {}, governance {}, CA {}. Cyclone's reason is the line above; `lvt pki "
+        "check --lab {}` verifies every file against the lab CA, and `lvt pki issue --lab {} "
+        "--force {}` issues it anew",
+        identity,
+        ctx.dds_domain_,
+        e.what(),
+        files.identity_certificate.string(),
+        files.permissions.string(),
+        files.governance.string(),
+        files.identity_ca.string(),
+        config_path_,
+        config_path_,
+        identity);
+    return kExitConfig;
+  }
+  return std::nullopt;
+}
+
 std::optional<int> ServiceStartup::StartDds() {
   ServiceContext& ctx = *ctx_;
   profile_ = dds::ChooseProfile();
@@ -503,7 +553,7 @@ std::optional<int> ServiceStartup::StartDds() {
   const std::string profile_text =
       profile_.empty() ? std::string(env_uri ? env_uri : "") : profile_;
   try {
-    ctx.participant_ = std::make_unique<dds::Participant>(ctx.dds_domain_, profile_);
+    if (const auto refused = CreateParticipant()) return refused;
     dds::ServiceIdentity identity;
     identity.service = name_;
     identity.instance_id = instance_;

@@ -17,6 +17,7 @@ add_executable(lvt
   cmd_export.cpp
   cmd_install.cpp
   cmd_prometheus_config.cpp
+  cmd_pki.cpp
   # `lvt demo` (docs/demo.md, "Code")
   demo/cmd_demo.cpp
   demo/calibration_commands.cpp

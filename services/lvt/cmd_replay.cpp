@@ -101,6 +101,13 @@ int RunReplay(const ReplayOptions& o) {
       std::cerr << lab.ErrorText() << "\nlvt replay: fix the lab config\n";
       return 2;
     }
+    if (lab.config->security.secure) {
+      // Replay writes sensor topics that only the lab's own services may write there.
+      std::cerr << "lvt replay: " << o.config
+                << " is a secure lab; no identity may replay sensor topics into its domain. "
+                   "Replay with a plain lab file or --domain N on a domain of its own\n";
+      return 2;
+    }
     if (!o.domain) domain = lab.config->dds_domain;
     if (!lab.config->cyclonedds_profile.empty())
       profile = "file://" + fs::absolute(lab.config->cyclonedds_profile).string();

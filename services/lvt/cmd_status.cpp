@@ -19,6 +19,7 @@
 #include "config/lab_config.h"
 #include "dds/entities.h"
 #include "dds/profile.h"
+#include "dds/security.h"
 #include "dds/service_status.h"
 #include "runtime/number_option.h"
 
@@ -37,6 +38,7 @@ struct LabView {
   std::string profile_uri;
   std::vector<int64_t> unit_ids;
   std::string name;
+  std::optional<lvt::dds::SecurityFiles> security;  // the operator identity, secure labs only
 };
 
 std::optional<LabView> ReadLab(const std::string& path) {
@@ -56,6 +58,14 @@ std::optional<LabView> ReadLab(const std::string& path) {
         std::filesystem::absolute(config.cyclonedds_profile).lexically_normal().string();
   }
   for (const lvt::config::UnitConfig& unit : config.units) lab.unit_ids.push_back(unit.id);
+  if (config.security.secure) {
+    lab.security = lvt::dds::IdentityFiles(config.security.pki_dir, lvt::dds::kOperatorIdentity);
+    if (const auto missing = lvt::dds::MissingSecurityFile(*lab.security)) {
+      std::cerr << "lvt status: secure lab, but the operator identity's " << *missing
+                << " is missing or unreadable (lvt pki issue --lab " << path << " operator)\n";
+      return std::nullopt;
+    }
+  }
   return lab;
 }
 
@@ -76,7 +86,9 @@ int RunStatus(const StatusOptions& opt) {
   const int domain = opt.domain.value_or(lab.domain);
   // Profile: CYCLONEDDS_URI wins, then the lab's, then the project's loopback profile, so
   // the tool never talks to a real network by accident.
-  lvt::dds::Participant participant(domain, lvt::dds::ChooseProfile(lab.profile_uri));
+  // A secure lab is seen as the operator identity (docs/operations.md, "Securing a lab").
+  lvt::dds::Participant participant(
+      domain, lvt::dds::ChooseProfile(lab.profile_uri), lab.security ? &*lab.security : nullptr);
   lvt::dds::ServiceStatusMonitor monitor(participant);
   // Durable statuses of live writers arrive right after discovery; waiting the full time
   // also lets a writer that dies meanwhile be seen gone.

@@ -372,6 +372,29 @@ TEST(LabConfig, StructuralErrors) {
 
 // The room survey of the reflection model: [[surface]] reflectors and baffles, the floor frame
 // they are given in, and the LED axes of a body; each bad value named.
+TEST(LabConfig, SecuritySectionChoosesPlainOrSecure) {
+  // Absent: plain, no PKI folder.
+  const ConfigResult plain = Parse(Render(LabSections({DefaultUnit(1)})));
+  ASSERT_TRUE(plain.usable()) << AllErrors(plain);
+  EXPECT_FALSE(plain.config->security.secure);
+  EXPECT_TRUE(plain.config->security.pki_dir.empty());
+  // Secure, the folder relative to the lab file; `pki` when not given.
+  std::vector<Section> secure = LabSections({DefaultUnit(1)});
+  secure.insert(secure.begin() + 1, {"[lab.security]", "lab.security", {{"mode", "\"secure\""}}});
+  const ConfigResult r1 = Parse(Render(secure));
+  ASSERT_TRUE(r1.usable()) << AllErrors(r1);
+  EXPECT_TRUE(r1.config->security.secure);
+  EXPECT_EQ(r1.config->security.pki_dir.filename(), "pki");
+  EXPECT_EQ(r1.config->security.pki_dir.parent_path(), r1.config->folder);
+  // A misspelt mode or key is refused by name, never read as plain.
+  secure[1].keys = {{"mode", "\"encrypted\""}};
+  const ConfigResult r2 = Parse(Render(secure));
+  EXPECT_TRUE(HasErrorAt(r2, "lab.security.mode")) << AllErrors(r2);
+  secure[1].keys = {{"mode", "\"secure\""}, {"pki", "\"x\""}};
+  const ConfigResult r3 = Parse(Render(secure));
+  EXPECT_TRUE(HasErrorAt(r3, "lab.security.pki")) << AllErrors(r3);
+}
+
 TEST(LabConfig, SurfacesFloorFrameAndLedAxes) {
   const std::string lab = Render(LabSections({DefaultUnit(1)}));
   const std::string good =

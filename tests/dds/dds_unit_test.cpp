@@ -4,16 +4,19 @@
 #include <dds/ddsi/ddsi_sertype.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <iostream>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "dds/cdr.h"
 #include "dds/entities.h"
 #include "dds/qos.h"
 #include "dds/sample_util.h"
+#include "dds/security.h"
 #include "dds/topics.h"
 #include "fixture_samples.h"
 
@@ -384,6 +387,82 @@ TEST(DdsCdr, LargestSampleSizes) {
   std::cout << "[measured] UnitCalibration with a 51 x 51 LUT: " << bytes.size() << " bytes\n";
   EXPECT_GT(bytes.size(), 2u * 51 * 51 * sizeof(double));
   EXPECT_LT(bytes.size(), 45'000u);
+}
+
+}  // namespace
+}  // namespace lvt::dds
+
+// The grants of a secure lab (dds/security.h): who may write what.
+namespace lvt::dds {
+namespace {
+
+bool Has(const std::vector<std::string>& list, const std::string& topic) {
+  return std::find(list.begin(), list.end(), topic) != list.end();
+}
+
+TEST(Security, IdentitiesAreTheLabsServicesAndUnits) {
+  EXPECT_EQ(IdentityName("camera_gateway", 3, true), "camera_gateway-3");
+  EXPECT_EQ(IdentityName("tracker", 0, false), "tracker");
+  for (const char* good : {"labsim",
+                           "tracker",
+                           "recorder",
+                           "calibrator",
+                           "operator",
+                           "camera_gateway-1",
+                           "mirror_controller-16"}) {
+    EXPECT_TRUE(GrantFor(good).has_value()) << good;
+  }
+  for (const char* bad : {"camera_gateway",
+                          "camera_gateway-",
+                          "camera_gateway-x",
+                          "mirror_controller-1a",
+                          "tracker-1",
+                          "intruder",
+                          ""}) {
+    EXPECT_FALSE(GrantFor(bad).has_value()) << bad;
+  }
+}
+
+TEST(Security, OnlyCalibratorAndOperatorCommandAndEveryTopicHasItsWriterAndReader) {
+  const std::vector<std::string> identities = {"labsim",
+                                               "tracker",
+                                               "recorder",
+                                               "calibrator",
+                                               "operator",
+                                               "camera_gateway-1",
+                                               "mirror_controller-1"};
+  std::set<std::string> written, read;
+  for (const std::string& id : identities) {
+    const TopicGrant grant = *GrantFor(id);
+    for (const char* command : {"MirrorCommand", "RigCommand", "UnitCalibration"}) {
+      EXPECT_EQ(Has(grant.publish, command), id == "calibrator" || id == "operator")
+          << id << " " << command;
+    }
+    written.insert(grant.publish.begin(), grant.publish.end());
+    read.insert(grant.subscribe.begin(), grant.subscribe.end());
+  }
+  // A gateway writes frames, not mirror states; a controller the reverse.
+  EXPECT_TRUE(Has(GrantFor("camera_gateway-2")->publish, "CameraFrame"));
+  EXPECT_FALSE(Has(GrantFor("camera_gateway-2")->publish, "MirrorState"));
+  EXPECT_FALSE(Has(GrantFor("mirror_controller-2")->publish, "CameraFrame"));
+  // Every topic of the lab is written and read by some identity (none forgotten).
+  ForEachTopicType([&]<typename T>() {
+    EXPECT_TRUE(written.count(TopicTraits<T>::kName)) << TopicTraits<T>::kName;
+    EXPECT_TRUE(read.count(TopicTraits<T>::kName)) << TopicTraits<T>::kName;
+  });
+}
+
+TEST(Security, DocumentsNameTheSubjectAndTheLabsDomain) {
+  const std::string permissions = PermissionsXml(
+      "tracker", *GrantFor("tracker"), 42, "2026-01-01T00:00:00", "2036-01-01T00:00:00");
+  EXPECT_NE(permissions.find("<subject_name>CN=tracker,O=LargeVolumeTRACK</subject_name>"),
+            std::string::npos);
+  EXPECT_NE(permissions.find("<domains><id>42</id></domains>"), std::string::npos);
+  EXPECT_NE(permissions.find("<default>DENY</default>"), std::string::npos);
+  const std::string governance = GovernanceXml(42);
+  EXPECT_NE(governance.find("<allow_unauthenticated_participants>false"), std::string::npos);
+  EXPECT_NE(governance.find("<data_protection_kind>ENCRYPT"), std::string::npos);
+  EXPECT_NE(governance.find("<domains><id>42</id></domains>"), std::string::npos);
 }
 
 }  // namespace

@@ -9,3 +9,12 @@ lvt_add_test(NAME deploy/prometheus SOURCES prometheus_test.cpp
   LIBS lvt::runtime nlohmann_json::nlohmann_json TIMEOUT 300 REAL_TIME)
 target_include_directories(test_deploy_prometheus PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
 add_dependencies(test_deploy_prometheus lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker lvt-recorder)
+# A secure lab (DDS Security, `lvt pki`) against participants with and without credentials.
+add_executable(lvt_dds_probe dds_probe.cpp)
+target_link_libraries(lvt_dds_probe PRIVATE lvt::dds)
+set_target_properties(lvt_dds_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+lvt_set_warnings(lvt_dds_probe)
+lvt_add_test(NAME deploy/security SOURCES security_test.cpp
+  LIBS lvt::runtime lvt::dds TIMEOUT 600 REAL_TIME)
+target_include_directories(test_deploy_security PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
+add_dependencies(test_deploy_security lvt_dds_probe lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker lvt-recorder)
