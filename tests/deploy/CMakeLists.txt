@@ -18,3 +18,10 @@ lvt_add_test(NAME deploy/security SOURCES security_test.cpp
   LIBS lvt::runtime lvt::dds TIMEOUT 600 REAL_TIME)
 target_include_directories(test_deploy_security PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
 add_dependencies(test_deploy_security lvt_dds_probe lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker lvt-recorder)
+# Two lab hosts as network namespaces joined by a veth pair (needs root; skipped otherwise).
+lvt_add_test(NAME deploy/two_hosts SOURCES two_hosts_test.cpp
+  LIBS lvt::runtime TIMEOUT 900 REAL_TIME)
+target_include_directories(test_deploy_two_hosts PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
+add_dependencies(test_deploy_two_hosts lvt_dds_probe lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker lvt-recorder)
+# Real time with 4 simulated units: alone, so a neighbour's load does not blur the cut.
+set_tests_properties(deploy/two_hosts PROPERTIES RUN_SERIAL TRUE)
