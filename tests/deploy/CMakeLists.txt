@@ -25,3 +25,7 @@ target_include_directories(test_deploy_two_hosts PRIVATE ${PROJECT_SOURCE_DIR}/t
 add_dependencies(test_deploy_two_hosts lvt_dds_probe lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker lvt-recorder)
 # Real time with 4 simulated units: alone, so a neighbour's load does not blur the cut.
 set_tests_properties(deploy/two_hosts PROPERTIES RUN_SERIAL TRUE)
+# sd_notify of every real service (READY, WATCHDOG, STOPPING).
+lvt_add_test(NAME deploy/notify SOURCES notify_test.cpp LIBS lvt::runtime TIMEOUT 300 REAL_TIME)
+target_include_directories(test_deploy_notify PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime)
+add_dependencies(test_deploy_notify lvt-labsim lvt-camera-gateway lvt-mirror-controller lvt-tracker lvt-recorder)
