@@ -39,6 +39,7 @@ CalibrationFeed::CalibrationFeed(CalibrationFeedSetup setup,
                                  prometheus::Registry& registry)
     : units_(setup.units.begin(), setup.units.end()),
       lab_units_(setup.lab_units.begin(), setup.lab_units.end()),
+      take_new_units_(setup.take_new_units),
       log_(log) {
   auto& family = prometheus::BuildCounter()
                      .Name(setup.metric_prefix + "_calibration_refused_total")
@@ -140,6 +141,13 @@ CalibrationOffer CalibrationFeed::OfferFiles(int unit_id,
 
 CalibrationOffer CalibrationFeed::OfferSample(const lvt_UnitCalibration& sample) {
   const int unit_id = sample.unit_id;
+  // At most MAX_UNITS: every unit must fit Markers3D's unit lists (idl/lvt/types.idl).
+  if (units_.count(unit_id) == 0 && lab_units_.count(unit_id) == 0 && take_new_units_ &&
+      unit_id >= 1 && lab_units_.size() < static_cast<std::size_t>(lvt_MAX_UNITS)) {
+    units_.insert(unit_id);
+    lab_units_.insert(unit_id);
+    log_.info("unit {}: not a [[unit]] of the lab config; taken as a new unit", unit_id);
+  }
   if (units_.count(unit_id) == 0) {
     if (lab_units_.count(unit_id) > 0) return {};  // another unit's service takes it
     return Refuse(unit_id,

@@ -2,8 +2,9 @@
 // controller): the unit's files from the lab config at start (version 1), then newer
 // UnitCalibration samples at run time. The feed decides what is taken, with the same rules
 // everywhere:
-//   - a sample for a unit the lab config does not have is refused (unknown_unit); a sample for
-//     another [[unit]] of the lab is not this service's and is passed over (each unit's
+//   - a sample for a unit the lab config does not have is refused (unknown_unit), unless the
+//     service takes new units (take_new_units: the tracker, which then solves with it); a sample
+//     for another [[unit]] of the lab is not this service's and is passed over (each unit's
 //     calibration travels on the one keyed topic, so every per-unit service sees them all);
 //   - a file whose unit_id is not the unit it is configured for is refused (wrong_unit);
 //   - only a version newer than the one in use is taken (not_newer: older or equal);
@@ -66,6 +67,10 @@ struct CalibrationFeedSetup {
   std::vector<int> units;      // the units whose calibrations this service takes
   std::vector<int> lab_units;  // every [[unit]] id of the lab config (may repeat `units`)
   std::string metric_prefix;   // e.g. "lvt_tracker": <prefix>_calibration_refused_total
+  // A sample for a unit that is no [[unit]] of the lab makes it one of `units` (adding a unit
+  // to a running lab is then starting its gateway and controller and publishing its
+  // calibration; docs/operations.md "Adding a unit").
+  bool take_new_units = false;
 };
 
 class CalibrationFeed {
@@ -96,6 +101,7 @@ class CalibrationFeed {
 
   std::set<int> units_;
   std::set<int> lab_units_;
+  bool take_new_units_ = false;
   spdlog::logger& log_;
   std::map<int, std::uint32_t> versions_;
   std::uint64_t refused_[kCalibrationRefusalCount] = {};

@@ -1,7 +1,10 @@
 #include "wire/unit_calibration.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 
 #include "dds/sample_util.h"
@@ -233,6 +236,18 @@ LoadedUnitCalibration LoadUnitCalibrationFiles(int unit_id,
     out.error = std::string(what) + " calibration file " + path + " is for unit " +
                 std::to_string(id) + ", not unit " + std::to_string(unit_id);
   };
+  // When it was made: the files carry no time, so the newer file's modification time (what
+  // a lab's calibration age on the dashboard shows, docs/metrics.md).
+  for (const std::string* path : {&internal_path, &lvt_path}) {
+    std::error_code ec;
+    if (path->empty()) continue;
+    const auto written = std::filesystem::last_write_time(*path, ec);
+    if (ec) continue;
+    const std::int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                std::chrono::file_clock::to_sys(written).time_since_epoch())
+                                .count();
+    out.data.t_created_ns = std::max(out.data.t_created_ns, ns);
+  }
   if (out.has_internal && out.data.internal.unit_id != unit_id)
     wrong_unit("internal", internal_path, out.data.internal.unit_id);
   else if (out.has_lvt && out.data.lvt.unit_id != unit_id)

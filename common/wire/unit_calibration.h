@@ -59,8 +59,9 @@ bool ToSample(const UnitCalibrationData& data, UnitCalibrationSample& out, std::
 bool FromSample(const lvt_UnitCalibration& sample, UnitCalibrationData& data, std::string& error);
 
 // Loads the two files named in a lab config's [[unit]] (internal_calibration, lvt_calibration)
-// as version 1. Either path may be empty: that part stays default (an uncalibrated camera:
-// zero table; identity LVT model) and `has_internal` / `has_lvt` say what was loaded.
+// as version 1, made (t_created_ns) when the newer of them was last written. Either path may be
+// empty: that part stays default (an uncalibrated camera: zero table; identity LVT model) and
+// `has_internal` / `has_lvt` say what was loaded.
 struct LoadedUnitCalibration {
   UnitCalibrationData data;
   bool has_internal = false;

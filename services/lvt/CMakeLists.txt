@@ -18,6 +18,8 @@ add_executable(lvt
   cmd_install.cpp
   cmd_prometheus_config.cpp
   cmd_pki.cpp
+  cmd_publish_calibration.cpp
+  lab_participant.cpp
   # `lvt demo` (docs/demo.md, "Code")
   demo/cmd_demo.cpp
   demo/calibration_commands.cpp
@@ -34,7 +36,8 @@ target_link_libraries(lvt PRIVATE CLI11::CLI11 Threads::Threads)
 target_link_libraries(lvt PRIVATE lvt::runtime)  # cmd_up
 target_link_libraries(lvt PRIVATE lvt::runtime labsim_options tracker_options camera_gateway_options
                                   mirror_controller_options recorder_core)  # cmd_check_config
-target_link_libraries(lvt PRIVATE lvt::dds lvt::config)  # cmd_status
+target_link_libraries(lvt PRIVATE lvt::dds lvt::config)  # cmd_status, cmd_pki
+target_link_libraries(lvt PRIVATE lvt::wire)  # cmd_publish_calibration
 target_link_libraries(lvt PRIVATE lvt::recording lvt::mcap)  # cmd_record
 target_link_libraries(lvt PRIVATE tracker_offline)  # cmd_track
 target_link_libraries(lvt PRIVATE lvt::recording lvt::io nlohmann_json::nlohmann_json)  # cmd_export

@@ -15,6 +15,7 @@
 #include "dds/entities.h"
 #include "dds/profile.h"
 #include "dds/topics.h"
+#include "lab_participant.h"
 #include "recording/recording_file.h"
 #include "recording/recording_writer.h"
 
@@ -109,8 +110,7 @@ int RunReplay(const ReplayOptions& o) {
       return 2;
     }
     if (!o.domain) domain = lab.config->dds_domain;
-    if (!lab.config->cyclonedds_profile.empty())
-      profile = "file://" + fs::absolute(lab.config->cyclonedds_profile).string();
+    profile = lvt::cli::LabProfileUri(*lab.config);
   }
   if (domain < 0) {
     std::cerr << "lvt replay: say where to publish: --config LAB.toml or --domain N\n";

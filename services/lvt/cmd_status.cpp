@@ -19,8 +19,8 @@
 #include "config/lab_config.h"
 #include "dds/entities.h"
 #include "dds/profile.h"
-#include "dds/security.h"
 #include "dds/service_status.h"
+#include "lab_participant.h"
 #include "runtime/number_option.h"
 
 namespace {
@@ -35,10 +35,9 @@ struct StatusOptions {
 // on a file the services would refuse says so instead of guessing a domain.
 struct LabView {
   int domain = 0;
-  std::string profile_uri;
   std::vector<int64_t> unit_ids;
   std::string name;
-  std::optional<lvt::dds::SecurityFiles> security;  // the operator identity, secure labs only
+  std::optional<lvt::config::LabConfig> config;  // with --config
 };
 
 std::optional<LabView> ReadLab(const std::string& path) {
@@ -52,20 +51,8 @@ std::optional<LabView> ReadLab(const std::string& path) {
   LabView lab;
   lab.name = config.name;
   lab.domain = config.dds_domain;
-  if (!config.cyclonedds_profile.empty()) {
-    lab.profile_uri =
-        "file://" +
-        std::filesystem::absolute(config.cyclonedds_profile).lexically_normal().string();
-  }
   for (const lvt::config::UnitConfig& unit : config.units) lab.unit_ids.push_back(unit.id);
-  if (config.security.secure) {
-    lab.security = lvt::dds::IdentityFiles(config.security.pki_dir, lvt::dds::kOperatorIdentity);
-    if (const auto missing = lvt::dds::MissingSecurityFile(*lab.security)) {
-      std::cerr << "lvt status: secure lab, but the operator identity's " << *missing
-                << " is missing or unreadable (lvt pki issue --lab " << path << " operator)\n";
-      return std::nullopt;
-    }
-  }
+  lab.config = config;
   return lab;
 }
 
@@ -85,11 +72,19 @@ int RunStatus(const StatusOptions& opt) {
   }
   const int domain = opt.domain.value_or(lab.domain);
   // Profile: CYCLONEDDS_URI wins, then the lab's, then the project's loopback profile, so
-  // the tool never talks to a real network by accident.
-  // A secure lab is seen as the operator identity (docs/operations.md, "Securing a lab").
-  lvt::dds::Participant participant(
-      domain, lvt::dds::ChooseProfile(lab.profile_uri), lab.security ? &*lab.security : nullptr);
-  lvt::dds::ServiceStatusMonitor monitor(participant);
+  // the tool never talks to a real network by accident; a secure lab is seen as the operator.
+  std::unique_ptr<lvt::dds::Participant> participant;
+  if (lab.config) {
+    std::string error;
+    participant = lvt::cli::OperatorParticipant(*lab.config, domain, error);
+    if (!participant) {
+      std::cerr << "lvt status: " << error << "\n";
+      return 1;
+    }
+  } else {
+    participant = std::make_unique<lvt::dds::Participant>(domain, lvt::dds::ChooseProfile());
+  }
+  lvt::dds::ServiceStatusMonitor monitor(*participant);
   // Durable statuses of live writers arrive right after discovery; waiting the full time
   // also lets a writer that dies meanwhile be seen gone.
   const auto until =

@@ -85,6 +85,7 @@ wire::CalibrationFeedSetup TrackerCalibrationFeedSetup(const config::LabConfig& 
   wire::CalibrationFeedSetup setup;
   for (const config::UnitConfig& u : lab.units) setup.units.push_back(u.id);
   setup.lab_units = setup.units;  // one tracker for the whole lab
+  setup.take_new_units = true;     // and any unit whose calibration arrives
   setup.metric_prefix = "lvt_tracker";
   return setup;
 }

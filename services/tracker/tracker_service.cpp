@@ -131,30 +131,41 @@ void TrackerService::RegisterMetrics(prometheus::Registry& registry) {
 }
 
 void TrackerService::AddUnitLinks(prometheus::Registry& registry) {
-  auto& stale = prometheus::BuildGauge()
-                    .Name("lvt_tracker_unit_stale")
-                    .Help("1 while the unit is stale (frames stopped or writer gone)")
-                    .Register(registry);
-  auto& version = prometheus::BuildGauge()
-                      .Name("lvt_tracker_unit_calibration_version")
-                      .Help("UnitCalibration version in use (0 = none)")
-                      .Register(registry);
-  auto& stale_events = prometheus::BuildCounter()
-                           .Name("lvt_tracker_unit_stale_events_total")
-                           .Help("times a unit turned stale")
-                           .Register(registry);
-  for (const config::UnitConfig& u : ctx_.lab().units) {
-    UnitLink link;
-    link.config = &u;
-    link.period_ns = u.frame_rate_hz > 0.0
-                         ? static_cast<std::int64_t>(std::llround(1e9 / u.frame_rate_hz))
-                         : 5'000'000;
-    const std::string id = std::to_string(u.id);
-    link.stale_gauge = &stale.Add({{"unit", id}});
-    link.version_gauge = &version.Add({{"unit", id}});
-    link.stale_events = &stale_events.Add({{"unit", id}});
-    units_[u.id] = link;
-  }
+  unit_stale_family_ = &prometheus::BuildGauge()
+                            .Name("lvt_tracker_unit_stale")
+                            .Help("1 while the unit is stale (frames stopped or writer gone)")
+                            .Register(registry);
+  unit_version_family_ = &prometheus::BuildGauge()
+                              .Name("lvt_tracker_unit_calibration_version")
+                              .Help("UnitCalibration version in use (0 = none)")
+                              .Register(registry);
+  unit_created_family_ =
+      &prometheus::BuildGauge()
+           .Name("lvt_tracker_unit_calibration_created_seconds")
+           .Help("when the calibration in use was made, lab clock s (0 = unknown)")
+           .Register(registry);
+  unit_stale_events_family_ = &prometheus::BuildCounter()
+                                   .Name("lvt_tracker_unit_stale_events_total")
+                                   .Help("times a unit turned stale")
+                                   .Register(registry);
+  for (const config::UnitConfig& u : ctx_.lab().units) AddUnitLink(u.id, u.frame_rate_hz, &u);
+}
+
+TrackerService::UnitLink& TrackerService::AddUnitLink(int id,
+                                                      double frame_rate_hz,
+                                                      const config::UnitConfig* config) {
+  UnitLink link;
+  link.id = id;
+  link.config = config;
+  link.period_ns = frame_rate_hz > 0.0
+                       ? static_cast<std::int64_t>(std::llround(1e9 / frame_rate_hz))
+                       : 5'000'000;
+  const std::string label = std::to_string(id);
+  link.stale_gauge = &unit_stale_family_->Add({{"unit", label}});
+  link.version_gauge = &unit_version_family_->Add({{"unit", label}});
+  link.created_gauge = &unit_created_family_->Add({{"unit", label}});
+  link.stale_events = &unit_stale_events_family_->Add({{"unit", label}});
+  return units_[id] = link;
 }
 
 void TrackerService::OpenEntities() {
@@ -201,6 +212,22 @@ void TrackerService::CountBad(const std::string& reason) {
   it->second->Increment();
 }
 
+void TrackerService::CountUnknownUnit(const char* topic, int unit_id, std::int64_t now_ns) {
+  // A unit being added sends frames before its calibration is published, at 200 Hz: every
+  // sample is counted, but it is logged once per unit and topic every 5 s.
+  constexpr std::int64_t kLogEveryNs = 5'000'000'000;
+  std::int64_t& logged = unknown_unit_logged_ns_[{topic, unit_id}];
+  if (logged != 0 && now_ns - logged < kLogEveryNs) {
+    CountBad("unknown_unit");
+    return;
+  }
+  logged = now_ns;
+  CountBad("unknown_unit",
+           std::string(topic) + " for unit " + std::to_string(unit_id) +
+               ", which is not a [[unit]] of the lab config and has no UnitCalibration (logged "
+               "once per 5 s; lvt_tracker_bad_input_total counts every sample)");
+}
+
 void TrackerService::CountBad(const std::string& reason, const std::string& detail) {
   CountBad(reason);
   ctx_.log().warn("bad input ({}): {}", reason, detail);
@@ -209,6 +236,7 @@ void TrackerService::CountBad(const std::string& reason, const std::string& deta
 int TrackerService::LoadCalibrationFiles() {
   int loaded = 0;
   for (auto& [id, unit] : units_) {
+    if (unit.config == nullptr) continue;
     const config::UnitConfig& u = *unit.config;
     if (u.internal_calibration.empty() && u.lvt_calibration.empty()) {
       ctx_.log().warn(
@@ -239,7 +267,23 @@ bool TrackerService::UseCalibration(const wire::UnitCalibrationData& data) {
         data.version);
     return false;
   }
-  units_.at(data.unit_id).version_gauge->Set(static_cast<double>(data.version));
+  auto unit = units_.find(data.unit_id);
+  if (unit == units_.end()) {
+    // A unit that is no [[unit]] of the lab (the feed takes any unit for the tracker): its
+    // frames are checked against the slowest lab unit's period, the rate the CameraFrame
+    // reader's deadline is requested for (a faster unit is then seen stale a little late,
+    // never falsely).
+    const double rate_hz = MinFrameRate(ctx_.lab()) > 0.0 ? MinFrameRate(ctx_.lab()) : 200.0;
+    unit = units_.find(AddUnitLink(data.unit_id, rate_hz, nullptr).id);
+    ctx_.log().info(
+        "unit {} joined with calibration version {} (not in the lab config; frames "
+        "expected at {} Hz or faster)",
+        data.unit_id,
+        data.version,
+        rate_hz);
+  }
+  unit->second.version_gauge->Set(static_cast<double>(data.version));
+  unit->second.created_gauge->Set(static_cast<double>(data.t_created_ns) * 1e-9);
   return true;
 }
 
@@ -282,7 +326,7 @@ void TrackerService::TakeMirrorStates() {
       if (!s.valid()) continue;
       const int id = s.data.unit_id;
       if (units_.find(id) == units_.end()) {
-        CountBad("unknown_unit", "MirrorState for unit " + std::to_string(id));
+        CountUnknownUnit("MirrorState", id, runtime::LabClockNs());
         continue;
       }
       MirrorSamplesFromState(s.data, samples);
@@ -294,7 +338,7 @@ void TrackerService::TakeMirrorStates() {
 void TrackerService::SetStale(UnitLink& unit, bool stale, const char* why, std::int64_t now_ns) {
   if (unit.stale == stale) return;
   unit.stale = stale;
-  core_.SetUnitStale(unit.config->id, stale);
+  core_.SetUnitStale(unit.id, stale);
   unit.stale_gauge->Set(stale ? 1.0 : 0.0);
   if (stale) {
     unit.stale_events->Increment();
@@ -303,7 +347,7 @@ void TrackerService::SetStale(UnitLink& unit, bool stale, const char* why, std::
     unit.stale_logged = false;
   } else if (unit.stale_logged) {
     ctx_.log().info("unit {} back after {:.3f} s: {}",
-                    unit.config->id,
+                    unit.id,
                     static_cast<double>(now_ns - unit.stale_since_ns) * 1e-9,
                     why);
   } else {
@@ -320,10 +364,7 @@ void TrackerService::TakeFrames(std::int64_t now_ns) {
       const int id = s.data.unit_id;
       auto unit = units_.find(id);
       if (unit == units_.end()) {
-        if (s.valid())
-          CountBad("unknown_unit",
-                   "CameraFrame for unit " + std::to_string(id) +
-                       ", which is not a [[unit]] of the lab config");
+        if (s.valid()) CountUnknownUnit("CameraFrame", id, now_ns);
         continue;
       }
       if (!s.valid()) {

@@ -50,7 +50,8 @@ class TrackerService {
 
  private:
   struct UnitLink {
-    const config::UnitConfig* config = nullptr;
+    int id = 0;
+    const config::UnitConfig* config = nullptr;  // null: a unit known only by its calibration
     std::int64_t period_ns = 0;
     std::int64_t last_frame_rx_ns = 0;  // lab clock when its newest frame was taken
     bool has_frames = false;
@@ -64,12 +65,14 @@ class TrackerService {
     int brief_stale_spells = 0;  // since the last status line
     prometheus::Gauge* stale_gauge = nullptr;
     prometheus::Gauge* version_gauge = nullptr;
+    prometheus::Gauge* created_gauge = nullptr;
     prometheus::Counter* stale_events = nullptr;
   };
   // The constructor's stages, in this order: the metrics (docs/tracker.md "Metrics"), one
   // UnitLink per [[unit]] with its per-unit metrics, then the readers, writers and wait set.
   void RegisterMetrics(prometheus::Registry& registry);
   void AddUnitLinks(prometheus::Registry& registry);
+  UnitLink& AddUnitLink(int id, double frame_rate_hz, const config::UnitConfig* config);
   void OpenEntities();
   void TakeCalibrations();
   bool UseCalibration(const wire::UnitCalibrationData& data);
@@ -81,6 +84,7 @@ class TrackerService {
   void Publish(const std::vector<Solution>& solutions);
   void ExportCounters();
   void CountBad(const std::string& reason);  // counted only (the caller logged)
+  void CountUnknownUnit(const char* topic, int unit_id, std::int64_t now_ns);
   void CountBad(const std::string& reason, const std::string& detail);
 
   runtime::ServiceContext& ctx_;
@@ -120,7 +124,12 @@ class TrackerService {
   prometheus::Counter* bodies_invalid_ = nullptr;
   prometheus::Counter* write_errors_ = nullptr;
   prometheus::Family<prometheus::Counter>* bad_input_family_ = nullptr;
+  prometheus::Family<prometheus::Gauge>* unit_stale_family_ = nullptr;
+  prometheus::Family<prometheus::Gauge>* unit_version_family_ = nullptr;
+  prometheus::Family<prometheus::Gauge>* unit_created_family_ = nullptr;
+  prometheus::Family<prometheus::Counter>* unit_stale_events_family_ = nullptr;
   std::map<std::string, prometheus::Counter*> bad_input_;
+  std::map<std::pair<std::string, int>, std::int64_t> unknown_unit_logged_ns_;  // CountUnknownUnit
   std::map<std::string, std::uint64_t> exported_;  // core counters already exported
 
   SolutionSamples samples_;  // reused for every solution published

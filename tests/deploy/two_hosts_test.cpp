@@ -2,10 +2,12 @@
 // by a veth pair that this test makes and removes, each with the shipped LAN profile
 // (deploy/cyclonedds/lan.xml) filled in for its interface and the two peers. Host A runs the
 // hardware side (labsim, camera gateways and mirror controllers of units 1 and 2), host B the
-// tracker, the recorder and a watching probe (tests/deploy/dds_probe.cpp). Checked: tracking
-// works across the link; pulling the "cable" (the veth down) is seen as missed CameraFrame
-// deadlines on host B and the tracker marks both units stale; putting it back recovers
-// without restarting anything; a third unit started on host A joins.
+// tracker, the recorder and a watching probe (tests/deploy/dds_probe.cpp); host B's lab file
+// lists units 1 and 2 only. Checked: tracking works across the link; pulling the "cable" (the
+// veth down) is seen as missed CameraFrame deadlines on host B and the tracker marks both
+// units stale; putting it back recovers without restarting anything; a third unit started on
+// host A, its calibration published with `lvt publish-calibration`, joins the running
+// tracker, whose config does not list it.
 //
 // Needs root for `ip netns` (skipped, saying so, where it is not allowed). Domain 132,
 // metrics ports 19800-19899 (docs/architecture.md). Times are printed as [measured] lines;
@@ -186,6 +188,26 @@ fs::path CalibratedLab(const fs::path& dir) {
   return dir / "run" / "lab.toml";
 }
 
+// `lab` without the [[unit]] blocks of units not in `keep` (the demo writes them last).
+fs::path LabWithUnits(const fs::path& lab, const std::vector<int>& keep, const fs::path& out) {
+  const std::string text = ReadText(lab);
+  const std::string header = "\n[[unit]]\n";
+  std::size_t at = text.find(header);
+  std::string kept = text.substr(0, at);
+  while (at != std::string::npos) {
+    const std::size_t next = text.find(header, at + header.size());
+    const std::string block = text.substr(at, next == std::string::npos ? next : next - at);
+    std::smatch id;
+    if (std::regex_search(block, id, std::regex(R"(\nid = (\d+)\n)")) &&
+        std::find(keep.begin(), keep.end(), std::stoi(id[1])) != keep.end()) {
+      kept += block;
+    }
+    at = next;
+  }
+  std::ofstream(out) << kept;
+  return out;
+}
+
 // The shipped LAN profile with this host's interface and both hosts as peers.
 fs::path HostProfile(const Hosts& hosts, int host, const fs::path& dir) {
   std::string xml = ReadText(SourceDir() / "deploy" / "cyclonedds" / "lan.xml");
@@ -209,6 +231,7 @@ TEST(TwoHosts, TrackingCrossesTheLinkSurvivesACutAndTakesANewUnit) {
   const fs::path lab = CalibratedLab(dir);
   ASSERT_TRUE(fs::exists(lab));
   const fs::path profiles[] = {HostProfile(hosts, 0, dir), HostProfile(hosts, 1, dir)};
+  const fs::path labs[] = {lab, LabWithUnits(lab, {1, 2}, dir / "run" / "lab-host-b.toml")};
 
   std::vector<std::unique_ptr<Child>> services;
   const auto start = [&](int host, const std::string& program, int instance) -> Child& {
@@ -223,7 +246,7 @@ TEST(TwoHosts, TrackingCrossesTheLinkSurvivesACutAndTakesANewUnit) {
                                                          hosts.ns(host),
                                                          (BinaryDir() / "bin" / program).string(),
                                                          "--config",
-                                                         lab.string(),
+                                                         labs[host].string(),
                                                          "--instance",
                                                          std::to_string(instance)},
                                 options));
@@ -324,12 +347,35 @@ TEST(TwoHosts, TrackingCrossesTheLinkSurvivesACutAndTakesANewUnit) {
     EXPECT_TRUE(service->running()) << "pid " << service->pid() << " ended\n" << logs();
   }
 
-  // A third unit started on host A joins without touching host B.
+  // A third unit on host A: its two services, then its calibration to the running lab. Host
+  // B's tracker, whose config has no unit 3, takes it and solves with it.
   start(0, "lvt-camera-gateway", 3);
   start(0, "lvt-mirror-controller", 3);
+  lvt::runtime::SubprocessOptions host_a;
+  host_a.set_env = {{"CYCLONEDDS_URI", "file://" + profiles[0].string()}};
+  Child publish({kIp,
+                 "netns",
+                 "exec",
+                 hosts.ns(0),
+                 (BinaryDir() / "bin" / "lvt").string(),
+                 "publish-calibration",
+                 "--lab",
+                 lab.string(),
+                 "--unit",
+                 "3",
+                 "--version",
+                 "1",
+                 "--linger",
+                 "20"},
+                host_a);
   const auto joined = log.WaitFor(
       [](const ProbeEvent& e) { return e.kind == ProbeEvent::kMarkers && Uses(e, {3}); }, 120s);
-  EXPECT_TRUE(joined) << "unit 3 never contributed to a Markers3D\n" << logs();
+  EXPECT_TRUE(joined) << "unit 3 never contributed to a Markers3D\n"
+                      << (publish.Pump(100ms), publish.output()) << logs();
+  EXPECT_EQ(publish.Wait(60s), 0) << publish.output();
+  EXPECT_NE(ReadText(tracker_log).find("unit 3 joined with calibration version 1"),
+            std::string::npos)
+      << logs();
 
   // Everything stops cleanly; the recorder (services[1]) says what the cut cost: exit 3,
   // the recording incomplete, with the lost messages counted per topic (docs/recording.md).

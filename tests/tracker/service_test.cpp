@@ -383,6 +383,33 @@ TEST(TrackerService, TracksUnitsComingAndGoingAndTakesNewCalibrations) {
   ASSERT_FALSE(got.empty());
   EXPECT_LT(MaxError(got.back(), points), 1e-4);
 
+  // 6. A unit the lab config does not list joins by its calibration alone (adding a unit to a
+  // running lab: docs/operations.md "Adding a unit"): its frames are unknown input until its
+  // UnitCalibration arrives, then part of every solution.
+  SyntheticUnit third = units[0];
+  third.unit_id = 3;
+  third.model.x_om += Eigen::Vector3d(0.0, 0.04, 0.02);
+  units.push_back(third);
+  run_frames(2, {1, 2, 3});
+  ASSERT_TRUE(
+      tracker.WaitForOutput(std::regex("bad input \\(unknown_unit\\): CameraFrame for unit 3"), 5s))
+      << tracker.output();
+  {
+    wire::UnitCalibrationData joining = v.data;
+    joining.unit_id = 3;
+    joining.version = 1;
+    joining.lvt = FileOf(3, third.model);
+    h.PublishCalibration(joining);
+  }
+  ASSERT_TRUE(tracker.WaitForOutput(std::regex("unit 3 joined with calibration version 1"), 10s))
+      << tracker.output();
+  got.clear();
+  run_frames(5, {1, 2, 3});
+  ASSERT_FALSE(got.empty());
+  EXPECT_EQ(got.back().used, (std::vector<int>{1, 2, 3}));
+  EXPECT_LT(MaxError(got.back(), points), 1e-4);
+  EXPECT_EQ(got.back().markers.size(), points.size());
+
   tracker.Signal(SIGTERM);
   const auto status = tracker.Wait(10s);
   ASSERT_TRUE(status.has_value());

@@ -185,5 +185,36 @@ TEST_F(CalibrationFeedTest, SamplesOfOtherUnits) {
       << log_.str();
 }
 
+// The tracker's feed (take_new_units): a unit no [[unit]] names is taken by its calibration,
+// up to MAX_UNITS units in all, and from then on follows the same version rules.
+TEST(CalibrationFeed, TakeNewUnitsTakesAnyUnitUpToMaxUnits) {
+  std::ostringstream log;
+  spdlog::logger logger("feed_new", std::make_shared<spdlog::sinks::ostream_sink_mt>(log));
+  prometheus::Registry registry;
+  CalibrationFeed feed(
+      {.units = {1, 2}, .lab_units = {1, 2}, .metric_prefix = "lvt_new", .take_new_units = true},
+      logger,
+      registry);
+  const auto offer = [&](int unit, std::uint32_t version) {
+    UnitCalibrationSample sample;
+    std::string error;
+    EXPECT_TRUE(ToSample(Calibration(unit, version), sample, error)) << error;
+    return feed.OfferSample(sample.sample());
+  };
+  EXPECT_TRUE(offer(9, 1).taken());
+  EXPECT_EQ(feed.version(9), 1u);
+  EXPECT_NE(log.str().find("unit 9: not a [[unit]] of the lab config; taken as a new unit"),
+            std::string::npos)
+      << log.str();
+  EXPECT_EQ(offer(9, 1).reason, Refusal::kNotNewer);
+  EXPECT_TRUE(offer(9, 2).taken());
+  // Units 1, 2, 9 and 10..22: 16.
+  for (int unit = 10; unit <= 22; ++unit) EXPECT_TRUE(offer(unit, 1).taken()) << unit;
+  const CalibrationOffer seventeenth = offer(23, 1);
+  ASSERT_TRUE(seventeenth.refused());
+  EXPECT_EQ(seventeenth.reason, Refusal::kUnknownUnit);
+  EXPECT_EQ(feed.version(23), 0u);
+}
+
 }  // namespace
 }  // namespace lvt::wire
