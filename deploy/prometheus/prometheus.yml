@@ -3,6 +3,10 @@
 global:
   scrape_interval: 5s
   evaluation_interval: 5s
+# The lab's alarms (docs/operations.md "Alarms"): deploy/prometheus/lvt-alerts.yml, which
+# --output writes beside this file.
+rule_files:
+  - lvt-alerts.yml
 scrape_configs:
   - job_name: lvt
     static_configs:

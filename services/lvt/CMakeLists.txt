@@ -49,8 +49,9 @@ target_link_libraries(lvt PRIVATE lvt::sim lvt::evaluation lvt::calibration lvt:
 # sample conversions; not the tracker service (lvt runs lvt-tracker as a process).
 target_link_libraries(lvt PRIVATE tracker_core tracker_options tracker_wire lvt::dds)
 target_compile_definitions(lvt PRIVATE LVT_VERSION="${PROJECT_VERSION}")
-# cmd_install copies deploy/ and docs/ from the tree this build was configured from; only that
-# file sees the path, so ccache keeps the others of a clone elsewhere.
-set_source_files_properties(cmd_install.cpp PROPERTIES
+# cmd_install copies deploy/ and docs/ from the tree this build was configured from, and
+# cmd_prometheus_config the alert rules; only those files see the path, so ccache keeps the
+# others of a clone elsewhere.
+set_source_files_properties(cmd_install.cpp cmd_prometheus_config.cpp PROPERTIES
   COMPILE_DEFINITIONS "LVT_SOURCE_TREE=\"${PROJECT_SOURCE_DIR}\"")
 lvt_set_warnings(lvt)

@@ -2,6 +2,7 @@
 // one target per service instance `lvt up` or systemd would run, at the address and port its
 // [services.<name>] section gives it (instance i on metrics_port + i), labelled with the
 // service and instance so the dashboard (deploy/grafana) can group by them.
+#include <filesystem>
 #include <iostream>
 #include <string>
 
@@ -32,7 +33,11 @@ std::string Yaml(const config::LabConfig& lab,
                     lab.name + "\". Edit the lab config and generate again.\n" +
                     "global:\n  scrape_interval: " + std::to_string(args.scrape_interval_s) +
                     "s\n  evaluation_interval: " + std::to_string(args.scrape_interval_s) +
-                    "s\nscrape_configs:\n  - job_name: lvt\n    static_configs:\n";
+                    "s\n# The lab's alarms (docs/operations.md \"Alarms\"): "
+                    "deploy/prometheus/lvt-alerts.yml, which\n"
+                    "# --output writes beside this file.\n"
+                    "rule_files:\n  - lvt-alerts.yml\n"
+                    "scrape_configs:\n  - job_name: lvt\n    static_configs:\n";
   std::string skipped;
   for (const runtime::ProcessSpec& p : plan.processes) {
     const config::ServiceSection* section = lab.FindService(p.service);
@@ -72,6 +77,22 @@ int Run(const PrometheusArgs& args) {
   }
   if (const io::IoStatus written = io::WriteWholeFile(args.output, yaml); !written.ok) {
     std::cerr << "lvt prometheus-config: " << written.ToString() << "\n";
+    return 2;
+  }
+  // The alert rules the configuration names, from the tree this lvt was built from.
+  const std::filesystem::path rules =
+      std::filesystem::path(LVT_SOURCE_TREE) / "deploy" / "prometheus" / "lvt-alerts.yml";
+  const std::filesystem::path beside =
+      std::filesystem::path(args.output).parent_path() / "lvt-alerts.yml";
+  std::error_code ec;
+  if (std::filesystem::absolute(rules, ec) != std::filesystem::absolute(beside, ec)) {
+    std::filesystem::copy_file(
+        rules, beside, std::filesystem::copy_options::overwrite_existing, ec);
+  }
+  if (ec) {
+    std::cerr << "lvt prometheus-config: " << args.output << " written, but not " << beside.string()
+              << " (" << ec.message() << "): copy lvt-alerts.yml from the "
+              << "project's deploy/prometheus beside it, or Prometheus will not start\n";
     return 2;
   }
   return 0;

@@ -171,6 +171,26 @@ TEST(Prometheus, ScrapesEveryServiceAndAnswersEveryDashboardQuery) {
     ++documented;
   }
   EXPECT_GT(documented, 40);
+  // The alarms (deploy/prometheus/lvt-alerts.yml, written beside the configuration): every
+  // rule loaded and evaluated without error against the lab's real series.
+  int rules = 0, healthy = 0;
+  const bool evaluated = WaitUntil(
+      [&] {
+        const json r = Api("/api/v1/rules");
+        if (!r.is_object() || !r.contains("data")) return false;
+        rules = healthy = 0;
+        for (const json& group : r["data"]["groups"]) {
+          for (const json& rule : group["rules"]) {
+            ++rules;
+            healthy += rule.value("health", "") == "ok" ? 1 : 0;
+          }
+        }
+        return rules > 0 && healthy == rules;
+      },
+      60s);
+  std::printf("[measured] %d of %d alert rules evaluated healthy\n", healthy, rules);
+  EXPECT_TRUE(evaluated) << healthy << " of " << rules << " rules healthy";
+  EXPECT_EQ(rules, 10);
   prometheus.Signal(SIGTERM);
   EXPECT_TRUE(prometheus.Wait(30s).has_value());
   // The demo ends by itself after its 40 s and stops its services.
