@@ -9,3 +9,13 @@ if(TARGET tracker_core AND TARGET lvt-tracker)
     add_dependencies(bench_live_latency lvt-tracker)
   endif()
 endif()
+# The live lab's CPU and memory per service and per unit, plain and secure (issues 16, 17).
+if(TARGET lvt AND TARGET lvt-tracker)
+  lvt_add_benchmark(NAME live_cpu SOURCES bench_live_cpu.cpp
+    LIBS lvt::runtime lvt::config nlohmann_json::nlohmann_json)
+  if(TARGET bench_live_cpu)
+    target_compile_definitions(bench_live_cpu PRIVATE LVT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    add_dependencies(bench_live_cpu lvt lvt-labsim lvt-camera-gateway lvt-mirror-controller
+                     lvt-tracker lvt-recorder)
+  endif()
+endif()
