@@ -94,9 +94,13 @@ MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, S
                       ctx.DdsEvents("Markers3D")),
       command_reader_(
           ctx.participant(), command_topic_, dds::QosOptions{}, ctx.DdsEvents("MirrorCommand")),
+      // MirrorState is written once per encoder batch (1 kHz) but promised once per frame
+      // period: its readers use it at frame rate (the tracker needs the encoder samples of an
+      // exposure when that exposure's frames arrive), so a state 1.5 ms late is no fault
+      // and a deadline of 1.5 encoder periods only counted scheduling jitter (docs/topics.md).
       state_writer_(ctx.participant(),
                     state_topic_,
-                    dds::QosOptions{.rate_hz = config_.encoder_rate_hz},
+                    dds::QosOptions{.rate_hz = config_.params.frame_rate_hz},
                     ctx.DdsEvents("MirrorState")),
       servo_writer_(
           ctx.participant(), servo_topic_, dds::QosOptions{}, ctx.DdsEvents("ServoCommand")),
