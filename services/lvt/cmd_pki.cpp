@@ -3,7 +3,9 @@
 // prime256v1), the signed governance document, and per identity a key, a certificate and
 // a signed permissions document whose grants come from common/dds/security.h. The folder
 // layout is the one services read (dds::IdentityFiles).
+#include <grp.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <ctime>
@@ -161,6 +163,14 @@ bool IssueIdentity(const Pki& pki, const std::string& identity) {
   if (!made) return false;
   fs::permissions(files.private_key,
                   fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
+  // Under systemd the services run as the `lvt` user (deploy/systemd/lvt.sysusers.conf): give
+  // its group the key where that group exists (root only can; otherwise chgrp by hand).
+  if (const group* lvt_group = getgrnam("lvt")) {
+    if (chown(files.private_key.c_str(), static_cast<uid_t>(-1), lvt_group->gr_gid) != 0) {
+      std::cerr << "lvt pki: " << files.private_key.string()
+                << ": cannot give it to group lvt (run as root, or chgrp lvt it)\n";
+    }
+  }
   fs::remove(csr);
   const auto now = std::chrono::system_clock::now();
   const fs::path xml = folder / "permissions.xml";
