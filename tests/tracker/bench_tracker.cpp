@@ -2,9 +2,34 @@
 // with the markers grouped into 8 rigid bodies of 4 (as the walker's segments), mirrors
 // turning at 2 rad/s so every marker needs its own virtual camera. One iteration = one
 // instant: every unit's frame and encoder samples added, then Poll solves it.
+// allocs_per_frame_set counts the heap allocations made inside the tracker's calls (AddFrame,
+// AddMirrorSamples, Poll and the Solution it returns), the harness's own excluded: issue 17's
+// goal is none in the steady state.
 #include <benchmark/benchmark.h>
 
+#include <atomic>
+#include <cstdlib>
+#include <new>
 #include <random>
+
+namespace {
+// Counted only while `g_counting` is set, by the benchmark thread around the tracker's calls.
+thread_local bool g_counting = false;
+std::atomic<std::int64_t> g_allocations{0};
+}  // namespace
+
+// The replaced global allocator of this benchmark binary. GCC 12 sees free() meet a pointer
+// from operator new and warns (-Wmismatched-new-delete), but both sides are ours and malloc-based.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t size) {
+  if (g_counting) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
 
 #include "synthetic.h"
 #include "tracker_core.h"
@@ -76,22 +101,27 @@ void BM_TrackerFrameSet(benchmark::State& state) {
       set.push_back(MakeFrame(unit, 0, k * kFramePeriodNs, ids, points, 1.3e-4, &noise));
     frames.push_back(set);
   }
+  g_allocations = 0;
   for (auto _ : state) {
     const int k = static_cast<int>((seq - 1) % 20);
     const std::int64_t offset = t - k * kFramePeriodNs;
     for (std::size_t i = 0; i < units.size(); ++i) {
       SyntheticUnit shifted = units[i];
       shifted.mirror.t0_ns += offset;
-      core.AddMirrorSamples(units[i].unit_id,
-                            EncoderSamples(shifted, t - 4'000'000, t + 5'000'000 - 1));
+      const auto samples = EncoderSamples(shifted, t - 4'000'000, t + 5'000'000 - 1);
       FrameInput f = frames[static_cast<std::size_t>(k)][i];
       f.frame_seq = seq;
       f.t_exposure_start_ns += offset;
       f.t_exposure_end_ns += offset;
       for (MarkerObservation& m : f.markers) m.t_sample_ns += offset;
+      g_counting = true;
+      core.AddMirrorSamples(units[i].unit_id, samples);
       core.AddFrame(f);
+      g_counting = false;
     }
+    g_counting = true;
     const std::vector<Solution> out = core.Poll(t + 4'000'000);
+    g_counting = false;
     solved += static_cast<std::int64_t>(out.size());
     for (const Solution& s : out) {
       markers += static_cast<std::int64_t>(s.markers.size());
@@ -104,6 +134,8 @@ void BM_TrackerFrameSet(benchmark::State& state) {
     t += kFramePeriodNs;
     ++seq;
   }
+  state.counters["allocs_per_frame_set"] =
+      static_cast<double>(g_allocations.exchange(0)) / static_cast<double>(state.iterations());
   state.counters["instants"] = static_cast<double>(solved);
   state.counters["bodies_from_points"] = static_cast<double>(from_points);
   state.counters["bodies_from_rays"] = static_cast<double>(from_rays);
