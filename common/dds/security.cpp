@@ -22,7 +22,7 @@ SecurityFiles IdentityFiles(const fs::path& pki_dir, std::string_view identity) 
   SecurityFiles files;
   files.identity_ca = CaCertificate(pki_dir);
   files.permissions_ca = CaCertificate(pki_dir);
-  files.governance = pki_dir / "governance.p7s";
+  files.governance = SignedGovernance(pki_dir);
   files.identity_certificate = own / "cert.pem";
   files.private_key = own / "key.pem";
   files.permissions = own / "permissions.p7s";
@@ -31,6 +31,7 @@ SecurityFiles IdentityFiles(const fs::path& pki_dir, std::string_view identity) 
 
 fs::path CaCertificate(const fs::path& pki_dir) { return pki_dir / "ca" / "cert.pem"; }
 fs::path CaKey(const fs::path& pki_dir) { return pki_dir / "ca" / "key.pem"; }
+fs::path SignedGovernance(const fs::path& pki_dir) { return pki_dir / "governance.p7s"; }
 
 std::optional<std::string> MissingSecurityFile(const SecurityFiles& files) {
   const std::pair<const char*, const fs::path*> named[] = {

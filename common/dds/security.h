@@ -40,6 +40,7 @@ inline constexpr std::string_view kOperatorIdentity = "operator";
 SecurityFiles IdentityFiles(const std::filesystem::path& pki_dir, std::string_view identity);
 std::filesystem::path CaCertificate(const std::filesystem::path& pki_dir);
 std::filesystem::path CaKey(const std::filesystem::path& pki_dir);
+std::filesystem::path SignedGovernance(const std::filesystem::path& pki_dir);  // every identity's
 
 // The first file that is missing or unreadable, as "permissions /path/..."; nullopt if all
 // are there. Checked before Cyclone sees them, so the error names the file.

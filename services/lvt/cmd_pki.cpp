@@ -116,7 +116,7 @@ bool MakeCa(const Pki& pki) {
 bool MakeGovernance(const Pki& pki) {
   const fs::path xml = pki.dir / "governance.xml";
   return WriteText(xml, dds::GovernanceXml(pki.dds_domain)) &&
-         SignWithCa(pki, xml, dds::IdentityFiles(pki.dir, "operator").governance);
+         SignWithCa(pki, xml, dds::SignedGovernance(pki.dir));
 }
 
 bool IssueIdentity(const Pki& pki, const std::string& identity) {
@@ -274,7 +274,7 @@ int Check(const PkiArgs& args) {
                    "a verification of " + p7s.string());
   };
   int bad = 0;
-  if (!verify_signed(dds::IdentityFiles(pki->dir, "operator").governance)) ++bad;
+  if (!verify_signed(dds::SignedGovernance(pki->dir))) ++bad;
   for (const std::string& identity : identities) {
     const dds::SecurityFiles files = dds::IdentityFiles(pki->dir, identity);
     std::string verdict = "ok";

@@ -273,7 +273,8 @@ bool TrackerService::UseCalibration(const wire::UnitCalibrationData& data) {
     // frames are checked against the slowest lab unit's period, the rate the CameraFrame
     // reader's deadline is requested for (a faster unit is then seen stale a little late,
     // never falsely).
-    const double rate_hz = MinFrameRate(ctx_.lab()) > 0.0 ? MinFrameRate(ctx_.lab()) : 200.0;
+    const double slowest_hz = MinFrameRate(ctx_.lab());
+    const double rate_hz = slowest_hz > 0.0 ? slowest_hz : 200.0;
     unit = units_.find(AddUnitLink(data.unit_id, rate_hz, nullptr).id);
     ctx_.log().info(
         "unit {} joined with calibration version {} (not in the lab config; frames "

@@ -30,6 +30,7 @@
 #include <thread>
 #include <vector>
 
+#include "../runtime/process_util.h"
 #include "config/lab_config.h"
 #include "runtime/subprocess.h"
 
@@ -43,13 +44,7 @@ constexpr int kDomain = 122;             // docs/architecture.md: benchmarks 120
 constexpr int kMetricsBasePort = 20100;  // 20100-20199
 
 fs::path SelfDir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using lvt::test::ReadText;
 
 int Run(const std::vector<std::string>& argv, const fs::path& log) {
   lvt::runtime::SubprocessOptions options;

@@ -48,6 +48,7 @@ namespace {
 
 using namespace lvt;
 using namespace std::chrono_literals;
+using test::ReadText;
 using tracker::testing::SyntheticUnit;
 
 constexpr int kBodies = 8;
@@ -111,13 +112,6 @@ double Median(std::vector<double> v) {
   if (v.empty()) return NAN;
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
-}
-
-std::string ReadText(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 // PIDs of the children alive, so that an interrupted run (Ctrl-C, SIGTERM from a timeout)

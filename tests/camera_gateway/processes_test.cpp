@@ -34,6 +34,7 @@ using namespace std::chrono_literals;
 using camera_gateway::RawFrame;
 using camera_gateway::RawMarkerSample;
 using std::chrono::milliseconds;
+using test::ReadText;
 namespace testing_support = camera_gateway::testing_support;
 using testing_support::EncodeCameraRaw;
 constexpr int kDomain = 80;
@@ -57,11 +58,6 @@ io::InternalCalibrationFile FieldCalibrationFile() {
     }
   }
   return f;
-}
-
-std::string ReadText(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 // Replaces the one occurrence of `from` (the test fails if it is not there).

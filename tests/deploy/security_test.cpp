@@ -31,6 +31,8 @@ namespace fs = std::filesystem;
 using lvt::test::BinaryDir;
 using lvt::test::Child;
 using lvt::test::Clock;
+using lvt::test::ReadText;
+using lvt::test::RunToEnd;
 using lvt::test::SourceDir;
 using namespace std::chrono_literals;
 
@@ -38,41 +40,13 @@ constexpr int kDomain = 131;
 
 std::string Lvt() { return (BinaryDir() / "bin" / "lvt").string(); }
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-// The exit code and output of a command that must end within `timeout`.
-std::pair<int, std::string> RunToEnd(const std::vector<std::string>& argv,
-                                     std::chrono::milliseconds timeout = 120s) {
-  Child child(argv);
-  const std::optional<int> code = child.Wait(timeout);
-  return {code.value_or(-1), child.output()};
-}
-
 class SecureLab : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = lvt::test::ScratchFolder("deploy-security", "lab");
     // The demo calibrates the lab and writes a run config that `lvt up` can start.
-    const auto [demo_code, demo_out] = RunToEnd({Lvt(),
-                                                 "demo",
-                                                 "--scenario",
-                                                 "walk",
-                                                 "--duration",
-                                                 "1",
-                                                 "--domain",
-                                                 std::to_string(kDomain),
-                                                 "--metrics-base-port",
-                                                 "19700",
-                                                 "--workdir",
-                                                 (dir_ / "run").string(),
-                                                 "--report",
-                                                 (dir_ / "demo.json").string()},
-                                                6min);
+    const auto [demo_code, demo_out] = lvt::test::CalibrateLab(
+        dir_, SourceDir() / "deploy" / "labs" / "virtual-lab-2.toml", kDomain, 19700);
     ASSERT_EQ(demo_code, 0) << demo_out;
     lab_ = dir_ / "run" / "lab.toml";
     std::ofstream(lab_, std::ios::app)

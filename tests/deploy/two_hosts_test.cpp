@@ -34,26 +34,14 @@ namespace fs = std::filesystem;
 using lvt::test::BinaryDir;
 using lvt::test::Child;
 using lvt::test::Clock;
+using lvt::test::ReadText;
+using lvt::test::RunToEnd;
 using lvt::test::SourceDir;
 using namespace std::chrono_literals;
 
 constexpr int kDomain = 132;
 constexpr double kFrameRateHz = 200.0;  // deploy/labs/virtual-lab-4.toml, every unit
 const char* const kIp = "/usr/sbin/ip";
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-std::pair<int, std::string> RunToEnd(const std::vector<std::string>& argv,
-                                     std::chrono::milliseconds timeout = 60s) {
-  Child child(argv);
-  const std::optional<int> code = child.Wait(timeout);
-  return {code.value_or(-1), child.output()};
-}
 
 // Two namespaces and the veth between them, removed (with everything in them) at the end.
 class Hosts {
@@ -166,24 +154,8 @@ bool Uses(const ProbeEvent& e, std::initializer_list<int> units) {
 
 // The demo's calibrated 4-unit lab (units 3 and 4 are started later or never).
 fs::path CalibratedLab(const fs::path& dir) {
-  const auto [code, out] =
-      RunToEnd({(BinaryDir() / "bin" / "lvt").string(),
-                "demo",
-                "--lab",
-                (SourceDir() / "deploy" / "labs" / "virtual-lab-4.toml").string(),
-                "--scenario",
-                "walk",
-                "--duration",
-                "1",
-                "--domain",
-                std::to_string(kDomain),
-                "--metrics-base-port",
-                "19800",
-                "--workdir",
-                (dir / "run").string(),
-                "--report",
-                (dir / "demo.json").string()},
-               10min);
+  const auto [code, out] = lvt::test::CalibrateLab(
+      dir, SourceDir() / "deploy" / "labs" / "virtual-lab-4.toml", kDomain, 19800);
   EXPECT_EQ(code, 0) << out;
   return dir / "run" / "lab.toml";
 }

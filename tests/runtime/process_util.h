@@ -26,6 +26,7 @@
 #include <regex>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "runtime/subprocess.h"
@@ -57,6 +58,49 @@ inline std::filesystem::path ScratchFolder(const std::string& group, const std::
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
+}
+
+// The whole file as text; empty when it cannot be read.
+inline std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// Runs argv to its end: the exit code (-1 when it did not end within `timeout`; it is then
+// killed) and everything it wrote to stdout and stderr.
+inline std::pair<int, std::string> RunToEnd(
+    const std::vector<std::string>& argv,
+    std::chrono::milliseconds timeout = std::chrono::minutes(2)) {
+  runtime::Subprocess child(argv);
+  const std::optional<int> code = child.Wait(timeout);
+  return {code.value_or(-1), child.output()};
+}
+
+// `lvt demo` on `lab_file` for a one-second walk, in domain `domain` with metrics from
+// `metrics_base_port`: it calibrates the virtual lab and writes a run config that `lvt up`
+// or the services themselves can start, at dir/run/lab.toml (report: dir/demo.json). The
+// exit code and output of the demo, as RunToEnd.
+inline std::pair<int, std::string> CalibrateLab(const std::filesystem::path& dir,
+                                                const std::filesystem::path& lab_file,
+                                                int domain,
+                                                int metrics_base_port) {
+  return RunToEnd({(BinaryDir() / "bin" / "lvt").string(),
+                   "demo",
+                   "--lab",
+                   lab_file.string(),
+                   "--scenario",
+                   "walk",
+                   "--duration",
+                   "1",
+                   "--domain",
+                   std::to_string(domain),
+                   "--metrics-base-port",
+                   std::to_string(metrics_base_port),
+                   "--workdir",
+                   (dir / "run").string(),
+                   "--report",
+                   (dir / "demo.json").string()},
+                  std::chrono::minutes(10));
 }
 
 // A fresh folder under the build tree, removed with the object.
