@@ -234,12 +234,13 @@ bool ReaderBase::WaitForData(std::chrono::nanoseconds timeout) const {
 
 Status ReaderBase::LoanInto(bool take,
                             int32_t max_samples,
-                            std::vector<void*>& buffer,
-                            std::vector<dds_sample_info_t>& infos,
+                            LoanArrays& arrays,
                             int32_t& count) const {
   assert(max_samples > 0);
+  std::vector<void*>& buffer = arrays.buffer;
   buffer.assign(static_cast<size_t>(max_samples), nullptr);  // nullptr: ask for a loan
-  infos.resize(static_cast<size_t>(max_samples));
+  arrays.infos.resize(static_cast<size_t>(max_samples));
+  std::vector<dds_sample_info_t>& infos = arrays.infos;
   const size_t n = static_cast<size_t>(max_samples);
   const uint32_t m = static_cast<uint32_t>(max_samples);
   const dds_return_t rc = take ? dds_take(handle(), buffer.data(), infos.data(), n, m)

@@ -186,29 +186,38 @@ struct SampleRef {
   bool alive() const { return info.instance_state == DDS_IST_ALIVE; }
 };
 
+// The arrays a loan is taken into (sample pointers and infos, max_samples each). A reader
+// keeps one spare set that every LoanedSamples gives back when it returns its loan, so a
+// reader taken at the encoder rate allocates and clears nothing in the steady state.
+struct LoanArrays {
+  std::vector<void*> buffer;
+  std::vector<dds_sample_info_t> infos;
+};
+
 // Samples loaned from the reader's cache: no copy, returned to Cyclone on destruction (so a
 // forgotten dds_return_loan cannot leak, and no sample is touched after it is returned).
 template <typename T>
 class LoanedSamples {
  public:
   LoanedSamples() = default;
+  // `home` (may be empty) is where the arrays go back to after the loan, if it still exists.
   LoanedSamples(dds_entity_t reader,
-                std::vector<void*> buffer,
-                std::vector<dds_sample_info_t> infos,
-                int32_t count)
-      : reader_(reader), buffer_(std::move(buffer)), infos_(std::move(infos)), count_(count) {}
+                LoanArrays arrays,
+                int32_t count,
+                std::weak_ptr<LoanArrays> home)
+      : reader_(reader), arrays_(std::move(arrays)), count_(count), home_(home) {}
   LoanedSamples(LoanedSamples&& other) noexcept
       : reader_(std::exchange(other.reader_, 0)),
-        buffer_(std::move(other.buffer_)),
-        infos_(std::move(other.infos_)),
-        count_(std::exchange(other.count_, 0)) {}
+        arrays_(std::move(other.arrays_)),
+        count_(std::exchange(other.count_, 0)),
+        home_(std::move(other.home_)) {}
   LoanedSamples& operator=(LoanedSamples&& other) noexcept {
     if (this != &other) {
       Return();
       reader_ = std::exchange(other.reader_, 0);
-      buffer_ = std::move(other.buffer_);
-      infos_ = std::move(other.infos_);
+      arrays_ = std::move(other.arrays_);
       count_ = std::exchange(other.count_, 0);
+      home_ = std::move(other.home_);
     }
     return *this;
   }
@@ -220,7 +229,7 @@ class LoanedSamples {
   bool empty() const { return size() == 0; }
   SampleRef<T> operator[](size_t i) const {
     assert(i < size());
-    return {*static_cast<const T*>(buffer_[i]), infos_[i]};
+    return {*static_cast<const T*>(arrays_.buffer[i]), arrays_.infos[i]};
   }
 
   class Iterator {
@@ -242,14 +251,18 @@ class LoanedSamples {
 
  private:
   void Return() {
-    if (reader_ > 0 && count_ > 0) dds_return_loan(reader_, buffer_.data(), count_);
+    if (reader_ > 0 && count_ > 0) dds_return_loan(reader_, arrays_.buffer.data(), count_);
     reader_ = 0;
     count_ = 0;
+    if (const std::shared_ptr<LoanArrays> home = home_.lock();
+        home && home->buffer.capacity() < arrays_.buffer.capacity())
+      std::swap(*home, arrays_);
+    home_.reset();
   }
   dds_entity_t reader_ = 0;
-  std::vector<void*> buffer_;
-  std::vector<dds_sample_info_t> infos_;
+  LoanArrays arrays_;
   int32_t count_ = 0;
+  std::weak_ptr<LoanArrays> home_;
 };
 
 // One serialized sample as it travelled: CDR bytes including the 4-byte encapsulation
@@ -277,11 +290,9 @@ class ReaderBase : public Endpoint {
              const dds_qos_t* qos,
              EventOptions options);
   // Shared by Take and Read: the loan is obtained by passing buffer[0] == nullptr.
-  Status LoanInto(bool take,
-                  int32_t max_samples,
-                  std::vector<void*>& buffer,
-                  std::vector<dds_sample_info_t>& infos,
-                  int32_t& count) const;
+  Status LoanInto(bool take, int32_t max_samples, LoanArrays& arrays, int32_t& count) const;
+  // The arrays of the next loan (shared: a loan gives them back only while the reader lives).
+  std::shared_ptr<LoanArrays> spare_arrays_ = std::make_shared<LoanArrays>();
 
  private:
   Entity read_condition_;
@@ -317,13 +328,12 @@ class Reader : public ReaderBase {
 
  private:
   LoanedSamples<T> Loan(bool take, int32_t max_samples, Status* status) const {
-    std::vector<void*> buffer;
-    std::vector<dds_sample_info_t> infos;
+    LoanArrays arrays = std::exchange(*spare_arrays_, LoanArrays{});
     int32_t count = 0;
-    Status s = LoanInto(take, max_samples, buffer, infos, count);
+    Status s = LoanInto(take, max_samples, arrays, count);
     if (status) *status = s;
     if (!s.ok()) return {};
-    return LoanedSamples<T>(handle(), std::move(buffer), std::move(infos), count);
+    return LoanedSamples<T>(handle(), std::move(arrays), count, spare_arrays_);
   }
 };
 

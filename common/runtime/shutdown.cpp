@@ -45,6 +45,10 @@ std::string ShutdownToken::reason() const {
 }
 
 bool ShutdownToken::WaitFor(std::chrono::nanoseconds timeout) const {
+  // A service loop asks with a zero timeout once per step (1 kHz in the mirror controller):
+  // answer from the flag, without the lock and the futex call a zero-time wait still makes.
+  if (timeout <= std::chrono::nanoseconds::zero() || stopped_.load(std::memory_order_acquire))
+    return stopped_.load(std::memory_order_acquire);
   std::unique_lock lock(mutex_);
   return wake_.wait_for(lock, timeout, [this] { return stopped_.load(std::memory_order_acquire); });
 }

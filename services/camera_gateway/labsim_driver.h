@@ -1,7 +1,6 @@
 // LabsimDriver: the virtual lab's camera (lvt-labsim) as a CameraDriver. Reads CameraRaw of
-// one unit over DDS. A topic filter on unit_id keeps other units' frames out of the reader's
-// cache (so its history and status events concern this unit only); the key is checked again
-// on every sample, which costs nothing and keeps a misbehaving filter from mixing units.
+// one unit over DDS through a dds::UnitTopic (other units' frames never reach the reader's
+// cache); the key is checked again on every sample.
 #pragma once
 
 #include <cstdint>
@@ -12,6 +11,7 @@
 #include "camera_raw_sample.h"
 #include "dds/entities.h"
 #include "dds/topics.h"
+#include "dds/unit_topic.h"
 
 namespace lvt::camera_gateway {
 
@@ -27,9 +27,7 @@ class LabsimDriver : public CameraDriver {
   std::uint64_t other_unit_samples() const { return other_unit_; }
 
  private:
-  static bool FilterUnit(const void* sample, void* arg);
-  std::unique_ptr<int> unit_id_;  // stable address: the topic filter's argument
-  dds::Topic<lvt_CameraRaw> topic_;
+  dds::UnitTopic<lvt_CameraRaw> topic_;
   dds::Reader<lvt_CameraRaw> reader_;
   std::uint64_t other_unit_ = 0;
 };

@@ -1,7 +1,7 @@
 # lvt-mirror-controller (issue 6): mirror_controller_core is the DDS-free controller (mode
 # machine and the tracking law of thesis 6.1.4), mirror_controller_service wires it to DDS and
 # the runtime; main.cpp only runs it. docs/mirror-controller.md.
-add_library(mirror_controller_core STATIC controller.cpp controller_pointing.cpp)
+add_library(mirror_controller_core STATIC controller.cpp controller_pointing.cpp state_cadence.cpp)
 target_include_directories(mirror_controller_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mirror_controller_core PUBLIC lvt::calibration Eigen3::Eigen)
 lvt_set_warnings(mirror_controller_core)

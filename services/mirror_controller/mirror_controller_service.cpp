@@ -72,8 +72,8 @@ MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, S
     : ctx_(ctx),
       config_(std::move(config)),
       controller_(config_.params, config_.limits, std::nullopt),
-      encoder_topic_(ctx.participant()),
-      frame_topic_(ctx.participant()),
+      encoder_topic_(ctx.participant(), config_.unit_id),
+      frame_topic_(ctx.participant(), config_.unit_id),
       markers_topic_(ctx.participant()),
       command_topic_(ctx.participant()),
       state_topic_(ctx.participant()),
@@ -94,10 +94,8 @@ MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, S
                       ctx.DdsEvents("Markers3D")),
       command_reader_(
           ctx.participant(), command_topic_, dds::QosOptions{}, ctx.DdsEvents("MirrorCommand")),
-      // MirrorState is written once per encoder batch (1 kHz) but promised once per frame
-      // period: its readers use it at frame rate (the tracker needs the encoder samples of an
-      // exposure when that exposure's frames arrive), so a state 1.5 ms late is no fault
-      // and a deadline of 1.5 encoder periods only counted scheduling jitter (docs/topics.md).
+      // MirrorState is written and promised once per frame period (state_cadence.h,
+      // docs/topics.md): its readers use it at frame rate.
       state_writer_(ctx.participant(),
                     state_topic_,
                     dds::QosOptions{.rate_hz = config_.params.frame_rate_hz},
@@ -110,7 +108,9 @@ MirrorControllerService::MirrorControllerService(runtime::ServiceContext& ctx, S
                           dds::QosOptions{},
                           ctx.DdsEvents("UnitCalibration")),
       metrics_(std::make_unique<Metrics>()),
-      calibrations_(FeedSetup(ctx.lab(), config_.unit_id), ctx.log(), ctx.metrics()) {
+      calibrations_(FeedSetup(ctx.lab(), config_.unit_id), ctx.log(), ctx.metrics()),
+      cadence_(config_.params.frame_rate_hz, lvt_MAX_ENCODER_SAMPLES) {
+  pending_samples_.reserve(lvt_MAX_ENCODER_SAMPLES);
   prometheus::Registry& r = ctx.metrics();
   auto gauge = [&](const std::string& name, const std::string& help) {
     return &prometheus::BuildGauge().Name(name).Help(help).Register(r).Add({});
@@ -267,6 +267,7 @@ void MirrorControllerService::TakeCommands() {
 void MirrorControllerService::TakeFrames() {
   for (const auto& s : frame_reader_.Take()) {
     if (!s.valid() || s.data.unit_id != config_.unit_id) continue;
+    cadence_.OnFrame(s.data.t_exposure_end_ns);
     FrameInput f;
     f.frame_seq = s.data.frame_seq;
     f.t_exposure_start_ns = s.data.t_exposure_start_ns;
@@ -379,7 +380,7 @@ void MirrorControllerService::Step() {
   TakeFrames();
   TakeMarkers3D();
   TakeCalibrations();
-  std::vector<lvt_MirrorAngleSample> samples;
+  std::size_t new_samples = 0;
   const double rad_per_count =
       2.0 * 3.14159265358979323846 / static_cast<double>(config_.limits.encoder_counts_per_rev);
   for (const auto& s : encoder_reader_.Take(512)) {
@@ -391,16 +392,20 @@ void MirrorControllerService::Step() {
                    " does not advance the clock: ignored");
       continue;
     }
-    samples.push_back({s.data.t_ns, static_cast<double>(s.data.count) * rad_per_count});
+    pending_samples_.push_back({s.data.t_ns, static_cast<double>(s.data.count) * rad_per_count});
+    ++new_samples;
   }
   const auto now = Clock::now();
-  if (!samples.empty()) {
+  if (new_samples > 0) {
     if (encoder_lost_) ctx_.log().info("encoder samples are back");
     encoder_lost_ = false;
     last_encoder_wall_ = now;
     WriteServo(controller_.Update());
-    PublishState(samples);
-    Trace(samples.size());
+    if (cadence_.Due(pending_samples_.size(), pending_samples_.back().t_ns)) {
+      PublishState(pending_samples_);
+      pending_samples_.clear();
+    }
+    Trace(new_samples);
   } else if (!encoder_lost_ && controller_.counters().encoder_samples > 0 &&
              now - last_encoder_wall_ >
                  std::chrono::duration<double>(config_.params.encoder_timeout_s)) {
@@ -409,7 +414,8 @@ void MirrorControllerService::Step() {
     ctx_.log().warn("no EncoderSample for {:.0f} ms: FAULT, mirror stopped",
                     config_.params.encoder_timeout_s * 1e3);
     WriteServo(controller_.EncoderLost());
-    PublishState({});
+    PublishState(pending_samples_);  // the samples still held, then the fault (empty: none)
+    pending_samples_.clear();
   }
   const ControllerState& st = controller_.state();
   if (st.mode != last_logged_mode_ || st.fault != last_logged_fault_) {

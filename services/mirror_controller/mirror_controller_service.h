@@ -16,8 +16,10 @@
 #include "controller.h"
 #include "dds/entities.h"
 #include "dds/topics.h"
+#include "dds/unit_topic.h"
 #include "mirror_controller_options.h"
 #include "runtime/service.h"
+#include "state_cadence.h"
 #include "wire/calibration_feed.h"
 
 namespace lvt::mirror_controller {
@@ -55,8 +57,9 @@ class MirrorControllerService {
   runtime::ServiceContext& ctx_;
   ServiceConfig config_;
   MirrorController controller_;
-  dds::Topic<lvt_EncoderSample> encoder_topic_;
-  dds::Topic<lvt_CameraFrame> frame_topic_;
+  // This unit's only: every unit's encoder runs at 1 kHz (dds/unit_topic.h).
+  dds::UnitTopic<lvt_EncoderSample> encoder_topic_;
+  dds::UnitTopic<lvt_CameraFrame> frame_topic_;
   dds::Topic<lvt_Markers3D> markers_topic_;
   dds::Topic<lvt_MirrorCommand> command_topic_;
   dds::Topic<lvt_MirrorState> state_topic_;
@@ -71,6 +74,9 @@ class MirrorControllerService {
   dds::Reader<lvt_UnitCalibration> calibration_reader_;
   std::unique_ptr<Metrics> metrics_;
   wire::CalibrationFeed calibrations_;
+  // Encoder samples not yet in a MirrorState; written once per frame (state_cadence.h).
+  StateCadence cadence_;
+  std::vector<lvt_MirrorAngleSample> pending_samples_;
   std::uint64_t state_seq_ = 0;
   std::uint64_t servo_seq_ = 0;
   std::chrono::steady_clock::time_point last_encoder_wall_;

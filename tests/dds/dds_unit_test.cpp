@@ -18,6 +18,7 @@
 #include "dds/sample_util.h"
 #include "dds/security.h"
 #include "dds/topics.h"
+#include "dds/unit_topic.h"
 #include "fixture_samples.h"
 
 namespace lvt::dds {
@@ -264,6 +265,45 @@ TEST_F(DdsInProcess, WaitSetWakesAndReportsData) {
   ASSERT_EQ(samples.size(), 1u);
   EXPECT_EQ(samples[0].data.target_angle_rad, 0.5);
   EXPECT_EQ(GetString(samples[0].data.issuer), "test");
+}
+
+// A per-unit service's reader on a UnitTopic sees its unit only; a loan taken from it may be
+// returned after the reader is gone (its spare arrays are not touched then).
+TEST_F(DdsInProcess, UnitTopicKeepsOneUnitAndALoanMayOutliveItsReader) {
+  Topic<lvt_EncoderSample> all_units(participant_);
+  Writer<lvt_EncoderSample> writer(participant_, all_units);
+  UnitTopic<lvt_EncoderSample> unit2(participant_, 2);
+  auto reader = std::make_unique<Reader<lvt_EncoderSample>>(
+      participant_, unit2, QosOptions{.history_depth = 64});
+  ASSERT_TRUE(writer.WaitForReaders(1, 5s).ok());
+  for (int k = 0; k < 4; ++k) {
+    for (int unit = 1; unit <= 3; ++unit) {
+      lvt_EncoderSample s{};
+      s.unit_id = unit;
+      s.seq = static_cast<std::uint64_t>(k);
+      s.t_ns = 1000 + k;
+      ASSERT_TRUE(writer.Write(s).ok());
+    }
+  }
+  std::multiset<int> units;
+  const auto give_up = std::chrono::steady_clock::now() + 5s;
+  while (units.size() < 4 && std::chrono::steady_clock::now() < give_up) {
+    reader->WaitForData(100ms);
+    for (const auto& s : reader->Take())
+      if (s.valid()) units.insert(s.data.unit_id);
+  }
+  EXPECT_EQ(units, (std::multiset<int>{2, 2, 2, 2}));
+  EXPECT_TRUE(reader->Take().empty()) << "no other unit's sample reached the reader";
+
+  lvt_EncoderSample last{};
+  last.unit_id = 2;
+  last.seq = 9;
+  ASSERT_TRUE(writer.Write(last).ok());
+  ASSERT_TRUE(reader->WaitForData(5s));
+  LoanedSamples<lvt_EncoderSample> loan = reader->Take();
+  ASSERT_EQ(loan.size(), 1u);
+  EXPECT_EQ(loan[0].data.seq, 9u);
+  reader.reset();  // the loan is returned after its reader is gone: no use of freed memory
 }
 
 TEST_F(DdsInProcess, IncompatibleQosIsCountedNotSilent) {

@@ -2,7 +2,7 @@
 # test starts lvt-labsim and lvt-mirror-controller as processes in DDS domains 85-89; the
 # calibration test runs lvt-mirror-controller alone in domain 124.
 if(TARGET mirror_controller_core)
-  lvt_add_test(NAME mirror_controller/core SOURCES core_test.cpp
+  lvt_add_test(NAME mirror_controller/core SOURCES core_test.cpp state_cadence_test.cpp
     LIBS mirror_controller_core lvt::sim lvt::evaluation TIMEOUT 60)
   target_include_directories(test_mirror_controller_core PRIVATE ${PROJECT_SOURCE_DIR}/tests/sim)
   lvt_add_test(NAME mirror_controller/closed_loop SOURCES closed_loop_test.cpp
