@@ -60,29 +60,50 @@ Cost Evaluate(const std::vector<CameraPose>& cams,
 
 // J^T W J and J^T W e for the perturbation p = Exp(w) R a + r + t (rotation about the body
 // origin, so rotation and translation are nearly decoupled near the body).
+//
+// Per observation, with A = d(projection)/d(x_c) M (2 x 3, the image's derivative with respect
+// to the marker's global position), d(x_c)/dw = -M [ra]x gives the rotation block -A [ra]x,
+// whose row k is ra x A_k (since r^T [a]x = (r x a)^T). Only the upper triangle of J^T W J is
+// accumulated and mirrored at the end: the multi-start search calls this thousands of times a
+// second in the live tracker (issue 17), and the 2 x 6 products written as Eigen expressions
+// spent most of it in temporaries.
 void Linearise(const std::vector<CameraPose>& cams,
                const std::vector<Eigen::Vector3d>& markers,
                const std::vector<PoseObservation>& obs,
                const RigidTransform& pose,
                Matrix6d* jtj,
                Vector6d* jte) {
-  jtj->setZero();
-  jte->setZero();
+  Matrix6d h = Matrix6d::Zero();
+  Vector6d g = Vector6d::Zero();
   for (const PoseObservation& o : obs) {
     const CameraPose& cam = cams[o.camera];
     const Eigen::Vector3d ra = pose.rotation * markers[o.marker];
     const Eigen::Vector3d x_c = cam.M * (ra + pose.translation - cam.x_oc);
     const double iz = 1.0 / x_c.z();
-    Eigen::Matrix<double, 2, 3> dproj;
-    dproj << iz, 0, -x_c.x() * iz * iz, 0, iz, -x_c.y() * iz * iz;
-    Eigen::Matrix<double, 3, 6> dxc;
-    dxc.leftCols<3>() = -cam.M * geometry::Skew(ra);  // d(w x ra)/dw = -[ra]x
-    dxc.rightCols<3>() = cam.M;
-    const Eigen::Matrix<double, 2, 6> j = dproj * dxc;
-    const Eigen::Vector2d e = o.normalized - x_c.head<2>() * iz;
-    *jtj += o.weight * j.transpose() * j;
-    *jte += o.weight * j.transpose() * e;
+    const double u = x_c.x() * iz, v = x_c.y() * iz;
+    // Rows of A: (M_0 - u M_2) / z and (M_1 - v M_2) / z.
+    const Eigen::Vector3d a0 = (cam.M.row(0) - u * cam.M.row(2)).transpose() * iz;
+    const Eigen::Vector3d a1 = (cam.M.row(1) - v * cam.M.row(2)).transpose() * iz;
+    double j[2][6];
+    const Eigen::Vector3d r0 = ra.cross(a0), r1 = ra.cross(a1);
+    for (int k = 0; k < 3; ++k) {
+      j[0][k] = r0(k);
+      j[0][k + 3] = a0(k);
+      j[1][k] = r1(k);
+      j[1][k + 3] = a1(k);
+    }
+    const double e0 = o.normalized.x() - u, e1 = o.normalized.y() - v;
+    const double w = o.weight;
+    for (int r = 0; r < 6; ++r) {
+      const double w0 = w * j[0][r], w1 = w * j[1][r];
+      for (int c = r; c < 6; ++c) h(r, c) += w0 * j[0][c] + w1 * j[1][c];
+      g(r) += w0 * e0 + w1 * e1;
+    }
   }
+  for (int r = 1; r < 6; ++r)
+    for (int c = 0; c < r; ++c) h(r, c) = h(c, r);
+  *jtj = h;
+  *jte = g;
 }
 
 RigidTransform Perturb(const RigidTransform& pose, const Vector6d& delta) {
@@ -90,6 +111,41 @@ RigidTransform Perturb(const RigidTransform& pose, const Vector6d& delta) {
   out.rotation = geometry::RotationFromVector(delta.head<3>()) * pose.rotation;
   out.translation = pose.translation + delta.tail<3>();
   return out;
+}
+
+// Solves a x = b for the damped normal matrix of one LM step by a Cholesky factorisation
+// written out for 6 x 6 (Golub & Van Loan, alg. 4.2.1). Eigen's LDLT works on dynamic blocks
+// even for a fixed 6 x 6 and was a quarter of the live tracker's CPU (issue 17: the direct
+// pose's multi-start search runs it thousands of times per second). The matrix is symmetric
+// positive definite whenever the step is well posed (J^T W J plus a positive diagonal); when a
+// pivot is not positive (a degenerate configuration) LDLT with pivoting decides, as before.
+Vector6d SolveDampedStep(const Matrix6d& a, const Vector6d& b) {
+  double l[6][6];
+  for (int j = 0; j < 6; ++j) {
+    double d = a(j, j);
+    for (int k = 0; k < j; ++k) d -= l[j][k] * l[j][k];
+    if (!(d > 0.0)) return a.ldlt().solve(b);
+    l[j][j] = std::sqrt(d);
+    const double inv = 1.0 / l[j][j];
+    for (int i = j + 1; i < 6; ++i) {
+      double v = a(i, j);
+      for (int k = 0; k < j; ++k) v -= l[i][k] * l[j][k];
+      l[i][j] = v * inv;
+    }
+  }
+  Vector6d y;
+  for (int i = 0; i < 6; ++i) {
+    double v = b(i);
+    for (int k = 0; k < i; ++k) v -= l[i][k] * y(k);
+    y(i) = v / l[i][i];
+  }
+  Vector6d x;
+  for (int i = 5; i >= 0; --i) {
+    double v = y(i);
+    for (int k = i + 1; k < 6; ++k) v -= l[k][i] * x(k);
+    x(i) = v / l[i][i];
+  }
+  return x;
 }
 
 struct LmOutcome {
@@ -119,7 +175,7 @@ LmOutcome LevenbergMarquardt(const std::vector<CameraPose>& cams,
     for (int tries = 0; tries < 12 && !improved; ++tries) {
       Matrix6d damped = jtj;
       damped.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-12 * jtj.diagonal().maxCoeff());
-      const Vector6d delta = damped.ldlt().solve(jte);
+      const Vector6d delta = SolveDampedStep(damped, jte);
       if (!delta.allFinite()) break;
       const RigidTransform trial = Perturb(out.pose, delta);
       const Cost c = Evaluate(cams, markers, obs, trial);

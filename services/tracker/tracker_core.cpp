@@ -99,7 +99,10 @@ AngleEstimate InterpolateAngle(const std::deque<std::pair<std::int64_t, double>>
 }
 
 TrackerCore::TrackerCore(TrackerOptions options, std::vector<BodyDefinition> bodies)
-    : options_(options), bodies_(std::move(bodies)), warm_start_(bodies_.size()) {}
+    : options_(options),
+      bodies_(std::move(bodies)),
+      warm_start_(bodies_.size()),
+      warm_start_t_ns_(bodies_.size(), 0) {}
 
 bool TrackerCore::SetCalibration(int unit_id,
                                  const calibration::UnitModel& model,
@@ -553,6 +556,7 @@ bool TrackerCore::FitBodyToPoints(std::size_t b,
 // Appendix B: the pose directly from the image rays, which also uses markers one unit saw
 // (the rays in `excluded` left out). Sets out.valid, or adds its reason to out.reason.
 void TrackerCore::FitBodyToRays(std::size_t b,
+                                std::int64_t t_ns,
                                 const std::vector<UnitRay>& rays,
                                 const std::map<int, std::vector<int>>& excluded,
                                 BodySolution& out) {
@@ -590,6 +594,9 @@ void TrackerCore::FitBodyToRays(std::size_t b,
   dp.image_noise_normalized = options_.image_noise_normalized;
   dp.max_rotation_std_rad = options_.max_rotation_std_rad;
   dp.max_translation_std_m = options_.max_translation_std_m;
+  const bool tracked =
+      warm_start_[b] && t_ns - warm_start_t_ns_[b] <= options_.global_search_after_ns;
+  dp.global_search_fallback = !tracked;
   const photogrammetry::DirectPoseResult pose =
       photogrammetry::SolveDirectPose(cameras, body.markers_m, obs, warm_start_[b], dp);
   // A refused point fit keeps its reason beside the direct pose's: "point fit: markers nearly
@@ -634,11 +641,12 @@ void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
     out.name = bodies_[b].name;
     if (!FitBodyToPoints(b, points, out, solution.stats)) {
       if (options_.direct_pose) {
-        FitBodyToRays(b, rays, excluded, out);
+        FitBodyToRays(b, solution.t_ns, rays, excluded, out);
       } else if (out.reason.empty()) {
         out.reason = "too few triangulated markers";
       }
     }
+    if (out.valid) warm_start_t_ns_[b] = solution.t_ns;
     solution.bodies.push_back(std::move(out));
   }
 }

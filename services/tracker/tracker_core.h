@@ -114,6 +114,12 @@ struct TrackerOptions {
   int min_direct_observations = 4;
   // Rms distance of the posed markers from their rays above which a direct pose is refused.
   double max_direct_rms_m = 0.010;
+  // A body with a valid pose at most this long ago is tracked: its direct pose starts from
+  // that pose, the linear start and a shared marker, never from the 24 rotations of the
+  // global search (photogrammetry/direct_pose.h), which is for acquiring a body. Measured on
+  // the walk (docs/tracker.md): after a failed warm start the global search found a pose in
+  // 1 % of its runs and was most of the tracker's CPU. 0: always search (before issue 17).
+  std::int64_t global_search_after_ns = 100'000'000;
   double image_noise_normalized = 1.3e-4;  // ~1 SU at d = 7600 SU
   double max_rotation_std_rad = 0.01;
   double max_translation_std_m = 0.005;
@@ -290,6 +296,7 @@ class TrackerCore {
                        BodySolution& out,
                        SolutionStats& stats);
   void FitBodyToRays(std::size_t b,
+                     std::int64_t t_ns,
                      const std::vector<UnitRay>& rays,
                      const std::map<int, std::vector<int>>& excluded,
                      BodySolution& out);
@@ -308,6 +315,7 @@ class TrackerCore {
   std::uint64_t last_solved_seq_ = 0;
   bool solved_any_ = false;
   std::vector<std::optional<geometry::RigidTransform>> warm_start_;  // per body
+  std::vector<std::int64_t> warm_start_t_ns_;  // per body: the instant of its warm start
   InputCounters counters_;
 };
 

@@ -55,6 +55,12 @@ TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
       static_cast<int>(keys.Int("min_direct_observations", c.min_direct_observations, 4, 1024));
   c.max_direct_rms_m =
       keys.Number("max_direct_rms_mm", c.max_direct_rms_m * 1e3, 1e-3, 1000.0) * 1e-3;
+  c.global_search_after_ns =
+      static_cast<std::int64_t>(keys.Number("global_search_after_ms",
+                                            static_cast<double>(c.global_search_after_ns) * 1e-6,
+                                            0.0,
+                                            1e6) *
+                                1e6);
   c.image_noise_normalized =
       keys.Number("image_noise_normalized", c.image_noise_normalized, 1e-7, 1.0);
   c.max_rotation_std_rad = keys.Number("max_rotation_std_rad", c.max_rotation_std_rad, 1e-6, 3.2);
@@ -85,7 +91,7 @@ wire::CalibrationFeedSetup TrackerCalibrationFeedSetup(const config::LabConfig& 
   wire::CalibrationFeedSetup setup;
   for (const config::UnitConfig& u : lab.units) setup.units.push_back(u.id);
   setup.lab_units = setup.units;  // one tracker for the whole lab
-  setup.take_new_units = true;     // and any unit whose calibration arrives
+  setup.take_new_units = true;    // and any unit whose calibration arrives
   setup.metric_prefix = "lvt_tracker";
   return setup;
 }

@@ -228,8 +228,13 @@ std::vector<PoseScene> PoseScenes(int n_cameras) {
 }
 
 void BM_DirectPose(benchmark::State& state) {
-  const auto scenes = PoseScenes(static_cast<int>(state.range(0)));
+  auto scenes = PoseScenes(static_cast<int>(state.range(0)));
   const bool warm = state.range(1) != 0;
+  // Third argument 1: one image point 0.05 (about 400 SU) off, as a reflection that moved a
+  // centroid: no start fits within the noise and the whole search runs before the pose is
+  // refused, the live tracker's most expensive case (issue 17).
+  if (state.range(2) != 0)
+    for (auto& s : scenes) s.obs[0].normalized.x() += 0.05;
   DirectPoseOptions options;
   options.use_linear_start = !warm;
   size_t i = 0;
@@ -259,8 +264,13 @@ void BM_DirectPose(benchmark::State& state) {
   state.counters["err_deg"] = err / std::max(1, usable) * 180.0 / 3.141592653589793;
   state.counters["usable"] = static_cast<double>(usable) / kScenes;
 }
-// Args: cameras, warm start (1) or linear three-step start (0).
-BENCHMARK(BM_DirectPose)->Args({1, 0})->Args({1, 1})->Args({2, 0})->Args({2, 1});
+// Args: cameras, warm start (1) or linear three-step start (0), a gross image error (1).
+BENCHMARK(BM_DirectPose)
+    ->Args({1, 0, 0})
+    ->Args({1, 1, 0})
+    ->Args({2, 0, 0})
+    ->Args({2, 1, 0})
+    ->Args({2, 1, 1});
 
 #ifdef LVT_HAVE_OPENCV
 cv::Matx34d ProjectionMatrix(const CameraPose& c) {
