@@ -4,6 +4,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <set>
@@ -148,33 +149,44 @@ Vector6d SolveDampedStep(const Matrix6d& a, const Vector6d& b) {
   return x;
 }
 
+// One Levenberg-Marquardt run; it can be paused after some iterations and resumed (lambda
+// is kept), so the global search can look at every start briefly before finishing the best.
 struct LmOutcome {
   RigidTransform pose;
   double cost = std::numeric_limits<double>::infinity();
   int iterations = 0;
   bool converged = false;
+  bool finished = false;  // converged, stalled or failed; false: paused and resumable
+  double lambda = 1e-3;
 };
 
-LmOutcome LevenbergMarquardt(const std::vector<CameraPose>& cams,
-                             const std::vector<Eigen::Vector3d>& markers,
-                             const std::vector<PoseObservation>& obs,
-                             const RigidTransform& start,
-                             int max_iterations) {
+LmOutcome LmStart(const std::vector<CameraPose>& cams,
+                  const std::vector<Eigen::Vector3d>& markers,
+                  const std::vector<PoseObservation>& obs,
+                  const RigidTransform& start) {
   LmOutcome out;
   out.pose = start;
-  Cost cost = Evaluate(cams, markers, obs, start);
-  if (!cost.in_front) return out;
-  out.cost = cost.value;
-  double lambda = 1e-3;
-  for (int it = 0; it < max_iterations; ++it) {
-    out.iterations = it + 1;
+  const Cost cost = Evaluate(cams, markers, obs, start);
+  out.finished = !cost.in_front;
+  if (cost.in_front) out.cost = cost.value;
+  return out;
+}
+
+// Iterates until the run finishes or has made `until_iterations` iterations in all.
+void LmIterate(const std::vector<CameraPose>& cams,
+               const std::vector<Eigen::Vector3d>& markers,
+               const std::vector<PoseObservation>& obs,
+               LmOutcome& out,
+               int until_iterations) {
+  while (!out.finished && out.iterations < until_iterations) {
+    ++out.iterations;
     Matrix6d jtj;
     Vector6d jte;
     Linearise(cams, markers, obs, out.pose, &jtj, &jte);
     bool improved = false;
     for (int tries = 0; tries < 12 && !improved; ++tries) {
       Matrix6d damped = jtj;
-      damped.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-12 * jtj.diagonal().maxCoeff());
+      damped.diagonal() += out.lambda * jtj.diagonal().cwiseMax(1e-12 * jtj.diagonal().maxCoeff());
       const Vector6d delta = SolveDampedStep(damped, jte);
       if (!delta.allFinite()) break;
       const RigidTransform trial = Perturb(out.pose, delta);
@@ -183,24 +195,40 @@ LmOutcome LevenbergMarquardt(const std::vector<CameraPose>& cams,
         const double gain = out.cost - c.value;
         out.pose = trial;
         out.cost = c.value;
-        lambda = std::max(lambda / 10.0, 1e-12);
+        out.lambda = std::max(out.lambda / 10.0, 1e-12);
         improved = true;
         // Converged when the step or the gain is at rounding level.
         if (delta.norm() < 1e-12 || gain <= 1e-15 * (1.0 + out.cost)) {
           out.converged = true;
-          return out;
+          out.finished = true;
         }
       } else {
-        lambda *= 10.0;
+        out.lambda *= 10.0;
       }
     }
     if (!improved) {
       // No downhill step at any damping: a minimum to working precision.
       out.converged = std::isfinite(out.cost);
-      return out;
+      out.finished = true;
     }
   }
-  out.converged = true;  // ran out of iterations while still improving: accept, cost decides
+}
+
+// Ran out of iterations while still improving: accept, the cost decides.
+void LmFinish(LmOutcome& out) {
+  if (out.finished) return;
+  out.converged = true;
+  out.finished = true;
+}
+
+LmOutcome LevenbergMarquardt(const std::vector<CameraPose>& cams,
+                             const std::vector<Eigen::Vector3d>& markers,
+                             const std::vector<PoseObservation>& obs,
+                             const RigidTransform& start,
+                             int max_iterations) {
+  LmOutcome out = LmStart(cams, markers, obs, start);
+  LmIterate(cams, markers, obs, out, max_iterations);
+  LmFinish(out);
   return out;
 }
 
@@ -388,6 +416,9 @@ std::optional<geometry::RigidTransform> DirectPoseThreeStep(
 
 namespace {
 
+// A paused global-search start this close to the accepted residual is finished at once.
+constexpr double kPromisingFactor = 4.0;
+
 // Starts are tried cheapest-first and the search stops at the first fit consistent with the
 // stated noise (RMS within `residual_limit`): tracking warm-starts every frame, and that start
 // nearly always wins. The best converged fit, and whether it came from the linear start.
@@ -401,14 +432,15 @@ LmOutcome SearchStarts(const std::vector<CameraPose>& cameras,
   LmOutcome best;
   bool best_linear = false;
   bool tried = false;
-  auto try_start = [&](const RigidTransform& start, bool linear) {
-    tried = true;
-    const LmOutcome lm =
-        LevenbergMarquardt(cameras, body_markers, obs, start, options.max_iterations);
+  auto consider = [&](const LmOutcome& lm, bool linear) {
     if (lm.converged && lm.cost < best.cost) {
       best = lm;
       best_linear = linear;
     }
+  };
+  auto try_start = [&](const RigidTransform& start, bool linear) {
+    tried = true;
+    consider(LevenbergMarquardt(cameras, body_markers, obs, start, options.max_iterations), linear);
   };
   auto good = [&] {
     return std::isfinite(best.cost) && RmsResidual(best.cost, obs) <= residual_limit;
@@ -429,13 +461,43 @@ LmOutcome SearchStarts(const std::vector<CameraPose>& cameras,
   if (!tried) try_start(RigidTransform::Identity(), false);
   if (options.global_search_fallback && !good()) {
     // The body centre is placed on a ray of its best-seen camera at the depth its image size
-    // suggests; only the rotation is searched.
+    // suggests; only the rotation is searched. Every start gets a few iterations first; only
+    // the `global_search_keep` lowest that have not finished by then are run to the end (a
+    // start whose cost is still high after them is in a wrong basin: the full run of every
+    // start was most of the live tracker's CPU, for poses refused anyway; issue 17).
     const Eigen::Vector3d centre = CentreFromImageSize(cameras, body_markers, obs);
     Eigen::Vector3d mean_marker = Eigen::Vector3d::Zero();
     for (const PoseObservation& o : obs) mean_marker += body_markers[o.marker] / obs.size();
+    const int probe = std::min(options.global_search_probe_iterations, options.max_iterations);
+    std::vector<LmOutcome> paused;
     for (const Eigen::Matrix3d& r : CubeGroup()) {
-      try_start(RigidTransform{r, centre - r * mean_marker}, false);
+      tried = true;
+      LmOutcome lm = LmStart(cameras, body_markers, obs, {r, centre - r * mean_marker});
+      LmIterate(cameras, body_markers, obs, lm, probe);
+      // Already within a few times the accepted residual: most likely the right basin, so
+      // finish it now (acquiring a body then costs what it cost before the probing).
+      if (!lm.finished && RmsResidual(lm.cost, obs) <= kPromisingFactor * residual_limit) {
+        LmIterate(cameras, body_markers, obs, lm, options.max_iterations);
+        LmFinish(lm);
+      }
+      if (!lm.finished) {
+        paused.push_back(lm);
+        continue;
+      }
+      consider(lm, false);
       if (good()) break;
+    }
+    if (!good()) {
+      const std::size_t keep =
+          std::min(paused.size(), static_cast<std::size_t>(options.global_search_keep));
+      std::stable_sort(paused.begin(), paused.end(), [](const LmOutcome& a, const LmOutcome& b) {
+        return a.cost < b.cost;
+      });
+      for (std::size_t k = 0; k < keep && !good(); ++k) {
+        LmIterate(cameras, body_markers, obs, paused[k], options.max_iterations);
+        LmFinish(paused[k]);
+        consider(paused[k], false);
+      }
     }
   }
   *best_linear_out = best_linear;

@@ -69,6 +69,10 @@ struct DirectPoseOptions {
   // When every start above ends with too large a residual, retry from the 24 rotations of
   // the cube group (a coarse global search, like the thesis' minimum gradient search).
   bool global_search_fallback = true;
+  // The global search gives every start this many iterations, then runs only the
+  // `global_search_keep` lowest-cost starts still going to max_iterations.
+  int global_search_probe_iterations = 5;
+  int global_search_keep = 3;
 };
 
 enum class DirectPoseStatus {
