@@ -4,5 +4,6 @@ lvt_add_library(NAME geometry
     polar_decomposition.cpp
     rigid_transform.cpp
     row_major.cpp
+    small_solve.cpp
   PUBLIC_LIBS Eigen3::Eigen
 )

@@ -11,6 +11,7 @@
 
 #include "geometry/polar_decomposition.h"
 #include "geometry/rotation.h"
+#include "geometry/small_solve.h"
 #include "photogrammetry/rigid_body.h"
 #include "photogrammetry/triangulation.h"
 
@@ -114,41 +115,6 @@ RigidTransform Perturb(const RigidTransform& pose, const Vector6d& delta) {
   return out;
 }
 
-// Solves a x = b for the damped normal matrix of one LM step by a Cholesky factorisation
-// written out for 6 x 6 (Golub & Van Loan, alg. 4.2.1). Eigen's LDLT works on dynamic blocks
-// even for a fixed 6 x 6 and was a quarter of the live tracker's CPU (issue 17: the direct
-// pose's multi-start search runs it thousands of times per second). The matrix is symmetric
-// positive definite whenever the step is well posed (J^T W J plus a positive diagonal); when a
-// pivot is not positive (a degenerate configuration) LDLT with pivoting decides, as before.
-Vector6d SolveDampedStep(const Matrix6d& a, const Vector6d& b) {
-  double l[6][6];
-  for (int j = 0; j < 6; ++j) {
-    double d = a(j, j);
-    for (int k = 0; k < j; ++k) d -= l[j][k] * l[j][k];
-    if (!(d > 0.0)) return a.ldlt().solve(b);
-    l[j][j] = std::sqrt(d);
-    const double inv = 1.0 / l[j][j];
-    for (int i = j + 1; i < 6; ++i) {
-      double v = a(i, j);
-      for (int k = 0; k < j; ++k) v -= l[i][k] * l[j][k];
-      l[i][j] = v * inv;
-    }
-  }
-  Vector6d y;
-  for (int i = 0; i < 6; ++i) {
-    double v = b(i);
-    for (int k = 0; k < i; ++k) v -= l[i][k] * y(k);
-    y(i) = v / l[i][i];
-  }
-  Vector6d x;
-  for (int i = 5; i >= 0; --i) {
-    double v = y(i);
-    for (int k = i + 1; k < 6; ++k) v -= l[k][i] * x(k);
-    x(i) = v / l[i][i];
-  }
-  return x;
-}
-
 // One Levenberg-Marquardt run; it can be paused after some iterations and resumed (lambda
 // is kept), so the global search can look at every start briefly before finishing the best.
 struct LmOutcome {
@@ -187,7 +153,7 @@ void LmIterate(const std::vector<CameraPose>& cams,
     for (int tries = 0; tries < 12 && !improved; ++tries) {
       Matrix6d damped = jtj;
       damped.diagonal() += out.lambda * jtj.diagonal().cwiseMax(1e-12 * jtj.diagonal().maxCoeff());
-      const Vector6d delta = SolveDampedStep(damped, jte);
+      const Vector6d delta = geometry::SolveSymmetric6(damped, jte);
       if (!delta.allFinite()) break;
       const RigidTransform trial = Perturb(out.pose, delta);
       const Cost c = Evaluate(cams, markers, obs, trial);

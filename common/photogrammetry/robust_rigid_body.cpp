@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "geometry/rotation.h"
+#include "geometry/small_solve.h"
 
 namespace lvt::photogrammetry {
 namespace {
@@ -61,9 +62,7 @@ void RefineUnderCovariance(const std::vector<Eigen::Vector3d>& body,
       normal += j.transpose() * information[i] * j;
       gradient += j.transpose() * information[i] * e;
     }
-    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(normal);
-    if (ldlt.info() != Eigen::Success) return;
-    const Eigen::Matrix<double, 6, 1> delta = -ldlt.solve(gradient);
+    const Eigen::Matrix<double, 6, 1> delta = -geometry::SolveSymmetric6(normal, gradient);
     if (!delta.allFinite()) return;
     pose.rotation = geometry::RotationFromVector(delta.head<3>()) * pose.rotation;
     pose.translation += delta.tail<3>();

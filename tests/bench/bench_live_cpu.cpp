@@ -62,12 +62,23 @@ struct Sample {
   double rss_mb = 0.0;
 };
 
+// utime + stime of a process (fields 14 and 15 of /proc/PID/stat), or nothing when it is gone.
+std::optional<double> CpuSeconds(pid_t pid) {
+  const std::string stat = ReadText("/proc/" + std::to_string(pid) + "/stat");
+  const std::size_t paren = stat.rfind(')');
+  if (paren == std::string::npos || paren + 2 > stat.size()) return std::nullopt;
+  std::istringstream fields(stat.substr(paren + 2));
+  std::vector<std::string> f((std::istream_iterator<std::string>(fields)),
+                             std::istream_iterator<std::string>());
+  if (f.size() < 13) return std::nullopt;
+  return (std::stod(f[11]) + std::stod(f[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
 // The services `lvt up` (pid) runs, read from /proc.
 std::map<pid_t, Sample> Snapshot(pid_t up) {
   std::map<pid_t, Sample> out;
   std::istringstream children(
       ReadText("/proc/" + std::to_string(up) + "/task/" + std::to_string(up) + "/children"));
-  const double tick = static_cast<double>(sysconf(_SC_CLK_TCK));
   for (pid_t pid; children >> pid;) {
     const std::string dir = "/proc/" + std::to_string(pid);
     std::string cmdline = ReadText(dir + "/cmdline");
@@ -84,12 +95,9 @@ std::map<pid_t, Sample> Snapshot(pid_t up) {
     }
     if (s.service.empty()) continue;
     s.tag = s.service + "@" + std::to_string(s.instance);
-    const std::string stat = ReadText(dir + "/stat");
-    std::istringstream fields(stat.substr(stat.rfind(')') + 2));
-    std::vector<std::string> f((std::istream_iterator<std::string>(fields)),
-                               std::istream_iterator<std::string>());
-    if (f.size() < 13) continue;
-    s.cpu_s = (std::stod(f[11]) + std::stod(f[12])) / tick;  // fields 14 and 15 of stat
+    const std::optional<double> cpu = CpuSeconds(pid);
+    if (!cpu) continue;
+    s.cpu_s = *cpu;
     std::smatch m;
     const std::string status = ReadText(dir + "/status");
     if (std::regex_search(status, m, std::regex(R"(VmRSS:\s+(\d+) kB)")))
@@ -138,6 +146,61 @@ json Measure(const fs::path& lab,
                        {"cpu_us_per_frame", 1e6 * cpu / frames}};
   }
   return {{"window_s", window}, {"load_average_before", load}, {"services", services}};
+}
+
+// What DDS itself costs here, measured in the same run with Cyclone's own ddsperf: one writer
+// at the encoder rate with two readers, which is a unit's servo loop (EncoderSample in to the
+// controller, ServoCommand out to the virtual lab and the recorder). A controller carries one
+// such stream in and one out, so their sum is the least a unit can cost with its servo loop
+// on DDS, whatever the services do.
+json MeasureDdsFloor(double rate_hz, double seconds, const fs::path& log) {
+  const std::string ddsperf = "/usr/bin/ddsperf";
+  if (!fs::exists(ddsperf)) return {{"skipped", "no " + ddsperf + " (package cyclonedds-tools)"}};
+  lvt::runtime::SubprocessOptions options;
+  options.output = lvt::runtime::SubprocessOptions::Output::kAppendToFile;
+  options.output_file = log;
+  const std::string domain = std::to_string(kDomain);
+  const std::string duration = std::to_string(static_cast<int>(seconds + 4.0));
+  std::vector<std::unique_ptr<lvt::runtime::Subprocess>> readers;
+  for (int i = 0; i < 2; ++i)
+    readers.push_back(std::make_unique<lvt::runtime::Subprocess>(
+        std::vector<std::string>{ddsperf, "-D", duration, "-i", domain, "sub"}, options));
+  lvt::runtime::Subprocess writer({ddsperf,
+                                   "-D",
+                                   duration,
+                                   "-i",
+                                   domain,
+                                   "pub",
+                                   std::to_string(static_cast<int>(rate_hz)) + "Hz",
+                                   "size",
+                                   "64"},
+                                  options);
+  std::this_thread::sleep_for(2s);  // discovery and matching
+  const auto cpu = [&] {
+    std::vector<double> v{CpuSeconds(writer.pid()).value_or(0.0)};
+    for (const auto& r : readers) v.push_back(CpuSeconds(r->pid()).value_or(0.0));
+    return v;
+  };
+  const std::vector<double> before = cpu();
+  const auto t0 = std::chrono::steady_clock::now();
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+  const std::vector<double> after = cpu();
+  const double window =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  writer.Signal(SIGTERM);
+  writer.Wait(10s);
+  for (auto& r : readers) {
+    r->Signal(SIGTERM);
+    r->Wait(10s);
+  }
+  const double writer_pct = 100.0 * (after[0] - before[0]) / window;
+  const double reader_pct =
+      100.0 * ((after[1] - before[1]) + (after[2] - before[2])) / 2.0 / window;
+  return {{"rate_hz", rate_hz},
+          {"writer_two_readers_percent", writer_pct},
+          {"reader_percent", reader_pct},
+          {"servo_loop_floor_percent", writer_pct + reader_pct},
+          {"window_s", window}};
 }
 
 struct Totals {
@@ -284,6 +347,30 @@ int main(int argc, char** argv) {
                 totals["secure"].all / totals["plain"].all,
                 totals["secure"].without_labsim / totals["plain"].without_labsim,
                 totals["secure"].per_unit / totals["plain"].per_unit);
+  }
+  double encoder_rate_hz = 0.0;
+  for (const auto& u : config.config->units)
+    encoder_rate_hz = std::max(encoder_rate_hz, u.encoder_rate_hz);
+  std::cout << "DDS floor: ddsperf, one " << encoder_rate_hz << " Hz writer, two readers, "
+            << seconds / 2.0 << " s ..." << std::endl;
+  summary["dds_floor"] = MeasureDdsFloor(encoder_rate_hz, seconds / 2.0, work / "ddsperf.log");
+  if (summary["dds_floor"].contains("servo_loop_floor_percent")) {
+    const json& f = summary["dds_floor"];
+    const double floor = f["servo_loop_floor_percent"].get<double>();
+    std::printf(
+        "DDS floor (same run): a %.0f Hz stream costs its writer %.1f %% (2 readers) and each "
+        "reader %.1f %%;\n  a unit's servo loop on DDS (encoder in, servo command out) is at "
+        "least %.1f %% of a core: %.1fx the per-unit goal of 3 %%; this run's units cost %.1fx "
+        "that floor\n",
+        encoder_rate_hz,
+        f["writer_two_readers_percent"].get<double>(),
+        f["reader_percent"].get<double>(),
+        floor,
+        floor / 3.0,
+        floor > 0 ? totals[modes[0]].per_unit / floor : 0.0);
+  } else {
+    std::printf("DDS floor not measured: %s\n",
+                summary["dds_floor"]["skipped"].get<std::string>().c_str());
   }
   for (const std::string& mode : modes) {
     summary["modes"][mode]["totals"] = {{"all_percent", totals[mode].all},

@@ -39,18 +39,22 @@ namespace {
 using namespace lvt::tracker;
 using namespace lvt::tracker::testing;
 
+// Units in pairs facing each other across the volume (y = 0 looking +y, y = 8 m looking -y),
+// the pairs spread along x over 0-3 m, so every unit sees every marker and a marker has as
+// many rays as there are units (issue 17's scale table: 1, 2, 4 and 8 units).
 std::vector<SyntheticUnit> Units(int n) {
   std::vector<SyntheticUnit> units;
   const Eigen::Vector3d centre(1.5, 4.0, 1.0);
+  const int pairs = (n + 1) / 2;
   for (int i = 0; i < n; ++i) {
     SyntheticUnit u;
     u.unit_id = i + 1;
-    // Units on both sides of the volume, two per side.
     const bool front = i % 2 == 0;
-    const double x = i < 2 ? 0.0 : 3.0;
-    const double xx = (i % 2 == 0) ? x : 3.0 - x;
-    u.model = front ? MakeUnit({xx, 0.0, 0.8}, Eigen::Vector3d::UnitY())
-                    : MakeUnit({xx, 8.0, 0.8}, -Eigen::Vector3d::UnitY());
+    const int pair = i / 2;
+    const double x = pairs > 1 ? 3.0 * pair / (pairs - 1) : 0.0;
+    // The second of a pair stands across from the first, at the other end of the x range.
+    u.model = front ? MakeUnit({x, 0.0, 0.8}, Eigen::Vector3d::UnitY())
+                    : MakeUnit({3.0 - x, 8.0, 0.8}, -Eigen::Vector3d::UnitY());
     u.mirror.angle0_rad = AimAngle(u.model, centre);
     u.mirror.rate_rad_s = 2.0;
     units.push_back(u);
@@ -137,13 +141,25 @@ void BM_TrackerFrameSet(benchmark::State& state) {
   state.counters["allocs_per_frame_set"] =
       static_cast<double>(g_allocations.exchange(0)) / static_cast<double>(state.iterations());
   state.counters["instants"] = static_cast<double>(solved);
+  state.counters["s_per_unit_marker"] = benchmark::Counter(
+      static_cast<double>(n_units * n_markers),
+      benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   state.counters["bodies_from_points"] = static_cast<double>(from_points);
   state.counters["bodies_from_rays"] = static_cast<double>(from_rays);
   state.counters["markers_per_instant"] =
       solved > 0 ? static_cast<double>(markers) / static_cast<double>(solved) : 0.0;
 }
 
-BENCHMARK(BM_TrackerFrameSet)->Args({2, 32})->Args({4, 32})->Unit(benchmark::kMicrosecond);
+// {units, markers}: the issue-6 cases (2 and 4 units x 32 markers) and issue 17's scale row
+// (1, 2, 4, 8 units x 64 markers); s_per_unit_marker shows how it grows.
+BENCHMARK(BM_TrackerFrameSet)
+    ->Args({2, 32})
+    ->Args({4, 32})
+    ->Args({1, 64})
+    ->Args({2, 64})
+    ->Args({4, 64})
+    ->Args({8, 64})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
