@@ -39,33 +39,10 @@ namespace {
 using namespace lvt::tracker;
 using namespace lvt::tracker::testing;
 
-// Units in pairs facing each other across the volume (y = 0 looking +y, y = 8 m looking -y),
-// the pairs spread along x over 0-3 m, so every unit sees every marker and a marker has as
-// many rays as there are units (issue 17's scale table: 1, 2, 4 and 8 units).
-std::vector<SyntheticUnit> Units(int n) {
-  std::vector<SyntheticUnit> units;
-  const Eigen::Vector3d centre(1.5, 4.0, 1.0);
-  const int pairs = (n + 1) / 2;
-  for (int i = 0; i < n; ++i) {
-    SyntheticUnit u;
-    u.unit_id = i + 1;
-    const bool front = i % 2 == 0;
-    const int pair = i / 2;
-    const double x = pairs > 1 ? 3.0 * pair / (pairs - 1) : 0.0;
-    // The second of a pair stands across from the first, at the other end of the x range.
-    u.model = front ? MakeUnit({x, 0.0, 0.8}, Eigen::Vector3d::UnitY())
-                    : MakeUnit({3.0 - x, 8.0, 0.8}, -Eigen::Vector3d::UnitY());
-    u.mirror.angle0_rad = AimAngle(u.model, centre);
-    u.mirror.rate_rad_s = 2.0;
-    units.push_back(u);
-  }
-  return units;
-}
-
 void BM_TrackerFrameSet(benchmark::State& state) {
   const int n_units = static_cast<int>(state.range(0));
   const int n_markers = static_cast<int>(state.range(1));
-  const auto units = Units(n_units);
+  const auto units = UnitsFacingAcross(n_units, 2.0);
   std::vector<int> ids;
   for (int i = 0; i < n_markers; ++i) ids.push_back(i);
   std::vector<BodyDefinition> bodies;

@@ -129,6 +129,28 @@ inline std::vector<SyntheticUnit> TwoUnits(double rate_rad_s = 0.0) {
   return units;
 }
 
+// n units in pairs facing each other across the volume (y = 0 looking +y, y = 8 m looking
+// -y), the pairs spread along x over 0-3 m, aimed at (1.5, 4, 1): every unit sees the volume
+// round it, so a marker there has as many rays as there are units (the scale benchmarks).
+inline std::vector<SyntheticUnit> UnitsFacingAcross(int n, double rate_rad_s = 0.0) {
+  std::vector<SyntheticUnit> units;
+  const Eigen::Vector3d centre(1.5, 4.0, 1.0);
+  const int pairs = (n + 1) / 2;
+  for (int i = 0; i < n; ++i) {
+    SyntheticUnit u;
+    u.unit_id = i + 1;
+    const int pair = i / 2;
+    const double x = pairs > 1 ? 3.0 * pair / (pairs - 1) : 0.0;
+    // The second of a pair stands across from the first, at the other end of the x range.
+    u.model = i % 2 == 0 ? MakeUnit({x, 0.0, 0.8}, Eigen::Vector3d::UnitY())
+                         : MakeUnit({3.0 - x, 8.0, 0.8}, -Eigen::Vector3d::UnitY());
+    u.mirror.angle0_rad = AimAngle(u.model, centre);
+    u.mirror.rate_rad_s = rate_rad_s;
+    units.push_back(u);
+  }
+  return units;
+}
+
 // n points in a 0.6 m cube round (1.5, 4, 1).
 inline std::vector<Eigen::Vector3d> CloudPoints(int n, unsigned seed = 3) {
   std::mt19937 rng(seed);
