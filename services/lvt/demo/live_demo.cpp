@@ -218,6 +218,10 @@ int RunLiveDemo(const DemoOptions& options) {
                          up_options);
   if (!up.started()) return Fail("lvt up: " + up.error());
   WatchRun(monitor, score, setup.duration_s, clock);
+  // Counted while the lab runs: a deadline keeps firing for every unit after its writer stops
+  // (Cyclone), so counting through the shutdown added one miss per unit per 1.5 periods of it
+  // (the walk's 20 s run: 49-70 counted that way, 1-4 while the lab ran).
+  const std::uint64_t deadline_missed = monitor.deadline_missed();
   std::cout << "[live] stopping the services" << std::endl;
   const int up_code = up.Stop(std::chrono::milliseconds(5000));
   monitor.Flush();
@@ -229,7 +233,7 @@ int RunLiveDemo(const DemoOptions& options) {
                         folder.root.string(),
                         monitor.camera_frames(),
                         setup.unit_ids.size(),
-                        monitor.deadline_missed(),
+                        deadline_missed,
                         up_code,
                         not_built};
   if (std::find(not_built.begin(), not_built.end(), "recorder") == not_built.end()) {
