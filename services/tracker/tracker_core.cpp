@@ -102,7 +102,8 @@ TrackerCore::TrackerCore(TrackerOptions options, std::vector<BodyDefinition> bod
     : options_(options),
       bodies_(std::move(bodies)),
       warm_start_(bodies_.size()),
-      warm_start_t_ns_(bodies_.size(), 0) {}
+      warm_start_t_ns_(bodies_.size(), 0),
+      failed_search_t_ns_(bodies_.size()) {}
 
 bool TrackerCore::SetCalibration(int unit_id,
                                  const calibration::UnitModel& model,
@@ -596,7 +597,9 @@ void TrackerCore::FitBodyToRays(std::size_t b,
   dp.max_translation_std_m = options_.max_translation_std_m;
   const bool tracked =
       warm_start_[b] && t_ns - warm_start_t_ns_[b] <= options_.global_search_after_ns;
-  dp.global_search_fallback = !tracked;
+  const bool retry_due =
+      !failed_search_t_ns_[b] || t_ns - *failed_search_t_ns_[b] >= options_.global_search_retry_ns;
+  dp.global_search_fallback = !tracked && retry_due;
   const photogrammetry::DirectPoseResult pose =
       photogrammetry::SolveDirectPose(cameras, body.markers_m, obs, warm_start_[b], dp);
   // A refused point fit keeps its reason beside the direct pose's: "point fit: markers nearly
@@ -604,6 +607,7 @@ void TrackerCore::FitBodyToRays(std::size_t b,
   auto add_reason = [&out](const std::string& why) {
     out.reason = out.reason.empty() ? why : out.reason + "; " + why;
   };
+  if (dp.global_search_fallback && !pose.usable()) failed_search_t_ns_[b] = t_ns;
   if (!pose.usable()) {
     add_reason(std::string("direct pose: ") + std::string(photogrammetry::ToString(pose.status)));
     return;

@@ -120,6 +120,11 @@ struct TrackerOptions {
   // the walk (docs/tracker.md): after a failed warm start the global search found a pose in
   // 1 % of its runs and was most of the tracker's CPU. 0: always search (before issue 17).
   std::int64_t global_search_after_ns = 100'000'000;
+  // After a direct pose that was allowed the global search and still refused, that body's next
+  // global search waits this long (a re-acquisition rate: 20 Hz instead of every instant). On
+  // the walk no direct pose passes (docs/tracker.md), and the search for bodies no unit pair
+  // determines was a quarter of the live tracker's CPU after the changes above. 0: every instant.
+  std::int64_t global_search_retry_ns = 50'000'000;
   double image_noise_normalized = 1.3e-4;  // ~1 SU at d = 7600 SU
   double max_rotation_std_rad = 0.01;
   double max_translation_std_m = 0.005;
@@ -316,6 +321,7 @@ class TrackerCore {
   bool solved_any_ = false;
   std::vector<std::optional<geometry::RigidTransform>> warm_start_;  // per body
   std::vector<std::int64_t> warm_start_t_ns_;  // per body: the instant of its warm start
+  std::vector<std::optional<std::int64_t>> failed_search_t_ns_;  // per body: last refused search
   InputCounters counters_;
 };
 
