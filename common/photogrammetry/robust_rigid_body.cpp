@@ -52,16 +52,23 @@ void RefineUnderCovariance(const std::vector<Eigen::Vector3d>& body,
   for (int step = 0; step < 3; ++step) {
     Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> gradient = Eigen::Matrix<double, 6, 1>::Zero();
+    // With J = [S, -I] (S = [R a]x) and W the information, J^T W J = [S^T W S, -S^T W;
+    // -W S, W] and J^T W e = [S^T W e; -W e]: written by blocks, since the 3 x 6 products
+    // through Eigen's temporaries were a tenth of the tracker's solve (issue 17).
     for (std::size_t i = 0; i < body.size(); ++i) {
       if (!use[i]) continue;
       const Eigen::Vector3d ra = pose.rotation * body[i];
       const Eigen::Vector3d e = global[i] - (ra + pose.translation);
-      Eigen::Matrix<double, 3, 6> j;
-      j.leftCols<3>() = geometry::Skew(ra);
-      j.rightCols<3>() = -Eigen::Matrix3d::Identity();
-      normal += j.transpose() * information[i] * j;
-      gradient += j.transpose() * information[i] * e;
+      const Eigen::Matrix3d& w = information[i];
+      const Eigen::Matrix3d st_w = geometry::Skew(ra).transpose() * w;  // S^T W
+      const Eigen::Vector3d w_e = w * e;
+      normal.topLeftCorner<3, 3>().noalias() += st_w * geometry::Skew(ra);
+      normal.topRightCorner<3, 3>() -= st_w;
+      normal.bottomRightCorner<3, 3>() += w;
+      gradient.head<3>().noalias() += st_w * e;
+      gradient.tail<3>() -= w_e;
     }
+    normal.bottomLeftCorner<3, 3>() = normal.topRightCorner<3, 3>().transpose();
     const Eigen::Matrix<double, 6, 1> delta = -geometry::SolveSymmetric6(normal, gradient);
     if (!delta.allFinite()) return;
     pose.rotation = geometry::RotationFromVector(delta.head<3>()) * pose.rotation;
