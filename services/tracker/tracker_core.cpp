@@ -348,6 +348,9 @@ std::vector<TrackerCore::UnitRay> TrackerCore::CollectRays(const Instant& instan
                                                            Solution& solution,
                                                            double* t_sum) const {
   std::vector<UnitRay> rays;
+  std::size_t markers = 0;
+  for (const auto& [id, frame] : instant.frames) markers += frame.markers.size();
+  rays.reserve(markers);
   for (const auto& [id, frame] : instant.frames) {
     auto unit_it = units_.find(id);
     if (unit_it == units_.end() || !unit_it->second.model) continue;
@@ -388,9 +391,14 @@ void TrackerCore::TriangulateMarkers(const std::vector<UnitRay>& rays,
                                      const Instant& instant,
                                      std::map<int, std::vector<int>>& excluded,
                                      Solution& solution) const {
-  std::map<int, std::vector<int>> by_marker;  // marker id -> indices into rays
+  // The rays grouped by marker id, ascending, each group in ray order (a stable sort).
+  std::vector<std::pair<int, int>>& by_marker = scratch_by_marker_;
+  by_marker.clear();
   for (std::size_t i = 0; i < rays.size(); ++i)
-    by_marker[rays[i].marker_id].push_back(static_cast<int>(i));
+    by_marker.emplace_back(rays[i].marker_id, static_cast<int>(i));
+  std::stable_sort(by_marker.begin(), by_marker.end(), [](const auto& a, const auto& b) {
+    return a.first < b.first;
+  });
 
   photogrammetry::TriangulationOptions tri;
   tri.max_skew_normalized = options_.max_skew_normalized;
@@ -398,14 +406,19 @@ void TrackerCore::TriangulateMarkers(const std::vector<UnitRay>& rays,
   // Leave-one-out may end on two rays: a two-ray point is then judged by the reflection
   // evidence and flagged (docs/tracker.md), rather than lost to the whole lab.
   tri.min_rays_after_rejection = 2;
-  for (const auto& [marker_id, indices] : by_marker) {
+  std::vector<int>& indices = scratch_indices_;
+  std::vector<photogrammetry::RayObservation>& obs = scratch_obs_;
+  for (std::size_t g = 0; g < by_marker.size();) {
+    const int marker_id = by_marker[g].first;
+    indices.clear();
+    for (; g < by_marker.size() && by_marker[g].first == marker_id; ++g)
+      indices.push_back(by_marker[g].second);
     if (static_cast<int>(indices.size()) < options_.min_rays) {
       if (indices.size() == 1) ++solution.stats.markers_single_ray;
       continue;
     }
     if (indices.size() >= 3) ++solution.stats.markers_three_rays;
-    std::vector<photogrammetry::RayObservation> obs;
-    obs.reserve(indices.size());
+    obs.clear();
     for (int i : indices) obs.push_back(rays[static_cast<std::size_t>(i)].ray);
     const photogrammetry::TriangulatedPoint p = photogrammetry::Triangulate(obs, tri);
     const bool high_skew = p.status == photogrammetry::PointStatus::kSkewTooLarge;
@@ -415,7 +428,8 @@ void TrackerCore::TriangulateMarkers(const std::vector<UnitRay>& rays,
     m.marker_id = marker_id;
     m.position_m = p.x_o;
     m.skew_normalized = p.skew_normalized;
-    std::vector<int> used = p.rays_used;
+    std::vector<int>& used = scratch_used_;
+    used.assign(p.rays_used.begin(), p.rays_used.end());
     if (high_skew && used.empty())
       for (std::size_t k = 0; k < obs.size(); ++k) used.push_back(static_cast<int>(k));
     double sq = 0.0;
@@ -498,21 +512,27 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
 // and flagged kPointRejectedByBody, and the pose is valid only when the kept markers' residuals
 // fit their noise. False, with the reason in out.reason, if the points give no valid pose.
 bool TrackerCore::FitBodyToPoints(std::size_t b,
-                                  const std::map<int, MarkerSolution*>& points,
+                                  const std::vector<MarkerSolution*>& points_by_id,
                                   BodySolution& out,
                                   SolutionStats& stats) {
   const BodyDefinition& body = bodies_[b];
-  std::vector<Eigen::Vector3d> body_pts;
-  std::vector<Eigen::Vector3d> global_pts;
-  std::vector<Eigen::Matrix3d> covariances;
-  std::vector<MarkerSolution*> markers;
+  std::vector<Eigen::Vector3d>& body_pts = scratch_body_pts_;
+  std::vector<Eigen::Vector3d>& global_pts = scratch_global_pts_;
+  std::vector<Eigen::Matrix3d>& covariances = scratch_covariances_;
+  std::vector<MarkerSolution*>& markers = scratch_markers_;
+  body_pts.clear();
+  global_pts.clear();
+  covariances.clear();
+  markers.clear();
   for (std::size_t k = 0; k < body.marker_ids.size() && k < body.markers_m.size(); ++k) {
-    auto it = points.find(body.marker_ids[k]);
-    if (it == points.end()) continue;
+    const int id = body.marker_ids[k];
+    if (id < 0 || id >= static_cast<int>(points_by_id.size())) continue;
+    MarkerSolution* point = points_by_id[static_cast<std::size_t>(id)];
+    if (point == nullptr) continue;
     body_pts.push_back(body.markers_m[k]);
-    global_pts.push_back(it->second->position_m);
-    covariances.push_back(it->second->covariance_m2);
-    markers.push_back(it->second);
+    global_pts.push_back(point->position_m);
+    covariances.push_back(point->covariance_m2);
+    markers.push_back(point);
   }
   if (static_cast<int>(markers.size()) < options_.min_points_for_fit) return false;
   photogrammetry::RobustFitOptions robust;
@@ -636,9 +656,11 @@ void TrackerCore::FitBodyToRays(std::size_t b,
 void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
                               const std::map<int, std::vector<int>>& excluded,
                               Solution& solution) {
-  std::map<int, MarkerSolution*> points;
+  std::vector<MarkerSolution*>& points = scratch_points_by_id_;
+  points.assign(kMaxMarkerId + 1, nullptr);
   for (MarkerSolution& m : solution.markers)
-    if (m.quality != kPointHighSkew) points[m.marker_id] = &m;
+    if (m.quality != kPointHighSkew && m.marker_id >= 0 && m.marker_id <= kMaxMarkerId)
+      points[static_cast<std::size_t>(m.marker_id)] = &m;
 
   for (std::size_t b = 0; b < bodies_.size(); ++b) {
     BodySolution out;

@@ -297,7 +297,7 @@ class TrackerCore {
                           std::map<int, std::vector<int>>& excluded,
                           Solution& solution) const;
   bool FitBodyToPoints(std::size_t b,
-                       const std::map<int, MarkerSolution*>& points,
+                       const std::vector<MarkerSolution*>& points_by_id,
                        BodySolution& out,
                        SolutionStats& stats);
   void FitBodyToRays(std::size_t b,
@@ -322,6 +322,18 @@ class TrackerCore {
   std::vector<std::optional<geometry::RigidTransform>> warm_start_;  // per body
   std::vector<std::int64_t> warm_start_t_ns_;  // per body: the instant of its warm start
   std::vector<std::optional<std::int64_t>> failed_search_t_ns_;  // per body: last refused search
+  // Scratch of TriangulateMarkers, kept so a steady stream of instants does not allocate it
+  // again for every one (issue 17); holds nothing between instants.
+  mutable std::vector<std::pair<int, int>> scratch_by_marker_;  // (marker id, ray index)
+  mutable std::vector<photogrammetry::RayObservation> scratch_obs_;
+  mutable std::vector<int> scratch_indices_;
+  mutable std::vector<int> scratch_used_;
+  // Of SolveBodies and FitBodyToPoints: the instant's points by marker id (null: none) and a
+  // body's fit inputs.
+  std::vector<MarkerSolution*> scratch_points_by_id_;
+  std::vector<Eigen::Vector3d> scratch_body_pts_, scratch_global_pts_;
+  std::vector<Eigen::Matrix3d> scratch_covariances_;
+  std::vector<MarkerSolution*> scratch_markers_;
   InputCounters counters_;
 };
 
