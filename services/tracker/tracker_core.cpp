@@ -99,11 +99,7 @@ AngleEstimate InterpolateAngle(const std::deque<std::pair<std::int64_t, double>>
 }
 
 TrackerCore::TrackerCore(TrackerOptions options, std::vector<BodyDefinition> bodies)
-    : options_(options),
-      bodies_(std::move(bodies)),
-      warm_start_(bodies_.size()),
-      warm_start_t_ns_(bodies_.size(), 0),
-      failed_search_t_ns_(bodies_.size()) {}
+    : options_(options), bodies_(std::move(bodies)), tracks_(bodies_.size()) {}
 
 bool TrackerCore::SetCalibration(int unit_id,
                                  const calibration::UnitModel& model,
@@ -390,7 +386,7 @@ std::vector<TrackerCore::UnitRay> TrackerCore::CollectRays(const Instant& instan
 void TrackerCore::TriangulateMarkers(const std::vector<UnitRay>& rays,
                                      const Instant& instant,
                                      std::map<int, std::vector<int>>& excluded,
-                                     Solution& solution) const {
+                                     Solution& solution) {
   // The rays grouped by marker id, ascending, each group in ray order (a stable sort).
   std::vector<std::pair<int, int>>& by_marker = scratch_by_marker_;
   by_marker.clear();
@@ -570,7 +566,7 @@ bool TrackerCore::FitBodyToPoints(std::size_t b,
   out.global_from_body = fit.fit.global_from_body;
   out.rms_residual_m = fit.fit.rms_residual_m;
   out.marker_ids = ids;
-  warm_start_[b] = fit.fit.global_from_body;
+  tracks_[b].pose = fit.fit.global_from_body;
   return true;
 }
 
@@ -615,19 +611,19 @@ void TrackerCore::FitBodyToRays(std::size_t b,
   dp.image_noise_normalized = options_.image_noise_normalized;
   dp.max_rotation_std_rad = options_.max_rotation_std_rad;
   dp.max_translation_std_m = options_.max_translation_std_m;
-  const bool tracked =
-      warm_start_[b] && t_ns - warm_start_t_ns_[b] <= options_.global_search_after_ns;
-  const bool retry_due =
-      !failed_search_t_ns_[b] || t_ns - *failed_search_t_ns_[b] >= options_.global_search_retry_ns;
+  BodyTrack& track = tracks_[b];
+  const bool tracked = track.pose && t_ns - track.pose_t_ns <= options_.global_search_after_ns;
+  const bool retry_due = !track.refused_search_t_ns ||
+                         t_ns - *track.refused_search_t_ns >= options_.global_search_retry_ns;
   dp.global_search_fallback = !tracked && retry_due;
   const photogrammetry::DirectPoseResult pose =
-      photogrammetry::SolveDirectPose(cameras, body.markers_m, obs, warm_start_[b], dp);
+      photogrammetry::SolveDirectPose(cameras, body.markers_m, obs, track.pose, dp);
   // A refused point fit keeps its reason beside the direct pose's: "point fit: markers nearly
   // colinear; direct pose: not determined" says what a user can change (markers, cameras).
   auto add_reason = [&out](const std::string& why) {
     out.reason = out.reason.empty() ? why : out.reason + "; " + why;
   };
-  if (dp.global_search_fallback && !pose.usable()) failed_search_t_ns_[b] = t_ns;
+  if (dp.global_search_fallback && !pose.usable()) track.refused_search_t_ns = t_ns;
   if (!pose.usable()) {
     add_reason(std::string("direct pose: ") + std::string(photogrammetry::ToString(pose.status)));
     return;
@@ -650,7 +646,7 @@ void TrackerCore::FitBodyToRays(std::size_t b,
   out.global_from_body = pose.global_from_body;
   out.rms_residual_m = rms;
   out.marker_ids.assign(marker_set.begin(), marker_set.end());
-  warm_start_[b] = pose.global_from_body;
+  tracks_[b].pose = pose.global_from_body;
 }
 
 void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
@@ -672,7 +668,7 @@ void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
         out.reason = "too few triangulated markers";
       }
     }
-    if (out.valid) warm_start_t_ns_[b] = solution.t_ns;
+    if (out.valid) tracks_[b].pose_t_ns = solution.t_ns;
     solution.bodies.push_back(std::move(out));
   }
 }

@@ -295,7 +295,7 @@ class TrackerCore {
   void TriangulateMarkers(const std::vector<UnitRay>& rays,
                           const Instant& instant,
                           std::map<int, std::vector<int>>& excluded,
-                          Solution& solution) const;
+                          Solution& solution);
   bool FitBodyToPoints(std::size_t b,
                        const std::vector<MarkerSolution*>& points_by_id,
                        BodySolution& out,
@@ -319,15 +319,19 @@ class TrackerCore {
   std::int64_t last_solved_t_ns_ = INT64_MIN;
   std::uint64_t last_solved_seq_ = 0;
   bool solved_any_ = false;
-  std::vector<std::optional<geometry::RigidTransform>> warm_start_;  // per body
-  std::vector<std::int64_t> warm_start_t_ns_;  // per body: the instant of its warm start
-  std::vector<std::optional<std::int64_t>> failed_search_t_ns_;  // per body: last refused search
+  // What the tracker remembers of a body between instants (its direct pose's starts).
+  struct BodyTrack {
+    std::optional<geometry::RigidTransform> pose;     // the last valid pose: the warm start
+    std::int64_t pose_t_ns = 0;                       // its instant
+    std::optional<std::int64_t> refused_search_t_ns;  // the last global search that found none
+  };
+  std::vector<BodyTrack> tracks_;  // per body
   // Scratch of TriangulateMarkers, kept so a steady stream of instants does not allocate it
   // again for every one (issue 17); holds nothing between instants.
-  mutable std::vector<std::pair<int, int>> scratch_by_marker_;  // (marker id, ray index)
-  mutable std::vector<photogrammetry::RayObservation> scratch_obs_;
-  mutable std::vector<int> scratch_indices_;
-  mutable std::vector<int> scratch_used_;
+  std::vector<std::pair<int, int>> scratch_by_marker_;  // (marker id, ray index)
+  std::vector<photogrammetry::RayObservation> scratch_obs_;
+  std::vector<int> scratch_indices_;
+  std::vector<int> scratch_used_;
   // Of SolveBodies and FitBodyToPoints: the instant's points by marker id (null: none) and a
   // body's fit inputs.
   std::vector<MarkerSolution*> scratch_points_by_id_;

@@ -56,17 +56,9 @@ TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
   c.max_direct_rms_m =
       keys.Number("max_direct_rms_mm", c.max_direct_rms_m * 1e3, 1e-3, 1000.0) * 1e-3;
   c.global_search_after_ns =
-      static_cast<std::int64_t>(keys.Number("global_search_after_ms",
-                                            static_cast<double>(c.global_search_after_ns) * 1e-6,
-                                            0.0,
-                                            1e6) *
-                                1e6);
+      NsFromMs(keys.Number("global_search_after_ms", MsFromNs(c.global_search_after_ns), 0.0, 1e6));
   c.global_search_retry_ns =
-      static_cast<std::int64_t>(keys.Number("global_search_retry_ms",
-                                            static_cast<double>(c.global_search_retry_ns) * 1e-6,
-                                            0.0,
-                                            1e6) *
-                                1e6);
+      NsFromMs(keys.Number("global_search_retry_ms", MsFromNs(c.global_search_retry_ns), 0.0, 1e6));
   c.image_noise_normalized =
       keys.Number("image_noise_normalized", c.image_noise_normalized, 1e-7, 1.0);
   c.max_rotation_std_rad = keys.Number("max_rotation_std_rad", c.max_rotation_std_rad, 1e-6, 3.2);

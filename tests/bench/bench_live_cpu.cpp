@@ -43,7 +43,7 @@ using nlohmann::json;
 constexpr int kDomain = 122;             // docs/architecture.md: benchmarks 120-124
 constexpr int kMetricsBasePort = 20100;  // 20100-20199
 
-fs::path SelfDir() { return fs::read_symlink("/proc/self/exe").parent_path(); }
+fs::path SelfDir() { return lvt::runtime::SelfExecutable().parent_path(); }
 using lvt::test::ReadText;
 
 int Run(const std::vector<std::string>& argv, const fs::path& log) {
@@ -61,18 +61,6 @@ struct Sample {
   double cpu_s = 0.0;  // utime + stime
   double rss_mb = 0.0;
 };
-
-// utime + stime of a process (fields 14 and 15 of /proc/PID/stat), or nothing when it is gone.
-std::optional<double> CpuSeconds(pid_t pid) {
-  const std::string stat = ReadText("/proc/" + std::to_string(pid) + "/stat");
-  const std::size_t paren = stat.rfind(')');
-  if (paren == std::string::npos || paren + 2 > stat.size()) return std::nullopt;
-  std::istringstream fields(stat.substr(paren + 2));
-  std::vector<std::string> f((std::istream_iterator<std::string>(fields)),
-                             std::istream_iterator<std::string>());
-  if (f.size() < 13) return std::nullopt;
-  return (std::stod(f[11]) + std::stod(f[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
-}
 
 // The services `lvt up` (pid) runs, read from /proc.
 std::map<pid_t, Sample> Snapshot(pid_t up) {
@@ -95,7 +83,7 @@ std::map<pid_t, Sample> Snapshot(pid_t up) {
     }
     if (s.service.empty()) continue;
     s.tag = s.service + "@" + std::to_string(s.instance);
-    const std::optional<double> cpu = CpuSeconds(pid);
+    const std::optional<double> cpu = lvt::test::ProcessCpuSeconds(pid);
     if (!cpu) continue;
     s.cpu_s = *cpu;
     std::smatch m;
@@ -107,8 +95,9 @@ std::map<pid_t, Sample> Snapshot(pid_t up) {
   return out;
 }
 
+// The 1-minute load average.
 std::string LoadAverage() {
-  std::istringstream in(ReadText("/proc/loadavg"));
+  std::istringstream in(lvt::test::LoadAverages());
   std::string one;
   in >> one;
   return one;
@@ -177,8 +166,8 @@ json MeasureDdsFloor(double rate_hz, double seconds, const fs::path& log) {
                                   options);
   std::this_thread::sleep_for(2s);  // discovery and matching
   const auto cpu = [&] {
-    std::vector<double> v{CpuSeconds(writer.pid()).value_or(0.0)};
-    for (const auto& r : readers) v.push_back(CpuSeconds(r->pid()).value_or(0.0));
+    std::vector<double> v{lvt::test::ProcessCpuSeconds(writer.pid()).value_or(0.0)};
+    for (const auto& r : readers) v.push_back(lvt::test::ProcessCpuSeconds(r->pid()).value_or(0.0));
     return v;
   };
   const std::vector<double> before = cpu();
@@ -251,26 +240,14 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  char pattern[] = "/tmp/lvt-bench-cpu-XXXXXX";
-  const fs::path work = mkdtemp(pattern);
+  const fs::path work = lvt::test::MakeTempFolder("lvt-bench-cpu");
   const std::string lvt = (SelfDir() / "lvt").string();
   std::cout << "calibrating " << lab.string() << " with lvt demo (a minute or two) ..."
             << std::endl;
-  if (Run({lvt,
-           "demo",
-           "--lab",
-           lab.string(),
-           "--scenario",
-           "walk",
-           "--duration",
-           "1",
-           "--domain",
-           std::to_string(kDomain),
-           "--metrics-base-port",
-           std::to_string(kMetricsBasePort),
-           "--workdir",
-           (work / "run").string()},
-          work / "demo.log") != 0) {
+  const auto [demo_code, demo_output] =
+      lvt::test::CalibrateLab(work, lab, kDomain, kMetricsBasePort, lvt);
+  std::ofstream(work / "demo.log") << demo_output;
+  if (demo_code != 0) {
     std::cerr << "lvt demo failed; log: " << (work / "demo.log").string() << "\n";
     return 1;
   }

@@ -239,18 +239,6 @@ struct Received {
   std::size_t stale = 0;
 };
 
-// utime + stime of a process, s (fields 14 and 15 of /proc/PID/stat; 0 when it is gone).
-double ProcessCpuSeconds(pid_t pid) {
-  const std::string stat = test::ReadText("/proc/" + std::to_string(pid) + "/stat");
-  const std::size_t paren = stat.rfind(')');
-  if (paren == std::string::npos || paren + 2 > stat.size()) return 0.0;
-  std::istringstream fields(stat.substr(paren + 2));
-  std::vector<std::string> f((std::istream_iterator<std::string>(fields)),
-                             std::istream_iterator<std::string>());
-  if (f.size() < 13) return 0.0;
-  return (std::stod(f[11]) + std::stod(f[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
-}
-
 std::vector<lvt_CameraMarker> WireMarkers(const tracker::FrameInput& f, std::int64_t base_ns) {
   std::vector<lvt_CameraMarker> out;
   for (const tracker::MarkerObservation& m : f.markers) {
@@ -355,7 +343,7 @@ LiveResult RunLive(const Scene& scene,
     const std::int64_t tick = base + set.tick_ns;
     SleepUntil(tick);
     if (k == warmup_sets) {
-      cpu_start = ProcessCpuSeconds(tracker.pid());
+      cpu_start = test::ProcessCpuSeconds(tracker.pid()).value_or(0.0);
       measured_start = Now();
     }
     if (Now() > tick + period_ns / 2 && k >= warmup_sets) ++r.late_ticks;
@@ -391,7 +379,7 @@ LiveResult RunLive(const Scene& scene,
     }
   }
   if (measured_start > 0) {
-    r.tracker_cpu_s = ProcessCpuSeconds(tracker.pid()) - cpu_start;
+    r.tracker_cpu_s = test::ProcessCpuSeconds(tracker.pid()).value_or(0.0) - cpu_start;
     r.measured_s = 1e-9 * static_cast<double>(Now() - measured_start);
   }
   std::this_thread::sleep_for(300ms);  // the last solutions (well under max_wait_ms + margin)
@@ -461,17 +449,8 @@ LiveResult RunLive(const Scene& scene,
   return r;
 }
 
-std::string LoadAverage() {
-  std::string s = test::ReadText("/proc/loadavg");
-  if (const auto n = s.find(' ', s.find(' ', s.find(' ') + 1) + 1); n != std::string::npos)
-    s.resize(n);
-  return s;
-}
+std::string LoadAverage() { return test::LoadAverages(); }
 
-std::filesystem::path SelfDir() {
-  std::error_code ec;
-  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::filesystem::current_path() : self.parent_path();
-}
+std::filesystem::path SelfDir() { return runtime::SelfExecutable().parent_path(); }
 
 }  // namespace lvt::bench

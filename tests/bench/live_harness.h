@@ -22,6 +22,7 @@
 #include <thread>
 #include <vector>
 
+#include "../runtime/process_util.h"
 #include "io/unit_calibration.h"
 #include "runtime/subprocess.h"
 #include "synthetic.h"
@@ -122,11 +123,7 @@ class Process {
 // A scratch folder, removed at the end unless --keep.
 class ScratchDir {
  public:
-  ScratchDir() {
-    std::string pattern =
-        (std::filesystem::temp_directory_path() / "lvt-bench-live-XXXXXX").string();
-    path_ = mkdtemp(pattern.data());
-  }
+  ScratchDir() : path_(test::MakeTempFolder("lvt-bench-live")) {}
   ~ScratchDir() {
     if (keep) return;
     std::error_code ec;

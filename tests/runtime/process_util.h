@@ -21,9 +21,11 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <optional>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <utility>
@@ -80,11 +82,15 @@ inline std::pair<int, std::string> RunToEnd(
 // `metrics_base_port`: it calibrates the virtual lab and writes a run config that `lvt up`
 // or the services themselves can start, at dir/run/lab.toml (report: dir/demo.json). The
 // exit code and output of the demo, as RunToEnd.
+// `lvt` is the program to run (default: the build tree's, from LVT_BINARY_DIR as ctest gives
+// it; a benchmark started by hand passes the one beside itself).
 inline std::pair<int, std::string> CalibrateLab(const std::filesystem::path& dir,
                                                 const std::filesystem::path& lab_file,
                                                 int domain,
-                                                int metrics_base_port) {
-  return RunToEnd({(BinaryDir() / "bin" / "lvt").string(),
+                                                int metrics_base_port,
+                                                std::filesystem::path lvt = {}) {
+  if (lvt.empty()) lvt = BinaryDir() / "bin" / "lvt";
+  return RunToEnd({lvt.string(),
                    "demo",
                    "--lab",
                    lab_file.string(),
@@ -101,6 +107,39 @@ inline std::pair<int, std::string> CalibrateLab(const std::filesystem::path& dir
                    "--report",
                    (dir / "demo.json").string()},
                   std::chrono::minutes(10));
+}
+
+// A new folder <temp>/<prefix>-XXXXXX, made by mkdtemp (the Xs are its template), for a
+// benchmark whose folder may outlive it (--keep). Exits naming the reason when it cannot.
+inline std::filesystem::path MakeTempFolder(const std::string& prefix) {
+  std::string pattern = (std::filesystem::temp_directory_path() / (prefix + "-XXXXXX")).string();
+  if (mkdtemp(pattern.data()) == nullptr) {
+    std::fprintf(stderr, "cannot make a folder %s: %s\n", pattern.c_str(), std::strerror(errno));
+    std::exit(1);
+  }
+  return pattern;
+}
+
+// utime + stime of a process in seconds (fields 14 and 15 of /proc/PID/stat), or nothing when
+// it is gone.
+inline std::optional<double> ProcessCpuSeconds(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  const std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t paren = stat.rfind(')');
+  if (paren == std::string::npos || paren + 2 > stat.size()) return std::nullopt;
+  std::istringstream fields(stat.substr(paren + 2));
+  std::vector<std::string> f((std::istream_iterator<std::string>(fields)),
+                             std::istream_iterator<std::string>());
+  if (f.size() < 13) return std::nullopt;
+  return (std::stod(f[11]) + std::stod(f[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// The 1-, 5- and 15-minute load averages, as /proc/loadavg starts.
+inline std::string LoadAverages() {
+  std::ifstream in("/proc/loadavg");
+  std::string one, five, fifteen;
+  in >> one >> five >> fifteen;
+  return one + " " + five + " " + fifteen;
 }
 
 // A fresh folder under the build tree, removed with the object.
