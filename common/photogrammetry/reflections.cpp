@@ -155,15 +155,19 @@ ReflectionCorrectedPoint TriangulateCorrectingReflections(
       corrected[i].weight = rays[i].weight / (1.0 + r * r);
       any = any || remove;
     }
-    if (!any) break;
+    if (!any) return out;
     out.corrected = true;
     out.iterations = iteration + 1;
     const TriangulatedPoint next = Triangulate(corrected, triangulation);
-    if (!next.x_o.allFinite()) break;
+    if (!next.x_o.allFinite()) {
+      out.converged = false;
+      return out;
+    }
     const double moved = (next.x_o - out.point.x_o).norm();
     out.point = next;
-    if (moved < options.tolerance_m) break;
+    if (moved < options.tolerance_m) return out;
   }
+  out.converged = !out.corrected;
   return out;
 }
 

@@ -120,6 +120,9 @@ struct ReflectionCorrectedPoint {
   std::vector<double> residual_bias_sigmas;
   int iterations = 0;
   bool corrected = false;  // some ray's bias was above the negligible level and removed
+  // The fixed point settled within max_iterations (false: it was still moving, and the point
+  // is the last iterate, not a solution).
+  bool converged = true;
 };
 
 struct ReflectionCorrectionOptions {

@@ -66,7 +66,9 @@ class OfflineRun {
         result_(result),
         log_(std::make_shared<spdlog::logger>("lvt track",
                                               std::make_shared<spdlog::sinks::stderr_sink_mt>())),
-        feed_(TrackerCalibrationFeedSetup(lab), *log_, registry_) {}
+        feed_(TrackerCalibrationFeedSetup(lab), *log_, registry_) {
+    core_.SetReflectionModel(ReflectionModelOf(lab));
+  }
 
   TrackerCore& core() { return core_; }
 

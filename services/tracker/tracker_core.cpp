@@ -99,7 +99,32 @@ AngleEstimate InterpolateAngle(const std::deque<std::pair<std::int64_t, double>>
 }
 
 TrackerCore::TrackerCore(TrackerOptions options, std::vector<BodyDefinition> bodies)
-    : options_(options), bodies_(std::move(bodies)), tracks_(bodies_.size()) {}
+    : options_(options),
+      bodies_(std::move(bodies)),
+      tracks_(bodies_.size()),
+      body_of_marker_(kMaxMarkerId + 1, {-1, -1}) {
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    const BodyDefinition& body = bodies_[b];
+    if (body.led_axes.size() != body.marker_ids.size()) continue;
+    for (std::size_t k = 0; k < body.marker_ids.size(); ++k) {
+      const int id = body.marker_ids[k];
+      if (id >= 0 && id <= kMaxMarkerId)
+        body_of_marker_[static_cast<std::size_t>(id)] = {static_cast<int>(b), static_cast<int>(k)};
+    }
+  }
+}
+
+// The LED's axis in the global frame from its body's recent pose, if it has one.
+std::optional<Eigen::Vector3d> TrackerCore::LedAxis(int marker_id, std::int64_t t_ns) const {
+  if (marker_id < 0 || marker_id > kMaxMarkerId) return std::nullopt;
+  const auto [b, k] = body_of_marker_[static_cast<std::size_t>(marker_id)];
+  if (b < 0) return std::nullopt;
+  const BodyTrack& track = tracks_[static_cast<std::size_t>(b)];
+  if (!track.pose || std::llabs(t_ns - track.pose_t_ns) > options_.led_axis_max_age_ns)
+    return std::nullopt;
+  return track.pose->rotation *
+         bodies_[static_cast<std::size_t>(b)].led_axes[static_cast<std::size_t>(k)];
+}
 
 bool TrackerCore::SetCalibration(int unit_id,
                                  const calibration::UnitModel& model,
@@ -380,6 +405,47 @@ std::vector<TrackerCore::UnitRay> TrackerCore::CollectRays(const Instant& instan
   return rays;
 }
 
+// One marker's point. With a reflector survey, each ray's predicted centroid bias is removed
+// (3.2, photogrammetry/reflections.h) and the point's covariance includes what the correction
+// leaves; the correction is dropped for the plain point when it finds no fixed point near the
+// measurement, or when the rays contradict it (they meet within the skew gate as measured and
+// outside it corrected: the reflection it predicts is not in the image). A point whose
+// predicted reflection could not be removed is the plain one, with *uncorrected set: its
+// error is the reflection's, up to half a metre on the walk, and it must not be published as
+// good.
+photogrammetry::TriangulatedPoint TrackerCore::TriangulateMarker(
+    const std::vector<photogrammetry::RayObservation>& rays,
+    int marker_id,
+    std::int64_t t_ns,
+    const photogrammetry::TriangulationOptions& triangulation,
+    SolutionStats& stats,
+    bool* uncorrected) const {
+  *uncorrected = false;
+  if (!options_.reflection_correction || reflections_.empty())
+    return photogrammetry::Triangulate(rays, triangulation);
+  photogrammetry::ReflectionCorrectionOptions correction;
+  correction.image_sigma_normalized = options_.image_noise_normalized;
+  photogrammetry::TriangulatedPoint plain = photogrammetry::Triangulate(rays, triangulation);
+  photogrammetry::ReflectionCorrectedPoint c = photogrammetry::TriangulateCorrectingReflections(
+      rays, reflections_, triangulation, correction, LedAxis(marker_id, t_ns));
+  if (!c.corrected) return plain;
+  if (!c.converged || !plain.x_o.allFinite() ||
+      (c.point.x_o - plain.x_o).norm() > options_.max_reflection_shift_m) {
+    ++stats.markers_reflection_uncorrected;
+    *uncorrected = true;
+    return plain;
+  }
+  const double margin =
+      options_.reflection_skew_margin_sigmas * options_.image_noise_normalized * std::sqrt(2.0);
+  if (plain.usable() && !c.point.usable() &&
+      c.point.skew_normalized > plain.skew_normalized + margin) {
+    ++stats.markers_reflection_contradicted;
+    return plain;
+  }
+  ++stats.markers_reflection_corrected;
+  return c.point;
+}
+
 // One point per marker seen by at least min_rays rays (eqs. 2.20-2.27, leave-one-out); the
 // rays not to trust (a high-skew marker's, a rejected ray) go to `excluded` for the direct
 // pose.
@@ -416,7 +482,9 @@ void TrackerCore::TriangulateMarkers(const std::vector<UnitRay>& rays,
     if (indices.size() >= 3) ++solution.stats.markers_three_rays;
     obs.clear();
     for (int i : indices) obs.push_back(rays[static_cast<std::size_t>(i)].ray);
-    const photogrammetry::TriangulatedPoint p = photogrammetry::Triangulate(obs, tri);
+    bool reflection_uncorrected = false;
+    const photogrammetry::TriangulatedPoint p = TriangulateMarker(
+        obs, marker_id, instant.t_ref_ns, tri, solution.stats, &reflection_uncorrected);
     const bool high_skew = p.status == photogrammetry::PointStatus::kSkewTooLarge;
     if (!p.usable() && !high_skew) continue;  // degenerate, behind a camera, bad input
     if (!p.x_o.allFinite()) continue;
@@ -458,6 +526,9 @@ void TrackerCore::TriangulateMarkers(const std::vector<UnitRay>& rays,
       m.quality = kPointHighSkew;
       ++solution.stats.markers_high_skew;
       // Which ray is wrong is unknown with two: neither may feed a direct pose.
+      excluded[marker_id] = indices;
+    } else if (reflection_uncorrected) {
+      m.quality = kPointReflectionUncorrected;
       excluded[marker_id] = indices;
     } else {
       m.quality = extrapolated ? kPointExtrapolated : kPointOk;
@@ -655,7 +726,8 @@ void TrackerCore::SolveBodies(const std::vector<UnitRay>& rays,
   std::vector<MarkerSolution*>& points = scratch_points_by_id_;
   points.assign(kMaxMarkerId + 1, nullptr);
   for (MarkerSolution& m : solution.markers)
-    if (m.quality != kPointHighSkew && m.marker_id >= 0 && m.marker_id <= kMaxMarkerId)
+    if (m.quality != kPointHighSkew && m.quality != kPointReflectionUncorrected &&
+        m.marker_id >= 0 && m.marker_id <= kMaxMarkerId)
       points[static_cast<std::size_t>(m.marker_id)] = &m;
 
   for (std::size_t b = 0; b < bodies_.size(); ++b) {

@@ -21,6 +21,7 @@
 #include "calibration/mirror_model.h"
 #include "geometry/rigid_transform.h"
 #include "photogrammetry/direct_pose.h"
+#include "photogrammetry/reflections.h"
 #include "photogrammetry/triangulation.h"
 
 namespace lvt::tracker {
@@ -31,6 +32,7 @@ enum MarkerQuality : int {
   kPointHighSkew = 1,
   kPointExtrapolated = 2,
   kPointRejectedByBody = 3,
+  kPointReflectionUncorrected = 4,
 };
 
 struct MarkerObservation {
@@ -54,6 +56,9 @@ struct BodyDefinition {
   std::string name;
   std::vector<int> marker_ids;
   std::vector<Eigen::Vector3d> markers_m;  // body frame, m
+  // Where each marker's LED points, body frame, unit (one per marker; empty: not known). With
+  // the body's pose it tells the reflection model the LED's emission towards each path.
+  std::vector<Eigen::Vector3d> led_axes;
 };
 
 enum class GroupingMode {
@@ -126,6 +131,20 @@ struct TrackerOptions {
   // determines was a quarter of the live tracker's CPU after the changes above. 0: every instant.
   std::int64_t global_search_retry_ns = 50'000'000;
   double image_noise_normalized = 1.3e-4;  // ~1 SU at d = 7600 SU
+  // Remove the centroid bias the room's reflectors give each ray (thesis 3.2;
+  // photogrammetry/reflections.h) when a reflection model is set (SetReflectionModel).
+  bool reflection_correction = true;
+  // A body's pose at most this old gives its markers' LED axes to the reflection model;
+  // older, the axis is taken along each ray (docs/tracker.md, "Reflections").
+  std::int64_t led_axis_max_age_ns = 100'000'000;
+  // A correction is not used (the plain point is) when its fixed point did not settle or moved
+  // the point further than this from the plain intersection: a floor reflection at the far
+  // edge of the area moves a two-ray point by ~0.5 m at most (the walk's worst, docs/tracker.md).
+  double max_reflection_shift_m = 0.5;
+  // Nor when the rays meet worse with it than without by this many sigmas of a two-ray skew
+  // (image_noise_normalized x sqrt 2): the predicted reflection is not in the image (a limb
+  // hid its path, or it fell off the detector).
+  double reflection_skew_margin_sigmas = 3.0;
   double max_rotation_std_rad = 0.01;
   double max_translation_std_m = 0.005;
   // Encoder samples older than the oldest pending instant minus this are dropped.
@@ -170,7 +189,10 @@ struct SolutionStats {
   int markers_high_skew = 0;
   int markers_rejected_by_body = 0;  // left out by their body's robust fit (kPointRejectedByBody)
   int markers_three_rays = 0;  // triangulated from three or more rays (leave-one-out possible)
-  bool forced = false;         // solved because its wait expired or newer frames overtook it
+  int markers_reflection_corrected = 0;     // a ray's predicted reflection bias removed
+  int markers_reflection_uncorrected = 0;   // kPointReflectionUncorrected: no fixed point near
+  int markers_reflection_contradicted = 0;  // correction refused: the rays met better without
+  bool forced = false;  // solved because its wait expired or newer frames overtook it
 };
 
 struct Solution {
@@ -255,6 +277,12 @@ class TrackerCore {
   const InputCounters& counters() const { return counters_; }
   const TrackerOptions& options() const { return options_; }
   const std::vector<BodyDefinition>& bodies() const { return bodies_; }
+
+  // The room's reflectors and baffles in the tracker's global frame (tracker_options.h
+  // ReflectionModelOf); empty (the default): no reflection is predicted.
+  void SetReflectionModel(photogrammetry::ReflectionModel model) {
+    reflections_ = std::move(model);
+  }
   std::size_t pending_instants() const { return instants_.size(); }
   // Units known (calibrated, stale-flagged, or seen sending frames), ascending.
   std::vector<int> known_units() const;
@@ -326,6 +354,17 @@ class TrackerCore {
     std::optional<std::int64_t> refused_search_t_ns;  // the last global search that found none
   };
   std::vector<BodyTrack> tracks_;  // per body
+  photogrammetry::ReflectionModel reflections_;
+  // marker id -> (body index, index in the body) of the body that carries it, for LED axes.
+  std::vector<std::pair<int, int>> body_of_marker_;
+  std::optional<Eigen::Vector3d> LedAxis(int marker_id, std::int64_t t_ns) const;
+  photogrammetry::TriangulatedPoint TriangulateMarker(
+      const std::vector<photogrammetry::RayObservation>& rays,
+      int marker_id,
+      std::int64_t t_ns,
+      const photogrammetry::TriangulationOptions& triangulation,
+      SolutionStats& stats,
+      bool* uncorrected) const;
   // Scratch of TriangulateMarkers, kept so a steady stream of instants does not allocate it
   // again for every one (issue 17); holds nothing between instants.
   std::vector<std::pair<int, int>> scratch_by_marker_;  // (marker id, ray index)

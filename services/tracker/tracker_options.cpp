@@ -61,6 +61,13 @@ TrackerServiceOptions LoadTrackerServiceOptions(const config::LabConfig& lab,
       NsFromMs(keys.Number("global_search_retry_ms", MsFromNs(c.global_search_retry_ns), 0.0, 1e6));
   c.image_noise_normalized =
       keys.Number("image_noise_normalized", c.image_noise_normalized, 1e-7, 1.0);
+  c.reflection_correction = keys.Bool("reflection_correction", c.reflection_correction);
+  c.led_axis_max_age_ns =
+      NsFromMs(keys.Number("led_axis_max_age_ms", MsFromNs(c.led_axis_max_age_ns), 0.0, 1e6));
+  c.max_reflection_shift_m =
+      keys.Number("max_reflection_shift_mm", c.max_reflection_shift_m * 1e3, 1e-3, 1e5) * 1e-3;
+  c.reflection_skew_margin_sigmas =
+      keys.Number("reflection_skew_margin_sigmas", c.reflection_skew_margin_sigmas, 0.0, 100.0);
   c.max_rotation_std_rad = keys.Number("max_rotation_std_rad", c.max_rotation_std_rad, 1e-6, 3.2);
   c.max_translation_std_m =
       keys.Number("max_translation_std_mm", c.max_translation_std_m * 1e3, 1e-3, 1e4) * 1e-3;
@@ -81,7 +88,8 @@ std::vector<config::ConfigError> CheckTrackerConfig(const config::LabConfig& lab
 
 std::vector<BodyDefinition> BodiesOf(const config::LabConfig& lab) {
   std::vector<BodyDefinition> out;
-  for (const config::BodyConfig& b : lab.bodies) out.push_back({b.name, b.marker_ids, b.markers_m});
+  for (const config::BodyConfig& b : lab.bodies)
+    out.push_back({b.name, b.marker_ids, b.markers_m, b.led_axes});
   return out;
 }
 

@@ -47,6 +47,7 @@ TrackerService::TrackerService(runtime::ServiceContext& ctx, TrackerServiceOptio
       markers_topic_(ctx.participant()),
       pose_topic_(ctx.participant()),
       calibrations_(TrackerCalibrationFeedSetup(ctx.lab()), ctx.log(), ctx.metrics()) {
+  core_.SetReflectionModel(ReflectionModelOf(ctx.lab()));
   prometheus::Registry& registry = ctx.metrics();
   RegisterMetrics(registry);
   AddUnitLinks(registry);
@@ -101,6 +102,15 @@ void TrackerService::RegisterMetrics(prometheus::Registry& registry) {
            .Help("markers left out by their rigid body's robust fit (POINT_REJECTED_BY_BODY)")
            .Register(registry)
            .Add({});
+  auto& reflections = prometheus::BuildCounter()
+                          .Name("lvt_tracker_markers_reflection_total")
+                          .Help(
+                              "markers whose rays a reflection of the [[surface]] survey was "
+                              "predicted to pull, by outcome (docs/tracker.md, Reflections)")
+                          .Register(registry);
+  reflection_corrected_ = &reflections.Add({{"outcome", "corrected"}});
+  reflection_uncorrected_ = &reflections.Add({{"outcome", "uncorrected"}});
+  reflection_contradicted_ = &reflections.Add({{"outcome", "contradicted"}});
   rays_extrapolated_ = &prometheus::BuildCounter()
                             .Name("lvt_tracker_rays_extrapolated_total")
                             .Help("rays whose mirror angle was extrapolated")
@@ -434,7 +444,9 @@ void TrackerService::Publish(const std::vector<Solution>& solutions) {
     }
     int tracked = 0;
     for (const MarkerSolution& m : s.markers) {
-      if (m.quality == kPointHighSkew || m.quality == kPointRejectedByBody) continue;
+      if (m.quality == kPointHighSkew || m.quality == kPointRejectedByBody ||
+          m.quality == kPointReflectionUncorrected)
+        continue;
       ++tracked;
       skew_->Observe(m.skew_normalized);
     }
@@ -442,6 +454,9 @@ void TrackerService::Publish(const std::vector<Solution>& solutions) {
     markers_total_->Increment(tracked);
     rays_rejected_->Increment(s.stats.rays_rejected);
     markers_rejected_by_body_->Increment(s.stats.markers_rejected_by_body);
+    reflection_corrected_->Increment(s.stats.markers_reflection_corrected);
+    reflection_uncorrected_->Increment(s.stats.markers_reflection_uncorrected);
+    reflection_contradicted_->Increment(s.stats.markers_reflection_contradicted);
     rays_extrapolated_->Increment(s.stats.rays_extrapolated);
     (s.stats.forced ? instants_forced_ : instants_complete_)->Increment();
 

@@ -116,6 +116,9 @@ class TrackerService {
   prometheus::Counter* markers_total_ = nullptr;
   prometheus::Counter* rays_rejected_ = nullptr;
   prometheus::Counter* markers_rejected_by_body_ = nullptr;
+  prometheus::Counter* reflection_corrected_ = nullptr;
+  prometheus::Counter* reflection_uncorrected_ = nullptr;
+  prometheus::Counter* reflection_contradicted_ = nullptr;
   prometheus::Counter* instants_complete_ = nullptr;
   prometheus::Counter* instants_forced_ = nullptr;
   prometheus::Counter* rays_extrapolated_ = nullptr;

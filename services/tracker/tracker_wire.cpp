@@ -10,6 +10,7 @@ static_assert(static_cast<int>(kPointOk) == lvt_POINT_OK);
 static_assert(static_cast<int>(kPointHighSkew) == lvt_POINT_HIGH_SKEW);
 static_assert(static_cast<int>(kPointExtrapolated) == lvt_POINT_EXTRAPOLATED);
 static_assert(static_cast<int>(kPointRejectedByBody) == lvt_POINT_REJECTED_BY_BODY);
+static_assert(static_cast<int>(kPointReflectionUncorrected) == lvt_POINT_REFLECTION_UNCORRECTED);
 
 void FrameFromSample(const lvt_CameraFrame& sample, FrameInput& out) {
   out.unit_id = sample.unit_id;

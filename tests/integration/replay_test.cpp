@@ -148,9 +148,12 @@ void ExpectSameOnCompleteInstants(const std::string& what,
                                   const Complete& complete) {
   Solutions offline_complete, live_complete;
   // The recording was cut from a run: its first instants lack the mirror states from before
-  // the cut, and whether they are solved depends on which came first. Past the tracker's
-  // max_wait (100 ms) that is over.
-  const std::int64_t warm_up_end = offline.empty() ? 0 : offline.begin()->first + 100'000'000;
+  // the cut, and whether they are solved depends on which came first (over past the tracker's
+  // max_wait, 100 ms). The reflection correction takes each marker's LED axis from its body's
+  // pose of the last 100 ms, and that pose came from points corrected with the axes before
+  // it: a chain of state the cut run starts without; here it caught up within a quarter of a
+  // second (one foot marker differed by 16 mm from 100 to 115 ms).
+  const std::int64_t warm_up_end = offline.empty() ? 0 : offline.begin()->first + 250'000'000;
   for (std::int64_t t : complete) {
     if (!offline.count(t) || t < warm_up_end) continue;
     offline_complete[t] = offline.at(t);

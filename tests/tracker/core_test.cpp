@@ -372,6 +372,81 @@ TEST(TrackerCore, LeaveOneOutRejectsTheReflectedRay) {
   EXPECT_EQ(flagged[0].stats.markers_high_skew, 1);
 }
 
+// A glossy surface below the markers (a table top at z = 0.3 m, in the field of both units):
+// its reflections pull every centroid (3.2). With the survey set the tracker removes the bias
+// and the points are exact; a correction it cannot trust is flagged, never published good.
+TEST(TrackerCore, ReflectionModelRemovesTheCentroidBiasOrFlagsThePoint) {
+  const auto units = TwoUnits();
+  const auto points = CloudPoints(8);
+  photogrammetry::ReflectionModel room;
+  photogrammetry::Surface table;
+  table.name = "table";
+  table.centre_m = {1.5, 4.0, 0.3};
+  table.normal = Eigen::Vector3d::UnitZ();
+  table.up = Eigen::Vector3d::UnitY();
+  table.half_width_m = 3.0;
+  table.half_height_m = 3.0;
+  table.reflectance = 0.95;
+  table.refractive_index = 1.5;
+  room.reflectors.push_back(table);
+  // The frames as the detectors report them: each centroid moved by its reflection's pull.
+  auto feed = [&](TrackerCore& core) {
+    int biased = 0;
+    for (const SyntheticUnit& u : units) {
+      core.AddMirrorSamples(u.unit_id, EncoderSamples(u, -10'000'000, 30'000'000));
+      FrameInput f = MakeFrame(u, 1, 0, Ids(8), points);
+      for (MarkerObservation& m : f.markers) {
+        const photogrammetry::CameraPose camera =
+            calibration::VirtualCamera(u.model, u.mirror.At(m.t_sample_ns));
+        const photogrammetry::CentroidBias b = photogrammetry::PredictCentroidBias(
+            room, camera, points[static_cast<std::size_t>(m.marker_id)]);
+        m.normalized += b.shift_normalized;
+        if (b.shift_normalized.norm() > 10.0 / 7600.0) ++biased;
+      }
+      core.AddFrame(f);
+    }
+    return biased;
+  };
+
+  TrackerCore blind = MakeCore(units);
+  ASSERT_GE(feed(blind), 4) << "the table's reflections must reach several images";
+  std::vector<Solution> out = blind.Poll(2'000'000);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_GT(MaxError(out[0], points), 5e-3) << "uncorrected, the bias moves the points";
+
+  TrackerCore corrected = MakeCore(units);
+  corrected.SetReflectionModel(room);
+  feed(corrected);
+  out = corrected.Poll(2'000'000);
+  ASSERT_EQ(out.size(), 1u);
+  ASSERT_EQ(out[0].markers.size(), 8u);
+  EXPECT_LT(MaxError(out[0], points), 1e-5);
+  EXPECT_GT(out[0].stats.markers_reflection_corrected, 0);
+  for (const MarkerSolution& m : out[0].markers) EXPECT_EQ(m.quality, kPointOk) << m.marker_id;
+
+  // A correction that would move a point further than allowed is not trusted: the point is
+  // the plain one, flagged, and counted.
+  TrackerOptions strict;
+  strict.max_reflection_shift_m = 1e-6;
+  TrackerCore flagged = MakeCore(units, strict);
+  flagged.SetReflectionModel(room);
+  feed(flagged);
+  out = flagged.Poll(2'000'000);
+  ASSERT_EQ(out.size(), 1u);
+  const int uncorrected = out[0].stats.markers_reflection_uncorrected;
+  EXPECT_EQ(out[0].stats.markers_reflection_corrected, 0);
+  EXPECT_GT(uncorrected, 0);
+  // Every one of them is flagged (as uncorrected, or as high skew where the plain rays miss
+  // each other by more than the gate); the points no reflection reached stay good.
+  int flags = 0, good = 0;
+  for (const MarkerSolution& m : out[0].markers) {
+    if (m.quality == kPointReflectionUncorrected) ++flags;
+    if (m.quality == kPointOk) ++good;
+  }
+  EXPECT_GT(flags, 0);
+  EXPECT_EQ(good, 8 - uncorrected);
+}
+
 TEST(TrackerCore, ReportedSkewIsTheGatedQuantity) {
   // Issue 10, item 4: a marker flagged POINT_HIGH_SKEW must report a skew above the gate and an
   // accepted one a skew at or below it (the gate once tested 2 d_i / r_i for the worst ray and

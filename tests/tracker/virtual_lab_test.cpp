@@ -57,7 +57,7 @@ TEST_P(TrackerVirtualLab, WalkerWithTrueCalibration) {
 
   std::vector<BodyDefinition> bodies;
   for (const config::BodyConfig& b : config.config->bodies)
-    bodies.push_back({b.name, b.marker_ids, b.markers_m});
+    bodies.push_back({b.name, b.marker_ids, b.markers_m, b.led_axes});
   TrackerCore core({}, bodies);
   std::map<int, const sim::UnitSpec*> unit_specs;
   for (const sim::UnitSpec& u : lab.spec().units) {

@@ -191,6 +191,10 @@ int RunLiveDemo(const DemoOptions& options) {
       tracker::LoadTrackerServiceOptions(*run_lab.config, tracker_errors);
   if (!tracker_errors.empty()) return Fail(tracker_errors.front().ToString());
   tracker::TrackerCore true_tracker(tracker_options.core, tracker::BodiesOf(lab));
+  // The survey in the virtual lab's frame, which is the survey's floor frame.
+  config::LabConfig sim_frame_lab = lab;
+  sim_frame_lab.floor_frame.reset();
+  true_tracker.SetReflectionModel(tracker::ReflectionModelOf(sim_frame_lab));
   MonitorSetup setup;
   for (int id : truth.lab->unit_ids()) {
     true_tracker.SetCalibration(id, evaluation::TrueUnitModel(*truth.lab, id), 1);

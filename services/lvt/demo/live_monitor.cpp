@@ -76,7 +76,9 @@ SolvedInstant FromMarkers3D(const lvt_Markers3D& s) {
     } else {
       solved.not_ok[m.marker_id] = m.quality == lvt_POINT_HIGH_SKEW          ? "high_skew"
                                    : m.quality == lvt_POINT_REJECTED_BY_BODY ? "rejected_by_body"
-                                                                             : "extrapolated";
+                                   : m.quality == lvt_POINT_REFLECTION_UNCORRECTED
+                                       ? "reflection_uncorrected"
+                                       : "extrapolated";
     }
   }
   return solved;
