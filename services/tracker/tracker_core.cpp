@@ -120,6 +120,8 @@ std::optional<Eigen::Vector3d> TrackerCore::LedAxis(int marker_id, std::int64_t 
   const auto [b, k] = body_of_marker_[static_cast<std::size_t>(marker_id)];
   if (b < 0) return std::nullopt;
   const BodyTrack& track = tracks_[static_cast<std::size_t>(b)];
+  // Only a valid pose: an inconsistent fit's orientation was tried (its points pulled by the
+  // reflections being corrected) and made the walk's worst corrected markers worse.
   if (!track.pose || std::llabs(t_ns - track.pose_t_ns) > options_.led_axis_max_age_ns)
     return std::nullopt;
   return track.pose->rotation *
@@ -568,10 +570,26 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
     }
   }
 
+  const Solution before_markers = solution;
   std::map<int, std::vector<int>> excluded;  // marker id -> ray indices not to trust
   TriangulateMarkers(rays, instant, excluded, solution);
   SolveBodies(rays, excluded, solution);
-  return solution;
+  // A reflection's predicted pull depends on where the LED points (the emission lobe, 3.2),
+  // which the body's pose gives: the first pass took the axes from each body's previous valid
+  // pose (or along the rays); with this instant's valid poses the markers and bodies are
+  // solved again. Against the virtual lab the model is exact with the true poses
+  // (tracker/reflection_model); with the axes guessed along the rays it is not.
+  bool axes_from_this_instant = false;
+  if (options_.reflection_correction && !reflections_.empty()) {
+    for (std::size_t b = 0; b < bodies_.size(); ++b)  // solution.bodies: in definition order
+      axes_from_this_instant |= solution.bodies[b].valid && !bodies_[b].led_axes.empty();
+  }
+  if (!axes_from_this_instant) return solution;
+  Solution again = before_markers;
+  excluded.clear();
+  TriangulateMarkers(rays, instant, excluded, again);
+  SolveBodies(rays, excluded, again);
+  return again;
 }
 
 // 2.3: absolute orientation from three or more triangulated markers, robustly

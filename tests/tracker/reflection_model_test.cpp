@@ -12,6 +12,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
+#include <map>
 #include <numbers>
 
 #include "config/lab_config.h"
@@ -123,6 +125,98 @@ TEST(ReflectionModel, PredictsTheVirtualLabsCentroidShifts) {
   // structure's post, hide some paths the survey cannot know of).
   EXPECT_LE(clean_predicted, 0.02 * clean);
   EXPECT_LT(p(clean_error_su, 0.5), 0.01);
+}
+
+// The same check on the walker: the LED axes from the lab config's [[body]] models turned by
+// the true segment poses. It holds the deploy lab's led_axes to the virtual lab's LEDs (a
+// lab's survey of its marker clusters): the feet's were 10-26 degrees off once, which left
+// 9 SU of every foot reflection's predicted pull wrong. With the axes guessed along the line
+// of sight instead, what is left is printed: that is what a marker of a body without a pose
+// gets.
+TEST(ReflectionModel, PredictsTheWalkersCentroidShiftsFromItsPoses) {
+  const config::ConfigResult config = config::LoadLabConfig(LabFile("virtual-lab-2.toml"));
+  ASSERT_TRUE(config.usable()) << config.ErrorText();
+  sim::LabSpecResult spec = sim::LabSpecFromConfig(*config.config);
+  ASSERT_TRUE(spec.usable()) << spec.ErrorText();
+  spec.spec.subject.scenario = "walker";
+  for (const char* effect : {"intensity-bias", "emission-shift", "background"})
+    ASSERT_TRUE(sim::SwitchOffEffect(spec.spec, effect)) << effect;
+  sim::Lab lab(spec.spec);
+  config::LabConfig survey = *config.config;
+  survey.floor_frame.reset();
+  const photogrammetry::ReflectionModel model = ReflectionModelOf(survey);
+  struct Led {
+    std::string body;
+    Eigen::Vector3d axis_in_body;
+  };
+  std::map<int, Led> leds;
+  for (const config::BodyConfig& b : survey.bodies) {
+    if (b.name == "structure") continue;
+    ASSERT_EQ(b.led_axes.size(), b.marker_ids.size()) << b.name;
+    for (std::size_t i = 0; i < b.marker_ids.size(); ++i)
+      leds[b.marker_ids[i]] = {b.name, b.led_axes[i]};
+  }
+
+  std::vector<double> shift_su, known_axis_su, guessed_axis_su;
+  const std::int64_t period = lab.frame_period_ns(lab.unit_ids().front());
+  for (int k = 0; k < 400; ++k) {  // 2 s of walking, the mirrors aimed at the pelvis
+    const std::int64_t t = k * period;
+    Eigen::Vector3d target(1.5, 1.5, 1.0);
+    for (const sim::BodyPose& b : lab.Truth(t).bodies)
+      if (b.name == "pelvis") target = b.global_from_body_translation_m;
+    for (int id : lab.unit_ids()) lab.SetMirrorAngle(id, sim::AimAngle(lab.unit(id), target));
+    lab.Step(t + period);
+    for (int id : lab.unit_ids()) {
+      std::vector<sim::SampleTruth> samples;
+      lab.CaptureFrame(id, t, &samples);
+      const auto& sensor = lab.unit(id).sensor();
+      const double d = sensor.spec().principal_distance_su;
+      for (const sim::SampleTruth& s : samples) {
+        const auto led = leds.find(s.marker_id);
+        if (!s.detected || !s.direct_path_visible || s.reflections == 0 || led == leds.end())
+          continue;
+        const sim::GroundTruth truth = lab.Truth(s.sample_time_ns);
+        const auto marker = std::find_if(
+            truth.markers.begin(), truth.markers.end(), [&](const sim::MarkerTruth& m) {
+              return m.marker_id == s.marker_id;
+            });
+        const auto body =
+            std::find_if(truth.bodies.begin(), truth.bodies.end(), [&](const sim::BodyPose& b) {
+              return b.name == led->second.body;
+            });
+        ASSERT_NE(marker, truth.markers.end());
+        ASSERT_NE(body, truth.bodies.end());
+        const sim::VirtualCameraTruth v = lab.TrueVirtualCamera(id, s.mirror_angle_rad);
+        const photogrammetry::CameraPose camera{v.M, v.x_oc};
+        const Eigen::Vector2d actual =
+            sensor.TrueNormalized(s.mean_su, s.range_m) -
+            photogrammetry::ProjectNormalized(camera, marker->position_m);
+        const Eigen::Vector3d axis = body->global_from_body_rotation * led->second.axis_in_body;
+        shift_su.push_back(actual.norm() * d);
+        known_axis_su.push_back(
+            (actual - photogrammetry::PredictCentroidBias(model, camera, marker->position_m, axis)
+                          .shift_normalized)
+                .norm() *
+            d);
+        guessed_axis_su.push_back(
+            (actual - photogrammetry::PredictCentroidBias(model, camera, marker->position_m)
+                          .shift_normalized)
+                .norm() *
+            d);
+      }
+    }
+  }
+  const auto p = [](std::vector<double> v, double q) { return evaluation::Percentile(v, q); };
+  std::cout << "[measured] walker images a reflection reached " << shift_su.size()
+            << ", shift median " << p(shift_su, 0.5) << " SU p95 " << p(shift_su, 0.95)
+            << "; left after the prediction with the LED axes from the poses: median "
+            << p(known_axis_su, 0.5) << " SU p95 " << p(known_axis_su, 0.95) << " max "
+            << p(known_axis_su, 1.0) << "; with the axes guessed along the rays: median "
+            << p(guessed_axis_su, 0.5) << " SU p95 " << p(guessed_axis_su, 0.95) << "\n";
+  ASSERT_GT(shift_su.size(), 1000u) << "the floor's reflections reach many walker images";
+  EXPECT_GT(p(shift_su, 0.5), 50.0);
+  EXPECT_LT(p(known_axis_su, 0.5), 0.05);
+  EXPECT_LT(p(known_axis_su, 0.95), 0.5);
 }
 
 }  // namespace
