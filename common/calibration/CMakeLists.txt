@@ -4,6 +4,7 @@
 lvt_add_library(NAME calibration
   SOURCES
     dlt.cpp
+    floor_plane.cpp
     internal_calibration.cpp
     intensity_calibration.cpp
     mirror_model.cpp

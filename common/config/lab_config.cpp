@@ -130,6 +130,16 @@ void ParseLab(TableReader& root, LabConfig& lab) {
     double facing_deg = 0.0;
     floor.Number("reference_facing_deg", facing_deg, Range::Closed(-360.0, 360.0), true);
     frame.reference_facing_rad = facing_deg * 3.14159265358979323846 / 180.0;
+    Eigen::Vector3d up = Eigen::Vector3d::Zero();
+    if (floor.Vector3("up_in_global", up, Range::Closed(-1.0, 1.0))) {
+      if (!(up.norm() > 0.5) || !(up.normalized().y() > 0.9)) {
+        floor.Error("up_in_global",
+                    "must be a unit vector within 25 degrees of the global y axis (the "
+                    "structure's table axis at its first placement)");
+      } else {
+        frame.up_in_global = up.normalized();
+      }
+    }
     floor.RejectUnknownKeys();
     lab.floor_frame = frame;
   }

@@ -92,6 +92,10 @@ struct FloorFrameConfig {
   Eigen::Vector2d reference_position_m = Eigen::Vector2d::Zero();
   double reference_height_m = 0.0;
   double reference_facing_rad = 0.0;  // from the floor's x axis towards its y axis
+  // The floor's upward normal in the global frame, as the LVT calibration's placements give it
+  // (`lvt calib lvt` report "floor", calibration/floor_plane.h); absent: the global y axis
+  // (the first placement's table axis taken as vertical).
+  std::optional<Eigen::Vector3d> up_in_global;
 };
 
 enum class RestartPolicy { kNo, kOnFailure, kAlways };

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "calibration/floor_plane.h"
 #include "calibration/lvt_calibration.h"
 #include "calibration/lvt_problem_builder.h"
 #include "cmd_calib.h"
@@ -286,6 +287,15 @@ json Report(const LvtArgs& args,
         {{"rotation", MatrixJson(p.rotation)}, {"translation", VectorJson(p.translation)}});
   }
   report["global_from_placement"] = placements;
+  // The floor's tilt in the global frame, for [lab.floor_frame] up_in_global (floor_plane.h).
+  const lvt::calibration::FloorPlaneFit floor = lvt::calibration::FitFloorFromPlacements(
+      r.global_from_placement, r.placement_observed, r.structure.table_axis.direction);
+  report["floor"] = {{"ok", floor.ok},
+                     {"reason", floor.reason},
+                     {"up_in_global", VectorJson(floor.up_in_global)},
+                     {"origin_above_plane_m", floor.origin_above_plane_m},
+                     {"rms_m", floor.rms_m},
+                     {"placements", floor.placements}};
   report["structure"] = StructureReport(r, problem, build);
   return report;
 }

@@ -105,17 +105,32 @@ wire::CalibrationFeedSetup TrackerCalibrationFeedSetup(const config::LabConfig& 
 geometry::RigidTransform FloorFromGlobal(const config::LabConfig& lab) {
   if (!lab.floor_frame) return {};
   const config::FloorFrameConfig& f = *lab.floor_frame;
-  // The reference structure's axes in the floor frame (config/lab_config.h FloorFrameConfig).
+  // The reference structure's axes in the floor frame (config/lab_config.h FloorFrameConfig):
+  // its LEDs face `facing` (along -z of the structure frame), its table axis is the floor's up.
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d facing(
       std::cos(f.reference_facing_rad), std::sin(f.reference_facing_rad), 0.0);
+  // The same directions in the global frame: the floor's up as the calibration measured it
+  // (else the global y axis), the facing the global -z made level.
+  const Eigen::Vector3d up_g = f.up_in_global.value_or(Eigen::Vector3d::UnitY()).normalized();
+  const Eigen::Vector3d minus_z = -Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d facing_g = (minus_z - minus_z.dot(up_g) * up_g).normalized();
+  Eigen::Matrix3d in_floor, in_global;
+  in_floor << facing, facing.cross(up), up;
+  in_global << facing_g, facing_g.cross(up_g), up_g;
   geometry::RigidTransform floor_from_global;
-  floor_from_global.rotation.col(0) = facing.cross(up);
-  floor_from_global.rotation.col(1) = up;
-  floor_from_global.rotation.col(2) = -facing;
+  floor_from_global.rotation = in_floor * in_global.transpose();
   floor_from_global.translation = {
       f.reference_position_m.x(), f.reference_position_m.y(), f.reference_height_m};
   return floor_from_global;
+}
+
+config::FloorFrameConfig WithMeasuredFloor(config::FloorFrameConfig surveyed,
+                                           const calibration::FloorPlaneFit& fit) {
+  if (!fit.ok) return surveyed;
+  surveyed.up_in_global = fit.up_in_global;
+  surveyed.reference_height_m += fit.origin_above_plane_m;
+  return surveyed;
 }
 
 photogrammetry::ReflectionModel ReflectionModelOf(const config::LabConfig& lab) {

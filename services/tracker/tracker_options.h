@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "calibration/floor_plane.h"
 #include "config/config_error.h"
 #include "config/lab_config.h"
 #include "photogrammetry/reflections.h"
@@ -36,6 +37,13 @@ std::vector<BodyDefinition> BodiesOf(const config::LabConfig& lab);
 // The floor frame of the [[surface]] survey from the tracker's global frame ([lab.floor_frame];
 // identity when absent).
 geometry::RigidTransform FloorFromGlobal(const config::LabConfig& lab);
+
+// The survey's floor frame with the floor's tilt the LVT calibration's placements measured
+// (calibration/floor_plane.h) and the global origin's height above the mean floor: the lab's
+// hand-measured post height at the first placement plus how far that post top stood above the
+// placements' plane. `surveyed` as it is when the fit failed.
+config::FloorFrameConfig WithMeasuredFloor(config::FloorFrameConfig surveyed,
+                                           const calibration::FloorPlaneFit& fit);
 
 // The lab's [[surface]] survey as the reflection model takes it (reflectors and baffles), in
 // the tracker's global frame.

@@ -1,4 +1,5 @@
 # Tests and benchmarks of lvt::calibration (ctest -R calibration/).
+lvt_add_test(NAME calibration/floor_plane SOURCES test_floor_plane.cpp LIBS lvt::calibration TIMEOUT 60)
 lvt_add_test(NAME calibration/dlt SOURCES test_dlt.cpp
   LIBS lvt::calibration nlohmann_json::nlohmann_json TIMEOUT 60)
 lvt_add_test(NAME calibration/mirror_model SOURCES test_mirror_model.cpp

@@ -21,6 +21,7 @@
 #include <random>
 #include <string>
 
+#include "calibration/floor_plane.h"
 #include "calibration/lvt_calibration.h"
 #include "calibration/lvt_problem_builder.h"
 #include "evaluation/truth_fit.h"
@@ -90,6 +91,11 @@ struct Trial {
   double structure_error_sigma = 0.0;  // the same over its reported sigma (worst)
   double structure_scale_error = 0.0;  // refined size / true size - 1 (linearised)
   double noise_of_mean_su = 0.0;       // the image noise the run measured (see RunTrial)
+  // The floor's true up in the estimated global frame against the calibration's fit of it from
+  // the placements (calibration/floor_plane.h), and against the frame's y axis (what taking
+  // the first placement's table axis as vertical assumes), rad.
+  double floor_fit_error_rad = 0.0;
+  double floor_assumed_error_rad = 0.0;
 };
 
 // One calibration run in the lab and the solve; errors in the estimated global frame, which
@@ -181,6 +187,16 @@ Trial RunTrial(const sim::LabSpec& spec,
     e(12) = truth.gamma_rad - est.gamma_rad;
     trial.errors.push_back(e);
   }
+  const Eigen::Vector3d true_up = est_from_sim.rotation * Eigen::Vector3d::UnitZ();
+  const FloorPlaneFit fit = FitFloorFromPlacements(trial.result.global_from_placement,
+                                                   trial.result.placement_observed,
+                                                   trial.result.structure.table_axis.direction);
+  EXPECT_TRUE(fit.ok) << fit.reason;
+  const auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::atan2(a.cross(b).norm(), a.dot(b));
+  };
+  trial.floor_fit_error_rad = angle(fit.up_in_global, true_up);
+  trial.floor_assumed_error_rad = angle(Eigen::Vector3d::UnitY(), true_up);
   const StructureRefinement& st = trial.result.structure;
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& m : st.markers_m) centroid += m;
@@ -327,6 +343,16 @@ TEST(LvtVirtualLab, LabAsConfiguredRefinesTheAsBuiltStructure) {
     const Trial t = RunTrial(spec, refined);
     ASSERT_TRUE(t.result.usable()) << t.result.reason;
     EXPECT_EQ(t.result.verdict, LvtVerdict::kGood) << t.result.reason;
+    // The floor under the placements: its tilt in the estimated frame, as a reflector survey
+    // needs it (docs/tracker.md, "Reflections"), to what the floor's relief allows (+-3 mm
+    // under placements 2.9 m apart: up to 2 mrad; 1.1-1.6 mrad seen), and much better than
+    // the first placement's table axis alone (4.6 mrad seen).
+    std::printf("trial %d: floor up from the placements %.2f mrad off, the frame's y axis %.2f\n",
+                trial,
+                t.floor_fit_error_rad * 1e3,
+                t.floor_assumed_error_rad * 1e3);
+    EXPECT_LT(t.floor_fit_error_rad, 2.5e-3);
+    EXPECT_LT(t.floor_fit_error_rad, 0.5 * t.floor_assumed_error_rad);
     LvtOptions fixed;
     fixed.refine_structure = false;
     const Trial f = RunTrial(spec, fixed);

@@ -437,6 +437,18 @@ TEST(LabConfig, SurfacesFloorFrameAndLedAxes) {
   EXPECT_NE(AllErrors(Parse("[lab.floor_frame]\nreference_position_m = [2.2, 0.8]\n" + lab))
                 .find("lab.floor_frame.reference_height_m"),
             std::string::npos);
+  // The floor's up as the calibration measured it: normalised, near the global y axis.
+  const std::string frame =
+      "[lab.floor_frame]\nreference_position_m = [2.2, 0.8]\nreference_height_m = 1.0\n"
+      "reference_facing_deg = -90.0\n";
+  const ConfigResult tilted = Parse(frame + "up_in_global = [-0.004, 0.999, 0.0]\n" + lab);
+  ASSERT_TRUE(tilted.usable()) << AllErrors(tilted);
+  ASSERT_TRUE(tilted.config->floor_frame->up_in_global.has_value());
+  EXPECT_NEAR(tilted.config->floor_frame->up_in_global->norm(), 1.0, 1e-12);
+  EXPECT_FALSE(r.config->floor_frame->up_in_global.has_value());
+  EXPECT_NE(AllErrors(Parse(frame + "up_in_global = [0.0, 0.0, 1.0]\n" + lab))
+                .find("lab.floor_frame.up_in_global: must be a unit vector within 25 degrees"),
+            std::string::npos);
 
   // LED axes: one for the body, or one per marker, normalised; not both, not too few.
   std::vector<Section> axes = LabSections({DefaultUnit(1)});

@@ -115,15 +115,13 @@ TEST(Live, WalkerIsTrackedAsWellAsTheTrueCalibrationAllows) {
   ASSERT_TRUE(std::isfinite(e) && std::isfinite(et) && std::isfinite(p) && std::isfinite(pt) &&
               std::isfinite(o) && std::isfinite(ot))
       << r.dump(2);
+  // Since the tracker corrects reflections these ratios also judge the reflector survey in the
+  // estimated frame: with the floor's tilt taken as the first placement's (4.6 mrad off) the
+  // bodies' were 1.22-1.33; with the tilt the placements measured, 0.96-0.99
+  // (docs/tracker.md, "Reflections").
   EXPECT_LE(e, 1.3 * et);
-  // The bodies' ratio measures more than the calibration since the tracker corrects
-  // reflections: the estimated side's reflector survey enters its global frame through the
-  // hand-measured [lab.floor_frame], the true side's is exact, and the bodies are where the
-  // corrected markers go. Measured 1.29 / 1.22 (position / orientation) in two demo runs and
-  // 1.33 / 1.27 here, while the reflection-free markers were better with the estimated
-  // calibration (3.50 against 4.06 mm; docs/tracker.md, "Reflections").
-  EXPECT_LE(p, 1.5 * pt);
-  EXPECT_LE(o, 1.5 * ot);
+  EXPECT_LE(p, 1.3 * pt);
+  EXPECT_LE(o, 1.3 * ot);
   EXPECT_GT(r["latency_us"]["n"].get<int>(), 500);
   // Poses by outcome, per body: published valid, or withheld (valid = false).
   int poses_valid = 0;

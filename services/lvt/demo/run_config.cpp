@@ -7,8 +7,10 @@
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "runtime/subprocess.h"
+#include "tracker_options.h"
 
 namespace lvt::demo {
 namespace {
@@ -25,6 +27,31 @@ void PointUnitsAtCalibration(toml::table& root, const RunFolder& folder) {
     unit->insert_or_assign("internal_calibration", folder.UnitCalibration(id, "internal").string());
     unit->insert_or_assign("lvt_calibration", folder.UnitCalibration(id, "lvt").string());
   }
+}
+
+// [lab.floor_frame] with the floor as the LVT calibration's placements measured it (`lvt
+// calib lvt` report "floor"; tracker::WithMeasuredFloor).
+void SetFloorFromCalibration(toml::table& lab_table,
+                             const config::LabConfig& lab,
+                             const RunFolder& folder) {
+  toml::table* frame = lab_table["floor_frame"].as_table();
+  if (frame == nullptr || !lab.floor_frame) return;
+  std::ifstream in(folder.calibration() / "lvt-calibration-report.json");
+  const nlohmann::json report = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (report.is_discarded() || !report.contains("floor")) return;
+  const nlohmann::json& floor = report["floor"];
+  calibration::FloorPlaneFit fit;
+  fit.ok = floor.value("ok", false) && floor["up_in_global"].is_array() &&
+           floor["up_in_global"].size() == 3;
+  if (!fit.ok) return;
+  for (int k = 0; k < 3; ++k) fit.up_in_global[k] = floor["up_in_global"][k].get<double>();
+  fit.origin_above_plane_m = floor.value("origin_above_plane_m", 0.0);
+  const config::FloorFrameConfig measured = tracker::WithMeasuredFloor(*lab.floor_frame, fit);
+  frame->insert_or_assign(
+      "up_in_global",
+      toml::array{
+          measured.up_in_global->x(), measured.up_in_global->y(), measured.up_in_global->z()});
+  frame->insert_or_assign("reference_height_m", measured.reference_height_m);
 }
 
 // Every [services.*] section: enabled when it is a live service and built, with its own
@@ -158,6 +185,7 @@ bool WriteRunConfig(const config::LabConfig& lab,
   }
   if (options.live.domain >= 0) lab_table->insert_or_assign("dds_domain", options.live.domain);
   PointUnitsAtCalibration(root, folder);
+  SetFloorFromCalibration(*lab_table, lab, folder);
   EnableLiveServices(root, options.live, folder, not_built);
   SetScenario(root, options);
   std::ofstream file(folder.lab_config());
