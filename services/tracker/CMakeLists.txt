@@ -1,6 +1,6 @@
 # lvt-tracker (issue 6): tracker_core is the DDS-free computation (tested in tests/tracker and
 # used in-process by the live demo); tracker_service adds the wire; main.cpp only runs it.
-add_library(tracker_core STATIC tracker_core.cpp)
+add_library(tracker_core STATIC tracker_core.cpp tracker_solve.cpp)
 add_library(lvt::tracker_core ALIAS tracker_core)
 target_include_directories(tracker_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tracker_core PUBLIC lvt::calibration lvt::photogrammetry lvt::geometry)

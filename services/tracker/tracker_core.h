@@ -26,6 +26,8 @@
 
 namespace lvt::tracker {
 
+constexpr int kMaxMarkerId = 127;  // SELSPOT II: 128 LED addresses (idl MAX_MARKERS)
+
 // Values of lvt_Marker3DQuality (idl/lvt/tracking.idl), without the DDS header.
 enum MarkerQuality : int {
   kPointOk = 0,
@@ -51,6 +53,10 @@ struct FrameInput {
   double principal_distance_su = 0.0;  // d the gateway normalised with (for SU figures)
   std::vector<MarkerObservation> markers;
 };
+
+inline std::int64_t MidExposure(const FrameInput& frame) {
+  return frame.t_exposure_start_ns + (frame.t_exposure_end_ns - frame.t_exposure_start_ns) / 2;
+}
 
 struct BodyDefinition {
   std::string name;

@@ -207,7 +207,7 @@ Triangulated TriangulateMarkers(const sim::Lab& lab,
     const auto truth = c.truth_sim.find(marker_id);
     if (truth == c.truth_sim.end()) continue;
     const bool clean = !c.reflected.contains(marker_id);
-    // As the tracker: leave-one-out may end on two rays (tracker_core.cpp).
+    // As the tracker: leave-one-out may end on two rays (tracker_solve.cpp).
     photogrammetry::TriangulationOptions triangulation;
     triangulation.min_rays_after_rejection = 2;
     const auto correct = [&](const std::vector<photogrammetry::RayObservation>& r,
