@@ -125,7 +125,8 @@ ReflectionCorrectedPoint TriangulateCorrectingReflections(
     const ReflectionCorrectionOptions& options,
     const std::optional<Eigen::Vector3d>& led_axis) {
   ReflectionCorrectedPoint out;
-  out.point = Triangulate(rays, triangulation);
+  out.plain = Triangulate(rays, triangulation);
+  out.point = out.plain;
   out.bias.assign(rays.size(), {});
   out.bias_sigmas.assign(rays.size(), 0.0);
   out.residual_bias_sigmas.assign(rays.size(), 0.0);

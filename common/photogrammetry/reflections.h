@@ -113,6 +113,7 @@ CentroidBias PredictCentroidBias(const ReflectionModel& model,
 // A point triangulated from rays whose centroids reflections may have pulled.
 struct ReflectionCorrectedPoint {
   TriangulatedPoint point;         // from the corrected rays (or the measured ones)
+  TriangulatedPoint plain;         // from the measured rays, where the correction started
   std::vector<CentroidBias> bias;  // per input ray, at the final point
   // Per input ray: the predicted bias over the image noise of that ray (|b| / sigma_i).
   std::vector<double> bias_sigmas;

@@ -100,9 +100,10 @@ photogrammetry::TriangulatedPoint TrackerCore::TriangulateMarker(
     return photogrammetry::Triangulate(rays, triangulation);
   photogrammetry::ReflectionCorrectionOptions correction;
   correction.image_sigma_normalized = options_.image_noise_normalized;
-  photogrammetry::TriangulatedPoint plain = photogrammetry::Triangulate(rays, triangulation);
-  photogrammetry::ReflectionCorrectedPoint c = photogrammetry::TriangulateCorrectingReflections(
-      rays, reflections_, triangulation, correction, LedAxis(marker_id, t_ns));
+  const photogrammetry::ReflectionCorrectedPoint c =
+      photogrammetry::TriangulateCorrectingReflections(
+          rays, reflections_, triangulation, correction, LedAxis(marker_id, t_ns));
+  const photogrammetry::TriangulatedPoint& plain = c.plain;
   if (!c.corrected) return plain;
   if (!c.converged || !plain.x_o.allFinite() ||
       (c.point.x_o - plain.x_o).norm() > options_.max_reflection_shift_m) {
@@ -243,7 +244,7 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
     }
   }
 
-  const Solution before_markers = solution;
+  const SolutionStats stats_before_markers = solution.stats;
   std::map<int, std::vector<int>> excluded;  // marker id -> ray indices not to trust
   TriangulateMarkers(rays, instant, excluded, solution);
   SolveBodies(rays, excluded, solution);
@@ -258,11 +259,13 @@ Solution TrackerCore::Solve(const Instant& instant, bool forced) {
       axes_from_this_instant |= solution.bodies[b].valid && !bodies_[b].led_axes.empty();
   }
   if (!axes_from_this_instant) return solution;
-  Solution again = before_markers;
+  solution.markers.clear();
+  solution.bodies.clear();
+  solution.stats = stats_before_markers;
   excluded.clear();
-  TriangulateMarkers(rays, instant, excluded, again);
-  SolveBodies(rays, excluded, again);
-  return again;
+  TriangulateMarkers(rays, instant, excluded, solution);
+  SolveBodies(rays, excluded, solution);
+  return solution;
 }
 
 // 2.3: absolute orientation from three or more triangulated markers, robustly
