@@ -111,9 +111,14 @@ TEST(MirrorControllerCalibration, RefusesAnotherUnitsFileAndOlderVersions) {
   std::optional<std::string> scrape;
   const auto scrape_deadline = Clock::now() + milliseconds(5000);
   const std::string unknown = "lvt_mirror_calibration_refused_total{reason=\"unknown_unit\"}";
+  const std::string bad_input = "lvt_mirror_bad_input_total{input=\"calibration\"}";
+  // The feed counts a refusal, then the service its bad input: a scrape may fall between the
+  // two, so wait for both.
   while (Clock::now() < scrape_deadline) {
     scrape = HttpGet(port, "/metrics");
-    if (scrape && MetricValue(*scrape, unknown).value_or(0.0) >= 1.0) break;
+    if (scrape && MetricValue(*scrape, unknown).value_or(0.0) >= 1.0 &&
+        MetricValue(*scrape, bad_input).value_or(0.0) >= 2.0)
+      break;
     std::this_thread::sleep_for(milliseconds(100));
   }
   ASSERT_TRUE(scrape.has_value());
@@ -128,7 +133,7 @@ TEST(MirrorControllerCalibration, RefusesAnotherUnitsFileAndOlderVersions) {
   // Unit 2's sample was not this controller's business: neither counted nor logged.
   EXPECT_EQ(controller.output().find("unit 2:"), std::string::npos) << controller.output();
   // Bad input: the file and the unknown unit, not the repeat of an older version.
-  EXPECT_EQ(MetricValue(*scrape, "lvt_mirror_bad_input_total{input=\"calibration\"}"), 2.0);
+  EXPECT_EQ(MetricValue(*scrape, bad_input), 2.0);
 
   controller.Signal(SIGTERM);
   const auto status = controller.Wait(milliseconds(10000));
