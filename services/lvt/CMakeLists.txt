@@ -19,7 +19,14 @@ add_executable(lvt
   cmd_prometheus_config.cpp
   cmd_pki.cpp
   cmd_publish_calibration.cpp
+  cmd_calibrate.cpp
   lab_participant.cpp
+  lab_session.cpp
+  true_tracker.cpp
+  # `lvt verify` (docs/calibrator.md, "Verification")
+  verify/cmd_verify.cpp
+  verify/verify_monitor.cpp
+  verify/verify_report.cpp
   # `lvt demo` (docs/demo.md, "Code")
   demo/cmd_demo.cpp
   demo/calibration_commands.cpp
@@ -38,6 +45,7 @@ target_link_libraries(lvt PRIVATE lvt::runtime labsim_options tracker_options ca
                                   mirror_controller_options recorder_core)  # cmd_check_config
 target_link_libraries(lvt PRIVATE lvt::dds lvt::config)  # cmd_status, cmd_pki
 target_link_libraries(lvt PRIVATE lvt::wire)  # cmd_publish_calibration
+target_link_libraries(lvt PRIVATE calibrator_plan tomlplusplus::tomlplusplus)  # cmd_calibrate, cmd_check_config
 target_link_libraries(lvt PRIVATE lvt::recording lvt::mcap)  # cmd_record
 target_link_libraries(lvt PRIVATE tracker_offline)  # cmd_track
 target_link_libraries(lvt PRIVATE lvt::recording lvt::io nlohmann_json::nlohmann_json)  # cmd_export

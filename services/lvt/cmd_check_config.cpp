@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "calibrator_options.h"
 #include "command_registry.h"
 #include "config/lab_config.h"
 #include "config/toml_access.h"
@@ -29,6 +30,7 @@ using ServiceCheck =
 // The services whose own keys can be checked here, by the name of their [services.*] section.
 const std::map<std::string, ServiceCheck>& ServiceChecks() {
   static const std::map<std::string, ServiceCheck> kChecks = {
+      {"calibrator", lvt::calibrator::CheckCalibratorConfig},
       {"camera_gateway", lvt::camera_gateway::CheckCameraGatewayConfig},
       {"labsim", lvt::labsim::CheckLabsimConfig},
       {"mirror_controller", lvt::mirror_controller::CheckMirrorControllerConfig},

@@ -96,7 +96,8 @@ int Publish(const PublishArgs& args) {
   std::cout << "published unit " << args.unit << " calibration version " << args.version << " ("
             << lvt << (internal.empty() ? "" : ", " + internal) << ") to DDS domain "
             << lab.dds_domain << ": " << writer.matched_readers() << " reader(s) matched; staying "
-            << args.linger_s << " s for late readers (a service's log says whether it took it)\n";
+            << args.linger_s << " s for late readers (a service's log says whether it took it)"
+            << std::endl;  // shown now, not when it exits (a pipe buffers)
   std::this_thread::sleep_for(to_ns(args.linger_s));
   return 0;
 }

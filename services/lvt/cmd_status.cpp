@@ -20,6 +20,7 @@
 #include "dds/entities.h"
 #include "dds/profile.h"
 #include "dds/service_status.h"
+#include "dds/topics.h"
 #include "lab_participant.h"
 #include "runtime/number_option.h"
 
@@ -85,6 +86,23 @@ int RunStatus(const StatusOptions& opt) {
     participant = std::make_unique<lvt::dds::Participant>(domain, lvt::dds::ChooseProfile());
   }
   lvt::dds::ServiceStatusMonitor monitor(*participant);
+  // The calibration in force per unit: the newest UnitCalibration its publisher (the
+  // calibrator) still serves; none means the services run on their lab config's files.
+  lvt::dds::Topic<lvt_UnitCalibration> calibration_topic(*participant);
+  lvt::dds::Reader<lvt_UnitCalibration> calibrations(*participant, calibration_topic);
+  struct Published {
+    uint32_t version = 0;
+    int64_t t_created_ns = 0;
+    std::string lvt_file;
+  };
+  std::map<int32_t, Published> published;
+  const auto take_calibrations = [&] {
+    for (const auto& s : calibrations.Take(16)) {
+      if (!s.valid() || s.data.version < published[s.data.unit_id].version) continue;
+      published[s.data.unit_id] = {
+          s.data.version, s.data.t_created_ns, s.data.lvt_calibration_file};
+    }
+  };
   // Durable statuses of live writers arrive right after discovery; waiting the full time
   // also lets a writer that dies meanwhile be seen gone.
   const auto until =
@@ -92,8 +110,10 @@ int RunStatus(const StatusOptions& opt) {
                                              std::chrono::duration<double>(opt.wait_s));
   while (std::chrono::steady_clock::now() < until) {
     monitor.Poll();
+    take_calibrations();
     monitor.reader().WaitForData(std::chrono::milliseconds(50));
   }
+  take_calibrations();
   monitor.Poll();
   const auto entries = monitor.Entries();
   const int64_t now_ns = dds_time();
@@ -128,6 +148,12 @@ int RunStatus(const StatusOptions& opt) {
     } else {
       for (size_t i = 0; i < it->second.size(); ++i) std::cout << (i ? ", " : "") << it->second[i];
     }
+    const auto p = published.find(static_cast<int32_t>(unit));
+    if (p != published.end() && p->second.version > 0)
+      std::cout << "; calibration v" << p->second.version << " (made "
+                << Age(now_ns, p->second.t_created_ns) << " ago, " << p->second.lvt_file << ")";
+    else
+      std::cout << "; calibration: none published (the lab config's files, version 1)";
     std::cout << "\n";
   }
   // Exit 2 when the lab config names a unit that has no live service: scripts can check.

@@ -4,8 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <regex>
 #include <sstream>
 
 #include "child_process.h"
@@ -128,6 +130,53 @@ TEST(LvtStatus, ShowsServicesAndLosesAKilledOneWithinItsLease) {
   auto status = tracker.Wait(10s);
   ASSERT_TRUE(status.has_value());
   EXPECT_TRUE(*status == 0);
+}
+
+// The calibration in force per unit: a UnitCalibration its publisher still serves (here
+// `lvt publish-calibration`, as the calibrator would), or none (domain 16).
+TEST(LvtStatus, ShowsEachUnitsCalibrationInForce) {
+  constexpr int kCalibrationDomain = 16;
+  const std::string config_path = BinaryDir() + "/tests/dds_status_calibration_lab.toml";
+  {
+    std::ofstream config(config_path);
+    config << "[lab]\nname = \"status-calibration\"\ndds_domain = " << kCalibrationDomain << "\n";
+    for (int id : {1, 2}) {
+      config << "\n[[unit]]\nid = " << id
+             << "\ncamera = \"selspot\"\nframe_rate_hz = 200\nencoder_rate_hz = 1000\n"
+                "[unit.mirror_drive]\nmax_speed_rad_s = 12.566\nmax_accel_rad_s2 = 25.0\n"
+                "soft_limit_min_rad = -3.1\nsoft_limit_max_rad = 3.1\n"
+                "encoder_counts_per_rev = 655360\n";
+    }
+  }
+  const char* source = std::getenv("LVT_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  Subprocess publisher({BinaryDir() + "/bin/lvt",
+                        "publish-calibration",
+                        "--lab",
+                        config_path,
+                        "--unit",
+                        "1",
+                        "--version",
+                        "7",
+                        "--lvt",
+                        std::string(source) + "/tests/data/replay-walk/calib/unit1-lvt.json",
+                        "--readers",
+                        "0",
+                        "--wait",
+                        "0",
+                        "--linger",
+                        "60"});
+  ASSERT_TRUE(publisher.started());
+  ASSERT_TRUE(publisher.WaitForOutput(std::regex("published unit 1 calibration version 7"), 20s)
+                  .has_value())
+      << publisher.output();
+  const std::string out = RunStatus({"--config", config_path, "--wait", "1.5"});
+  EXPECT_NE(out.find("unit 1: no live service; calibration v7 (made"), std::string::npos) << out;
+  EXPECT_NE(out.find("replay-walk/calib/unit1-lvt.json)"), std::string::npos) << out;
+  EXPECT_NE(out.find("unit 2: no live service; calibration: none published"), std::string::npos)
+      << out;
+  publisher.Signal(SIGTERM);
+  EXPECT_TRUE(publisher.Wait(10s).has_value());
 }
 
 TEST(LvtStatus, BadConfigNamesTheKey) {

@@ -87,7 +87,7 @@ void CheckRun(const json& r) {
   EXPECT_EQ(r["units"].get<int>(), 2);
   EXPECT_EQ(r["static_positions"].get<int>(), 14);
   EXPECT_EQ(r["frames"].get<int>(), 14);
-  EXPECT_FALSE(r["not_built"].empty());
+  EXPECT_TRUE(r["in_process"].get<bool>());
   for (const auto& u : r["calibration"]["units"]) {
     EXPECT_TRUE(std::isfinite(u["x_om_error_mm"].get<double>()));
   }

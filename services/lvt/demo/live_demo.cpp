@@ -21,6 +21,7 @@
 #include "runtime/subprocess.h"
 #include "sim/spec_toml.h"
 #include "tracker_options.h"
+#include "true_tracker.h"
 
 namespace lvt::demo {
 namespace {
@@ -186,20 +187,11 @@ int RunLiveDemo(const DemoOptions& options) {
   // [services.tracker] options: only the calibration differs.
   TruthSide truth;
   if (!PrepareTruth(*run_lab.config, options, folder, truth, error)) return Fail(error);
-  std::vector<config::ConfigError> tracker_errors;
-  const tracker::TrackerServiceOptions tracker_options =
-      tracker::LoadTrackerServiceOptions(*run_lab.config, tracker_errors);
-  if (!tracker_errors.empty()) return Fail(tracker_errors.front().ToString());
-  tracker::TrackerCore true_tracker(tracker_options.core, tracker::BodiesOf(lab));
-  // The survey in the virtual lab's frame, which is the survey's floor frame.
-  config::LabConfig sim_frame_lab = lab;
-  sim_frame_lab.floor_frame.reset();
-  true_tracker.SetReflectionModel(tracker::ReflectionModelOf(sim_frame_lab));
+  const std::unique_ptr<tracker::TrackerCore> true_tracker =
+      cli::MakeTrueTracker(*run_lab.config, *truth.lab, error);
+  if (!true_tracker) return Fail(error);
   MonitorSetup setup;
-  for (int id : truth.lab->unit_ids()) {
-    true_tracker.SetCalibration(id, evaluation::TrueUnitModel(*truth.lab, id), 1);
-    setup.unit_ids.push_back(id);
-  }
+  for (int id : truth.lab->unit_ids()) setup.unit_ids.push_back(id);
   LiveScore score(truth.sim_from_estimated, truth.tracked_markers, truth.bodies);
 
   // 4. The monitor, then the live system.
@@ -208,7 +200,7 @@ int RunLiveDemo(const DemoOptions& options) {
   setup.frame_rate_hz = lab.units.empty() ? 0.0 : lab.units.front().frame_rate_hz;
   setup.track_marker_ids.assign(truth.tracked_markers.begin(), truth.tracked_markers.end());
   setup.duration_s = ScoredDuration(options, truth.lab->spec().subject);
-  LiveMonitor monitor(setup, *truth.lab, true_tracker, score);
+  LiveMonitor monitor(setup, *truth.lab, *true_tracker, score);
   std::cout << "[live] lvt up " << folder.lab_config().string() << " (services: ";
   for (const std::string& s : LiveServices()) {
     if (std::find(not_built.begin(), not_built.end(), s) == not_built.end()) std::cout << s << " ";

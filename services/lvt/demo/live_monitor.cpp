@@ -12,6 +12,7 @@
 #include "geometry/row_major.h"
 #include "runtime/service.h"
 #include "tracker_wire.h"
+#include "true_tracker.h"
 
 namespace lvt::demo {
 namespace {
@@ -21,22 +22,6 @@ using Clock = std::chrono::steady_clock;
 // Deep enough for a few seconds of every topic between two passes of a loaded machine.
 constexpr int kHistoryDepth = 2000;
 constexpr int kTakeBatch = 512;
-
-// The tracker's input for a CameraFrame, normalised with the sensor's TRUE model (its true
-// distortion removed from the raw SU): the same detections the services used, only the
-// calibration differs.
-tracker::FrameInput TrueCalibrationInput(const lvt_CameraFrame& frame,
-                                         const sim::SelspotSensor& sensor) {
-  tracker::FrameInput f;
-  tracker::FrameFromSample(frame, f);
-  f.principal_distance_su = sensor.spec().principal_distance_su;
-  const auto markers = dds::ViewSequence(frame.markers);
-  for (std::size_t i = 0; i < f.markers.size(); ++i) {
-    f.markers[i].normalized =
-        sensor.TrueNormalized(Eigen::Vector2d(markers[i].u_raw_su, markers[i].v_raw_su));
-  }
-  return f;
-}
 
 TruthInstant FromGroundTruth(const lvt_GroundTruth& g, const sim::SubjectSpec& area) {
   TruthInstant t;
@@ -227,7 +212,8 @@ void LiveMonitor::TakeCameraFrames() {
     times.last_published_ns = std::max(times.last_published_ns, s.data.t_published_ns);
     ++times.frames;
     if (!truth_lab_.has_unit(s.data.unit_id)) continue;
-    true_tracker_.AddFrame(TrueCalibrationInput(s.data, truth_lab_.unit(s.data.unit_id).sensor()));
+    true_tracker_.AddFrame(
+        cli::TrueCalibrationInput(s.data, truth_lab_.unit(s.data.unit_id).sensor()));
   }
 }
 

@@ -249,8 +249,9 @@ json StaticReport(const StaticReportFacts& facts,
   report["seed"] = facts.seed;
   report["units"] = static_cast<int>(calibration.units.size());
   report["calibration"] = CalibrationJson(calibration, unit_errors);
-  // The map runs in process; the live scenarios run the services.
-  report["not_built"] = json::array({"calibrator service", "recorder service"});
+  // The map runs in process; through the services it is `lvt calibrate` + `lvt verify`.
+  report["in_process"] = true;
+  report["through_the_services"] = "lvt calibrate, then lvt verify (docs/calibrator.md)";
   report["frames_per_position"] = facts.frames_per_position;
   report["floor_mat"] = facts.floor_mat;
   report["calibration_method"] = facts.thesis_calibration ? "thesis" : "full";

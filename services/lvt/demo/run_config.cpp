@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "lab_session.h"
 #include "runtime/subprocess.h"
 #include "tracker_options.h"
 
@@ -27,31 +28,6 @@ void PointUnitsAtCalibration(toml::table& root, const RunFolder& folder) {
     unit->insert_or_assign("internal_calibration", folder.UnitCalibration(id, "internal").string());
     unit->insert_or_assign("lvt_calibration", folder.UnitCalibration(id, "lvt").string());
   }
-}
-
-// [lab.floor_frame] with the floor as the LVT calibration's placements measured it (`lvt
-// calib lvt` report "floor"; tracker::WithMeasuredFloor).
-void SetFloorFromCalibration(toml::table& lab_table,
-                             const config::LabConfig& lab,
-                             const RunFolder& folder) {
-  toml::table* frame = lab_table["floor_frame"].as_table();
-  if (frame == nullptr || !lab.floor_frame) return;
-  std::ifstream in(folder.calibration() / "lvt-calibration-report.json");
-  const nlohmann::json report = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-  if (report.is_discarded() || !report.contains("floor")) return;
-  const nlohmann::json& floor = report["floor"];
-  calibration::FloorPlaneFit fit;
-  fit.ok = floor.value("ok", false) && floor["up_in_global"].is_array() &&
-           floor["up_in_global"].size() == 3;
-  if (!fit.ok) return;
-  for (int k = 0; k < 3; ++k) fit.up_in_global[k] = floor["up_in_global"][k].get<double>();
-  fit.origin_above_plane_m = floor.value("origin_above_plane_m", 0.0);
-  const config::FloorFrameConfig measured = tracker::WithMeasuredFloor(*lab.floor_frame, fit);
-  frame->insert_or_assign(
-      "up_in_global",
-      toml::array{
-          measured.up_in_global->x(), measured.up_in_global->y(), measured.up_in_global->z()});
-  frame->insert_or_assign("reference_height_m", measured.reference_height_m);
 }
 
 // Every [services.*] section: enabled when it is a live service and built, with its own
@@ -166,26 +142,11 @@ bool WriteRunConfig(const config::LabConfig& lab,
                     std::vector<std::string>& not_built,
                     std::string& error) {
   toml::table root;
-  try {
-    root = toml::parse_file(lab.path.string());
-  } catch (const toml::parse_error& e) {
-    error = lab.path.string() + ":" + std::to_string(e.source().begin.line) + ": " +
-            std::string(e.description());
-    return false;
-  }
+  if (!cli::ReadLabFile(lab, root, error)) return false;
   toml::table* lab_table = root["lab"].as_table();
-  if (lab_table == nullptr) {
-    error = lab.path.string() + ": no [lab] table";
-    return false;
-  }
-  // The run's config lives in the run folder: a relative profile path would not resolve.
-  if (!lab.cyclonedds_profile.empty()) {
-    lab_table->insert_or_assign("cyclonedds_profile",
-                                fs::absolute(lab.cyclonedds_profile).string());
-  }
   if (options.live.domain >= 0) lab_table->insert_or_assign("dds_domain", options.live.domain);
   PointUnitsAtCalibration(root, folder);
-  SetFloorFromCalibration(*lab_table, lab, folder);
+  cli::ApplyMeasuredFloor(*lab_table, lab, folder.calibration() / "lvt-calibration-report.json");
   EnableLiveServices(root, options.live, folder, not_built);
   SetScenario(root, options);
   std::ofstream file(folder.lab_config());

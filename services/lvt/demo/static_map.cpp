@@ -526,9 +526,9 @@ int RunStaticDemo(const DemoOptions& options) {
       lab, *static_lab, calibration, *datum, positions, options.static_map, clock);
 
   std::cout << "[4/4] report (" << clock.Elapsed() << ")\n"
-            << "      the map ran in this process, the mirrors set by the rig; the live system "
-               "(every\n      service over DDS) is `lvt demo --scenario walk`; not built yet: "
-               "the\n      calibrator service\n"
+            << "      the map ran in this process, the mirrors set by the rig; the same map "
+               "through\n      the live services is `lvt calibrate` then `lvt verify` "
+               "(docs/calibrator.md)\n"
             << std::endl;
   if (!WriteReport(StaticReport(facts, calibration, unit_errors, &map), report_path, error)) {
     std::cerr << "lvt demo: " << error << "\n";
