@@ -23,6 +23,7 @@ add_executable(lvt
   lab_participant.cpp
   lab_session.cpp
   true_tracker.cpp
+  calibration_datum.cpp
   # `lvt verify` (docs/calibrator.md, "Verification")
   verify/cmd_verify.cpp
   verify/verify_monitor.cpp

@@ -3,7 +3,8 @@
 // deployed LVT plan over DDS. Domains 135-137.
 //  - the result is a complete v2/ folder whose solve `lvt calib lvt` repeats offline bit for
 //    bit from the files in it, and the running gateways and controllers switched to it;
-//  - `lvt verify` maps that calibration at four floor positions against the truth;
+//  - `lvt verify` maps that calibration at four floor positions against the truth, and `lvt
+//    demo --calibration` tracks the walker with it;
 //  - a calibrator killed mid-plan leaves no result and publishes nothing; a rerun is clean;
 //  - a result that fails the plan's checks is kept on disk, explained, and never published.
 #include <gtest/gtest.h>
@@ -181,6 +182,33 @@ TEST(CalibratorService, CalibratesThroughTheServicesAndPublishes) {
     EXPECT_TRUE(std::regex_search(log, took)) << who << " did not take version 2";
   }
   Verify(dir, v2);
+
+  // The live demo on that calibration: the walker tracked as well as with the true one.
+  const auto [demo_code, demo_output] = lvt::test::RunToEnd({Lvt().string(),
+                                                             "demo",
+                                                             "--lab",
+                                                             Lab().string(),
+                                                             "--scenario",
+                                                             "walk",
+                                                             "--duration",
+                                                             "2",
+                                                             "--calibration",
+                                                             v2.string(),
+                                                             "--domain",
+                                                             "135",
+                                                             "--metrics-base-port",
+                                                             "20200",
+                                                             "--workdir",
+                                                             (dir / "demo").string(),
+                                                             "--report",
+                                                             (dir / "demo.json").string()},
+                                                            10min);
+  ASSERT_EQ(demo_code, 0) << demo_output;
+  const json demo = ReadJson(dir / "demo.json");
+  ASSERT_TRUE(demo.is_object());
+  EXPECT_GT(demo["markers_tracked_fraction_no_reflection"].get<double>(), 0.9) << demo.dump(2);
+  EXPECT_LT(demo["ratio_to_true_calibration"]["body_position_mean"].get<double>(), 1.3)
+      << demo.dump(2);
 }
 
 TEST(CalibratorService, AKilledRunLeavesNothingAndARerunIsClean) {

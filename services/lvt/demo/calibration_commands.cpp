@@ -1,6 +1,9 @@
 #include "demo/calibration_commands.h"
 
+#include <algorithm>
+#include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <vector>
 
 namespace lvt::demo {
@@ -53,6 +56,66 @@ bool RunCalibrationCommands(const DemoOptions& options,
       return false;
     }
   }
+  return true;
+}
+
+bool RunCalibrator(const DemoOptions& options,
+                   const RunFolder& folder,
+                   std::filesystem::path& made,
+                   std::string& error) {
+  const std::filesystem::path out = folder.root / "calibrator";
+  std::vector<std::string> argv = {runtime::SelfExecutable().string(),
+                                   "calibrate",
+                                   "--lab",
+                                   options.lab,
+                                   "--out",
+                                   out.string(),
+                                   "--metrics-base-port",
+                                   std::to_string(std::max(0, options.live.metrics_base_port))};
+  if (options.live.domain >= 0)
+    argv.insert(argv.end(), {"--domain", std::to_string(options.live.domain)});
+  if (options.seed) argv.insert(argv.end(), {"--seed", std::to_string(*options.seed)});
+  if (options.calibration_frames)
+    argv.insert(argv.end(), {"--frames", std::to_string(*options.calibration_frames)});
+  const std::filesystem::path log = folder.logs() / "calibration.log";
+  std::cout << "[calibrate] lvt calibrate --out " << out.string() << " (the services over DDS; log "
+            << log.string() << ")" << std::endl;
+  runtime::Subprocess child(argv, AppendingTo(log));
+  const int code = child.started() ? child.WaitToEnd() : -1;
+  std::ifstream in(out / "last-run.json");
+  const nlohmann::json summary = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (code != 0 || summary.is_discarded() || !summary.value("published", false)) {
+    error = "`lvt calibrate` did not publish a calibration (exit " + std::to_string(code) +
+            "); see " + log.string();
+    return false;
+  }
+  made = summary.value("folder", std::string());
+  return true;
+}
+
+bool TakeCalibration(const std::filesystem::path& from,
+                     const config::LabConfig& lab,
+                     const RunFolder& folder,
+                     std::string& error) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (const config::UnitConfig& u : lab.units) {
+    for (const std::string kind : {"internal", "lvt"}) {
+      const fs::path file = from / ("unit" + std::to_string(u.id) + "-" + kind + ".json");
+      fs::copy_file(
+          file, folder.UnitCalibration(u.id, kind), fs::copy_options::overwrite_existing, ec);
+      if (ec) {
+        error = file.string() + ": " + ec.message() +
+                " (give a folder with every unit's files, e.g. " + "lvt calibrate's DIR/v2)";
+        return false;
+      }
+    }
+  }
+  // The floor the calibration's placements measured ([lab.floor_frame] up_in_global).
+  fs::copy_file(from / "lvt-calibration-report.json",
+                folder.calibration() / "lvt-calibration-report.json",
+                fs::copy_options::overwrite_existing,
+                ec);
   return true;
 }
 

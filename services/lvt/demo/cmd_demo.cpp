@@ -1,28 +1,17 @@
 // `lvt demo`: the options and the choice of mode (demo.h).
 #include <filesystem>
 #include <functional>
+#include <iostream>
 #include <memory>
 #include <string>
 
 #include "command_registry.h"
 #include "demo/demo.h"
 #include "effect_option.h"
+#include "lab_session.h"
 #include "runtime/number_option.h"
 
 namespace {
-
-constexpr const char* kDefaultLab = "deploy/labs/virtual-lab-2.toml";
-
-// The default lab, from the working directory (the repository root, as ./lvt is used) or
-// else beside the build tree this binary lives in (build*/bin/lvt -> ../../deploy/labs).
-std::string DefaultLabPath() {
-  if (std::filesystem::exists(kDefaultLab)) return kDefaultLab;
-  std::error_code ec;
-  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (ec) return kDefaultLab;
-  const std::filesystem::path beside = exe.parent_path().parent_path().parent_path() / kDefaultLab;
-  return std::filesystem::exists(beside) ? beside.string() : kDefaultLab;
-}
 
 std::function<int()> SetupDemo(CLI::App& app) {
   app.description(
@@ -63,6 +52,14 @@ std::function<int()> SetupDemo(CLI::App& app) {
                  "live: services' metrics ports from here, 10 apart (default: the lab's)")
       ->check(
           lvt::runtime::IntegerIn(1024, 65000, "give a free port; the services use 10 from it"));
+  app.add_option("--calibration",
+                 options->calibration,
+                 "live: use this calibration folder (e.g. lvt calibrate's DIR/v2) instead of "
+                 "calibrating");
+  app.add_flag("--calibrate-with-services",
+               options->calibrate_with_services,
+               "live: calibrate through the services (lvt calibrate) instead of the offline "
+               "commands");
   app.add_option("--static-frames",
                  options->static_map.frames_per_position,
                  "static: frames averaged per static-map position")
@@ -83,7 +80,18 @@ std::function<int()> SetupDemo(CLI::App& app) {
                  "static: use this many of the static positions, spread over the area (0: all)")
       ->check(lvt::runtime::IntegerIn(0, 1000, "give the number of positions, or 0 for all"));
   return [options, lab_option] {
-    if (lab_option->count() == 0) options->lab = DefaultLabPath();
+    if (lab_option->count() == 0)
+      options->lab = lvt::cli::ProjectFile("deploy/labs/virtual-lab-2.toml");
+    if (options->scenario == "static" &&
+        (!options->calibration.empty() || options->calibrate_with_services)) {
+      std::cerr << "lvt demo: --calibration and --calibrate-with-services are for the live "
+                   "scenarios; the static map through the services is `lvt verify`\n";
+      return 2;
+    }
+    if (!options->calibration.empty() && options->calibrate_with_services) {
+      std::cerr << "lvt demo: give --calibration DIR or --calibrate-with-services, not both\n";
+      return 2;
+    }
     return options->scenario == "static" ? lvt::demo::RunStaticDemo(*options)
                                          : lvt::demo::RunLiveDemo(*options);
   };

@@ -55,6 +55,11 @@ struct DemoOptions {
   std::string workdir;            // run folder (empty: a new folder under $TMPDIR)
   std::optional<std::uint64_t> seed = {};
   std::optional<int> calibration_frames = {};  // frames averaged per calibration observation
+  // Live scenarios: a calibration made elsewhere (a folder of unit files, e.g. `lvt calibrate`'s
+  // DIR/v2) instead of calibrating; or calibrate through the services (`lvt calibrate`) rather
+  // than with the offline commands.
+  std::string calibration = {};
+  bool calibrate_with_services = false;
   StaticMapOptions static_map = {};
   LiveOptions live = {};
 };

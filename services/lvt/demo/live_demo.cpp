@@ -9,6 +9,7 @@
 #include <set>
 #include <thread>
 
+#include "calibration_datum.h"
 #include "demo/calibration_commands.h"
 #include "demo/demo.h"
 #include "demo/live_monitor.h"
@@ -44,11 +45,14 @@ struct TruthSide {
   std::set<int> tracked_markers;  // of --track-bodies (empty: every marker)
 };
 
-// The datum is fitted on the true marker centres of placement 0 of the calibration run,
-// from the truth file `lvt sim calibration-data` wrote beside the data.
+// The datum is fitted on the true marker centres of placement 0 of the calibration run, from
+// the truth file `lvt sim calibration-data` wrote beside the data; for a calibration made
+// elsewhere (`calibration_from`), on the virtual lab's own placement of its reference
+// (calibration_datum.h).
 bool PrepareTruth(const config::LabConfig& run_lab,
                   const DemoOptions& options,
                   const RunFolder& folder,
+                  const fs::path& calibration_from,
                   TruthSide& out,
                   std::string& error) {
   const sim::LabSpecResult spec = sim::LabSpecFromConfig(run_lab);
@@ -57,35 +61,45 @@ bool PrepareTruth(const config::LabConfig& run_lab,
     return false;
   }
   out.lab = std::make_unique<sim::Lab>(spec.spec);
-  const fs::path truth_path = folder.calibration_data().string() + ".truth.json";
-  const io::CalibrationTruthResult truth_file = io::ReadCalibrationTruth(truth_path);
-  if (!truth_file.status.ok) {
-    error = truth_file.status.ToString();
-    return false;
-  }
-  const io::CalibrationTruth& truth = truth_file.truth;
   for (const config::BodyConfig& b : run_lab.bodies) {
     BodyModel& model = out.bodies[b.name];
     for (std::size_t i = 0; i < b.marker_ids.size(); ++i) model[b.marker_ids[i]] = b.markers_m[i];
   }
-  if (!out.bodies.contains("structure") || truth.placements.empty()) {
-    error = "the lab needs a [[body]] \"structure\" and the truth a placement 0 for the datum";
+  if (!out.bodies.contains("structure")) {
+    error = "the lab needs a [[body]] \"structure\" for the datum";
     return false;
   }
-  std::vector<Eigen::Vector3d> structure_true(truth.structure_true.size());
-  for (const io::StructureMarker& m : truth.structure_true) {
-    if (m.marker_id >= 1 && static_cast<std::size_t>(m.marker_id) <= structure_true.size())
-      structure_true[m.marker_id - 1] = m.position_m;
-  }
-  const io::PlacementTruth& reference = truth.placements[0];
-  const auto datum = evaluation::ScoringDatum(
-      out.bodies.at("structure"),
-      structure_true,
-      sim::Lab::kStructureFirstId,
-      {reference.global_from_structure_rotation, reference.global_from_structure_translation_m});
-  if (!datum) {
-    error = "scoring datum: structure markers do not match";
-    return false;
+  std::optional<geometry::RigidTransform> datum;
+  if (!calibration_from.empty()) {
+    datum = cli::DatumOfCalibration(spec.spec, out.bodies.at("structure"), calibration_from, error);
+    if (!datum) return false;
+  } else {
+    const fs::path truth_path = folder.calibration_data().string() + ".truth.json";
+    const io::CalibrationTruthResult truth_file = io::ReadCalibrationTruth(truth_path);
+    if (!truth_file.status.ok) {
+      error = truth_file.status.ToString();
+      return false;
+    }
+    const io::CalibrationTruth& truth = truth_file.truth;
+    if (truth.placements.empty()) {
+      error = truth_path.string() + ": no placement 0 for the datum";
+      return false;
+    }
+    std::vector<Eigen::Vector3d> structure_true(truth.structure_true.size());
+    for (const io::StructureMarker& m : truth.structure_true) {
+      if (m.marker_id >= 1 && static_cast<std::size_t>(m.marker_id) <= structure_true.size())
+        structure_true[m.marker_id - 1] = m.position_m;
+    }
+    const io::PlacementTruth& reference = truth.placements[0];
+    datum = evaluation::ScoringDatum(
+        out.bodies.at("structure"),
+        structure_true,
+        sim::Lab::kStructureFirstId,
+        {reference.global_from_structure_rotation, reference.global_from_structure_translation_m});
+    if (!datum) {
+      error = "scoring datum: structure markers do not match";
+      return false;
+    }
   }
   out.sim_from_estimated = *datum;
   for (const std::string& name : options.live.track_bodies) {
@@ -173,9 +187,19 @@ int RunLiveDemo(const DemoOptions& options) {
   std::cout << "lvt demo --scenario " << options.scenario << ": run folder " << folder.root.string()
             << std::endl;
 
-  // 1-2. Calibration with the tool's own commands, then the run's lab config.
+  // 1-2. Calibration with the tool's own commands (or through the services, or one made
+  // elsewhere), then the run's lab config.
   std::string error;
-  if (!RunCalibrationCommands(options, lab, folder, error)) return Fail(error);
+  fs::path calibration_from;  // a calibration made elsewhere: its datum from the virtual lab
+  if (!options.calibration.empty()) {
+    calibration_from = fs::absolute(options.calibration);
+  } else if (options.calibrate_with_services) {
+    if (!RunCalibrator(options, folder, calibration_from, error)) return Fail(error);
+  } else if (!RunCalibrationCommands(options, lab, folder, error)) {
+    return Fail(error);
+  }
+  if (!calibration_from.empty() && !TakeCalibration(calibration_from, lab, folder, error))
+    return Fail(error);
   std::cout << "[calibrate] unit calibration files in " << folder.calibration().string() << " ("
             << clock.Elapsed() << ")" << std::endl;
   std::vector<std::string> not_built;
@@ -186,7 +210,8 @@ int RunLiveDemo(const DemoOptions& options) {
   // 3. The truth side, and the true-calibration tracker with the tracker service's own
   // [services.tracker] options: only the calibration differs.
   TruthSide truth;
-  if (!PrepareTruth(*run_lab.config, options, folder, truth, error)) return Fail(error);
+  if (!PrepareTruth(*run_lab.config, options, folder, calibration_from, truth, error))
+    return Fail(error);
   const std::unique_ptr<tracker::TrackerCore> true_tracker =
       cli::MakeTrueTracker(*run_lab.config, *truth.lab, error);
   if (!true_tracker) return Fail(error);

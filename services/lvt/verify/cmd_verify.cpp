@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "calibration_datum.h"
 #include "command_registry.h"
 #include "config/lab_config.h"
 #include "evaluation/truth_fit.h"
@@ -67,29 +68,6 @@ std::vector<int> Spread(const std::vector<int>& all, int count) {
   const double stride = static_cast<double>(all.size()) / count;
   for (int i = 0; i < count; ++i) subset.push_back(all[static_cast<std::size_t>(i * stride)]);
   return subset;
-}
-
-// The rig placement whose structure frame is the calibration's global frame: the first of the
-// LVT plan the calibrator ran (its copy in the folder), else placement 0 (`lvt calib lvt`'s
-// default reference, the data file's placement 0).
-int ReferencePlacement(const fs::path& calibration) {
-  const calibrator::PlanResult plan = calibrator::LoadPlan(calibration / "plan.toml");
-  return plan.usable() && plan.plan.kind == "lvt" ? plan.plan.placements.front() : 0;
-}
-
-// Where the virtual lab puts the structure for a rig placement index (labsim.h).
-bool PlaceAsRig(sim::Lab& lab, int index) {
-  const auto& placements = lab.spec().calibration.placements;
-  const auto& positions = lab.spec().static_positions_m;
-  if (index < 0) return false;
-  if (static_cast<std::size_t>(index) < placements.size()) {
-    lab.PlaceStructure(placements[index].position_m, placements[index].yaw_rad);
-    return true;
-  }
-  const std::size_t k = static_cast<std::size_t>(index) - placements.size();
-  if (k >= positions.size()) return false;
-  lab.PlaceStructure(positions[k], -0.5 * std::numbers::pi);
-  return true;
 }
 
 geometry::RigidTransform Compose(const geometry::RigidTransform& a,
@@ -243,17 +221,9 @@ int RunVerify(VerifyArgs args) {
 
   // The datum: the calibration's global frame is its reference placement's structure frame
   // at table angle 0, as the structure's nominal geometry defines it (evaluation/truth_fit.h).
-  sim::Lab datum_lab(spec.spec);
-  const int reference = ReferencePlacement(calibration_dir);
-  if (!PlaceAsRig(datum_lab, reference))
-    return Fail("reference placement " + std::to_string(reference) +
-                " is not one of the virtual lab's");
-  const std::optional<geometry::RigidTransform> datum = evaluation::ScoringDatum(
-      nominal,
-      datum_lab.structure().emission_centres(),
-      sim::Lab::kStructureFirstId,
-      {datum_lab.structure().RotationAtZero(), datum_lab.structure().Origin()});
-  if (!datum) return Fail("scoring datum: the structure's nominal markers do not fit the truth");
+  const std::optional<geometry::RigidTransform> datum =
+      DatumOfCalibration(spec.spec, nominal, calibration_dir, error);
+  if (!datum) return Fail(error);
 
   std::vector<PositionScore> scores;
   for (const json& p : measured["positions"]) {
