@@ -20,6 +20,9 @@ constexpr double kPi = std::numbers::pi;
 const Eigen::Vector2d kDetectorCentreSu(2048.0, 2048.0);
 // A secant step is never larger than this: the image motion is only locally linear.
 constexpr double kMaxCentringStepRad = 0.3;
+// A unit that saw nothing at one table angle is looked for again once the table has turned
+// more than this away (the LEDs' lobe is about +-60 deg wide).
+constexpr double kRescanTableTurnRad = 1.0;
 // Rig placement index that takes the structure away (RigCommand, labsim.h).
 constexpr unsigned kRemoveStructure = 65535;
 
@@ -148,10 +151,11 @@ double Calibrator::Travel(int unit_id, double angle_rad) const {
                     u->mirror_drive.soft_limit_max_rad - margin);
 }
 
-WaitResult Calibrator::Acquire(int placement_step) {
+WaitResult Calibrator::Acquire(int placement_step, const std::set<int>& units) {
   const AcquirePlan& a = options_.plan.acquire;
   std::map<int, std::vector<double>> scan;
   for (const config::UnitConfig& u : ctx_.lab().units) {
+    if (!units.count(u.id)) continue;
     const double start = aims_.count(u.id) ? aims_[u.id].angle_rad : link_.EncoderAngle(u.id);
     scan[u.id] = ScanAngles(start,
                             a.scan_step_rad,
@@ -159,11 +163,13 @@ WaitResult Calibrator::Acquire(int placement_step) {
                             u.mirror_drive.soft_limit_max_rad - a.scan_margin_rad);
   }
   std::map<int, Aim> found;
+  for (const auto& [id, aim] : aims_)
+    if (!units.count(id)) found[id] = aim;  // not scanned now: kept as it was
   std::map<int, Centroid> seen;
   for (std::size_t k = 0;; ++k) {
     std::map<int, double> angles;
     for (const auto& [id, list] : scan)
-      if (!found.count(id) && k < list.size()) angles[id] = list[k];
+      if (!(found.count(id) && found[id].found) && k < list.size()) angles[id] = list[k];
     if (angles.empty()) break;
     Progress("placement " + std::to_string(placement_step + 1) + ": looking for the structure");
     WaitResult r;
@@ -177,16 +183,19 @@ WaitResult Calibrator::Acquire(int placement_step) {
       seen[id] = c;
     }
   }
-  for (int id : unit_ids_) {
-    if (!found.count(id)) {
-      // Not fatal: at some placements a unit sees the LEDs' backs (6.2.2 chose positions
-      // "at which both cameras could view all 16 markers"); it gives no rows there.
-      ctx_.log().warn(
+  for (int id : units) {
+    if (!(found.count(id) && found[id].found)) {
+      // Not fatal: at some placements and table angles a unit sees the LEDs' backs (6.2.2
+      // chose positions "at which both cameras could view all 16 markers"); it gives no rows
+      // until the table turns them towards it.
+      ctx_.log().info(
           "unit {} did not see {} markers of the structure anywhere in its mirror's travel at "
-          "placement {}: no observations of it there",
+          "placement {}, table {:.0f} deg",
           id,
           a.min_markers,
-          placement_step + 1);
+          placement_step + 1,
+          table_angle_rad_ * 180.0 / kPi);
+      scanned_at_table_rad_[id] = table_angle_rad_;
       Aim lost = aims_.count(id) ? aims_[id] : Aim{};
       lost.found = false;
       found[id] = lost;
@@ -196,13 +205,13 @@ WaitResult Calibrator::Acquire(int placement_step) {
   std::map<int, double> probe;
   for (auto& [id, aim] : found)
     // Towards the middle of the travel, so the probe never meets a soft limit.
-    if (aim.found)
+    if (aim.found && units.count(id))
       probe[id] = Travel(id, aim.angle_rad + (aim.angle_rad > 0.0 ? -a.probe_rad : a.probe_rad));
   WaitResult r;
   const std::map<int, Centroid> probed = LookAt(probe, r);
   if (!r.ok) return r;
   for (auto& [id, aim] : found) {
-    if (!aim.found) continue;
+    if (!aim.found || !probed.count(id)) continue;
     const Centroid& c = probed.at(id);
     if (c.markers >= a.min_markers) {
       aim.dc_drad = (c.su - seen[id].su) / (probe[id] - aim.angle_rad);
@@ -404,7 +413,22 @@ RunOutcome Calibrator::Run() {
       const double table_angle = 2.0 * kPi * static_cast<double>(table_step) /
                                  static_cast<double>(plan.table_steps_per_rev);
       if (WaitResult r = link_.TurnTable(table_angle, timeout()); !r.ok) return fail(r);
-      if (WaitResult r = n == 0 ? Acquire(static_cast<int>(k)) : Recentre(); !r.ok) return fail(r);
+      table_angle_rad_ = table_angle;
+      std::set<int> to_scan;
+      for (int id : unit_ids_) {
+        const bool found = n > 0 && aims_.count(id) && aims_[id].found;
+        const bool turned_since = !scanned_at_table_rad_.count(id) ||
+                                  std::abs(std::remainder(table_angle - scanned_at_table_rad_[id],
+                                                          2.0 * kPi)) > kRescanTableTurnRad;
+        if (n == 0 || (!found && turned_since)) to_scan.insert(id);
+      }
+      if (n == 0) {
+        scanned_at_table_rad_.clear();
+        for (auto& [id, aim] : aims_) aim.found = false;
+      }
+      if (WaitResult r = to_scan.empty() ? Recentre() : Acquire(static_cast<int>(k), to_scan);
+          !r.ok)
+        return fail(r);
       for (double offset : plan.mirror_offsets_rad) {
         Progress("placement " + std::to_string(k + 1) + ", table " +
                  std::to_string(std::lround(angle * 180.0 / kPi)) + " deg, mirror offset " +
@@ -543,7 +567,12 @@ std::string Calibrator::RunVerify() {
     if (WaitResult r = link_.PlaceStructure(static_cast<unsigned>(placement), timeout()); !r.ok)
       return r.error;
     if (WaitResult r = link_.TurnTable(0.0, timeout()); !r.ok) return r.error;
-    if (WaitResult r = Acquire(static_cast<int>(k)); !r.ok) return r.error;
+    table_angle_rad_ = 0.0;
+    for (auto& [id, aim] : aims_) aim.found = false;
+    if (WaitResult r =
+            Acquire(static_cast<int>(k), std::set<int>(unit_ids_.begin(), unit_ids_.end()));
+        !r.ok)
+      return r.error;
     std::map<int, double> hold;
     for (const auto& [id, aim] : aims_)
       if (aim.found) hold[id] = aim.angle_rad;

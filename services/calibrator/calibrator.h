@@ -61,7 +61,9 @@ class Calibrator {
   // The part of a unit's mirror travel the calibrator uses: its soft limits less the plan's
   // margin (the controller refuses a GOTO beyond them).
   double Travel(int unit_id, double angle_rad) const;
-  WaitResult Acquire(int placement_step);
+  // Scans and centres the mirrors of `units` (the others keep their aims), then centres every
+  // found unit.
+  WaitResult Acquire(int placement_step, const std::set<int>& units);
   WaitResult Recentre();
   // Secant steps that bring each unit's structure image to the detector centre.
   WaitResult Centre(std::map<int, Aim>& aims);
@@ -82,11 +84,16 @@ class Calibrator {
   std::set<int> structure_ids_;
   LabLink link_;
   std::map<int, Aim> aims_;
+  // Per unit not found at this placement: the table angle of its last scan. The table turns
+  // the LEDs towards other units (the 4-unit lab's half turn); a unit is scanned again only
+  // once the table has turned well away from where it last saw nothing.
+  std::map<int, double> scanned_at_table_rad_;
   std::vector<io::LvtObservation> observations_;
   int steps_done_ = 0;
   std::uint64_t markers_rejected_ = 0;
   std::uint64_t unsteady_ = 0;
   std::chrono::steady_clock::time_point started_;
+  double table_angle_rad_ = 0.0;  // as the rig was last told
 };
 
 }  // namespace lvt::calibrator
