@@ -37,13 +37,6 @@ struct CalibrateArgs {
   int frames = 0;  // 0: the plan's frames_per_step
 };
 
-std::string Stamp() {
-  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-  char text[32];
-  std::strftime(text, sizeof(text), "%Y%m%dT%H%M%SZ", std::gmtime(&now));
-  return text;
-}
-
 bool RunTool(const std::vector<std::string>& args, const fs::path& log, std::string& error) {
   std::string command = "lvt";
   for (const std::string& a : args) command += " " + a;
@@ -107,7 +100,7 @@ int RunCalibrate(CalibrateArgs args) {
   calibrator::PlanResult plan = calibrator::LoadPlan(args.plan);
   if (!plan.usable()) return Fail(plan.ErrorText() + "the plan has errors");
   const fs::path out = fs::absolute(args.out);
-  const fs::path session = out / "sessions" / Stamp();
+  const fs::path session = out / "sessions" / SessionStamp();
   fs::create_directories(session / "logs");
   std::cout << "lvt calibrate: lab " << lab.name << ", plan " << plan.plan.name << " ("
             << plan.plan.steps() << " steps, "

@@ -1,5 +1,6 @@
 #include "lab_session.h"
 
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -92,6 +93,13 @@ void ApplyMeasuredFloor(toml::table& lab_table,
       toml::array{
           measured.up_in_global->x(), measured.up_in_global->y(), measured.up_in_global->z()});
   frame->insert_or_assign("reference_height_m", measured.reference_height_m);
+}
+
+std::string SessionStamp() {
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  char text[32];
+  std::strftime(text, sizeof(text), "%Y%m%dT%H%M%SZ", std::gmtime(&now));
+  return text;
 }
 
 std::string ProjectFile(const std::string& relative) {

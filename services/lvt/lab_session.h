@@ -47,6 +47,9 @@ void ApplyMeasuredFloor(toml::table& lab_table,
 // the file and line when it does not parse or has no [lab].
 bool ReadLabFile(const config::LabConfig& lab, toml::table& root, std::string& error);
 
+// "20261218T191846Z": the UTC time, for a job's folder name.
+std::string SessionStamp();
+
 // Writes options.folder/lab.toml from the lab's file; false with `error` naming the problem.
 bool WriteSessionConfig(const config::LabConfig& lab,
                         const SessionOptions& options,

@@ -36,6 +36,19 @@ std::string RowOf(const std::string& output, const std::string& service, int ins
   return "";
 }
 
+// A lab config named `name` in `domain` with units 1 and 2.
+void WriteTwoUnitLab(const std::string& path, const std::string& name, int domain) {
+  std::ofstream config(path);
+  config << "[lab]\nname = \"" << name << "\"\ndds_domain = " << domain << "\n";
+  for (int id : {1, 2}) {
+    config << "\n[[unit]]\nid = " << id
+           << "\ncamera = \"selspot\"\nframe_rate_hz = 200\nencoder_rate_hz = 1000\n"
+              "[unit.mirror_drive]\nmax_speed_rad_s = 12.566\nmax_accel_rad_s2 = 25.0\n"
+              "soft_limit_min_rad = -3.1\nsoft_limit_max_rad = 3.1\n"
+              "encoder_counts_per_rev = 655360\n";
+  }
+}
+
 std::string RunStatus(const std::vector<std::string>& extra, int* exit_code = nullptr) {
   std::vector<std::string> argv{BinaryDir() + "/bin/lvt", "status"};
   argv.insert(argv.end(), extra.begin(), extra.end());
@@ -105,17 +118,7 @@ TEST(LvtStatus, ShowsServicesAndLosesAKilledOneWithinItsLease) {
   // A fresh `lvt status` with a lab config listing units 1 and 2: tracker live, gateway not,
   // both units without a live service -> exit code 2.
   const std::string config_path = BinaryDir() + "/tests/dds_status_lab.toml";
-  {
-    std::ofstream config(config_path);
-    config << "[lab]\nname = \"status-test\"\ndds_domain = " << kDomain << "\n";
-    for (int id : {1, 2}) {
-      config << "\n[[unit]]\nid = " << id
-             << "\ncamera = \"selspot\"\nframe_rate_hz = 200\nencoder_rate_hz = 1000\n"
-                "[unit.mirror_drive]\nmax_speed_rad_s = 12.566\nmax_accel_rad_s2 = 25.0\n"
-                "soft_limit_min_rad = -3.1\nsoft_limit_max_rad = 3.1\n"
-                "encoder_counts_per_rev = 655360\n";
-    }
-  }
+  WriteTwoUnitLab(config_path, "status-test", kDomain);
   int code = -1;
   out = RunStatus({"--config", config_path, "--wait", "1.5"}, &code);
   EXPECT_NE(RowOf(out, "tracker", 0).find("RUNNING"), std::string::npos) << out;
@@ -137,17 +140,7 @@ TEST(LvtStatus, ShowsServicesAndLosesAKilledOneWithinItsLease) {
 TEST(LvtStatus, ShowsEachUnitsCalibrationInForce) {
   constexpr int kCalibrationDomain = 16;
   const std::string config_path = BinaryDir() + "/tests/dds_status_calibration_lab.toml";
-  {
-    std::ofstream config(config_path);
-    config << "[lab]\nname = \"status-calibration\"\ndds_domain = " << kCalibrationDomain << "\n";
-    for (int id : {1, 2}) {
-      config << "\n[[unit]]\nid = " << id
-             << "\ncamera = \"selspot\"\nframe_rate_hz = 200\nencoder_rate_hz = 1000\n"
-                "[unit.mirror_drive]\nmax_speed_rad_s = 12.566\nmax_accel_rad_s2 = 25.0\n"
-                "soft_limit_min_rad = -3.1\nsoft_limit_max_rad = 3.1\n"
-                "encoder_counts_per_rev = 655360\n";
-    }
-  }
+  WriteTwoUnitLab(config_path, "status-calibration", kCalibrationDomain);
   const char* source = std::getenv("LVT_SOURCE_DIR");
   ASSERT_NE(source, nullptr);
   Subprocess publisher({BinaryDir() + "/bin/lvt",

@@ -54,13 +54,6 @@ int Fail(const std::string& message) {
   return 2;
 }
 
-std::string Stamp() {
-  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-  char text[32];
-  std::strftime(text, sizeof(text), "%Y%m%dT%H%M%SZ", std::gmtime(&now));
-  return text;
-}
-
 // `count` of the plan's placements spread over its list (all of them for 0 or more).
 std::vector<int> Spread(const std::vector<int>& all, int count) {
   if (count <= 0 || static_cast<std::size_t>(count) >= all.size()) return all;
@@ -97,7 +90,7 @@ int RunVerify(VerifyArgs args) {
   const int frames = args.frames > 0 ? args.frames : plan.plan.frames_per_step;
 
   const fs::path folder = fs::absolute(
-      args.workdir.empty() ? fs::absolute(args.report).parent_path() / ("verify-" + Stamp())
+      args.workdir.empty() ? fs::absolute(args.report).parent_path() / ("verify-" + SessionStamp())
                            : fs::path(args.workdir));
   fs::create_directories(folder / "logs");
   std::error_code ec;
